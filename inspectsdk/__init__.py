@@ -1,0 +1,34 @@
+"""inspectsdk: plan robot inspection scans with laser line sensors (profilometers).
+
+``import inspectsdk`` loads numpy and trimesh only; simulators, policies and robot plugins load
+on first use.
+"""
+
+from . import parts
+from .errors import InspectError
+from .metrics import Metrics, evaluate
+from .part import Part, load_part
+from .passes import Pass, boustrophedon, centre_pass
+from .planner import Plan, SensorTrajectory, plan_passes
+from .sensor import SensorSpec
+from .simulate import Profiles, simulate_profiles
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "InspectError",
+    "Metrics",
+    "Part",
+    "Pass",
+    "Plan",
+    "Profiles",
+    "SensorSpec",
+    "SensorTrajectory",
+    "boustrophedon",
+    "centre_pass",
+    "evaluate",
+    "load_part",
+    "parts",
+    "plan_passes",
+    "simulate_profiles",
+]

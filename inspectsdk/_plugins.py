@@ -1,0 +1,26 @@
+"""Lazy lookup of plugins by name in inspectsdk's entry-point groups."""
+
+from __future__ import annotations
+
+from importlib.metadata import entry_points
+from typing import Any
+
+from .errors import PluginNotFoundError
+
+#: What to install for plugins that inspectsdk knows of, by group and name.
+_INSTALL_HINTS = {
+    ("inspectsdk.simulators", "pybullet"): "Install it with: pip install plugins/inspectsdk-pybullet",
+}
+
+
+def available(group: str) -> list[str]:
+    """Names registered in an entry-point group, sorted."""
+    return sorted({ep.name for ep in entry_points(group=group)})
+
+
+def load(group: str, name: str) -> Any:
+    """Load the object that plugin ``name`` registers in ``group`` (imports it on first use)."""
+    for ep in entry_points(group=group):
+        if ep.name == name:
+            return ep.load()
+    raise PluginNotFoundError(group, name, available(group), _INSTALL_HINTS.get((group, name), ""))

@@ -1,0 +1,97 @@
+"""Exceptions and warnings of inspectsdk.
+
+Every error derives from :class:`InspectError` and keeps the failing values as attributes, so a
+caller can act on them and the message says them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class InspectError(Exception):
+    """Base class of every error raised by inspectsdk."""
+
+
+class InspectWarning(UserWarning):
+    """Base class of every warning issued by inspectsdk."""
+
+
+class UnitsWarning(InspectWarning):
+    """A part's size suggests it was loaded with the wrong units."""
+
+
+class NotWatertightWarning(InspectWarning):
+    """A part mesh is not closed; inside/outside and camera occlusion may be unreliable."""
+
+
+class MeshError(InspectError, ValueError):
+    """A mesh could not be used: the source and what is wrong with it."""
+
+    def __init__(self, source: str, problem: str):
+        self.source = source
+        self.problem = problem
+        super().__init__(f"Mesh {source!r}: {problem}")
+
+
+class UnsupportedFormatError(MeshError):
+    """The file's format is not one inspectsdk reads."""
+
+
+class EmptyMeshError(MeshError):
+    """The file is empty or holds no faces."""
+
+
+class NonFiniteMeshError(MeshError):
+    """Vertices hold NaN or infinite coordinates."""
+
+
+class DegenerateMeshError(MeshError):
+    """Faces of zero area, repeated vertices or out-of-range vertex indices."""
+
+
+class SensorSpecError(InspectError, ValueError):
+    """A SensorSpec field is out of its valid range."""
+
+    def __init__(self, field: str, value: object, requirement: str):
+        self.field = field
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"SensorSpec.{field} = {value!r} is invalid: {requirement}")
+
+
+class PassError(InspectError, ValueError):
+    """A scan pass is malformed or does not cross the part."""
+
+    def __init__(self, pass_index: int | None, problem: str):
+        self.pass_index = pass_index
+        self.problem = problem
+        where = "Pass" if pass_index is None else f"Pass {pass_index}"
+        super().__init__(f"{where}: {problem}")
+
+
+class PoseError(InspectError, ValueError):
+    """Sensor poses are malformed (shape, NaN, not a rigid transform)."""
+
+    def __init__(self, name: str, problem: str):
+        self.name = name
+        self.problem = problem
+        super().__init__(f"{name}: {problem}")
+
+
+class PluginNotFoundError(InspectError, LookupError):
+    """No plugin of that name is installed in an entry-point group."""
+
+    def __init__(self, group: str, name: str, available: Sequence[str], hint: str = ""):
+        import difflib
+
+        self.group = group
+        self.name = name
+        self.available = tuple(available)
+        close = difflib.get_close_matches(name, self.available, n=3)
+        msg = f"No {group!r} plugin named {name!r}. Installed: {', '.join(self.available) or 'none'}."
+        if close:
+            msg += f" Did you mean: {', '.join(close)}?"
+        if hint:
+            msg += f" {hint}"
+        super().__init__(msg)

@@ -1,0 +1,197 @@
+"""Scan quality of a plan (METHOD.md §7): a full-resolution, noisy simulated scan, scored."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .part import Part
+from .passes import Pass, surface_heights
+from .planner import Plan, SensorTrajectory
+from .sensor import SensorSpec
+from .simulate import RayCaster, simulate_profiles
+
+log = logging.getLogger(__name__)
+
+#: Poses simulated at once while scoring (bounds memory on large rasters).
+_BLOCK_POSES = 512
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Quality figures of a simulated scan; arrays keep the per-point data for plots.
+
+    Errors are over all valid points of all passes. Distance error e_d = z_s - W_d;
+    orientation error e_α = signed angle, in the sensor's pitch plane (y_s–z_s), from -z_s to
+    the point's surface normal, positive when the normal leans towards +y_s (the scan
+    direction).
+
+    Attributes:
+        distance_mae_mm, distance_median_mm: mean |e_d| and signed median of e_d [mm].
+        orientation_mae_deg, orientation_median_deg: mean |e_α| and signed median [deg].
+        spacing_mean_mm, spacing_std_mm: profile spacing on the surface: advance of each
+            profile's centroid along the pass since the previous profile [mm].
+        spacing_within_50pct: share of spacings within ±50% of Δs_opt.
+        coverage: share of the target strips' area (line width × pass length, where the part
+            is) in which at least one valid point fell, on a ``cell_mm`` grid.
+        density_per_mm2: valid points per mm² over the covered cells.
+        n_points, n_profiles: valid points and profiles scored.
+        distance_errors_m, orientation_errors_rad: (n_points,) float32 per-point errors.
+        cloud_points: (k, 3) float32 every ``cloud_stride``-th valid point, part frame [m].
+        cloud_distance_errors_m: (k,) float32 their distance errors.
+        density_maps: per pass, (n_u, n_w) int counts of points per cell (NaN-free), with -1
+            marking target cells that hold no part.
+    """
+
+    distance_mae_mm: float
+    distance_median_mm: float
+    orientation_mae_deg: float
+    orientation_median_deg: float
+    spacing_mean_mm: float
+    spacing_std_mm: float
+    spacing_within_50pct: float
+    coverage: float
+    density_per_mm2: float
+    n_points: int
+    n_profiles: int
+    cell_mm: float
+    distance_errors_m: np.ndarray = field(repr=False)
+    orientation_errors_rad: np.ndarray = field(repr=False)
+    cloud_points: np.ndarray = field(repr=False)
+    cloud_distance_errors_m: np.ndarray = field(repr=False)
+    density_maps: tuple[np.ndarray, ...] = field(repr=False)
+
+    def summary(self) -> dict[str, float]:
+        """The scalar figures, for tables and JSON."""
+        keys = ("distance_mae_mm", "distance_median_mm", "orientation_mae_deg",
+                "orientation_median_deg", "spacing_mean_mm", "spacing_std_mm",
+                "spacing_within_50pct", "coverage", "density_per_mm2", "n_points",
+                "n_profiles")
+        return {k: getattr(self, k) for k in keys}
+
+
+def _as_trajectories(plan: Plan | Sequence[np.ndarray] | Sequence[SensorTrajectory],
+                     passes: Sequence[Pass] | None) -> list[tuple[np.ndarray, Pass]]:
+    if isinstance(plan, Plan):
+        return [(t.T_part_sensor, t.scan_pass) for t in plan]
+    out = []
+    for i, item in enumerate(plan):
+        if isinstance(item, SensorTrajectory):
+            out.append((item.T_part_sensor, item.scan_pass))
+            continue
+        T = np.asarray(item, dtype=np.float64)
+        if passes is None:
+            # the pass is the line the poses' standoff points travel
+            raise ValueError(f"plan item {i} is a pose array: pass `passes` to score it")
+        out.append((T, passes[i]))
+    return out
+
+
+def evaluate(
+    part: Part,
+    plan: Plan | Sequence[np.ndarray] | Sequence[SensorTrajectory],
+    sensor: SensorSpec | None = None,
+    seed: int = 0,
+    *,
+    passes: Sequence[Pass] | None = None,
+    backend: str | RayCaster = "embree",
+    noise: bool = True,
+    cell_mm: float = 1.0,
+    cloud_stride: int = 8,
+) -> Metrics:
+    """Simulate the plan's full scan (all N rays, with noise) and score it.
+
+    Args:
+        part: The part.
+        plan: A :class:`Plan`, or one (n, 4, 4) pose array per pass with ``passes``.
+        sensor: The sensor; the plan's by default.
+        seed: Noise seed.
+        passes: The passes of a plan given as bare pose arrays.
+        cell_mm: Grid cell of the coverage and density maps [mm].
+        cloud_stride: Keep every k-th valid point in ``cloud_points``.
+    """
+    if sensor is None:
+        sensor = plan.sensor if isinstance(plan, Plan) else SensorSpec()
+    items = _as_trajectories(plan, passes)
+    cell = cell_mm * 1e-3
+    e_d, e_a, cloud, cloud_e, maps, spacing = [], [], [], [], [], []
+    covered = target = 0
+    n_profiles = 0
+    for k, (T, scan_pass) in enumerate(items):
+        d, a = scan_pass.direction, scan_pass.approach_unit
+        x = np.cross(d, a)
+        start = np.asarray(scan_pass.start)
+        half = sensor.line_width_m / 2
+        nu = max(1, int(np.ceil(scan_pass.length_m / cell)))
+        nw = max(1, int(np.ceil(2 * half / cell)))
+        counts = np.zeros(nu * nw, dtype=np.int64)
+        centroid_u = np.full(len(T), np.nan)
+        for b0 in range(0, len(T), _BLOCK_POSES):
+            Tb = T[b0 : b0 + _BLOCK_POSES]
+            prof = simulate_profiles(part, Tb, sensor, backend=backend, noise=noise,
+                                     seed=seed + 1_000_003 * k + b0)
+            v = prof.valid
+            e_d.append((prof.depth[v] - sensor.working_distance_m).astype(np.float32))
+            R = Tb[:, :3, :3]
+            n_s = np.einsum("bji,bkj->bki", R, prof.normals)
+            e_a.append(np.arctan2(n_s[..., 1], -n_s[..., 2])[v].astype(np.float32))
+            rel = prof.points - start
+            u, w = rel @ d, rel @ x
+            cnt = v.sum(axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                centroid_u[b0 : b0 + len(Tb)] = np.where(v, u, 0.0).sum(axis=1) / cnt
+            iu = np.floor(u[v] / cell).astype(np.int64)
+            iw = np.floor((w[v] + half) / cell).astype(np.int64)
+            inside = (iu >= 0) & (iu < nu) & (iw >= 0) & (iw < nw)
+            counts += np.bincount(iu[inside] * nw + iw[inside], minlength=nu * nw)
+            sub = v.copy()
+            sub[:, np.arange(sensor.n_points) % cloud_stride != 0] = False
+            cloud.append(prof.points[sub].astype(np.float32))
+            cloud_e.append((prof.depth[sub] - sensor.working_distance_m).astype(np.float32))
+        n_profiles += len(T)
+        cu = centroid_u[np.isfinite(centroid_u)]
+        spacing.append(np.diff(cu))
+        # target cells: cell centres with part below them
+        gu, gw = np.meshgrid((np.arange(nu) + 0.5) * cell, (np.arange(nw) + 0.5) * cell - half,
+                             indexing="ij")
+        centres = start + gu.reshape(-1, 1) * d + gw.reshape(-1, 1) * x
+        on_part = np.isfinite(surface_heights(part, centres, a))
+        target += int(on_part.sum())
+        covered += int((on_part & (counts > 0)).sum())
+        m = counts.reshape(nu, nw).copy()
+        m[~on_part.reshape(nu, nw) & (m == 0)] = -1
+        maps.append(m)
+    ed = np.concatenate(e_d) if e_d else np.zeros(0, np.float32)
+    ea = np.concatenate(e_a) if e_a else np.zeros(0, np.float32)
+    sp = np.concatenate(spacing) if spacing else np.zeros(0)
+    opt = sensor.profile_spacing_m
+    n_pts = len(ed)
+    cov_cells = sum(int((m > 0).sum()) for m in maps)
+
+    def stat(fn, arr: np.ndarray, scale: float) -> float:
+        return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
+
+    if n_pts == 0:
+        log.warning("the scan has no valid point: every metric is NaN")
+    return Metrics(
+        distance_mae_mm=stat(lambda e: np.abs(e).mean(), ed, 1e3),
+        distance_median_mm=stat(np.median, ed, 1e3),
+        orientation_mae_deg=stat(lambda e: np.abs(e).mean(), ea, 180 / np.pi),
+        orientation_median_deg=stat(np.median, ea, 180 / np.pi),
+        spacing_mean_mm=stat(np.mean, sp, 1e3),
+        spacing_std_mm=stat(np.std, sp, 1e3),
+        spacing_within_50pct=stat(lambda s: np.mean(np.abs(s - opt) <= 0.5 * opt), sp, 1.0),
+        coverage=covered / target if target else float("nan"),
+        density_per_mm2=n_pts / (cov_cells * cell_mm**2) if cov_cells else 0.0,
+        n_points=n_pts,
+        n_profiles=n_profiles,
+        cell_mm=cell_mm,
+        distance_errors_m=ed,
+        orientation_errors_rad=ea,
+        cloud_points=np.concatenate(cloud) if cloud else np.zeros((0, 3), np.float32),
+        cloud_distance_errors_m=np.concatenate(cloud_e) if cloud_e else np.zeros(0, np.float32),
+        density_maps=tuple(maps),
+    )

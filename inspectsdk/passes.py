@@ -1,0 +1,174 @@
+"""Scan passes: straight lines that the laser-line centre travels over the part."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import PassError
+from .part import Part
+from .sensor import SensorSpec
+
+Vec3 = tuple[float, float, float]
+
+
+def _vec3(value: object, what: str) -> Vec3:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (3,) or not np.isfinite(arr).all():
+        raise PassError(None, f"{what} must be 3 finite numbers [m], got {value!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+@dataclass(frozen=True)
+class Pass:
+    """A straight scan pass in the part frame [m].
+
+    The laser-line centre travels from ``start`` to ``end``; the sensor looks along
+    ``approach`` (its nominal optical axis, straight down by default). Only the components of
+    ``start`` and ``end`` across ``approach`` fix the path: the planner finds the surface.
+    """
+
+    start: Vec3
+    end: Vec3
+    approach: Vec3 = (0.0, 0.0, -1.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _vec3(self.start, "start"))
+        object.__setattr__(self, "end", _vec3(self.end, "end"))
+        a = np.asarray(_vec3(self.approach, "approach"))
+        if np.linalg.norm(a) < 1e-12:
+            raise PassError(None, "approach must be a non-zero vector")
+        object.__setattr__(self, "approach", tuple((a / np.linalg.norm(a)).tolist()))
+        if self.length_m < 1e-6:
+            raise PassError(
+                None, f"start {self.start} and end {self.end} coincide across the approach axis"
+            )
+
+    @property
+    def approach_unit(self) -> np.ndarray:
+        """(3,) unit optical axis of the nominal sensor (+z_s)."""
+        return np.asarray(self.approach)
+
+    @property
+    def direction(self) -> np.ndarray:
+        """(3,) unit scan direction (+y_s): start → end with the approach component removed."""
+        d = np.subtract(self.end, self.start)
+        a = self.approach_unit
+        d = d - a * (d @ a)
+        return d / np.linalg.norm(d)
+
+    @property
+    def length_m(self) -> float:
+        """Length of the pass across the approach axis [m]."""
+        d = np.subtract(self.end, self.start)
+        a = np.asarray(self.approach) / np.linalg.norm(self.approach)
+        return float(np.linalg.norm(d - a * (d @ a)))
+
+    @property
+    def R_part_sensor(self) -> np.ndarray:
+        """(3, 3) nominal sensor orientation: columns x_s (along the line), y_s, z_s."""
+        y, z = self.direction, self.approach_unit
+        return np.stack([np.cross(y, z), y, z], axis=1)
+
+    def reversed(self) -> Pass:
+        """The same line travelled the other way."""
+        return Pass(self.end, self.start, self.approach)
+
+
+def _top_height(part: Part, approach: np.ndarray) -> float:
+    return float((part.vertices @ -approach).max())
+
+
+def surface_heights(
+    part: Part, origins_xy: np.ndarray, approach: np.ndarray
+) -> np.ndarray:
+    """Height along -approach of the part's top surface under each point, NaN where none.
+
+    Args:
+        origins_xy: (m, 3) points [m]; only their components across ``approach`` matter.
+    """
+    from .simulate import get_raycaster
+
+    up = -approach
+    top = _top_height(part, approach) + 1.0
+    o = origins_xy - np.outer(origins_xy @ up, up) + top * up
+    t, _, _ = get_raycaster(part, "embree").first_hit(o, np.broadcast_to(approach, o.shape))
+    return np.where(np.isfinite(t), top - t, np.nan)
+
+
+def centre_pass(
+    part: Part, direction: Vec3 = (1.0, 0.0, 0.0), margin_m: float = 0.01,
+    approach: Vec3 = (0.0, 0.0, -1.0),
+) -> Pass:
+    """One pass along ``direction`` through the middle of the part, over its whole extent."""
+    a = np.asarray(approach, float) / np.linalg.norm(approach)
+    d = np.asarray(direction, float)
+    d = d - a * (d @ a)
+    d /= np.linalg.norm(d)
+    c = np.cross(a, d)
+    v = part.vertices @ c
+    return _clipped_pass(part, d, c, a, 0.5 * (v.min() + v.max()), 0.0, margin_m, 0)
+
+
+def _clipped_pass(
+    part: Part, d: np.ndarray, c: np.ndarray, a: np.ndarray, v: float, half_width: float,
+    margin_m: float, index: int, step_m: float = 1e-3,
+) -> Pass:
+    """A pass at cross offset v, clipped to where its strip (±half_width) meets the part."""
+    u_all = part.vertices @ d
+    us = np.arange(u_all.min() - step_m, u_all.max() + step_m, step_m)
+    vs = np.linspace(v - half_width, v + half_width, 5 if half_width > 0 else 1)
+    uu, vv = np.meshgrid(us, vs, indexing="ij")
+    pts = uu.reshape(-1, 1) * d + vv.reshape(-1, 1) * c
+    h = surface_heights(part, pts, a).reshape(uu.shape)
+    hit = np.isfinite(h).any(axis=1)
+    if not hit.any():
+        raise PassError(index, f"the strip at cross offset {v:.4f} m does not meet the part")
+    u0, u1 = us[hit][0] - margin_m, us[hit][-1] + margin_m
+    up = -a
+    top = _top_height(part, a)
+    base = v * c + top * up
+    return Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a))
+
+
+def boustrophedon(
+    part: Part,
+    sensor: SensorSpec | None = None,
+    direction: Vec3 = (1.0, 0.0, 0.0),
+    overlap: float = 0.2,
+    margin_m: float = 0.01,
+    approach: Vec3 = (0.0, 0.0, -1.0),
+) -> list[Pass]:
+    """Parallel passes over the part's top surface, alternating in direction.
+
+    Passes are spaced by the laser-line width at W_d times (1 - overlap), centred on the part's
+    extent across ``direction``; each is clipped to where its strip meets the part, plus
+    ``margin_m`` at both ends.
+
+    Args:
+        direction: Scan direction of the first pass, in the part frame.
+        overlap: Fraction of the line width shared by neighbouring strips, in [0, 1).
+    """
+    sensor = sensor or SensorSpec()
+    if not 0.0 <= overlap < 1.0 or not math.isfinite(overlap):
+        raise PassError(None, f"overlap must lie in [0, 1), got {overlap!r}")
+    a = np.asarray(approach, float) / np.linalg.norm(approach)
+    d = np.asarray(direction, float)
+    d = d - a * (d @ a)
+    if np.linalg.norm(d) < 1e-9:
+        raise PassError(None, f"direction {direction} is parallel to approach {approach}")
+    d /= np.linalg.norm(d)
+    c = np.cross(a, d)
+    v = part.vertices @ c
+    width = sensor.line_width_m
+    spacing = width * (1.0 - overlap)
+    span = float(v.max() - v.min())
+    n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-9) + 1)
+    v0 = 0.5 * (v.min() + v.max()) - 0.5 * spacing * (n - 1)
+    passes = []
+    for i in range(n):
+        p = _clipped_pass(part, d, c, a, v0 + i * spacing, width / 2, margin_m, i)
+        passes.append(p if i % 2 == 0 else p.reversed())
+    return passes

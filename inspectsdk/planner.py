@@ -1,0 +1,136 @@
+"""Sensor trajectories along scan passes: the Plan type and the planners.
+
+This module holds the straight baseline of the paper's comparison (fixed height and pitch per
+pass, W_d above the highest point under the pass). The learned planner plugs in here too.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import PassError
+from .part import Part
+from .passes import Pass, surface_heights
+from .sensor import SensorSpec
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SensorTrajectory:
+    """The planned sensor poses of one pass, one per profile.
+
+    Attributes:
+        T_part_sensor: (n, 4, 4) sensor poses in the part frame [m].
+        pitch_rad: (n,) pitch about x_s relative to the pass's nominal orientation [rad].
+        profile_index: (n,) int index of each profile along the pass.
+        scan_pass: The pass this trajectory scans.
+    """
+
+    T_part_sensor: np.ndarray
+    pitch_rad: np.ndarray
+    profile_index: np.ndarray
+    scan_pass: Pass
+
+    def __len__(self) -> int:
+        return len(self.T_part_sensor)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One :class:`SensorTrajectory` per pass, and how they were made."""
+
+    trajectories: tuple[SensorTrajectory, ...]
+    sensor: SensorSpec
+    planner: str
+
+    def __iter__(self) -> Iterator[SensorTrajectory]:
+        return iter(self.trajectories)
+
+    def __len__(self) -> int:
+        return len(self.trajectories)
+
+    def __getitem__(self, i: int) -> SensorTrajectory:
+        return self.trajectories[i]
+
+    @property
+    def n_profiles(self) -> int:
+        """Profiles over all passes."""
+        return sum(len(t) for t in self.trajectories)
+
+
+def pose(position: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """(4, 4) homogeneous transform from a (3,) position and a (3, 3) rotation."""
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, position
+    return T
+
+
+def strip_heights(
+    part: Part, scan_pass: Pass, sensor: SensorSpec, step_m: float = 1e-3, lanes: int = 21
+) -> tuple[np.ndarray, np.ndarray]:
+    """Surface heights (along -approach) over the pass's strip (line width × length).
+
+    Returns:
+        s: (k,) arc length along the pass [m]; h: (k, lanes) heights [m], NaN off the part.
+    """
+    d, a = scan_pass.direction, scan_pass.approach_unit
+    x = np.cross(d, a)
+    s = np.linspace(0.0, scan_pass.length_m, max(2, round(scan_pass.length_m / step_m) + 1))
+    w = np.linspace(-sensor.line_width_m / 2, sensor.line_width_m / 2, lanes)
+    pts = np.asarray(scan_pass.start) + s[:, None, None] * d + w[None, :, None] * x
+    h = surface_heights(part, pts.reshape(-1, 3), a).reshape(len(s), lanes)
+    return s, h
+
+
+def straight_trajectory(
+    part: Part, scan_pass: Pass, sensor: SensorSpec, index: int = 0
+) -> SensorTrajectory:
+    """The paper's straight baseline on one pass: fixed height and pitch (0), W_d above the
+    highest point under the pass, one profile every ``sensor.profile_spacing_m`` in the air."""
+    _, h = strip_heights(part, scan_pass, sensor)
+    if not np.isfinite(h).any():
+        raise PassError(
+            index, f"from {scan_pass.start} to {scan_pass.end} does not cross the part"
+        )
+    a, d = scan_pass.approach_unit, scan_pass.direction
+    height = float(np.nanmax(h)) + sensor.working_distance_m
+    n = int(np.floor(scan_pass.length_m / sensor.profile_spacing_m + 1e-9)) + 1
+    s = np.arange(n) * sensor.profile_spacing_m
+    start = np.asarray(scan_pass.start)
+    up = -a
+    base = start - up * (start @ up) + height * up
+    T = np.repeat(pose(base, scan_pass.R_part_sensor)[None], n, axis=0)
+    T[:, :3, 3] += s[:, None] * d
+    return SensorTrajectory(T, np.zeros(n), np.arange(n), scan_pass)
+
+
+def plan_passes(
+    part: Part,
+    passes: Sequence[Pass],
+    sensor: SensorSpec | None = None,
+    policy: str = "straight",
+) -> Plan:
+    """Plan sensor trajectories along each pass.
+
+    Args:
+        part: The part.
+        passes: The scan passes, in the part frame.
+        sensor: The sensor; ``SensorSpec()`` by default.
+        policy: "straight" — fixed height and pitch (the paper's baseline).
+
+    Raises:
+        PassError: a pass does not cross the part.
+    """
+    sensor = sensor or SensorSpec()
+    if len(passes) == 0:
+        raise PassError(None, "no passes given")
+    if policy != "straight":
+        raise ValueError(f"unknown policy {policy!r}; available: 'straight'")
+    trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
+    log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), policy)
+    return Plan(trajs, sensor, policy)

@@ -1,0 +1,167 @@
+"""Profile assembly: METHOD.md §4, batched over many sensor poses."""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from ..errors import PoseError
+from ..sensor import SensorSpec
+from .noise import speckle
+from .raycaster import RayCaster, get_raycaster
+
+#: Poses per work chunk; noise is drawn per chunk, so results do not depend on threading.
+CHUNK_POSES = 32
+#: Start the camera ray this far off the surface [m] (Embree works in float32).
+_CAMERA_RAY_EPS_M = 2e-6
+
+
+@dataclass(frozen=True)
+class Profiles:
+    """Simulated profiles, one row per sensor pose, N = ``sensor.n_points`` columns.
+
+    Attributes:
+        T_part_sensor: (n, 4, 4) the sensor poses.
+        depth: (n, N) float depth z_s of each ray's point [m], NaN where the ray missed.
+        points: (n, N, 3) float points in the part frame [m], NaN where the ray missed.
+        normals: (n, N, 3) float unit surface normals in the part frame, NaN on misses.
+        face_ids: (n, N) int face hit, -1 on a miss or where the backend cannot tell.
+        valid: (n, N) bool the sensor reports this point (METHOD.md §4.3).
+    """
+
+    T_part_sensor: np.ndarray
+    depth: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    face_ids: np.ndarray
+    valid: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.depth)
+
+
+def check_poses(T: np.ndarray, name: str = "T_part_sensor") -> np.ndarray:
+    """(n, 4, 4) float poses, or a :class:`PoseError` saying what is wrong with them."""
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape == (4, 4):
+        T = T[None]
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise PoseError(name, f"must be (n, 4, 4) or (4, 4) homogeneous transforms, got {T.shape}")
+    bad = ~np.isfinite(T).all(axis=(1, 2))
+    if bad.any():
+        raise PoseError(name, f"poses {np.flatnonzero(bad)[:5].tolist()} hold NaN or inf")
+    R = T[:, :3, :3]
+    err = np.abs(R @ R.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2))
+    det = np.linalg.det(R)
+    bad = (err > 1e-6) | (det < 0) | (np.abs(T[:, 3] - [0, 0, 0, 1]).max(axis=1) > 1e-12)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise PoseError(
+            name, f"pose {i} is not a rigid transform (|RRᵀ - I| = {err[i]:.2g}, det {det[i]:.3g})"
+        )
+    return T
+
+
+def simulate_profiles(
+    part: trimesh.Trimesh,
+    T_part_sensor: np.ndarray,
+    sensor: SensorSpec | None = None,
+    backend: str | RayCaster = "embree",
+    noise: bool = False,
+    seed: int = 0,
+    threads: int | None = None,
+) -> Profiles:
+    """Simulate one laser profile per sensor pose.
+
+    Args:
+        part: The part mesh, in metres.
+        T_part_sensor: (n, 4, 4) or (4, 4) sensor poses in the part frame.
+        sensor: The sensor; ``SensorSpec()`` by default.
+        backend: Ray-caster name ("embree" built in, "pybullet" through its plugin) or
+            a :class:`RayCaster`.
+        noise: Add Gaussian depth noise and Perlin speckle (valid points only).
+        seed: Seed of the noise. The same seed and poses give the same profiles.
+        threads: Worker threads; all cores by default.
+
+    Returns:
+        :class:`Profiles` for the n poses.
+    """
+    sensor = sensor or SensorSpec()
+    T = check_poses(T_part_sensor)
+    caster = get_raycaster(part, backend)
+    n, N = len(T), sensor.n_points
+    out = Profiles(
+        T_part_sensor=T,
+        depth=np.empty((n, N)),
+        points=np.empty((n, N, 3)),
+        normals=np.empty((n, N, 3)),
+        face_ids=np.empty((n, N), dtype=np.int64),
+        valid=np.empty((n, N), dtype=bool),
+    )
+    chunks = [(i, min(i + CHUNK_POSES, n)) for i in range(0, n, CHUNK_POSES)]
+    work = _ChunkWork(caster, sensor, T, out, noise, seed)
+    threads = threads or min(os.cpu_count() or 1, len(chunks))
+    if threads <= 1 or len(chunks) == 1:
+        for c in chunks:
+            work(c)
+    else:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(work, chunks))
+    return out
+
+
+class _ChunkWork:
+    def __init__(self, caster: RayCaster, sensor: SensorSpec, T: np.ndarray, out: Profiles,
+                 noise: bool, seed: int):
+        self.caster, self.sensor, self.T, self.out = caster, sensor, T, out
+        self.noise, self.seed = noise, seed
+        self.cos_max = math.cos(sensor.max_incidence_rad)
+
+    def __call__(self, chunk: tuple[int, int]) -> None:
+        i0, i1 = chunk
+        s, T, out = self.sensor, self.T[i0:i1], self.out
+        m, N = i1 - i0, s.n_points
+        ds = s.ray_directions_sensor  # (N, 3)
+        R, o = T[:, :3, :3], T[:, :3, 3]
+        d = np.einsum("nij,kj->nki", R, ds).reshape(-1, 3)
+        orig = np.repeat(o, N, axis=0)
+        t, face, normal = self.caster.first_hit(orig, d)
+        hit = np.isfinite(t)
+        t_h = np.where(hit, t, np.nan)
+        depth = (t_h.reshape(m, N) * ds[:, 2]).reshape(-1)
+        p = orig + t_h[:, None] * d
+        with np.errstate(invalid="ignore"):
+            cand = hit & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)
+            cand &= -np.einsum("ij,ij->i", normal, d) >= self.cos_max
+        idx = np.flatnonzero(cand)
+        cam = (o + R @ s.camera_position_sensor)  # (m, 3)
+        v = cam[idx // N] - p[idx]
+        dist = np.linalg.norm(v, axis=1)
+        u = v / dist[:, None]
+        see = np.einsum("ij,ij->i", normal[idx], u) >= self.cos_max
+        idx, u, dist = idx[see], u[see], dist[see]
+        blocked = self.caster.occluded(
+            p[idx] + _CAMERA_RAY_EPS_M * u, u, dist - 2 * _CAMERA_RAY_EPS_M
+        )
+        valid = np.zeros(m * N, dtype=bool)
+        valid[idx[~blocked]] = True
+        if self.noise:
+            vi = np.flatnonzero(valid)
+            rng = np.random.default_rng([self.seed, i0])
+            dz = rng.normal(0.0, s.depth_noise_sigma_m, len(vi)) + speckle(
+                p[vi], s.speckle_amplitude_m, s.speckle_correlation_m, s.speckle_octaves,
+                s.speckle_persistence, self.seed,
+            )
+            depth[vi] += dz
+            # the measured point moves along its laser ray
+            p[vi] += (dz / np.tile(ds[:, 2], m)[vi])[:, None] * d[vi]
+        out.depth[i0:i1] = depth.reshape(m, N)
+        out.points[i0:i1] = p.reshape(m, N, 3)
+        out.normals[i0:i1] = normal.reshape(m, N, 3)
+        out.face_ids[i0:i1] = face.reshape(m, N)
+        out.valid[i0:i1] = valid.reshape(m, N)
