@@ -128,11 +128,11 @@ def car_door(step_m: float = 6 * MM) -> Part:
     ys = np.union1d(ys, np.arange(bump[1] - 30, bump[1] + 30, 1.0))
     x, y = np.meshgrid(xs, ys, indexing="ij")
     u, v = x / 720.0, y / 530.0
-    z = 165.0 - 18.0 * u**2 - 22.0 * v**2
+    z = 165.0 - 40.0 * u**2 - 22.0 * v**2
     low = np.clip((-v - 0.45) / 0.55, 0, 1)  # 0 above v = -0.45, 1 at the lower edge
-    z -= 95.0 * low**2
+    z -= 80.0 * low**2
     ends = np.clip((np.abs(u) - 0.8) / 0.2, 0, 1)
-    z -= 45.0 * ends**2
+    z -= 35.0 * ends**2
     # character line: a soft step of 4 mm over ~12 mm, highest just above the line
     z += 4.0 * (0.5 + 0.5 * np.tanh((y - char_y) / 6.0)) * np.exp(-(((y - char_y) / 120.0) ** 2))
     z += 1.5 * np.exp(-(((x - bump[0]) ** 2 + (y - bump[1]) ** 2) / (2 * 6.0**2)))

@@ -11,6 +11,7 @@ class EmbreeCaster:
     the hit face's plane, so points are exact to ~1e-12 m on the mesh."""
 
     name = "embree"
+    thread_safe = True
 
     def __init__(self, mesh: trimesh.Trimesh):
         from embreex import mesh_construction, rtcore_scene
@@ -23,8 +24,9 @@ class EmbreeCaster:
             vertices=(np.asarray(mesh.vertices) - self._offset).astype(np.float32),
             indices=np.asarray(mesh.faces, dtype=np.int32),
         )
-        self._v0 = np.ascontiguousarray(mesh.triangles[:, 0, :], dtype=np.float64)
         self._normals = np.ascontiguousarray(mesh.face_normals, dtype=np.float64)
+        # each face's plane: n·x = c
+        self._plane_c = np.einsum("ij,ij->i", self._normals, mesh.triangles[:, 0, :])
 
     def first_hit(
         self, origins: np.ndarray, directions: np.ndarray
@@ -34,28 +36,21 @@ class EmbreeCaster:
         face = self._scene.run(
             (o - self._offset).astype(np.float32), d.astype(np.float32)
         ).astype(np.int64)
-        hit = np.flatnonzero(face >= 0)
-        t = np.full(len(o), np.inf)
-        normal = np.full((len(o), 3), np.nan)
-        if hit.size:
-            fh = face[hit]
-            n = self._normals[fh]
-            oh, dh = o[hit], d[hit]
-            denom = np.einsum("ij,ij->i", n, dh)
-            num = np.einsum("ij,ij->i", n, self._v0[fh] - oh)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                th = num / denom
-            # grazing hits where the plane solve is ill-posed keep Embree's answer
-            bad = ~np.isfinite(th) | (th < 0)
-            if bad.any():
-                th[bad] = self._scene.run(
-                    (oh[bad] - self._offset).astype(np.float32),
-                    dh[bad].astype(np.float32),
-                    query="DISTANCE",
-                )
-            t[hit] = th
-            normal[hit] = n
-        return t, face, normal
+        miss = face < 0
+        n = self._normals[np.maximum(face, 0)]
+        denom = np.einsum("ij,ij->i", n, d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (self._plane_c[np.maximum(face, 0)] - np.einsum("ij,ij->i", n, o)) / denom
+        t[miss] = np.inf
+        n[miss] = np.nan
+        # grazing hits where the plane solve is ill-posed keep Embree's own distance
+        bad = np.flatnonzero(~miss & ~(t >= 0))
+        if bad.size:
+            t[bad] = self._scene.run(
+                (o[bad] - self._offset).astype(np.float32), d[bad].astype(np.float32),
+                query="DISTANCE",
+            )
+        return t, face, n
 
     def occluded(
         self, origins: np.ndarray, directions: np.ndarray, max_distance: np.ndarray

@@ -8,49 +8,50 @@ from __future__ import annotations
 
 import numpy as np
 
-# Perlin's 12 edge gradients, padded to 16 for a cheap `& 15` lookup
+# Perlin's 12 edge gradients, padded to 16 for a cheap `& 15` lookup; one table per axis
 _GRAD = np.array(
     [[1, 1, 0], [-1, 1, 0], [1, -1, 0], [-1, -1, 0], [1, 0, 1], [-1, 0, 1], [1, 0, -1],
      [-1, 0, -1], [0, 1, 1], [0, -1, 1], [0, 1, -1], [0, -1, -1], [1, 1, 0], [-1, 1, 0],
      [0, -1, 1], [0, -1, -1]],
-    dtype=np.float64,
+    dtype=np.float32,
 )
+_GX, _GY, _GZ = (np.ascontiguousarray(_GRAD[:, k]) for k in range(3))
 
 
 def permutation(seed: int) -> np.ndarray:
     """(512,) int: Perlin's doubled permutation table, drawn from ``seed``."""
     p = np.random.default_rng(seed).permutation(256)
-    return np.concatenate([p, p])
+    return np.concatenate([p, p]).astype(np.int32)
 
 
 def perlin3(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
-    """Improved Perlin noise (Perlin 2002) at (m, 3) points; values in about [-1, 1]."""
+    """Improved Perlin noise (Perlin 2002) at (m, 3) points; float32 values in about [-1, 1]."""
     cell = np.floor(points)
-    f = points - cell
-    i = cell.astype(np.int64) & 255
-    u = f * f * f * (f * (f * 6 - 15) + 10)
+    f = (points - cell).astype(np.float32)
+    i = cell.astype(np.int32) & 255
+    fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
+    gx, gy, gz = fx - 1, fy - 1, fz - 1
     x, y, z = i[:, 0], i[:, 1], i[:, 2]
     a = perm[x] + y
     b = perm[x + 1] + y
-    hashes = {
-        (0, 0, 0): perm[perm[a] + z], (1, 0, 0): perm[perm[b] + z],
-        (0, 1, 0): perm[perm[a + 1] + z], (1, 1, 0): perm[perm[b + 1] + z],
-        (0, 0, 1): perm[perm[a] + z + 1], (1, 0, 1): perm[perm[b] + z + 1],
-        (0, 1, 1): perm[perm[a + 1] + z + 1], (1, 1, 1): perm[perm[b + 1] + z + 1],
-    }
+    aa, ab, ba, bb = perm[a] + z, perm[a + 1] + z, perm[b] + z, perm[b + 1] + z
 
-    def dot(corner: tuple[int, int, int]) -> np.ndarray:
-        g = _GRAD[hashes[corner] & 15]
-        return np.einsum("ij,ij->i", g, f - np.asarray(corner, dtype=np.float64))
+    def grad(h: np.ndarray, px: np.ndarray, py: np.ndarray, pz: np.ndarray) -> np.ndarray:
+        h = perm[h] & 15
+        return _GX[h] * px + _GY[h] * py + _GZ[h] * pz
+
+    def fade(t: np.ndarray) -> np.ndarray:
+        return t * t * t * (t * (t * 6 - 15) + 10)
+
+    ux, uy, uz = fade(fx), fade(fy), fade(fz)
 
     def lerp(t: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         return lo + t * (hi - lo)
 
-    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
-    x00 = lerp(ux, dot((0, 0, 0)), dot((1, 0, 0)))
-    x10 = lerp(ux, dot((0, 1, 0)), dot((1, 1, 0)))
-    x01 = lerp(ux, dot((0, 0, 1)), dot((1, 0, 1)))
-    x11 = lerp(ux, dot((0, 1, 1)), dot((1, 1, 1)))
+    x00 = lerp(ux, grad(aa, fx, fy, fz), grad(ba, gx, fy, fz))
+    x10 = lerp(ux, grad(ab, fx, gy, fz), grad(bb, gx, gy, fz))
+    x01 = lerp(ux, grad(aa + 1, fx, fy, gz), grad(ba + 1, gx, fy, gz))
+    x11 = lerp(ux, grad(ab + 1, fx, gy, gz), grad(bb + 1, gx, gy, gz))
     return lerp(uz, lerp(uy, x00, x10), lerp(uy, x01, x11))
 
 
@@ -71,7 +72,7 @@ def speckle(
         return np.zeros(len(points))
     perm = permutation(seed)
     shifts = np.random.default_rng([seed, 1]).uniform(0, 256, size=(octaves, 3))
-    total = np.zeros(len(points))
+    total = np.zeros(len(points), dtype=np.float32)
     weight = 0.0
     for k in range(octaves):
         w = persistence**k

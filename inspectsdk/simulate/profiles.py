@@ -106,6 +106,8 @@ def simulate_profiles(
     chunks = [(i, min(i + CHUNK_POSES, n)) for i in range(0, n, CHUNK_POSES)]
     work = _ChunkWork(caster, sensor, T, out, noise, seed)
     threads = threads or min(os.cpu_count() or 1, len(chunks))
+    if not getattr(caster, "thread_safe", False):
+        threads = 1
     if threads <= 1 or len(chunks) == 1:
         for c in chunks:
             work(c)
@@ -128,7 +130,7 @@ class _ChunkWork:
         m, N = i1 - i0, s.n_points
         ds = s.ray_directions_sensor  # (N, 3)
         R, o = T[:, :3, :3], T[:, :3, 3]
-        d = np.einsum("nij,kj->nki", R, ds).reshape(-1, 3)
+        d = (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
         orig = np.repeat(o, N, axis=0)
         t, face, normal = self.caster.first_hit(orig, d)
         hit = np.isfinite(t)

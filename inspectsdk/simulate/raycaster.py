@@ -21,6 +21,8 @@ class RayCaster(Protocol):
     """
 
     name: str
+    #: Whether first_hit and occluded may run concurrently from several threads.
+    thread_safe: bool
 
     def first_hit(
         self, origins: np.ndarray, directions: np.ndarray
