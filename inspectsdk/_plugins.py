@@ -9,7 +9,10 @@ from .errors import PluginNotFoundError
 
 #: What to install for plugins that inspectsdk knows of, by group and name.
 _INSTALL_HINTS = {
-    ("inspectsdk.simulators", "pybullet"): "Install it with: pip install plugins/inspectsdk-pybullet",
+    (
+        "inspectsdk.simulators",
+        "pybullet",
+    ): "Install it with: pip install plugins/inspectsdk-pybullet",
 }
 
 

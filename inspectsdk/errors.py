@@ -89,7 +89,9 @@ class PluginNotFoundError(InspectError, LookupError):
         self.name = name
         self.available = tuple(available)
         close = difflib.get_close_matches(name, self.available, n=3)
-        msg = f"No {group!r} plugin named {name!r}. Installed: {', '.join(self.available) or 'none'}."
+        msg = (
+            f"No {group!r} plugin named {name!r}. Installed: {', '.join(self.available) or 'none'}."
+        )
         if close:
             msg += f" Did you mean: {', '.join(close)}?"
         if hint:

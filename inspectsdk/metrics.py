@@ -66,15 +66,25 @@ class Metrics:
 
     def summary(self) -> dict[str, float]:
         """The scalar figures, for tables and JSON."""
-        keys = ("distance_mae_mm", "distance_median_mm", "orientation_mae_deg",
-                "orientation_median_deg", "spacing_mean_mm", "spacing_std_mm",
-                "spacing_within_50pct", "coverage", "density_per_mm2", "n_points",
-                "n_profiles")
+        keys = (
+            "distance_mae_mm",
+            "distance_median_mm",
+            "orientation_mae_deg",
+            "orientation_median_deg",
+            "spacing_mean_mm",
+            "spacing_std_mm",
+            "spacing_within_50pct",
+            "coverage",
+            "density_per_mm2",
+            "n_points",
+            "n_profiles",
+        )
         return {k: getattr(self, k) for k in keys}
 
 
-def _as_trajectories(plan: Plan | Sequence[np.ndarray] | Sequence[SensorTrajectory],
-                     passes: Sequence[Pass] | None) -> list[tuple[np.ndarray, Pass]]:
+def _as_trajectories(
+    plan: Plan | Sequence[np.ndarray] | Sequence[SensorTrajectory], passes: Sequence[Pass] | None
+) -> list[tuple[np.ndarray, Pass]]:
     if isinstance(plan, Plan):
         return [(t.T_part_sensor, t.scan_pass) for t in plan]
     out = []
@@ -131,8 +141,9 @@ def evaluate(
         centroid_u = np.full(len(T), np.nan)
         for b0 in range(0, len(T), _BLOCK_POSES):
             Tb = T[b0 : b0 + _BLOCK_POSES]
-            prof = simulate_profiles(part, Tb, sensor, backend=backend, noise=noise,
-                                     seed=seed + 1_000_003 * k + b0)
+            prof = simulate_profiles(
+                part, Tb, sensor, backend=backend, noise=noise, seed=seed + 1_000_003 * k + b0
+            )
             v = prof.valid
             e_d.append((prof.depth[v] - sensor.working_distance_m).astype(np.float32))
             R = Tb[:, :3, :3]
@@ -155,8 +166,9 @@ def evaluate(
         cu = centroid_u[np.isfinite(centroid_u)]
         spacing.append(np.diff(cu))
         # target cells: cell centres with part below them
-        gu, gw = np.meshgrid((np.arange(nu) + 0.5) * cell, (np.arange(nw) + 0.5) * cell - half,
-                             indexing="ij")
+        gu, gw = np.meshgrid(
+            (np.arange(nu) + 0.5) * cell, (np.arange(nw) + 0.5) * cell - half, indexing="ij"
+        )
         centres = start + gu.reshape(-1, 1) * d + gw.reshape(-1, 1) * x
         on_part = np.isfinite(surface_heights(part, centres, a))
         target += int(on_part.sum())

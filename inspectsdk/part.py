@@ -33,7 +33,7 @@ FORMATS = ("stl", "obj", "ply")
 PLAUSIBLE_EXTENT_M = (1e-3, 10.0)
 
 
-class Part(trimesh.Trimesh):  # type: ignore[misc]
+class Part(trimesh.Trimesh):
     """A validated triangle mesh in metres, in its own (part) frame, Z up.
 
     Build one with :func:`load_part`, :func:`from_arrays` or the builders in
@@ -105,12 +105,13 @@ def validate_mesh(vertices: np.ndarray, faces: np.ndarray, source: str) -> None:
     if bad.any():
         idx = np.flatnonzero(bad)
         raise NonFiniteMeshError(
-            source, f"{len(idx)} vertices have NaN or infinite coordinates (first: {idx[:5].tolist()})"
+            source,
+            f"{len(idx)} vertices have NaN or infinite coordinates (first: {idx[:5].tolist()})",
         )
     if faces.min() < 0 or faces.max() >= len(vertices):
         raise DegenerateMeshError(
-            source, f"face indices outside [0, {len(vertices) - 1}] (min {faces.min()}, "
-            f"max {faces.max()})"
+            source,
+            f"face indices outside [0, {len(vertices) - 1}] (min {faces.min()}, max {faces.max()})",
         )
     tri = vertices[faces]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)

@@ -9,7 +9,7 @@ builders' arguments.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import trimesh
@@ -53,7 +53,9 @@ def heightfield_solid(
     return vertices, np.concatenate([top_f, bottom_f, walls])
 
 
-def _polyline_profile(segments: list[tuple[str, float, float]], z0: float, step: float):
+def _polyline_profile(
+    segments: Sequence[tuple[str, float, float]], z0: float, step: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Knots (x, z) of a 2-D height profile built from segments, starting at x = 0, z = z0.
 
     Segments: ("flat", length, 0), ("ramp", angle_deg, rise) — signed rise at that slope,
@@ -94,10 +96,20 @@ def training_piece(step_m: float = 0.5 * MM) -> Part:
     20° and 30° ramps, a 45° chamfer, a convex arc and a concave arc.
     """
     segments = [
-        ("flat", 90, 0), ("ramp", 20, 15), ("flat", 90, 0), ("ramp", 30, -15),
-        ("flat", 80, 0), ("ramp", 45, 15), ("flat", 70, 0), ("arc", 150, 15),
-        ("flat", 70, 0), ("arc", 150, -15), ("flat", 60, 0), ("ramp", 30, 15),
-        ("flat", 60, 0), ("ramp", 20, -30),
+        ("flat", 90, 0),
+        ("ramp", 20, 15),
+        ("flat", 90, 0),
+        ("ramp", 30, -15),
+        ("flat", 80, 0),
+        ("ramp", 45, 15),
+        ("flat", 70, 0),
+        ("arc", 150, 15),
+        ("flat", 70, 0),
+        ("arc", 150, -15),
+        ("flat", 60, 0),
+        ("ramp", 30, 15),
+        ("flat", 60, 0),
+        ("ramp", 20, -30),
     ]
     kx, kz = _polyline_profile(segments, z0=20.0, step=step_m / MM)
     kx = np.append(kx, 1050.0)
@@ -150,7 +162,7 @@ def pen_holder(sections: int = 256) -> Part:
     """
     n = 160
     t = np.linspace(0.0, 150.0, n)
-    r_out = 33.0 - 4.5 * np.cos(math.pi * (t / 75.0 - 1.0))
+    r_out = 33.0 + 4.5 * np.cos(math.pi * (t / 75.0 - 1.0))
     wall, floor = 3.0, 4.0
     r_in = r_out - wall
     inner = t >= floor

@@ -81,9 +81,7 @@ def _top_height(part: Part, approach: np.ndarray) -> float:
     return float((part.vertices @ -approach).max())
 
 
-def surface_heights(
-    part: Part, origins_xy: np.ndarray, approach: np.ndarray
-) -> np.ndarray:
+def surface_heights(part: Part, origins_xy: np.ndarray, approach: np.ndarray) -> np.ndarray:
     """Height along -approach of the part's top surface under each point, NaN where none.
 
     Args:
@@ -99,7 +97,9 @@ def surface_heights(
 
 
 def centre_pass(
-    part: Part, direction: Vec3 = (1.0, 0.0, 0.0), margin_m: float = 0.01,
+    part: Part,
+    direction: Vec3 = (1.0, 0.0, 0.0),
+    margin_m: float = 0.01,
     approach: Vec3 = (0.0, 0.0, -1.0),
 ) -> Pass:
     """One pass along ``direction`` through the middle of the part, over its whole extent."""
@@ -107,14 +107,21 @@ def centre_pass(
     d = np.asarray(direction, float)
     d = d - a * (d @ a)
     d /= np.linalg.norm(d)
-    c = np.cross(a, d)
+    c = np.cross(d, a)  # x_s of the nominal sensor
     v = part.vertices @ c
     return _clipped_pass(part, d, c, a, 0.5 * (v.min() + v.max()), 0.0, margin_m, 0)
 
 
 def _clipped_pass(
-    part: Part, d: np.ndarray, c: np.ndarray, a: np.ndarray, v: float, half_width: float,
-    margin_m: float, index: int, step_m: float = 1e-3,
+    part: Part,
+    d: np.ndarray,
+    c: np.ndarray,
+    a: np.ndarray,
+    v: float,
+    half_width: float,
+    margin_m: float,
+    index: int,
+    step_m: float = 1e-3,
 ) -> Pass:
     """A pass at cross offset v, clipped to where its strip (±half_width) meets the part."""
     u_all = part.vertices @ d
@@ -160,12 +167,12 @@ def boustrophedon(
     if np.linalg.norm(d) < 1e-9:
         raise PassError(None, f"direction {direction} is parallel to approach {approach}")
     d /= np.linalg.norm(d)
-    c = np.cross(a, d)
+    c = np.cross(d, a)  # x_s of the nominal sensor
     v = part.vertices @ c
     width = sensor.line_width_m
     spacing = width * (1.0 - overlap)
     span = float(v.max() - v.min())
-    n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-9) + 1)
+    n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)  # µm slack
     v0 = 0.5 * (v.min() + v.max()) - 0.5 * spacing * (n - 1)
     passes = []
     for i in range(n):

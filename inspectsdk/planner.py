@@ -94,9 +94,7 @@ def straight_trajectory(
     highest point under the pass, one profile every ``sensor.profile_spacing_m`` in the air."""
     _, h = strip_heights(part, scan_pass, sensor)
     if not np.isfinite(h).any():
-        raise PassError(
-            index, f"from {scan_pass.start} to {scan_pass.end} does not cross the part"
-        )
+        raise PassError(index, f"from {scan_pass.start} to {scan_pass.end} does not cross the part")
     a, d = scan_pass.approach_unit, scan_pass.direction
     height = float(np.nanmax(h)) + sensor.working_distance_m
     n = int(np.floor(scan_pass.length_m / sensor.profile_spacing_m + 1e-9)) + 1

@@ -85,8 +85,11 @@ class SensorSpec:
         need("depth_noise_sigma_m", self.depth_noise_sigma_m >= 0, "must be >= 0")
         need("speckle_amplitude_m", self.speckle_amplitude_m >= 0, "must be >= 0")
         need("speckle_correlation_m", self.speckle_correlation_m > 0, "must be > 0")
-        need("speckle_octaves", isinstance(self.speckle_octaves, int) and self.speckle_octaves >= 1,
-             "an int >= 1")
+        need(
+            "speckle_octaves",
+            isinstance(self.speckle_octaves, int) and self.speckle_octaves >= 1,
+            "an int >= 1",
+        )
         need("speckle_persistence", 0 < self.speckle_persistence <= 1, "must lie in (0, 1]")
         need("max_profile_rate_hz", self.max_profile_rate_hz > 0, "must be > 0")
         need("profile_spacing_m", self.profile_spacing_m > 0, "must be > 0")

@@ -33,9 +33,9 @@ class EmbreeCaster:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         o = np.asarray(origins, dtype=np.float64)
         d = np.asarray(directions, dtype=np.float64)
-        face = self._scene.run(
-            (o - self._offset).astype(np.float32), d.astype(np.float32)
-        ).astype(np.int64)
+        face = self._scene.run((o - self._offset).astype(np.float32), d.astype(np.float32)).astype(
+            np.int64
+        )
         miss = face < 0
         n = self._normals[np.maximum(face, 0)]
         denom = np.einsum("ij,ij->i", n, d)
@@ -47,7 +47,8 @@ class EmbreeCaster:
         bad = np.flatnonzero(~miss & ~(t >= 0))
         if bad.size:
             t[bad] = self._scene.run(
-                (o[bad] - self._offset).astype(np.float32), d[bad].astype(np.float32),
+                (o[bad] - self._offset).astype(np.float32),
+                d[bad].astype(np.float32),
                 query="DISTANCE",
             )
         return t, face, n

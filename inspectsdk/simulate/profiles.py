@@ -118,8 +118,15 @@ def simulate_profiles(
 
 
 class _ChunkWork:
-    def __init__(self, caster: RayCaster, sensor: SensorSpec, T: np.ndarray, out: Profiles,
-                 noise: bool, seed: int):
+    def __init__(
+        self,
+        caster: RayCaster,
+        sensor: SensorSpec,
+        T: np.ndarray,
+        out: Profiles,
+        noise: bool,
+        seed: int,
+    ):
         self.caster, self.sensor, self.T, self.out = caster, sensor, T, out
         self.noise, self.seed = noise, seed
         self.cos_max = math.cos(sensor.max_incidence_rad)
@@ -141,7 +148,7 @@ class _ChunkWork:
             cand = hit & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)
             cand &= -np.einsum("ij,ij->i", normal, d) >= self.cos_max
         idx = np.flatnonzero(cand)
-        cam = (o + R @ s.camera_position_sensor)  # (m, 3)
+        cam = o + R @ s.camera_position_sensor  # (m, 3)
         v = cam[idx // N] - p[idx]
         dist = np.linalg.norm(v, axis=1)
         u = v / dist[:, None]
@@ -156,8 +163,12 @@ class _ChunkWork:
             vi = np.flatnonzero(valid)
             rng = np.random.default_rng([self.seed, i0])
             dz = rng.normal(0.0, s.depth_noise_sigma_m, len(vi)) + speckle(
-                p[vi], s.speckle_amplitude_m, s.speckle_correlation_m, s.speckle_octaves,
-                s.speckle_persistence, self.seed,
+                p[vi],
+                s.speckle_amplitude_m,
+                s.speckle_correlation_m,
+                s.speckle_octaves,
+                s.speckle_persistence,
+                self.seed,
             )
             depth[vi] += dz
             # the measured point moves along its laser ray

@@ -13,8 +13,9 @@ import trimesh
 
 __all__ = ["MAX_RAYS_PER_CALL", "PyBulletCaster"]
 
-#: PyBullet's limit on rays per ``rayTestBatch`` call.
-MAX_RAYS_PER_CALL = 16384
+#: Rays per ``rayTestBatch`` call. PyBullet documents 16 384 as its limit, but a batch of
+#: 16 384 rays returns only 16 383 results (PyBullet 3.2.7), so we stay one below.
+MAX_RAYS_PER_CALL = 16383
 #: Faces per PyBullet collision shape (PyBullet limits the vertices of one shape).
 FACES_PER_SHAPE = 20000
 
@@ -71,6 +72,11 @@ class PyBulletCaster:
                 numThreads=0,
                 physicsClientId=self._client,
             )
+            if len(res) != min(MAX_RAYS_PER_CALL, n - i):
+                raise RuntimeError(
+                    f"PyBullet rayTestBatch returned {len(res)} results for "
+                    f"{min(MAX_RAYS_PER_CALL, n - i)} rays"
+                )
             hit = np.fromiter((r[0] >= 0 for r in res), dtype=bool, count=len(res))
             idx = i + np.flatnonzero(hit)
             hits = [r for r in res if r[0] >= 0]

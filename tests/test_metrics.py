@@ -1,0 +1,75 @@
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import box_part
+
+import inspectsdk as isk
+from inspectsdk.part import from_arrays
+
+
+def test_flat_plane_scores_perfect():
+    box = box_part()
+    sensor = isk.SensorSpec(n_points=512)
+    plan = isk.plan_passes(box, [isk.centre_pass(box)], sensor)
+    m = isk.evaluate(box, plan, noise=False)
+    # the straight baseline sits W_d above the plane: z_s = W_d for every ray of the fan
+    assert m.distance_mae_mm == pytest.approx(0.0, abs=1e-9)
+    assert m.orientation_mae_deg == pytest.approx(0.0, abs=1e-9)
+    assert m.spacing_mean_mm == pytest.approx(0.5, abs=1e-9)
+    assert m.spacing_within_50pct == 1.0
+    assert m.coverage > 0.99
+    # 512 points over 100 mm, a profile every 0.5 mm
+    assert m.density_per_mm2 == pytest.approx(512 / 100 * 2, rel=0.03)
+    assert m.n_profiles == len(plan[0])
+    over_part = np.abs(plan[0].T_part_sensor[:, 0, 3]) <= 0.2 + 1e-9  # the box is 0.4 m long
+    assert m.n_points == len(m.distance_errors_m) == over_part.sum() * 512
+
+
+def test_noise_shows_in_distance_error():
+    box = box_part()
+    sensor = isk.SensorSpec(n_points=256, speckle_amplitude_m=0.0, depth_noise_sigma_m=50e-6)
+    plan = isk.plan_passes(box, [isk.centre_pass(box)], sensor)
+    m = isk.evaluate(box, plan, seed=1)
+    # E|N(0, σ)| = σ·sqrt(2/π)
+    assert m.distance_mae_mm == pytest.approx(0.05 * math.sqrt(2 / math.pi), rel=0.02)
+    assert abs(m.distance_median_mm) < 0.002
+
+
+def test_uphill_plane_gives_negative_orientation_error():
+    m = trimesh.creation.box(extents=(0.4, 0.3, 0.05))
+    m.apply_transform(trimesh.transformations.rotation_matrix(math.radians(-10), [0, 1, 0]))
+    m.apply_translation([0, 0, -m.bounds[0, 2]])
+    ramp = from_arrays(m.vertices, m.faces, name="ramp")  # rises along +X at 10°
+    sensor = isk.SensorSpec(n_points=256)
+    p = isk.Pass((-0.15, 0, 0.1), (0.15, 0, 0.1))
+    metrics = isk.evaluate(ramp, isk.plan_passes(ramp, [p], sensor), noise=False)
+    # the normal leans back, against the scan direction
+    assert metrics.orientation_median_deg == pytest.approx(-10.0, abs=1e-6)
+    assert metrics.orientation_mae_deg == pytest.approx(10.0, abs=1e-6)
+    # scanned in the other direction the sign flips
+    back = isk.evaluate(ramp, isk.plan_passes(ramp, [p.reversed()], sensor), noise=False)
+    assert back.orientation_median_deg == pytest.approx(10.0, abs=1e-6)
+    # the straight pass sits W_d above the highest point: the rest is farther
+    assert metrics.distance_median_mm > 10
+
+
+def test_pose_arrays_need_their_passes():
+    box = box_part()
+    plan = isk.plan_passes(box, [isk.centre_pass(box)], isk.SensorSpec(n_points=64))
+    arrays = [t.T_part_sensor for t in plan]
+    m = isk.evaluate(box, arrays, sensor=plan.sensor, passes=[t.scan_pass for t in plan])
+    assert m.n_profiles == plan.n_profiles
+    with pytest.raises(ValueError, match="pass `passes`"):
+        isk.evaluate(box, arrays, sensor=plan.sensor)
+
+
+def test_keeps_cloud_and_maps():
+    box = box_part()
+    plan = isk.plan_passes(box, [isk.centre_pass(box)], isk.SensorSpec(n_points=64))
+    m = isk.evaluate(box, plan, cloud_stride=8)
+    assert m.cloud_points.shape == (m.n_points // 8, 3)
+    assert len(m.cloud_distance_errors_m) == len(m.cloud_points)
+    assert len(m.density_maps) == 1 and m.density_maps[0].max() > 0
+    assert np.isfinite(list(m.summary().values())).all()

@@ -1,0 +1,107 @@
+import warnings
+
+import numpy as np
+import pytest
+import trimesh
+
+from inspectsdk import load_part
+from inspectsdk.errors import (
+    DegenerateMeshError,
+    EmptyMeshError,
+    MeshError,
+    NonFiniteMeshError,
+    NotWatertightWarning,
+    UnitsWarning,
+    UnsupportedFormatError,
+)
+
+
+def write(tmp_path, mesh, name):
+    path = tmp_path / name
+    mesh.export(path)
+    return path
+
+
+@pytest.mark.parametrize("ext", ["stl", "obj", "ply"])
+def test_load_converts_units(tmp_path, ext):
+    mesh = trimesh.creation.box(extents=(200.0, 100.0, 50.0))  # millimetres
+    path = write(tmp_path, mesh, f"box.{ext}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        part = load_part(path, units="mm")
+    np.testing.assert_allclose(part.extents, [0.2, 0.1, 0.05])
+    assert part.is_watertight
+    assert part.name == "box"
+
+
+def test_unsupported_format(tmp_path):
+    path = tmp_path / "part.step"
+    path.write_text("ISO-10303-21;")
+    with pytest.raises(UnsupportedFormatError, match=r"part\.step.*'step' is not supported"):
+        load_part(path)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(MeshError, match="no such file"):
+        load_part(tmp_path / "nope.stl")
+
+
+def test_empty_file(tmp_path):
+    path = tmp_path / "empty.stl"
+    path.write_bytes(b"")
+    with pytest.raises(EmptyMeshError, match=r"empty\.stl.*the file is empty"):
+        load_part(path)
+
+
+def test_no_faces(tmp_path):
+    path = tmp_path / "points.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    with pytest.raises(EmptyMeshError, match=r"points\.obj.*no faces"):
+        load_part(path)
+
+
+def test_nan_vertices(tmp_path):
+    path = tmp_path / "nan.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n")
+    with pytest.raises(NonFiniteMeshError, match=r"nan\.obj.*1 vertices have NaN"):
+        load_part(path)
+
+
+def test_degenerate_faces(tmp_path):
+    path = tmp_path / "degen.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\n")
+    with pytest.raises(DegenerateMeshError, match=r"degen\.obj.*1 of 2 faces have zero area"):
+        load_part(path)
+
+
+def test_garbage_file(tmp_path):
+    path = tmp_path / "junk.stl"
+    path.write_bytes(b"\x00\x01garbage" * 3)
+    with pytest.raises(MeshError, match=r"junk\.stl"):
+        load_part(path)
+
+
+def test_not_watertight_warns(tmp_path):
+    mesh = trimesh.creation.box(extents=(100.0, 100.0, 10.0))
+    mesh.update_faces(np.arange(len(mesh.faces)) != 0)
+    path = write(tmp_path, mesh, "open.stl")
+    with pytest.warns(NotWatertightWarning, match=r"open\.stl.*not watertight"):
+        load_part(path)
+
+
+def test_kilometre_part_suggests_mm(tmp_path):
+    path = write(tmp_path, trimesh.creation.box(extents=(1000.0, 500.0, 50.0)), "door.stl")
+    with pytest.warns(UnitsWarning, match=r"1000 m across.*units='m'.*units='mm'"):
+        load_part(path, units="m")
+
+
+def test_tenth_of_mm_part_suggests_m(tmp_path):
+    path = write(tmp_path, trimesh.creation.box(extents=(0.1, 0.05, 0.02)), "tiny.stl")
+    with pytest.warns(UnitsWarning, match=r"0\.0001 m across.*units='m'"):
+        load_part(path, units="mm")
+
+
+def test_unknown_units(tmp_path):
+    path = write(tmp_path, trimesh.creation.box(), "b.stl")
+    with pytest.raises(MeshError, match="unknown units 'furlong'"):
+        load_part(path, units="furlong")

@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+from conftest import box_part
+
+import inspectsdk as isk
+from inspectsdk.errors import PassError
+
+
+def test_pass_frame_is_right_handed():
+    p = isk.Pass((0, 0, 0.1), (0.3, 0.4, 0.2))
+    R = p.R_part_sensor
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(R[:, 1], [0.6, 0.8, 0])  # y_s: the direction across approach
+    np.testing.assert_allclose(R[:, 2], [0, 0, -1])  # z_s: the approach
+    assert p.length_m == pytest.approx(0.5)
+    assert p.reversed().start == p.end
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"start": (0, 0, np.nan), "end": (1, 0, 0)}, "start must be 3 finite"),
+        ({"start": (0, 0), "end": (1, 0, 0)}, "start must be 3 finite"),
+        ({"start": (0, 0, 0), "end": (0, 0, 1)}, "coincide across the approach"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "approach": (0, 0, 0)}, "non-zero"),
+    ],
+)
+def test_bad_pass(kwargs, words):
+    with pytest.raises(PassError, match=words):
+        isk.Pass(**kwargs)
+
+
+def test_boustrophedon_on_door():
+    door = isk.parts.car_door()
+    sensor = isk.SensorSpec()
+    passes = isk.boustrophedon(door, sensor, direction=(1, 0, 0), overlap=0.2)
+    assert len(passes) == 13  # ceil((1060 - 100) / 80) + 1
+    ys = np.array([p.start[1] for p in passes])
+    np.testing.assert_allclose(np.diff(ys), 0.08, atol=1e-12)
+    assert ys.mean() == pytest.approx(0.0, abs=1e-12)
+    for i, p in enumerate(passes):
+        assert p.direction[0] == pytest.approx(1.0 if i % 2 == 0 else -1.0)
+        xs = sorted([p.start[0], p.end[0]])
+        # clipped to where the strip meets the part, plus the 10 mm margin
+        assert xs[0] == pytest.approx(-0.73, abs=1.5e-3) and xs[1] == pytest.approx(
+            0.73, abs=1.5e-3
+        )
+        assert p.start[2] == pytest.approx(0.19)
+
+
+def test_boustrophedon_clips_to_the_part_under_each_strip():
+    # an L-shaped footprint: the upper strip is shorter
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    a = trimesh.creation.box(extents=(0.6, 0.1, 0.02))
+    b = trimesh.creation.box(extents=(0.2, 0.1, 0.02))
+    b.apply_translation([-0.2, 0.1, 0])
+    m = trimesh.boolean.union([a, b], engine="manifold")
+    passes = isk.boustrophedon(from_arrays(m.vertices, m.faces), overlap=0.0, margin_m=0.0)
+    assert len(passes) == 2
+    lengths = sorted(p.length_m for p in passes)
+    assert lengths[0] == pytest.approx(0.2, abs=2e-3) and lengths[1] == pytest.approx(0.6, abs=2e-3)
+
+
+def test_bad_overlap():
+    with pytest.raises(PassError, match=r"overlap must lie in \[0, 1\)"):
+        isk.boustrophedon(box_part(), overlap=1.0)
+
+
+def test_pass_that_misses_the_part():
+    box = box_part()
+    passes = [isk.centre_pass(box), isk.Pass((2.0, 2.0, 0.1), (2.5, 2.0, 0.1))]
+    with pytest.raises(
+        PassError, match=r"Pass 1: from \(2\.0, 2\.0, 0\.1\).*does not cross the part"
+    ):
+        isk.plan_passes(box, passes)
+
+
+def test_no_passes():
+    with pytest.raises(PassError, match="no passes"):
+        isk.plan_passes(box_part(), [])
