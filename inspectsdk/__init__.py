@@ -8,7 +8,7 @@ from . import parts
 from .errors import InspectError
 from .metrics import Metrics, evaluate
 from .part import Part, load_part
-from .passes import Pass, boustrophedon, centre_pass
+from .passes import Pass, boustrophedon, centre_pass, default_passes
 from .planner import Plan, SensorTrajectory, plan_passes
 from .sensor import SensorSpec
 from .simulate import Profiles, simulate_profiles
@@ -26,6 +26,7 @@ __all__ = [
     "SensorTrajectory",
     "boustrophedon",
     "centre_pass",
+    "default_passes",
     "evaluate",
     "load_part",
     "parts",

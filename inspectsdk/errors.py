@@ -82,16 +82,17 @@ class PoseError(InspectError, ValueError):
 class PluginNotFoundError(InspectError, LookupError):
     """No plugin of that name is installed in an entry-point group."""
 
-    def __init__(self, group: str, name: str, available: Sequence[str], hint: str = ""):
+    def __init__(
+        self, group: str, name: str, available: Sequence[str], hint: str = "", what: str = ""
+    ):
         import difflib
 
         self.group = group
         self.name = name
         self.available = tuple(available)
         close = difflib.get_close_matches(name, self.available, n=3)
-        msg = (
-            f"No {group!r} plugin named {name!r}. Installed: {', '.join(self.available) or 'none'}."
-        )
+        what = what or f"{group!r} plugin"
+        msg = f"No {what} named {name!r}. Installed: {', '.join(self.available) or 'none'}."
         if close:
             msg += f" Did you mean: {', '.join(close)}?"
         if hint:

@@ -111,6 +111,7 @@ def evaluate(
     noise: bool = True,
     cell_mm: float = 1.0,
     cloud_stride: int = 8,
+    progress: bool = False,
 ) -> Metrics:
     """Simulate the plan's full scan (all N rays, with noise) and score it.
 
@@ -122,7 +123,10 @@ def evaluate(
         passes: The passes of a plan given as bare pose arrays.
         cell_mm: Grid cell of the coverage and density maps [mm].
         cloud_stride: Keep every k-th valid point in ``cloud_points``.
+        progress: Show a progress bar (tqdm) over the profiles.
     """
+    from tqdm import tqdm
+
     if sensor is None:
         sensor = plan.sensor if isinstance(plan, Plan) else SensorSpec()
     items = _as_trajectories(plan, passes)
@@ -130,6 +134,13 @@ def evaluate(
     e_d, e_a, cloud, cloud_e, maps, spacing = [], [], [], [], [], []
     covered = target = 0
     n_profiles = 0
+    bar = tqdm(
+        total=sum(len(T) for T, _ in items),
+        unit="profile",
+        desc="scan",
+        disable=not progress,
+        leave=False,
+    )
     for k, (T, scan_pass) in enumerate(items):
         d, a = scan_pass.direction, scan_pass.approach_unit
         x = np.cross(d, a)
@@ -162,6 +173,7 @@ def evaluate(
             sub[:, np.arange(sensor.n_points) % cloud_stride != 0] = False
             cloud.append(prof.points[sub].astype(np.float32))
             cloud_e.append((prof.depth[sub] - sensor.working_distance_m).astype(np.float32))
+            bar.update(len(Tb))
         n_profiles += len(T)
         cu = centroid_u[np.isfinite(centroid_u)]
         spacing.append(np.diff(cu))
@@ -176,6 +188,7 @@ def evaluate(
         m = counts.reshape(nu, nw).copy()
         m[~on_part.reshape(nu, nw) & (m == 0)] = -1
         maps.append(m)
+    bar.close()
     ed = np.concatenate(e_d) if e_d else np.zeros(0, np.float32)
     ea = np.concatenate(e_a) if e_a else np.zeros(0, np.float32)
     sp = np.concatenate(spacing) if spacing else np.zeros(0)

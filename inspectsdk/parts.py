@@ -234,5 +234,5 @@ def get(name: str) -> Part:
     from .errors import PluginNotFoundError
 
     if name not in BUILDERS:
-        raise PluginNotFoundError("built-in parts", name, names())
+        raise PluginNotFoundError("built-in parts", name, names(), what="built-in part")
     return BUILDERS[name]()

@@ -96,6 +96,15 @@ def surface_heights(part: Part, origins_xy: np.ndarray, approach: np.ndarray) ->
     return np.where(np.isfinite(t), top - t, np.nan)
 
 
+def default_passes(part: Part, sensor: SensorSpec | None = None) -> list[Pass]:
+    """The passes the paper scans a part with: a boustrophedon raster along X where the part
+    is wider than two laser lines (the car door), else one centre pass along X."""
+    sensor = sensor or SensorSpec()
+    if part.extents[1] > 2 * sensor.line_width_m:
+        return boustrophedon(part, sensor)
+    return [centre_pass(part)]
+
+
 def centre_pass(
     part: Part,
     direction: Vec3 = (1.0, 0.0, 0.0),

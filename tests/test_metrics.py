@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 import trimesh
-from conftest import box_part
 
 import inspectsdk as isk
 from inspectsdk.part import from_arrays
+from inspectsdk.testing import box_part
 
 
 def test_flat_plane_scores_perfect():

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
-from conftest import box_part
 
 import inspectsdk as isk
 from inspectsdk.errors import PassError
+from inspectsdk.testing import box_part
 
 
 def test_pass_frame_is_right_handed():

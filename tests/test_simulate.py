@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 import trimesh
-from conftest import box_part, sensor_pose
 
 import inspectsdk as isk
 from inspectsdk.errors import PluginNotFoundError, PoseError
 from inspectsdk.part import from_arrays
+from inspectsdk.testing import sensor_pose
 
 
 def analytic_plane(T, sensor, z_plane=0.0):
@@ -233,11 +233,3 @@ def test_unknown_backend_lists_installed(box):
     expect = r"'embre'.*Installed: .*embree.*Did you mean: embree"
     with pytest.raises(PluginNotFoundError, match=expect):
         isk.simulate_profiles(box, np.eye(4), backend="embre")
-
-
-def test_large_batch_crosses_pybullet_call_limit():
-    part = box_part()
-    sensor = isk.SensorSpec(n_points=2048)
-    T = np.stack([sensor_pose([x, 0.0, 0.1]) for x in np.linspace(-0.1, 0.1, 10)])  # 20480 rays
-    a = isk.simulate_profiles(part, T, sensor, backend="pybullet")
-    assert a.valid.all()

@@ -1,0 +1,80 @@
+"""The paper's results table (METHOD.md §7) next to ours, on the built-in parts.
+
+Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, scored by
+``inspectsdk.evaluate``. Planners available so far: the straight baseline (fixed height and
+pitch, W_d above the highest point under each pass). The car door is scanned with a
+boustrophedon raster, the other parts with one centre pass along X.
+
+    python benchmarks/paper_tables.py [--parts car_door pen_holder ...] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from _common import machine
+
+import inspectsdk as isk
+
+# (distance MAE mm, distance median mm, orientation MAE deg, orientation median deg)
+PAPER = {
+    ("car_door", "rl"): (2.234, -0.080, 2.256, 0.636),
+    ("car_door", "straight"): (37.862, 7.850, 13.028, 13.028),
+    ("pen_holder", "rl"): (2.438, 2.835, 0.707, 0.373),
+    ("pen_holder", "straight"): (6.574, 3.415, 11.460, 10.942),
+    ("drone_body", "rl"): (3.222, 0.325, None, 7.269),
+    ("drone_body", "straight"): (22.205, 17.426, None, 8.977),
+}
+PLANNERS = ["straight"]
+
+
+def fmt(x: float | None) -> str:
+    return "—" if x is None else f"{x:8.3f}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--parts", nargs="*", default=["car_door", "pen_holder", "drone_body", "training_piece"]
+    )
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    sensor = isk.SensorSpec()
+    print(f"machine: {machine()}")
+    print("N = 2048, noise on (Gaussian σ 10 µm + Perlin speckle), seed", args.seed)
+    head = (
+        f"{'part':<15}{'planner':<17}{'dist MAE':>9}{'dist med':>9}{'ori MAE':>9}"
+        f"{'ori med':>9}{'coverage':>9}{'spacing':>9}{'points':>12}{'time':>7}"
+    )
+    print(head)
+    print("-" * len(head))
+    for name in args.parts:
+        part = isk.parts.get(name)
+        passes = isk.default_passes(part, sensor)
+        for planner in PLANNERS:
+            t0 = time.perf_counter()
+            plan = isk.plan_passes(part, passes, sensor, policy=planner)
+            m = isk.evaluate(part, plan, sensor, seed=args.seed)
+            dt = time.perf_counter() - t0
+            print(
+                f"{name:<15}{planner:<17}{fmt(m.distance_mae_mm):>9}"
+                f"{fmt(m.distance_median_mm):>9}{fmt(m.orientation_mae_deg):>9}"
+                f"{fmt(m.orientation_median_deg):>9}{100 * m.coverage:8.1f}%"
+                f"{m.spacing_mean_mm:9.3f}{m.n_points:12,d}{dt:6.0f}s"
+            )
+            ref = PAPER.get((name, planner))
+            if ref:
+                print(f"{'':<15}{'paper ' + planner:<17}" + "".join(f"{fmt(v):>9}" for v in ref))
+        for planner in ("rl",):
+            ref = PAPER.get((name, planner))
+            if ref:
+                print(f"{'':<15}{'paper RL':<17}" + "".join(f"{fmt(v):>9}" for v in ref))
+    print(
+        "units: distance mm, orientation degrees (signed median; ours: pitch-plane angle, "
+        "METHOD.md §7); spacing mm on the surface"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,89 @@
+"""Profile simulation throughput, N = 2048, camera occlusion included.
+
+Prints profiles per second for each backend (median of repeats) and the ratio of our Embree
+profile throughput to a bare trimesh + Embree query of the same primary rays (run in the same
+process). Targets (issue 2): >= 1500 profiles/s on 2 cores, and >= 0.5 of the bare query.
+
+    python benchmarks/simulator.py [--poses 1024] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from _common import machine, median_time
+
+import inspectsdk as isk
+from inspectsdk import _plugins
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--poses", type=int, default=1024)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+
+    sensor = isk.SensorSpec()
+    door = isk.parts.car_door()
+    plan = isk.plan_passes(door, isk.boustrophedon(door, sensor)[6:7], sensor)
+    T = plan[0].T_part_sensor[: args.poses]
+    n = len(T)
+    print(f"machine: {machine()}")
+    print(f"part: car_door ({len(door.faces):,} faces), {n} poses of a straight pass, N = 2048")
+
+    # the bare query: trimesh's own Embree call on the same primary rays, first hits + points
+    R, o = T[:, :3, :3], T[:, :3, 3]
+    d = (sensor.ray_directions_sensor @ R.transpose(0, 2, 1)).reshape(-1, 3)
+    origins = np.repeat(o, sensor.n_points, axis=0)
+    bare = median_time(
+        lambda: door.ray.intersects_id(origins, d, multiple_hits=False, return_locations=True),
+        args.repeats,
+    )
+    print(
+        f"bare trimesh+embree first-hit query:       {n / bare:8.0f} profiles/s "
+        f"(median of {args.repeats})"
+    )
+
+    prof = isk.simulate_profiles(door, T, sensor)
+    print(f"valid points per profile: {prof.valid.sum(axis=1).mean():.0f} of 2048")
+    ours = {}
+    for threads, noise in [(1, False), (None, False), (None, True)]:
+        t = median_time(
+            lambda threads=threads, noise=noise: isk.simulate_profiles(
+                door, T, sensor, noise=noise, threads=threads
+            ),
+            args.repeats,
+        )
+        label = f"embree, threads={threads or 'all'}, noise={'on' if noise else 'off'}"
+        ours[(threads, noise)] = n / t
+        print(f"{label:<42} {n / t:8.0f} profiles/s (median of {args.repeats})")
+    best = ours[(None, False)]
+    print(
+        f"ratio embree profiles / bare query (occlusion included, noise off): {best * bare / n:.2f}"
+    )
+    print(
+        f"ratio embree profiles (1 thread) / bare query (1 thread): "
+        f"{ours[(1, False)] * bare / n:.2f}"
+    )
+    print(
+        f"target >= 1500 profiles/s: {'met' if best >= 1500 else 'NOT met'}; "
+        f"target ratio >= 0.5: {'met' if best * bare / n >= 0.5 else 'NOT met'}"
+    )
+
+    if "pybullet" in _plugins.available("inspectsdk.simulators"):
+        m = min(n, 128)
+        t = median_time(
+            lambda: isk.simulate_profiles(door, T[:m], sensor, backend="pybullet"),
+            max(1, args.repeats // 2),
+        )
+        print(
+            f"{'pybullet rayTestBatch, noise=off':<42} {m / t:8.0f} profiles/s "
+            f"(median of {max(1, args.repeats // 2)}, {m} poses)"
+        )
+    else:
+        print("pybullet: plugin not installed (pip install plugins/inspectsdk-pybullet)")
+
+
+if __name__ == "__main__":
+    main()

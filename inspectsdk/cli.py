@@ -1,0 +1,148 @@
+"""The ``inspectsdk`` command line: ``inspectsdk plan pen_holder``, ``inspectsdk parts list``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import shutil
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+from . import parts
+from .errors import InspectError
+from .metrics import evaluate
+from .part import Part, load_part
+from .passes import boustrophedon, centre_pass, default_passes
+from .planner import plan_passes
+from .sensor import SensorSpec
+
+log = logging.getLogger("inspectsdk.cli")
+
+
+def _load(spec: str, units: str) -> Part:
+    if spec in parts.BUILDERS:
+        return parts.get(spec)
+    if Path(spec).suffix:
+        return load_part(spec, units=units)
+    return parts.get(spec)  # raises with the list of built-in names
+
+
+def _write_ply(path: Path, points, values) -> None:
+    import numpy as np
+
+    header = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        "property float distance_error\nend_header\n"
+    )
+    data = np.empty(len(points), dtype=[("p", "<f4", 3), ("e", "<f4")])
+    data["p"], data["e"] = points, values
+    with open(path, "wb") as f:
+        f.write(header.encode())
+        f.write(data.tobytes())
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    part = _load(args.part, args.units)
+    sensor = SensorSpec(n_points=args.n_points) if args.n_points else SensorSpec()
+    if args.passes == "boustrophedon":
+        passes = boustrophedon(part, sensor, overlap=args.overlap)
+    elif args.passes == "centre":
+        passes = [centre_pass(part)]
+    else:
+        passes = default_passes(part, sensor)
+    plan = plan_passes(part, passes, sensor, policy=args.policy)
+    print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({args.policy})")
+    metrics = evaluate(part, plan, sensor, seed=args.seed, progress=True)
+    rows = [
+        ("distance MAE", f"{metrics.distance_mae_mm:.3f} mm"),
+        ("distance median", f"{metrics.distance_median_mm:.3f} mm"),
+        ("orientation MAE", f"{metrics.orientation_mae_deg:.3f}°"),
+        ("orientation median", f"{metrics.orientation_median_deg:.3f}°"),
+        ("profile spacing", f"{metrics.spacing_mean_mm:.3f} ± {metrics.spacing_std_mm:.3f} mm"),
+        ("coverage", f"{100 * metrics.coverage:.1f} %"),
+        ("points", f"{metrics.n_points:,}"),
+    ]
+    for k, v in rows:
+        print(f"  {k:<20}{v}")
+    out = Path(args.out or f"out/{part.name}")
+    # write into a temporary folder, then move: no half-written outputs on failure
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".inspectsdk-", dir=out.parent))
+    try:
+        summary = {"part": part.name, "planner": args.policy, "passes": len(plan)}
+        summary.update(metrics.summary())
+        (tmp / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+        _write_ply(tmp / "scan.ply", metrics.cloud_points, metrics.cloud_distance_errors_m)
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    print(f"wrote {out}/metrics.json and {out}/scan.ply")
+    return 0
+
+
+def cmd_parts(args: argparse.Namespace) -> int:
+    if args.action == "list":
+        for name in parts.names():
+            part = parts.get(name)
+            dims = " × ".join(f"{1e3 * e:.0f}" for e in part.extents)
+            print(f"{name:<16}{dims} mm, {len(part.faces):,} faces")
+        return 0
+    if not args.name or not args.file:
+        raise InspectError("usage: inspectsdk parts export NAME FILE")
+    part = parts.get(args.name)
+    part.export(args.file)
+    print(f"wrote {args.file}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="inspectsdk", description=__doc__)
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = p.add_subparsers(dest="command", required=True)
+    plan = sub.add_parser("plan", help="plan and evaluate a scan of a part")
+    plan.add_argument("part", help="a mesh file (STL, OBJ, PLY) or a built-in part name")
+    plan.add_argument("--units", default="mm", help="units of a mesh file (default mm)")
+    plan.add_argument("--policy", default="straight", help="planner (default: straight)")
+    plan.add_argument(
+        "--passes",
+        choices=["default", "boustrophedon", "centre"],
+        default="default",
+        help="how to lay the scan passes",
+    )
+    plan.add_argument("--overlap", type=float, default=0.2, help="raster overlap, 0..1")
+    plan.add_argument("--n-points", type=int, default=0, help="rays per profile (default 2048)")
+    plan.add_argument("--seed", type=int, default=0, help="noise seed")
+    plan.add_argument("--out", help="output folder (default out/PART)")
+    plan.set_defaults(func=cmd_plan)
+    pp = sub.add_parser("parts", help="list or export the built-in parts")
+    pp.add_argument("action", choices=["list", "export"])
+    pp.add_argument("name", nargs="?")
+    pp.add_argument("file", nargs="?")
+    pp.set_defaults(func=cmd_parts)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    warnings.simplefilter("default")
+    try:
+        return int(args.func(args))
+    except InspectError as exc:
+        print(f"inspectsdk: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
