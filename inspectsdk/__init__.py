@@ -5,6 +5,7 @@ on first use.
 """
 
 from . import parts
+from .env import EnvConfig, ProfilometerEnv, register
 from .errors import InspectError
 from .metrics import Metrics, evaluate
 from .part import Part, load_part
@@ -15,12 +16,16 @@ from .simulate import Profiles, simulate_profiles
 
 __version__ = "0.1.0"
 
+register()
+
 __all__ = [
+    "EnvConfig",
     "InspectError",
     "Metrics",
     "Part",
     "Pass",
     "Plan",
+    "ProfilometerEnv",
     "Profiles",
     "SensorSpec",
     "SensorTrajectory",

@@ -7,11 +7,13 @@ pass, W_d above the highest point under the pass). The learned planner plugs in 
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from .env import EnvConfig
 from .errors import PassError
 from .part import Part
 from .passes import Pass, surface_heights
@@ -29,12 +31,15 @@ class SensorTrajectory:
         pitch_rad: (n,) pitch about x_s relative to the pass's nominal orientation [rad].
         profile_index: (n,) int index of each profile along the pass.
         scan_pass: The pass this trajectory scans.
+        status: "complete", or why the planner stopped early: "blind" (no points for
+            several profiles), "out_of_workspace", "step_cap".
     """
 
     T_part_sensor: np.ndarray
     pitch_rad: np.ndarray
     profile_index: np.ndarray
     scan_pass: Pass
+    status: str = "complete"
 
     def __len__(self) -> int:
         return len(self.T_part_sensor)
@@ -81,7 +86,11 @@ def strip_heights(
     d, a = scan_pass.direction, scan_pass.approach_unit
     x = np.cross(d, a)
     s = np.linspace(0.0, scan_pass.length_m, max(2, round(scan_pass.length_m / step_m) + 1))
-    w = np.linspace(-sensor.line_width_m / 2, sensor.line_width_m / 2, lanes)
+    w = (
+        np.linspace(-sensor.line_width_m / 2, sensor.line_width_m / 2, lanes)
+        if lanes > 1
+        else np.zeros(1)
+    )
     pts = np.asarray(scan_pass.start) + s[:, None, None] * d + w[None, :, None] * x
     h = surface_heights(part, pts.reshape(-1, 3), a).reshape(len(s), lanes)
     return s, h
@@ -111,7 +120,10 @@ def plan_passes(
     part: Part,
     passes: Sequence[Pass],
     sensor: SensorSpec | None = None,
-    policy: str = "straight",
+    policy: str | Path | Callable[[np.ndarray], np.ndarray] = "default",
+    backend: str = "embree",
+    config: EnvConfig | None = None,
+    seed: int = 0,
 ) -> Plan:
     """Plan sensor trajectories along each pass.
 
@@ -119,16 +131,93 @@ def plan_passes(
         part: The part.
         passes: The scan passes, in the part frame.
         sensor: The sensor; ``SensorSpec()`` by default.
-        policy: "straight" — fixed height and pitch (the paper's baseline).
+        policy: "default" (the shipped ONNX policy), "feedback" (a proportional controller),
+            "straight" (fixed height and pitch, the paper's baseline), a path to an ``.onnx``
+            or SB3 ``.zip`` policy, or a callable (n, 7) observations → (n, 3) actions.
+        backend: Ray caster used in the loop.
+        config: The environment settings the policy runs under.
+        seed: Seed of the observation noise.
+
+    The closed-loop planners run all passes together, one simulator call per step.
 
     Raises:
         PassError: a pass does not cross the part.
+        PolicyError: the policy cannot be loaded, or returned NaN or a wrong shape.
     """
     sensor = sensor or SensorSpec()
     if len(passes) == 0:
         raise PassError(None, "no passes given")
-    if policy != "straight":
-        raise ValueError(f"unknown policy {policy!r}; available: 'straight'")
-    trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
-    log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), policy)
-    return Plan(trajs, sensor, policy)
+    if isinstance(policy, str) and policy == "straight":
+        trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
+        name = "straight"
+    else:
+        from .policy import load_policy
+
+        fn = load_policy(policy, sensor, config)
+        trajs = _closed_loop(part, passes, sensor, fn, backend, config or EnvConfig(), seed)
+        name = policy if isinstance(policy, str) else str(getattr(policy, "__name__", policy))
+    log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
+    return Plan(trajs, sensor, str(name))
+
+
+def _closed_loop(
+    part: Part,
+    passes: Sequence[Pass],
+    sensor: SensorSpec,
+    policy: Callable[[np.ndarray], np.ndarray],
+    backend: str,
+    config: EnvConfig,
+    seed: int,
+) -> tuple[SensorTrajectory, ...]:
+    from .env import BatchScan
+    from .policy import PolicyError
+
+    scan = BatchScan(part, passes, sensor, config, backend=backend, seed=seed)
+    obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
+    poses: list[list[np.ndarray]] = [[T] for T in scan.poses()]
+    pitches: list[list[float]] = [[0.0] for _ in passes]
+    status = ["step_cap"] * len(passes)
+    active = np.arange(len(passes))
+    step = 0
+    while active.size:
+        action = np.asarray(policy(obs[active]), dtype=np.float64)
+        if action.shape != (active.size, 3):
+            raise PolicyError(
+                str(policy),
+                f"returned shape {action.shape} for "
+                f"{active.size} observations; expected ({active.size}, 3)",
+            )
+        bad = ~np.isfinite(action).all(axis=1)
+        if bad.any():
+            raise PolicyError(
+                str(policy), f"returned NaN or inf on pass {int(active[bad][0])} at step {step}"
+            )
+        obs[active], _, term, trunc, info = scan.step(action, active)
+        new = scan.poses(active)
+        for j, i in enumerate(active):
+            poses[i].append(new[j])
+            pitches[i].append(float(scan.theta[i]))
+            if term[j] or trunc[j]:
+                status[i] = (
+                    "complete"
+                    if info["success"][j]
+                    else "out_of_workspace"
+                    if info["out_of_workspace"][j]
+                    else "blind"
+                    if info["blind"][j]
+                    else "step_cap"
+                )
+        active = active[~(term | trunc)]
+        step += 1
+    out = []
+    for i, p in enumerate(passes):
+        if status[i] != "complete":
+            log.warning(
+                "pass %d: planning stopped early (%s) after %d profiles",
+                i,
+                status[i],
+                len(poses[i]),
+            )
+        T = np.stack(poses[i])
+        out.append(SensorTrajectory(T, np.asarray(pitches[i]), np.arange(len(T)), p, status[i]))
+    return tuple(out)

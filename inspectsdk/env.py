@@ -1,0 +1,385 @@
+"""The scanning environment of METHOD.md §5: state, action, dynamic clipping, reward.
+
+:class:`BatchScan` advances many scans at once (one simulator call per step); the planner
+drives it with a policy over all passes, and :class:`ProfilometerEnv` — registered as
+``inspectsdk/Profilometer-v0`` — wraps one scan for Gymnasium and stable-baselines3.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .errors import PassError
+from .part import Part
+from .passes import Pass
+from .sensor import SensorSpec
+from .simulate import simulate_profiles
+
+OBS_NAMES = ("u", "v", "h", "pitch", "distance", "alpha", "spacing")
+OBS_DIM = len(OBS_NAMES)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of the scanning task. Angles in radians, lengths in metres.
+
+    Attributes:
+        obs_points: Rays per profile while planning (the observation needs only the mean
+            depth, normal and centroid; ``evaluate`` always scans at full N).
+        noise: Simulate sensor noise in the observations.
+        pitch_limit_rad: Mechanical pitch limit θ_max, also the pitch normalisation.
+        alpha_norm_rad: Normalisation of the direction angle α.
+        alpha_max_rad: α at which R_θ reaches -1.
+        step_limits: Largest action (Δy [m], Δz [m], Δθ [rad]) for an action of ±1.
+        workspace_u_m: Normalisation of the advance along the pass.
+        workspace_h_m: Largest height change from the start height, and its normalisation.
+        reward_weights: (w_d, w_θ, w_Δs) of R = w_d R_d + w_θ R_θ + w_Δs R_Δs.
+        max_blind_steps: End the episode after this many profiles in a row without a point.
+        max_steps_factor: Step cap: this many times the pass length over Δs_opt.
+    """
+
+    obs_points: int = 64
+    noise: bool = True
+    pitch_limit_rad: float = math.radians(45.0)
+    alpha_norm_rad: float = math.radians(45.0)
+    alpha_max_rad: float = math.radians(30.0)
+    step_limits: tuple[float, float, float] = (1e-3, 1e-3, math.radians(1.0))
+    workspace_u_m: float = 1.5
+    workspace_h_m: float = 0.2
+    reward_weights: tuple[float, float, float] = (0.4, 0.4, 0.2)
+    max_blind_steps: int = 10
+    max_steps_factor: float = 3.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def reward_terms(
+    D: np.ndarray,
+    alpha: np.ndarray,
+    ds: np.ndarray,
+    seen: np.ndarray,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R_d, R_θ, R_Δs of METHOD.md §5, each in [-1, 0]; -1 where no point was seen."""
+    half = sensor.measuring_range_m / 2
+    ed = (D - sensor.working_distance_m) / half
+    r_d = np.where(seen & (np.abs(ed) <= 1), -(ed**2), -1.0)
+    a = np.abs(alpha)
+    r_t = np.where(seen & (a <= cfg.alpha_max_rad), -a / cfg.alpha_max_rad, -1.0)
+    opt = sensor.profile_spacing_m
+    in_band = (ds >= 0) & (ds <= 2 * opt)
+    r_s = np.where(seen & in_band, -(((ds - opt) / opt) ** 2), -1.0)
+    return r_d, r_t, r_s
+
+
+def clip_action(
+    action: np.ndarray, D: np.ndarray, alpha: np.ndarray, seen: np.ndarray, W_d: float
+) -> np.ndarray:
+    """Dynamic clipping (METHOD.md §5) of (n, 3) actions in [-1, 1].
+
+    Too far (D > W_d): Δz (along +z_s, towards the part) may only approach, Δz >= 0; too
+    close: Δz <= 0. Pitching by +Δθ changes α by -Δθ, so α > 0 allows only Δθ >= 0 and
+    α < 0 only Δθ <= 0. Nothing is clipped on a profile without points.
+    """
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0).copy()
+    far, near = seen & (D > W_d), seen & (D < W_d)
+    a[far, 1] = np.maximum(a[far, 1], 0.0)
+    a[near, 1] = np.minimum(a[near, 1], 0.0)
+    pos, neg = seen & (alpha > 0), seen & (alpha < 0)
+    a[pos, 2] = np.maximum(a[pos, 2], 0.0)
+    a[neg, 2] = np.minimum(a[neg, 2], 0.0)
+    return a
+
+
+@dataclass
+class BatchScan:
+    """n scans advancing together along their passes, one profile per step each.
+
+    The sensor of scan i sits at ``start_i + u_i d_i + h_i up_i`` with orientation
+    ``R_pass_i Rx(θ_i)``: (u, h) in the pass's vertical plane, θ the pitch about x_s.
+    """
+
+    part: Part
+    passes: Sequence[Pass]
+    sensor: SensorSpec
+    config: EnvConfig = field(default_factory=EnvConfig)
+    backend: str = "embree"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        from .planner import strip_heights
+
+        self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
+        n = len(self.passes)
+        self.n = n
+        self.d = np.stack([p.direction for p in self.passes])
+        self.up = np.stack([-p.approach_unit for p in self.passes])
+        self.R0 = np.stack([p.R_part_sensor for p in self.passes])
+        self.origin = np.stack([np.asarray(p.start) for p in self.passes])
+        self.u0 = np.zeros(n)
+        self.u_end = np.zeros(n)
+        h_start = np.zeros(n)
+        for i, p in enumerate(self.passes):
+            s, h = strip_heights(self.part, p, self.sensor, lanes=1)
+            ok = np.isfinite(h[:, 0])
+            if not ok.any():
+                raise PassError(i, f"from {p.start} to {p.end} does not cross the part")
+            self.u0[i], self.u_end[i] = s[ok][0], s[ok][-1]
+            h_start[i] = h[ok][0, 0]
+            # measure heights from the start's ground level along up
+            self.origin[i] = self.origin[i] - self.up[i] * (self.origin[i] @ self.up[i])
+        self.u = self.u0.copy()
+        self.h0 = h_start + self.sensor.working_distance_m
+        self.h = self.h0.copy()
+        self.theta = np.zeros(n)
+        self.prev_c = np.full(n, np.nan)
+        self.blind = np.zeros(n, dtype=np.int64)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.max_steps = (
+            np.ceil(
+                self.config.max_steps_factor
+                * (self.u_end - self.u0)
+                / self.sensor.profile_spacing_m
+            ).astype(np.int64)
+            + 10
+        )
+        self._calls = 0
+        self.D = np.full(n, np.nan)
+        self.alpha = np.zeros(n)
+        self.ds = np.zeros(n)
+        self.seen = np.zeros(n, dtype=bool)
+        self.centroid = np.full(n, np.nan)
+
+    # -- geometry ---------------------------------------------------------------------------
+    def poses(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """(k, 4, 4) T_part_sensor of scans ``idx`` (all by default)."""
+        idx = np.arange(self.n) if idx is None else idx
+        c, s = np.cos(self.theta[idx]), np.sin(self.theta[idx])
+        Rx = np.zeros((len(idx), 3, 3))
+        Rx[:, 0, 0] = 1
+        Rx[:, 1, 1], Rx[:, 1, 2], Rx[:, 2, 1], Rx[:, 2, 2] = c, -s, s, c
+        T = np.zeros((len(idx), 4, 4))
+        T[:, :3, :3] = self.R0[idx] @ Rx
+        T[:, :3, 3] = (
+            self.origin[idx] + self.u[idx, None] * self.d[idx] + self.h[idx, None] * self.up[idx]
+        )
+        T[:, 3, 3] = 1
+        return T
+
+    def sense(self, idx: np.ndarray) -> None:
+        """Simulate the current profile of scans ``idx`` and update D, α, Δs, centroid."""
+        T = self.poses(idx)
+        prof = simulate_profiles(
+            self.part,
+            T,
+            self.obs_sensor,
+            backend=self.backend,
+            noise=self.config.noise,
+            seed=self.seed * 7919 + self._calls,
+            threads=1,
+        )
+        self._calls += 1
+        v = prof.valid
+        cnt = v.sum(axis=1)
+        seen = cnt > 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            D = np.where(v, prof.depth, 0.0).sum(axis=1) / cnt
+            nrm = np.where(v[..., None], prof.normals, 0.0).sum(axis=1)
+            n_s = np.einsum("bji,bj->bi", T[:, :3, :3], nrm)
+            alpha = np.arctan2(n_s[:, 1], -n_s[:, 2])
+            pts = np.where(v[..., None], prof.points, 0.0).sum(axis=1) / cnt[:, None]
+        c = np.einsum("bi,bi->b", pts - self.origin[idx], self.d[idx])
+        self.seen[idx] = seen
+        self.D[idx] = np.where(seen, D, np.nan)
+        self.alpha[idx] = np.where(seen, alpha, 0.0)
+        prev = self.prev_c[idx]
+        self.ds[idx] = np.where(seen & np.isfinite(prev), c - prev, np.where(seen, 0.0, 0.0))
+        first = seen & ~np.isfinite(prev)
+        self.ds[idx[first]] = self.sensor.profile_spacing_m  # the first profile: no spacing yet
+        self.centroid[idx] = np.where(seen, c, self.centroid[idx])
+        self.prev_c[idx] = np.where(seen, c, prev)
+        self.blind[idx] = np.where(seen, 0, self.blind[idx] + 1)
+
+    def observation(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """(k, 7) float32 normalised state (METHOD.md §5) of scans ``idx``."""
+        idx = np.arange(self.n) if idx is None else idx
+        s, cfg = self.sensor, self.config
+        D = np.where(self.seen[idx], self.D[idx], s.depth_max_m)
+        obs = np.stack(
+            [
+                (self.u[idx] - self.u0[idx]) / cfg.workspace_u_m * 2 - 1,
+                np.zeros(len(idx)),
+                (self.h[idx] - self.h0[idx]) / cfg.workspace_h_m,
+                self.theta[idx] / cfg.pitch_limit_rad,
+                (D - s.working_distance_m) / (s.measuring_range_m / 2),
+                self.alpha[idx] / cfg.alpha_norm_rad,
+                self.ds[idx] / (2 * s.profile_spacing_m),
+            ],
+            axis=1,
+        )
+        return np.clip(obs, -1.0, 1.0).astype(np.float32)
+
+    def reset(self) -> np.ndarray:
+        idx = np.arange(self.n)
+        self.sense(idx)
+        return self.observation()
+
+    def step(self, action: np.ndarray, idx: np.ndarray | None = None):
+        """Apply (k, 3) actions in [-1, 1] to scans ``idx``; returns obs, reward, terminated,
+        truncated and info arrays (reward terms, clipped action, success)."""
+        idx = np.arange(self.n) if idx is None else idx
+        if not np.isfinite(action).all():
+            raise ValueError("action holds NaN or inf")
+        a = clip_action(
+            action, self.D[idx], self.alpha[idx], self.seen[idx], self.sensor.working_distance_m
+        )
+        lim = np.asarray(self.config.step_limits)
+        dy, dz, dth = (a * lim).T
+        th = self.theta[idx]
+        # y_s = cos θ d - sin θ up ; z_s = -sin θ d - cos θ up   (in the pass's (d, up) plane)
+        self.u[idx] += dy * np.cos(th) - dz * np.sin(th)
+        self.h[idx] += -dy * np.sin(th) - dz * np.cos(th)
+        lim_t = self.config.pitch_limit_rad
+        self.theta[idx] = np.clip(th + dth, -lim_t, lim_t)
+        self.steps[idx] += 1
+        self.sense(idx)
+        r_d, r_t, r_s = reward_terms(
+            self.D[idx], self.alpha[idx], self.ds[idx], self.seen[idx], self.sensor, self.config
+        )
+        w = self.config.reward_weights
+        reward = w[0] * r_d + w[1] * r_t + w[2] * r_s
+        out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
+        blind = self.blind[idx] >= self.config.max_blind_steps
+        success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
+        failed = (out_of_ws | blind) & ~success
+        reward = np.where(failed, -1.0, reward)
+        terminated = success | failed
+        truncated = ~terminated & (self.steps[idx] >= self.max_steps[idx])
+        info = {
+            "r_d": r_d,
+            "r_theta": r_t,
+            "r_ds": r_s,
+            "action": a,
+            "success": success,
+            "out_of_workspace": out_of_ws,
+            "blind": blind,
+        }
+        return self.observation(idx), reward, terminated, truncated, info
+
+
+def random_surface(rng: np.random.Generator, length_m: float = 0.4) -> Part:
+    """A procedural training surface: an extrusion of random flats, ramps (up to ±35°) and
+    convex/concave arcs, 150 mm wide — never one of the evaluation parts."""
+    from .parts import MM, _dense, _polyline_profile, heightfield_solid
+
+    segs: list[tuple[str, float, float]] = [("flat", 40.0, 0.0)]
+    z, x = 60.0, 40.0
+    while x < length_m / MM - 60:
+        kind = rng.choice(["flat", "ramp", "arc"], p=[0.3, 0.45, 0.25])
+        if kind == "flat":
+            segs.append(("flat", float(rng.uniform(10, 60)), 0.0))
+            x += segs[-1][1]
+        elif kind == "ramp":
+            ang = float(rng.uniform(5, 35))
+            rise = float(rng.uniform(5, 25)) * (1 if rng.random() < 0.5 else -1)
+            if not 25 < z + rise < 110:
+                rise = -rise
+            segs.append(("ramp", ang, rise))
+            z += rise
+            x += abs(rise) / math.tan(math.radians(ang))
+        else:
+            r = float(rng.uniform(60, 250))
+            sag = float(rng.uniform(3, min(20, r / 4)))
+            sign = 1 if rng.random() < 0.5 else -1
+            if z - sag < 25:
+                sign = 1
+            segs.append(("arc", r, sign * sag))
+            x += 2 * math.sqrt(r * r - (r - sag) ** 2)
+    segs.append(("flat", 40.0, 0.0))
+    kx, kz = _polyline_profile(segs, z0=60.0, step=0.5)
+    xs = _dense(kx, 0.5)
+    zz = np.interp(xs, kx, kz)
+    v, f = heightfield_solid(
+        (xs - xs.mean()) * MM, np.array([-75.0, 75.0]) * MM, np.repeat(zz[:, None], 2, 1) * MM
+    )
+    from .part import from_arrays
+
+    return from_arrays(v, f, name="random_surface")
+
+
+class ProfilometerEnv(gym.Env):
+    """One scan pass as a Gymnasium episode (METHOD.md §5).
+
+    Each reset draws a surface: the training piece with probability ``p_training_piece``, else
+    a fresh :func:`random_surface`, and scans it along X through its middle.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        sensor: SensorSpec | None = None,
+        config: EnvConfig | None = None,
+        p_training_piece: float = 0.3,
+        surface_length_m: float = 0.4,
+        part: Part | None = None,
+    ):
+        super().__init__()
+        self.sensor = sensor or SensorSpec()
+        self.config = config or EnvConfig()
+        self.p_training_piece = p_training_piece
+        self.surface_length_m = surface_length_m
+        self.fixed_part = part
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (OBS_DIM,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+        self._scan: BatchScan | None = None
+        self._training_piece: Part | None = None
+
+    def _draw_part(self) -> Part:
+        if self.fixed_part is not None:
+            return self.fixed_part
+        if self.np_random.random() < self.p_training_piece:
+            if self._training_piece is None:
+                from .parts import training_piece
+
+                self._training_piece = training_piece()
+            return self._training_piece
+        return random_surface(self.np_random, self.surface_length_m)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        from .passes import centre_pass
+
+        part = self._draw_part()
+        self._scan = BatchScan(
+            part,
+            [centre_pass(part)],
+            self.sensor,
+            self.config,
+            seed=int(self.np_random.integers(2**31)),
+        )
+        obs = self._scan.reset()[0]
+        return obs, {}
+
+    def step(self, action):
+        assert self._scan is not None, "call reset() first"
+        obs, r, term, trunc, info = self._scan.step(np.asarray(action, np.float64)[None])
+        out = {
+            k: (v[0] if isinstance(v, np.ndarray) and v.ndim == 1 else v[0])
+            for k, v in info.items()
+        }
+        return obs[0], float(r[0]), bool(term[0]), bool(trunc[0]), out
+
+
+def register() -> None:
+    """Register ``inspectsdk/Profilometer-v0`` with Gymnasium (done on import)."""
+    if "inspectsdk/Profilometer-v0" not in gym.registry:
+        gym.register(id="inspectsdk/Profilometer-v0", entry_point="inspectsdk.env:ProfilometerEnv")

@@ -1,0 +1,148 @@
+"""Policies: observation (n, 7) → action (n, 3) in [-1, 1].
+
+:func:`load_policy` accepts the shipped ``"default"`` ONNX policy, a path to an ``.onnx`` file
+(onnxruntime) or a stable-baselines3 ``.zip`` (torch, loaded on first use), a callable, or the
+non-learned ``"feedback"`` controller.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .env import OBS_DIM, OBS_NAMES, EnvConfig
+from .errors import InspectError
+from .sensor import SensorSpec
+
+Policy = Callable[[np.ndarray], np.ndarray]
+POLICY_DIR = Path(__file__).parent / "policies"
+DEFAULT_POLICY = POLICY_DIR / "default.onnx"
+
+
+class PolicyError(InspectError, ValueError):
+    """A policy cannot be loaded or produced a bad action."""
+
+    def __init__(self, source: str, problem: str):
+        self.source = source
+        self.problem = problem
+        super().__init__(f"Policy {source!r}: {problem}")
+
+
+@dataclass(frozen=True)
+class FeedbackPolicy:
+    """A proportional controller on D - W_d and α, under the same action limits and clipping
+    as the learned policy: the honest non-learned competitor.
+
+    Per step: Δz = g_d·(D - W_d), Δθ = g_alpha·α, Δy = Δs_opt + g_s·(Δs_opt - Δs), each
+    then scaled to action units and clipped to [-1, 1].
+    """
+
+    sensor: SensorSpec = SensorSpec()
+    config: EnvConfig = EnvConfig()
+    g_d: float = 0.5
+    g_alpha: float = 0.5
+    g_s: float = 0.5
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        s, c = self.sensor, self.config
+        e_d = obs[:, 4] * s.measuring_range_m / 2
+        alpha = obs[:, 5] * c.alpha_norm_rad
+        ds = obs[:, 6] * 2 * s.profile_spacing_m
+        opt = s.profile_spacing_m
+        dy = opt + self.g_s * (opt - ds)
+        a = np.stack([dy, self.g_d * e_d, self.g_alpha * alpha], axis=1)
+        return np.clip(a / np.asarray(c.step_limits), -1.0, 1.0)
+
+
+class OnnxPolicy:
+    """A policy in an ONNX file, run by onnxruntime (input "obs" (n, 7) float32)."""
+
+    def __init__(self, path: str | Path):
+        import onnxruntime as ort
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise PolicyError(str(path), "no such file")
+        try:
+            self.session = ort.InferenceSession(str(self.path), providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own types on corrupt files
+            raise PolicyError(str(path), f"is not a valid ONNX model: {exc}") from exc
+        inp = self.session.get_inputs()[0]
+        size = inp.shape[-1]
+        if size != OBS_DIM:
+            raise PolicyError(
+                str(path),
+                f"expects observations of size {size}, the "
+                f"environment gives {OBS_DIM} ({', '.join(OBS_NAMES)})",
+            )
+        self._input = inp.name
+        meta = self.path.with_suffix(".json")
+        self.metadata: dict[str, Any] = json.loads(meta.read_text()) if meta.is_file() else {}
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        out = self.session.run(None, {self._input: np.asarray(obs, dtype=np.float32)})[0]
+        return np.asarray(out, dtype=np.float64)
+
+
+class SB3Policy:
+    """A stable-baselines3 model ``.zip``, deterministic actions (torch)."""
+
+    def __init__(self, path: str | Path):
+        try:
+            from stable_baselines3 import PPO
+        except ImportError as exc:  # pragma: no cover - depends on the install
+            raise PolicyError(
+                str(path), "needs the training extra: pip install 'inspectsdk[train]'"
+            ) from exc
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise PolicyError(str(path), "no such file")
+        try:
+            self.model = PPO.load(str(self.path), device="cpu")
+        except Exception as exc:
+            raise PolicyError(str(path), f"is not a stable-baselines3 model: {exc}") from exc
+        shape = self.model.observation_space.shape
+        if shape != (OBS_DIM,):
+            raise PolicyError(
+                str(path),
+                f"expects observations of shape {shape}, the environment gives ({OBS_DIM},)",
+            )
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        action, _ = self.model.predict(np.asarray(obs, dtype=np.float32), deterministic=True)
+        return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+
+
+def load_policy(
+    policy: str | Path | Policy, sensor: SensorSpec | None = None, config: EnvConfig | None = None
+) -> Policy:
+    """A callable policy from a name, a file or a callable (see the module docstring)."""
+    if callable(policy):
+        return policy
+    text = str(policy)
+    if text == "feedback":
+        return FeedbackPolicy(sensor or SensorSpec(), config or EnvConfig())
+    if text == "default":
+        if not DEFAULT_POLICY.is_file():
+            raise PolicyError(
+                text,
+                f"the shipped policy {DEFAULT_POLICY} is missing; train "
+                "one with `inspectsdk train`",
+            )
+        return OnnxPolicy(DEFAULT_POLICY)
+    suffix = Path(text).suffix.lower()
+    if suffix == ".onnx":
+        return OnnxPolicy(text)
+    if suffix == ".zip":
+        return SB3Policy(text)
+    raise PolicyError(
+        text,
+        "unknown policy: use 'default', 'feedback', 'straight', a .onnx "
+        "or SB3 .zip file, or a callable obs -> action",
+    )
