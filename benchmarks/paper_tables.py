@@ -1,8 +1,9 @@
 """The paper's results table (METHOD.md §7) next to ours, on the built-in parts.
 
 Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, scored by
-``inspectsdk.evaluate``. Planners available so far: the straight baseline (fixed height and
-pitch, W_d above the highest point under each pass). The car door is scanned with a
+``inspectsdk.evaluate``. Planners: the straight baseline (fixed height and pitch, W_d above the
+highest point under each pass), the feedback controller (proportional on D - W_d and α) and the
+shipped default RL policy (PPO, ONNX). The car door is scanned with a
 boustrophedon raster, the other parts with one centre pass along X.
 
     python benchmarks/paper_tables.py [--parts car_door pen_holder ...] [--seed 0]
@@ -26,7 +27,7 @@ PAPER = {
     ("drone_body", "rl"): (3.222, 0.325, None, 7.269),
     ("drone_body", "straight"): (22.205, 17.426, None, 8.977),
 }
-PLANNERS = ["straight"]
+PLANNERS = ["straight", "feedback", "default"]
 
 
 def fmt(x: float | None) -> str:

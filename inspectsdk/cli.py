@@ -88,6 +88,21 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from .train import TrainConfig, train
+
+    cfg = TrainConfig()
+    if args.timesteps:
+        cfg = replace(cfg, total_timesteps=args.timesteps)
+    if args.seed is not None:
+        cfg = replace(cfg, seed=args.seed)
+    path = train(cfg, args.out, progress=True, evaluate_parts=not args.no_eval)
+    print(f"wrote {path} and {path.with_suffix('.json')}")
+    return 0
+
+
 def cmd_parts(args: argparse.Namespace) -> int:
     if args.action == "list":
         for name in parts.names():
@@ -122,6 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--seed", type=int, default=0, help="noise seed")
     plan.add_argument("--out", help="output folder (default out/PART)")
     plan.set_defaults(func=cmd_plan)
+    tr = sub.add_parser("train", help="train a PPO policy with the shipped config")
+    tr.add_argument("--out", default="runs/default", help="run folder (default runs/default)")
+    tr.add_argument("--timesteps", type=int, default=0, help="override total timesteps")
+    tr.add_argument("--seed", type=int, default=None, help="override the seed")
+    tr.add_argument("--no-eval", action="store_true", help="skip measuring the built-in parts")
+    tr.set_defaults(func=cmd_train)
     pp = sub.add_parser("parts", help="list or export the built-in parts")
     pp.add_argument("action", choices=["list", "export"])
     pp.add_argument("name", nargs="?")

@@ -40,8 +40,16 @@ class EnvConfig:
         workspace_u_m: Normalisation of the advance along the pass.
         workspace_h_m: Largest height change from the start height, and its normalisation.
         reward_weights: (w_d, w_θ, w_Δs) of R = w_d R_d + w_θ R_θ + w_Δs R_Δs.
+        progress_bonus: [ours] b in R + b·clip(Δs/Δs_opt, 0, 1): a reward for advancing the
+            profile, b per Δs_opt of progress, so a pass is worth about b·L/Δs_opt however it
+            is paced. The paper's R alone lies in [-1, 0] and ending an episode early pays:
+            PPO learned to fail within ~15 steps (mean episode length 339 → 14 in 100k
+            steps). A constant +1 per step instead made it crawl (Δs 0.035 mm, 100k steps).
+            Failing earns -1.
         max_blind_steps: End the episode after this many profiles in a row without a point.
         max_steps_factor: Step cap: this many times the pass length over Δs_opt.
+        start_inset_m: Start this far inside the part's edge along the pass, so that the
+            first profiles see the surface.
     """
 
     obs_points: int = 64
@@ -53,8 +61,10 @@ class EnvConfig:
     workspace_u_m: float = 1.5
     workspace_h_m: float = 0.2
     reward_weights: tuple[float, float, float] = (0.4, 0.4, 0.2)
+    progress_bonus: float = 1.0
     max_blind_steps: int = 10
     max_steps_factor: float = 3.0
+    start_inset_m: float = 0.003
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -132,8 +142,10 @@ class BatchScan:
             ok = np.isfinite(h[:, 0])
             if not ok.any():
                 raise PassError(i, f"from {p.start} to {p.end} does not cross the part")
-            self.u0[i], self.u_end[i] = s[ok][0], s[ok][-1]
-            h_start[i] = h[ok][0, 0]
+            k = min(np.searchsorted(s, s[ok][0] + self.config.start_inset_m), len(s) - 1)
+            k = k if ok[k] else int(np.flatnonzero(ok)[0])
+            self.u0[i], self.u_end[i] = s[k], s[ok][-1]
+            h_start[i] = h[k, 0]
             # measure heights from the start's ground level along up
             self.origin[i] = self.origin[i] - self.up[i] * (self.origin[i] @ self.up[i])
         self.u = self.u0.copy()
@@ -255,7 +267,9 @@ class BatchScan:
             self.D[idx], self.alpha[idx], self.ds[idx], self.seen[idx], self.sensor, self.config
         )
         w = self.config.reward_weights
-        reward = w[0] * r_d + w[1] * r_t + w[2] * r_s
+        opt = self.sensor.profile_spacing_m
+        progress = np.where(self.seen[idx], np.clip(self.ds[idx] / opt, 0.0, 1.0), 0.0)
+        reward = w[0] * r_d + w[1] * r_t + w[2] * r_s + self.config.progress_bonus * progress
         out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
         blind = self.blind[idx] >= self.config.max_blind_steps
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
@@ -322,7 +336,7 @@ class ProfilometerEnv(gym.Env):
     a fresh :func:`random_surface`, and scans it along X through its middle.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": []}  # noqa: RUF012 (Gymnasium's convention)
 
     def __init__(
         self,
@@ -372,10 +386,7 @@ class ProfilometerEnv(gym.Env):
     def step(self, action):
         assert self._scan is not None, "call reset() first"
         obs, r, term, trunc, info = self._scan.step(np.asarray(action, np.float64)[None])
-        out = {
-            k: (v[0] if isinstance(v, np.ndarray) and v.ndim == 1 else v[0])
-            for k, v in info.items()
-        }
+        out = {k: v[0] for k, v in info.items()}
         return obs[0], float(r[0]), bool(term[0]), bool(trunc[0]), out
 
 

@@ -210,14 +210,14 @@ def _closed_loop(
         active = active[~(term | trunc)]
         step += 1
     out = []
-    for i, p in enumerate(passes):
-        if status[i] != "complete":
+    for k, p in enumerate(passes):
+        if status[k] != "complete":
             log.warning(
                 "pass %d: planning stopped early (%s) after %d profiles",
-                i,
-                status[i],
-                len(poses[i]),
+                k,
+                status[k],
+                len(poses[k]),
             )
-        T = np.stack(poses[i])
-        out.append(SensorTrajectory(T, np.asarray(pitches[i]), np.arange(len(T)), p, status[i]))
+        T = np.stack(poses[k])
+        out.append(SensorTrajectory(T, np.asarray(pitches[k]), np.arange(len(T)), p, status[k]))
     return tuple(out)

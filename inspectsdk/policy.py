@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -42,8 +42,8 @@ class FeedbackPolicy:
     then scaled to action units and clipped to [-1, 1].
     """
 
-    sensor: SensorSpec = SensorSpec()
-    config: EnvConfig = EnvConfig()
+    sensor: SensorSpec = field(default_factory=SensorSpec)
+    config: EnvConfig = field(default_factory=EnvConfig)
     g_d: float = 0.5
     g_alpha: float = 0.5
     g_s: float = 0.5

@@ -80,3 +80,41 @@ def check_raycaster(factory: Callable[[trimesh.Trimesh], RayCaster], atol: float
     t0, f0, n0 = caster.first_hit(np.zeros((0, 3)), np.zeros((0, 3)))
     assert t0.shape == (0,) and f0.shape == (0,) and n0.shape == (0, 3)
     assert caster.occluded(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)).shape == (0,)
+
+
+def check_kinematics(kinematics, description=None, samples: int = 30, seed: int = 0) -> None:
+    """Raise AssertionError unless a kinematics plugin keeps the :class:`Kinematics` contract.
+
+    Checks: joint names match the description; forward() returns a rigid (4, 4) transform;
+    FK∘IK round trip from a nearby seed to 1e-6 m / 1e-6 rad; solutions inside the joint
+    limits; a pose far beyond reach returns None.
+    """
+    from .robot import Kinematics
+
+    assert isinstance(kinematics, Kinematics), "missing joint_names, forward or inverse"
+    d = description if description is not None else kinematics.description  # type: ignore[attr-defined]
+    assert tuple(kinematics.joint_names) == tuple(d.joint_names)
+    rng = np.random.default_rng(seed)
+    lo, hi = np.maximum(d.lower, -np.pi), np.minimum(d.upper, np.pi)
+    solved = 0
+    for _ in range(samples):
+        q = rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo))
+        T = kinematics.forward(q)
+        assert T.shape == (4, 4) and np.allclose(T[3], [0, 0, 0, 1])
+        assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+        sol = kinematics.inverse(T, q + rng.normal(0, 0.02, len(q)))
+        if sol is None:
+            continue
+        solved += 1
+        assert sol.shape == q.shape
+        assert np.all(sol >= d.lower - 1e-9) and np.all(sol <= d.upper + 1e-9), "limits"
+        T2 = kinematics.forward(sol)
+        assert np.linalg.norm(T2[:3, 3] - T[:3, 3]) < 1e-6, "IK position error"
+        cos = (np.trace(T2[:3, :3].T @ T[:3, :3]) - 1) / 2
+        assert np.arccos(np.clip(cos, -1, 1)) < 1e-6, "IK orientation error"
+    assert solved >= 0.9 * samples, f"IK solved only {solved} of {samples} nearby targets"
+    far = np.eye(4)
+    far[:3, 3] = [10.0, 0.0, 0.0]
+    assert (
+        kinematics.inverse(far, np.clip(np.zeros(len(d.joint_names)), d.lower, d.upper)) is None
+    ), "an unreachable pose must return None"

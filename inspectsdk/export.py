@@ -1,0 +1,145 @@
+"""Write timed trajectories (CSV, JSON, URScript, ROS JointTrajectory YAML) and scans (PLY).
+
+Every file is written to a temporary file beside the target and then renamed: a failure
+never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from .errors import InspectError
+from .timing import JointTrajectory
+
+FORMATS = ("csv", "json", "urscript", "yaml", "ply")
+
+
+class ExportError(InspectError, ValueError):
+    def __init__(self, path: str, problem: str):
+        self.path = path
+        self.problem = problem
+        super().__init__(f"Export {path!r}: {problem}")
+
+
+def _atomic(path: Path, write: Callable[[IO[Any]], None], binary: bool = False) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb" if binary else "w") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) -> Path:
+    """Write a :class:`JointTrajectory` (csv, json, urscript, yaml) or a scan's
+    :class:`~inspectsdk.metrics.Metrics` (ply). ``format`` defaults to the file suffix."""
+    p = Path(path)
+    fmt = (format or {".script": "urscript", ".yml": "yaml"}.get(p.suffix, p.suffix[1:])).lower()
+    if fmt not in FORMATS:
+        raise ExportError(str(p), f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
+    if fmt == "ply":
+        if not hasattr(obj, "cloud_points"):
+            raise ExportError(str(p), "ply needs the Metrics of a scan (evaluate's result)")
+        _atomic(p, lambda f: _ply(f, obj.cloud_points, obj.cloud_distance_errors_m), True)
+        return p
+    if not isinstance(obj, JointTrajectory):
+        raise ExportError(str(p), f"{fmt} needs a JointTrajectory, got {type(obj).__name__}")
+    if not (np.isfinite(obj.q).all() and np.isfinite(obj.t).all()):
+        raise ExportError(str(p), "the trajectory holds NaN")
+    writer = {"csv": _csv, "json": _json, "urscript": _urscript, "yaml": _yaml}[fmt]
+    _atomic(p, lambda f: writer(f, obj))
+    return p
+
+
+def _csv(f: IO[str], tr: JointTrajectory) -> None:
+    f.write(",".join(["t", *tr.joint_names, "pass"]) + "\n")
+    for t, q, k in zip(tr.t, tr.q, tr.pass_index, strict=True):
+        f.write(f"{t!r}," + ",".join(repr(float(x)) for x in q) + f",{int(k)}\n")
+
+
+def _json(f: IO[str], tr: JointTrajectory) -> None:
+    data = {
+        "format": "inspectsdk.JointTrajectory/1",
+        "joint_names": list(tr.joint_names),
+        "rate_hz": tr.rate_hz,
+        **{
+            k: getattr(tr, k).tolist()
+            for k in ("t", "q", "qd", "qdd", "pass_index", "profile_t", "profile_q", "profile_pass")
+        },
+    }
+    json.dump(data, f)
+
+
+def load_trajectory(path: str | os.PathLike[str]) -> JointTrajectory:
+    """Read back a trajectory written as JSON."""
+    data = json.loads(Path(path).read_text())
+    if data.get("format") != "inspectsdk.JointTrajectory/1":
+        raise ExportError(str(path), "not an inspectsdk trajectory JSON")
+    arr = {
+        k: np.asarray(data[k])
+        for k in ("t", "q", "qd", "qdd", "pass_index", "profile_t", "profile_q", "profile_pass")
+    }
+    return JointTrajectory(
+        **arr, joint_names=tuple(data["joint_names"]), rate_hz=float(data["rate_hz"])
+    )
+
+
+def _urscript(f: IO[str], tr: JointTrajectory) -> None:
+    dt = 1.0 / tr.rate_hz
+
+    def vec(q: np.ndarray) -> str:
+        return "[" + ", ".join(f"{x:.6f}" for x in q) + "]"
+
+    f.write("# inspectsdk scan program: move to the start, then the timed motion by servoj\n")
+    f.write(
+        f"# {len(tr.t)} samples at {tr.rate_hz:g} Hz, {tr.duration_s:.3f} s, "
+        f"{len(tr.profile_t)} profiles\n"
+    )
+    f.write("def inspectsdk_scan():\n")
+    f.write(f"  movej({vec(tr.q[0])}, a=0.5, v=0.25)\n")
+    prev = -2
+    for q, k in zip(tr.q, tr.pass_index, strict=True):
+        if k != prev:
+            f.write(f"  # {'pass ' + str(int(k)) if k >= 0 else 'move between passes'}\n")
+            prev = int(k)
+        f.write(f"  servoj({vec(q)}, t={dt:.4f}, lookahead_time=0.1, gain=300)\n")
+    f.write("  stopj(2.0)\nend\ninspectsdk_scan()\n")
+
+
+def _yaml(f: IO[str], tr: JointTrajectory) -> None:
+    f.write("# trajectory_msgs/JointTrajectory\njoint_names:\n")
+    for n in tr.joint_names:
+        f.write(f"  - {n}\n")
+    f.write("points:\n")
+    for t, q, qd, qdd in zip(tr.t, tr.q, tr.qd, tr.qdd, strict=True):
+        sec = int(np.floor(t))
+        nsec = round((t - sec) * 1e9)
+        if nsec >= 1_000_000_000:
+            sec, nsec = sec + 1, nsec - 1_000_000_000
+        f.write("  - positions: [" + ", ".join(repr(float(x)) for x in q) + "]\n")
+        f.write("    velocities: [" + ", ".join(repr(float(x)) for x in qd) + "]\n")
+        f.write("    accelerations: [" + ", ".join(repr(float(x)) for x in qdd) + "]\n")
+        f.write(f"    time_from_start: {{sec: {sec}, nanosec: {nsec}}}\n")
+
+
+def _ply(f: IO[bytes], points: np.ndarray, values: np.ndarray) -> None:
+    header = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        "property float distance_error\nend_header\n"
+    )
+    data = np.empty(len(points), dtype=[("p", "<f4", 3), ("e", "<f4")])
+    data["p"], data["e"] = points, values
+    f.write(header.encode())
+    f.write(data.tobytes())

@@ -1,0 +1,190 @@
+"""Time joint paths with toppra: joint velocity and acceleration limits, the sensor's profile
+rate, and the moves between passes.
+
+    traj = time_parameterize(joints, robot, sensor)
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InspectError
+from .robot import JointPaths, Robot
+from .sensor import SensorSpec
+
+log = logging.getLogger(__name__)
+
+
+class TimingError(InspectError, RuntimeError):
+    """toppra could not time a segment; says which and why."""
+
+    def __init__(self, segment: str, problem: str):
+        self.segment = segment
+        self.problem = problem
+        super().__init__(f"Timing {segment}: {problem}")
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """A timed joint trajectory sampled at ``rate_hz``, plus the exact profile instants.
+
+    Attributes:
+        t: (m,) time [s]; q, qd, qdd: (m, dof) positions, velocities, accelerations.
+        pass_index: (m,) pass of each sample, -1 on moves between passes.
+        profile_t: (k,) the instant of each scan profile [s]; profile_q: (k, dof) its joint
+            positions (the IK solution itself); profile_pass: (k,) its pass.
+        joint_names: The joints.
+        rate_hz: Sample rate of (t, q, qd, qdd).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    pass_index: np.ndarray
+    profile_t: np.ndarray
+    profile_q: np.ndarray
+    profile_pass: np.ndarray
+    joint_names: tuple[str, ...]
+    rate_hz: float
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    @property
+    def is_scan(self) -> np.ndarray:
+        """(m,) bool: the sample belongs to a scan pass."""
+        return self.pass_index >= 0
+
+
+def _toppra_segment(
+    waypoints: np.ndarray,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    path_rate_max: float | None,
+    name: str,
+):
+    """Time a path through waypoints (n, dof) parametrised by index; returns (traj, times at
+    the waypoints)."""
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    n, dof = waypoints.shape
+    ss = np.arange(n, dtype=float)
+    pts = waypoints
+    vlim, alim = vmax, amax
+    if path_rate_max is not None:
+        # the path parameter is the profile index: bound ds/dt through an extra coordinate
+        pts = np.column_stack([waypoints, ss])
+        vlim = np.append(vmax, path_rate_max)
+        alim = np.append(amax, 1e9)
+    path = ta.SplineInterpolator(ss, pts)
+    cons = [
+        constraint.JointVelocityConstraint(np.column_stack([-vlim, vlim])),
+        constraint.JointAccelerationConstraint(np.column_stack([-alim, alim])),
+    ]
+    grid = np.linspace(0, n - 1, 2 * n - 1) if n < 2000 else ss
+    inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+    traj = inst.compute_trajectory(0.0, 0.0)
+    if traj is None:
+        raise TimingError(
+            name,
+            f"toppra found no feasible parameterization "
+            f"(return code {inst.problem_data.return_code})",
+        )
+    # times at the waypoints from the gridpoints' path velocities
+    sd = inst.problem_data.sd_vec
+    gs = inst.problem_data.gridpoints
+    dt = 2 * np.diff(gs) / np.maximum(sd[1:] + sd[:-1], 1e-12)
+    tg = np.concatenate([[0.0], np.cumsum(dt)])
+    return traj, np.interp(ss, gs, tg), dof
+
+
+def time_parameterize(
+    joints: JointPaths,
+    robot: Robot,
+    sensor: SensorSpec | None = None,
+    rate_hz: float = 500.0,
+    limit_margin: float = 0.98,
+    retract_m: float = 0.05,
+    transition_points: int = 20,
+) -> JointTrajectory:
+    """Time every scan pass and the moves between them.
+
+    Scan passes go through their IK solutions with consecutive profiles at least
+    1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
+    axis, transfer, and approach, in joint space. Everything stops at rest between segments.
+    Limits are used at ``limit_margin`` of their value so that sampling between toppra's
+    gridpoints stays inside them.
+
+    Raises:
+        TimingError: a joint path has unreachable poses, or toppra failed.
+    """
+    sensor = sensor or SensorSpec()
+    d = robot.description
+    if not joints.ok:
+        raise TimingError("plan", "the joint paths have unreachable poses:\n" + joints.report())
+    vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin
+    segments: list[tuple[np.ndarray, int, float | None]] = []
+    for k, jp in enumerate(joints):
+        if k > 0:
+            segments.append((_transition(joints, robot, k, retract_m, transition_points), -1, None))
+        segments.append((jp.q, k, sensor.max_profile_rate_hz))
+    ts, qs, qds, qdds, passes, pt, pq, pp = [], [], [], [], [], [], [], []
+    t0 = 0.0
+    for wp, k, rate in segments:
+        name = f"pass {k}" if k >= 0 else "move between passes"
+        if len(wp) < 2:
+            continue
+        traj, t_wp, dof = _toppra_segment(wp, vmax, amax, rate, name)
+        dur = float(traj.duration)
+        t = np.arange(0.0, dur, 1.0 / rate_hz)
+        t = np.append(t, dur) if dur - t[-1] > 1e-9 else t
+        ts.append(t0 + t)
+        qs.append(traj(t)[:, :dof])
+        qds.append(traj(t, 1)[:, :dof])
+        qdds.append(traj(t, 2)[:, :dof])
+        passes.append(np.full(len(t), k))
+        if k >= 0:
+            pt.append(t0 + t_wp)
+            pq.append(wp)
+            pp.append(np.full(len(wp), k))
+        t0 += dur
+    return JointTrajectory(
+        np.concatenate(ts),
+        np.concatenate(qs),
+        np.concatenate(qds),
+        np.concatenate(qdds),
+        np.concatenate(passes),
+        np.concatenate(pt),
+        np.concatenate(pq),
+        np.concatenate(pp),
+        d.joint_names,
+        rate_hz,
+    )
+
+
+def _transition(joints: JointPaths, robot: Robot, k: int, retract_m: float, n: int):
+    """Joint waypoints from the end of pass k-1 to the start of pass k: retract along the
+    sensor axis, transfer, approach; straight lines in joint space between them."""
+    kin = robot.kinematics
+    T_fs = joints.T_flange_sensor
+    q_end, q_start = joints[k - 1].q[-1], joints[k].q[0]
+    keys = [q_end]
+    for q in (q_end, q_start):
+        T = kin.forward(q) @ T_fs
+        T[:3, 3] -= retract_m * T[:3, 2]  # back along +z_s (the optical axis)
+        sol = kin.inverse(T @ np.linalg.inv(T_fs), q)
+        keys.append(sol if sol is not None else q)
+    keys.append(q_start)
+    out = [keys[0]]
+    for a, b in itertools.pairwise(keys):
+        s = np.linspace(0, 1, n)[1:, None]
+        out.extend(a + s * (b - a))
+    return np.asarray(out)

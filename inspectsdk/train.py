@@ -1,0 +1,251 @@
+"""PPO training of the scanning policy (stable-baselines3) and its export to ONNX.
+
+    inspectsdk train --out runs/default        # the shipped config, TrainConfig()
+
+Writes ``model.zip`` (SB3), ``checkpoints/``, ``monitor/`` (episode logs), ``policy.onnx`` and
+``policy.json`` (sensor spec, environment and training config, seed, measured metrics).
+torch and stable-baselines3 load only here (``pip install 'inspectsdk[train]'``).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .env import OBS_DIM, EnvConfig, ProfilometerEnv
+from .sensor import SensorSpec
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """The training run. PPO settings start from the paper's (SB3 defaults); ours: the
+    initial action noise (log_std_init -1: std 0.37 instead of 1, since Δy must hold
+    Δs_opt = half the action range precisely) and the procedural surfaces."""
+
+    total_timesteps: int = 400_000
+    n_envs: int = 2
+    seed: int = 0
+    learning_rate: float = 3e-4
+    n_steps: int = 2048
+    batch_size: int = 64
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    net_arch: tuple[int, ...] = (64, 64)
+    log_std_init: float = -1.0
+    p_training_piece: float = 0.3
+    surface_length_m: float = 0.4
+    checkpoint_every: int = 100_000
+    env: EnvConfig = field(default_factory=EnvConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path):
+    def thunk():
+        from stable_baselines3.common.monitor import Monitor
+
+        env = ProfilometerEnv(sensor, cfg.env, cfg.p_training_piece, cfg.surface_length_m)
+        wrapped = Monitor(env, str(monitor_dir / f"env{rank}"), info_keywords=("success",))
+        wrapped.reset(seed=cfg.seed + rank)
+        return wrapped
+
+    return thunk
+
+
+def export_onnx(model: Any, path: str | Path) -> None:
+    """Write the deterministic actor of an SB3 PPO MlpPolicy (Tanh) as ONNX: obs → action,
+    clipped to [-1, 1] as SB3's predict does."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    policy = model.policy
+    layers = [m for m in policy.mlp_extractor.policy_net if hasattr(m, "weight")]
+    layers.append(policy.action_net)
+    nodes, inits = [], []
+    x = "obs"
+    for k, lin in enumerate(layers):
+        w = lin.weight.detach().cpu().numpy().astype(np.float32)
+        b = lin.bias.detach().cpu().numpy().astype(np.float32)
+        inits += [numpy_helper.from_array(w, f"W{k}"), numpy_helper.from_array(b, f"b{k}")]
+        nodes.append(helper.make_node("Gemm", [x, f"W{k}", f"b{k}"], [f"z{k}"], transB=1))
+        x = f"z{k}"
+        if k < len(layers) - 1:
+            nodes.append(helper.make_node("Tanh", [x], [f"h{k}"]))
+            x = f"h{k}"
+    inits += [
+        numpy_helper.from_array(np.array(-1.0, np.float32), "lo"),
+        numpy_helper.from_array(np.array(1.0, np.float32), "hi"),
+    ]
+    nodes.append(helper.make_node("Clip", [x, "lo", "hi"], ["action"]))
+    graph = helper.make_graph(
+        nodes,
+        "inspectsdk_policy",
+        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", OBS_DIM])],
+        [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", 3])],
+        inits,
+    )
+    m = helper.make_model(
+        graph, opset_imports=[helper.make_opsetid("", 17)], producer_name="inspectsdk"
+    )
+    m.ir_version = 8
+    onnx.checker.check_model(m)
+    tmp = Path(str(path) + ".tmp")
+    onnx.save(m, str(tmp))
+    tmp.replace(path)
+
+
+def measure(
+    policy_path: str | Path,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    parts_: tuple[str, ...] = ("training_piece", "pen_holder", "drone_body", "car_door"),
+) -> dict[str, dict[str, float]]:
+    """Plan and evaluate each built-in part with a policy file; the metrics by part."""
+    from . import parts
+    from .metrics import evaluate
+    from .passes import default_passes
+    from .planner import plan_passes
+
+    out = {}
+    for name in parts_:
+        part = parts.get(name)
+        t0 = time.perf_counter()
+        plan = plan_passes(
+            part, default_passes(part, sensor), sensor, policy=str(policy_path), config=cfg
+        )
+        m = evaluate(part, plan, sensor, seed=0)
+        out[name] = {
+            **m.summary(),
+            "complete_passes": sum(t.status == "complete" for t in plan),
+            "passes": len(plan),
+            "seconds": time.perf_counter() - t0,
+        }
+        log.info("%s: %s", name, out[name])
+    return out
+
+
+def train(
+    cfg: TrainConfig | None = None,
+    out_dir: str | Path = "runs/default",
+    sensor: SensorSpec | None = None,
+    progress: bool = True,
+    evaluate_parts: bool = True,
+) -> Path:
+    """Train a PPO policy, export it and measure it. Returns the ONNX file's path."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from tqdm import tqdm
+
+    config = cfg or TrainConfig()
+    sensor = sensor or SensorSpec()
+    out = Path(out_dir)
+    (out / "monitor").mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    fns = [_make_env(config, sensor, i, out / "monitor") for i in range(config.n_envs)]
+    venv = SubprocVecEnv(fns) if config.n_envs > 1 else DummyVecEnv(fns)
+
+    class Bar(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(
+                total=config.total_timesteps, unit="step", desc="train", disable=not progress
+            )
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        learning_rate=config.learning_rate,
+        n_steps=config.n_steps,
+        batch_size=config.batch_size,
+        n_epochs=config.n_epochs,
+        gamma=config.gamma,
+        gae_lambda=config.gae_lambda,
+        clip_range=config.clip_range,
+        seed=config.seed,
+        device="cpu",
+        policy_kwargs={
+            "net_arch": list(config.net_arch),
+            "activation_fn": torch.nn.Tanh,
+            "log_std_init": config.log_std_init,
+        },
+        verbose=0,
+    )
+    ckpt = CheckpointCallback(
+        max(config.checkpoint_every // config.n_envs, 1),
+        str(out / "checkpoints"),
+        name_prefix="ppo",
+    )
+    t0 = time.perf_counter()
+    model.learn(config.total_timesteps, callback=[Bar(), ckpt])
+    train_s = time.perf_counter() - t0
+    venv.close()
+    model.save(str(out / "model.zip"))
+    onnx_path = out / "policy.onnx"
+    export_onnx(model, onnx_path)
+    episodes = _episodes(out / "monitor")
+    meta: dict[str, Any] = {
+        "sensor": asdict(sensor),
+        "train_config": config.to_dict(),
+        "seed": config.seed,
+        "training": {
+            "seconds": train_s,
+            "timesteps": config.total_timesteps,
+            "steps_per_second": config.total_timesteps / train_s,
+            **episodes,
+        },
+        "observation": list(_obs_names()),
+    }
+    _write_json(out / "policy.json", meta)
+    if evaluate_parts:
+        meta["metrics"] = measure(onnx_path, sensor, config.env)
+        _write_json(out / "policy.json", meta)
+    log.info("trained in %.0f s; wrote %s", train_s, onnx_path)
+    return onnx_path
+
+
+def _obs_names() -> tuple[str, ...]:
+    from .env import OBS_NAMES
+
+    return OBS_NAMES
+
+
+def _episodes(monitor_dir: Path) -> dict[str, Any]:
+    rows = []
+    for f in sorted(monitor_dir.glob("*.monitor.csv")):
+        lines = f.read_text().splitlines()[2:]
+        rows += [line.split(",") for line in lines if line]
+    if not rows:
+        return {"episodes": 0}
+    r = np.array([float(x[0]) for x in rows])
+    success = np.array([x[3].strip() in ("True", "1", "1.0") for x in rows])
+    last = slice(max(0, len(r) - 50), None)
+    return {
+        "episodes": len(rows),
+        "final_mean_reward": float(r[last].mean()),
+        "final_success_rate": float(success[last].mean()),
+    }
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
+    tmp.replace(path)

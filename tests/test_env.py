@@ -1,0 +1,170 @@
+"""The environment of METHOD.md §5: contract checks, reward formulas, clipping, termination."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import inspectsdk as isk
+from inspectsdk.env import BatchScan, EnvConfig, clip_action, random_surface, reward_terms
+from inspectsdk.testing import box_part
+
+S = isk.SensorSpec()
+CFG = EnvConfig()
+
+
+def test_gymnasium_and_sb3_check_env():
+    env = gym.make("inspectsdk/Profilometer-v0").unwrapped
+    check_env(env, skip_render_check=True)
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    sb3_check(isk.ProfilometerEnv(), warn=True)
+
+
+def test_seeded_rollouts_reproduce():
+    def rollout(seed):
+        env = isk.ProfilometerEnv()
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        rng = np.random.default_rng(0)
+        for _ in range(40):
+            obs, r, term, trunc, _ = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+            out.append(np.append(obs, r))
+            if term or trunc:
+                break
+        return np.concatenate(out)
+
+    np.testing.assert_array_equal(rollout(3), rollout(3))
+    assert not np.array_equal(rollout(3), rollout(4))
+
+
+@pytest.mark.parametrize(
+    ("D_mm", "alpha_deg", "ds_mm"),
+    [(100, 0, 0.5), (110, 10, 0.75), (85, -20, 0.1), (129, 29, 0.99), (70.5, -3, 0.0)],
+)
+def test_reward_terms_follow_the_formulas(D_mm, alpha_deg, ds_mm):
+    r_d, r_t, r_s = reward_terms(
+        np.array([D_mm * 1e-3]),
+        np.array([math.radians(alpha_deg)]),
+        np.array([ds_mm * 1e-3]),
+        np.array([True]),
+        S,
+        CFG,
+    )
+    assert r_d[0] == pytest.approx(-(((D_mm - 100) / 30) ** 2))
+    assert r_t[0] == pytest.approx(-abs(alpha_deg) / 30)
+    assert r_s[0] == pytest.approx(-(((ds_mm - 0.5) / 0.5) ** 2))
+
+
+@pytest.mark.parametrize(
+    ("D_mm", "alpha_deg", "ds_mm", "seen", "which"),
+    [
+        (140, 0, 0.5, True, 0),
+        (60, 0, 0.5, True, 0),
+        (100, 31, 0.5, True, 1),
+        (100, -40, 0.5, True, 1),
+        (100, 0, -0.1, True, 2),
+        (100, 0, 1.01, True, 2),
+        (100, 0, 0.5, False, 0),
+        (100, 0, 0.5, False, 1),
+        (100, 0, 0.5, False, 2),
+    ],
+)
+def test_reward_terms_saturate_at_minus_one(D_mm, alpha_deg, ds_mm, seen, which):
+    terms = reward_terms(
+        np.array([D_mm * 1e-3]),
+        np.array([math.radians(alpha_deg)]),
+        np.array([ds_mm * 1e-3]),
+        np.array([seen]),
+        S,
+        CFG,
+    )
+    assert terms[which][0] == -1.0
+
+
+def test_dynamic_clipping_rules():
+    a = np.array(
+        [[0.3, -0.7, -0.5], [0.3, 0.7, 0.5], [0.3, 0.7, -0.5], [0.3, -0.7, 0.5], [2.0, -3.0, 0.9]]
+    )
+    D = np.array([0.11, 0.09, 0.09, 0.11, np.nan])
+    alpha = np.array([0.1, -0.1, 0.1, -0.1, 0.0])
+    seen = np.array([True, True, True, True, False])
+    c = clip_action(a, D, alpha, seen, 0.1)
+    # too far: may only approach (Δz >= 0); α > 0: may only pitch up (Δθ >= 0)
+    np.testing.assert_array_equal(c[0], [0.3, 0.0, 0.0])
+    # too close: may only retreat; α < 0: may only pitch down
+    np.testing.assert_array_equal(c[1], [0.3, 0.0, 0.0])
+    np.testing.assert_array_equal(c[2], [0.3, 0.0, 0.0])
+    np.testing.assert_array_equal(c[3], [0.3, 0.0, 0.0])
+    # nothing seen: only the [-1, 1] bounds apply
+    np.testing.assert_array_equal(c[4], [1.0, -1.0, 0.9])
+
+
+def test_pitch_up_reduces_positive_alpha():
+    # the sign convention behind the clipping rule, on a real simulated ramp
+    ramp = box_part()
+    scan = BatchScan(ramp, [isk.centre_pass(ramp)], S, EnvConfig(noise=False))
+    scan.reset()
+    scan.theta[:] = math.radians(-5)  # pitched down 5°: the flat floor shows α = +5°
+    scan.sense(np.array([0]))
+    assert math.degrees(scan.alpha[0]) == pytest.approx(5.0, abs=1e-6)
+    scan.step(np.array([[0.5, 0.0, 1.0]]))  # Δθ = +1°
+    assert math.degrees(scan.alpha[0]) == pytest.approx(4.0, abs=1e-6)
+
+
+def flat_scan(**cfg):
+    box = box_part()
+    return BatchScan(box, [isk.centre_pass(box)], S, EnvConfig(noise=False, **cfg))
+
+
+def test_episode_starts_at_working_distance_and_succeeds_at_the_end():
+    scan = flat_scan()
+    obs = scan.reset()
+    assert scan.D[0] == pytest.approx(S.working_distance_m, abs=1e-9)
+    assert obs[0, 4] == pytest.approx(0.0, abs=1e-6) and scan.theta[0] == 0
+    steps = 0
+    while True:
+        _, r, term, trunc, info = scan.step(np.array([[0.5, 0.0, 0.0]]))
+        steps += 1
+        # on target every term is 0, and the profile advanced by Δs_opt: the full bonus
+        assert r[0] == pytest.approx(CFG.progress_bonus, abs=1e-6)
+        if term[0] or trunc[0]:
+            break
+    assert term[0] and info["success"][0] and not trunc[0]
+    assert steps == pytest.approx(0.4 / 0.5e-3, abs=2)  # the 0.4 m box at 0.5 mm a profile
+
+
+def test_blind_termination():
+    scan = flat_scan(max_blind_steps=3)
+    scan.reset()
+    scan.h[:] += 0.2 - 1e-3  # lift the sensor: nothing within the depth of field
+    for _k in range(3):
+        _, r, term, _, info = scan.step(np.array([[0.5, 0.0, 0.0]]))
+    assert term[0] and info["blind"][0] and r[0] == -1.0
+
+
+def test_workspace_termination():
+    scan = flat_scan(workspace_h_m=0.01, max_blind_steps=100)
+    scan.reset()
+    _, r, term, _, info = scan.step(np.array([[0.5, -1.0, 0.0]]))  # 1 mm up: still inside
+    assert not term[0] and r[0] > -1
+    scan.h[:] += 0.0095  # the sensor is now 10.5 mm above its start height
+    _, r, term, _, info = scan.step(np.array([[0.5, 0.0, 0.0]]))
+    assert term[0] and info["out_of_workspace"][0] and not info["success"][0] and r[0] == -1.0
+
+
+def test_step_cap_truncates():
+    scan = flat_scan(max_steps_factor=0.01)
+    scan.reset()
+    for _ in range(scan.max_steps[0]):
+        _, _, term, trunc, _ = scan.step(np.array([[0.0, 0.0, 0.0]]))
+    assert trunc[0] and not term[0]
+
+
+def test_random_surfaces_are_valid_and_varied():
+    rng = np.random.default_rng(0)
+    a, b = random_surface(rng), random_surface(rng)
+    assert a.is_watertight and b.is_watertight
+    assert not np.array_equal(a.vertices[:50], b.vertices[:50])
