@@ -40,16 +40,11 @@ class EnvConfig:
         workspace_u_m: Normalisation of the advance along the pass.
         workspace_h_m: Largest height change from the start height, and its normalisation.
         reward_weights: (w_d, w_θ, w_Δs) of R = w_d R_d + w_θ R_θ + w_Δs R_Δs.
-        progress_bonus: [ours] b in R + b·clip(Δs/Δs_opt, 0, 1): a reward for advancing the
-            profile, b per Δs_opt of progress, so a pass is worth about b·L/Δs_opt however it
-            is paced. The paper's R alone lies in [-1, 0] and ending an episode early pays:
-            PPO learned to fail within ~15 steps (mean episode length 339 → 14 in 100k
-            steps). A constant +1 per step instead made it crawl (Δs 0.035 mm, 100k steps).
-            Failing earns -1.
-        max_blind_steps: End the episode after this many profiles in a row without a point.
-        max_steps_factor: Step cap: this many times the pass length over Δs_opt.
-        start_inset_m: Start this far inside the part's edge along the pass, so that the
-            first profiles see the surface.
+        failure_penalty: [ours] reward of a failing step (blind, out of the workspace):
+            -failure_penalty. The paper's R lies in [-1, 0], so with a small penalty ending
+            an episode early pays: with -1, PPO learned to fail within ~15 steps (mean
+            episode length 339 → 14 in 100k steps). 100 = 1/(1-γ) for γ = 0.99 is what
+            continuing at the worst per-step reward would cost, so failing never pays.
     """
 
     obs_points: int = 64
@@ -61,7 +56,7 @@ class EnvConfig:
     workspace_u_m: float = 1.5
     workspace_h_m: float = 0.2
     reward_weights: tuple[float, float, float] = (0.4, 0.4, 0.2)
-    progress_bonus: float = 1.0
+    failure_penalty: float = 100.0
     max_blind_steps: int = 10
     max_steps_factor: float = 3.0
     start_inset_m: float = 0.003
@@ -195,8 +190,9 @@ class BatchScan:
             self.obs_sensor,
             backend=self.backend,
             noise=self.config.noise,
-            seed=self.seed * 7919 + self._calls,
+            seed=self.seed,
             threads=1,
+            noise_stream=self._calls,
         )
         self._calls += 1
         v = prof.valid
@@ -267,14 +263,12 @@ class BatchScan:
             self.D[idx], self.alpha[idx], self.ds[idx], self.seen[idx], self.sensor, self.config
         )
         w = self.config.reward_weights
-        opt = self.sensor.profile_spacing_m
-        progress = np.where(self.seen[idx], np.clip(self.ds[idx] / opt, 0.0, 1.0), 0.0)
-        reward = w[0] * r_d + w[1] * r_t + w[2] * r_s + self.config.progress_bonus * progress
+        reward = w[0] * r_d + w[1] * r_t + w[2] * r_s
         out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
         blind = self.blind[idx] >= self.config.max_blind_steps
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
         failed = (out_of_ws | blind) & ~success
-        reward = np.where(failed, -1.0, reward)
+        reward = np.where(failed, -self.config.failure_penalty, reward)
         terminated = success | failed
         truncated = ~terminated & (self.steps[idx] >= self.max_steps[idx])
         info = {

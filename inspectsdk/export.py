@@ -64,7 +64,7 @@ def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) ->
 def _csv(f: IO[str], tr: JointTrajectory) -> None:
     f.write(",".join(["t", *tr.joint_names, "pass"]) + "\n")
     for t, q, k in zip(tr.t, tr.q, tr.pass_index, strict=True):
-        f.write(f"{t!r}," + ",".join(repr(float(x)) for x in q) + f",{int(k)}\n")
+        f.write(f"{float(t)!r}," + ",".join(repr(float(x)) for x in q) + f",{int(k)}\n")
 
 
 def _json(f: IO[str], tr: JointTrajectory) -> None:

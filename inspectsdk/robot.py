@@ -317,6 +317,18 @@ class Robot:
         return best
 
 
+def _ranges(idx: list[int], most: int = 6) -> str:
+    """'0-532, 2388-2918' for sorted indices."""
+    runs: list[list[int]] = []
+    for i in idx:
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    text = [f"{a}" if a == b else f"{a}-{b}" for a, b in runs[:most]]
+    return ", ".join(text) + (f", … ({len(runs) - most} more runs)" if len(runs) > most else "")
+
+
 def _seed(d: RobotDescription) -> np.ndarray:
     if d.home is not None:
         return d.home.copy()

@@ -69,19 +69,20 @@ def _toppra_segment(
     path_rate_max: float | None,
     name: str,
 ):
-    """Time a path through waypoints (n, dof) parametrised by index; returns (traj, times at
-    the waypoints)."""
+    """Time a path through waypoints (n, dof); returns the toppra trajectory, the times at
+    the waypoints and dof."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
     n, dof = waypoints.shape
-    ss = np.arange(n, dtype=float)
+    # toppra wants a path parameter of order 1 (over 0..n it reports "not controllable")
+    ss = np.linspace(0.0, 1.0, n)
     pts = waypoints
     vlim, alim = vmax, amax
     if path_rate_max is not None:
-        # the path parameter is the profile index: bound ds/dt through an extra coordinate
-        pts = np.column_stack([waypoints, ss])
+        # bound the profile rate through an extra coordinate: the profile index itself
+        pts = np.column_stack([waypoints, ss * (n - 1)])
         vlim = np.append(vmax, path_rate_max)
         alim = np.append(amax, 1e9)
     path = ta.SplineInterpolator(ss, pts)
@@ -89,7 +90,7 @@ def _toppra_segment(
         constraint.JointVelocityConstraint(np.column_stack([-vlim, vlim])),
         constraint.JointAccelerationConstraint(np.column_stack([-alim, alim])),
     ]
-    grid = np.linspace(0, n - 1, 2 * n - 1) if n < 2000 else ss
+    grid = np.linspace(0.0, 1.0, 2 * n - 1) if n < 2000 else ss
     inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
     traj = inst.compute_trajectory(0.0, 0.0)
     if traj is None:
@@ -104,6 +105,17 @@ def _toppra_segment(
     dt = 2 * np.diff(gs) / np.maximum(sd[1:] + sd[:-1], 1e-12)
     tg = np.concatenate([[0.0], np.cumsum(dt)])
     return traj, np.interp(ss, gs, tg), dof
+
+
+def _stretch(traj, dof: int, vmax: np.ndarray, amax: np.ndarray, n: int) -> float:
+    """toppra holds the limits at its gridpoints only; between them the spline's curvature can
+    exceed them. Sample finely and return the uniform time stretch k >= 1 (velocities scale by
+    1/k, accelerations by 1/k²) that brings every sample within the limits."""
+    dur = float(traj.duration)
+    t = np.linspace(0.0, dur, max(20 * n, int(dur * 4000)))
+    v = np.abs(traj(t, 1)[:, :dof]) / vmax
+    a = np.abs(traj(t, 2)[:, :dof]) / amax
+    return max(1.0, float(v.max()), float(np.sqrt(a.max())))
 
 
 def time_parameterize(
@@ -136,23 +148,35 @@ def time_parameterize(
         if k > 0:
             segments.append((_transition(joints, robot, k, retract_m, transition_points), -1, None))
         segments.append((jp.q, k, sensor.max_profile_rate_hz))
-    ts, qs, qds, qdds, passes, pt, pq, pp = [], [], [], [], [], [], [], []
+    ts: list[np.ndarray] = []
+    qs: list[np.ndarray] = []
+    qds: list[np.ndarray] = []
+    qdds: list[np.ndarray] = []
+    passes: list[np.ndarray] = []
+    pt: list[np.ndarray] = []
+    pq: list[np.ndarray] = []
+    pp: list[np.ndarray] = []
     t0 = 0.0
     for wp, k, rate in segments:
         name = f"pass {k}" if k >= 0 else "move between passes"
         if len(wp) < 2:
             continue
         traj, t_wp, dof = _toppra_segment(wp, vmax, amax, rate, name)
-        dur = float(traj.duration)
+        c = _stretch(traj, dof, d.velocity, d.acceleration, len(wp))
+        if c > 1.0 + 1e-9:
+            log.info("%s: stretched in time by %.3f to hold the limits between gridpoints", name, c)
+        dur = float(traj.duration) * c
         t = np.arange(0.0, dur, 1.0 / rate_hz)
         t = np.append(t, dur) if dur - t[-1] > 1e-9 else t
+        if ts:  # the segment starts at rest where the previous one stopped
+            t = t[1:]
         ts.append(t0 + t)
-        qs.append(traj(t)[:, :dof])
-        qds.append(traj(t, 1)[:, :dof])
-        qdds.append(traj(t, 2)[:, :dof])
+        qs.append(traj(t / c)[:, :dof])
+        qds.append(traj(t / c, 1)[:, :dof] / c)
+        qdds.append(traj(t / c, 2)[:, :dof] / c**2)
         passes.append(np.full(len(t), k))
         if k >= 0:
-            pt.append(t0 + t_wp)
+            pt.append(t0 + t_wp * c)
             pq.append(wp)
             pp.append(np.full(len(wp), k))
         t0 += dur

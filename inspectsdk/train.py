@@ -27,10 +27,10 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class TrainConfig:
     """The training run. PPO settings start from the paper's (SB3 defaults); ours: the
-    initial action noise (log_std_init -1: std 0.37 instead of 1, since Δy must hold
+    initial action noise (log_std_init -2: std 0.14 instead of 1, since Δy must hold
     Δs_opt = half the action range precisely) and the procedural surfaces."""
 
-    total_timesteps: int = 400_000
+    total_timesteps: int = 500_000
     n_envs: int = 2
     seed: int = 0
     learning_rate: float = 3e-4
@@ -41,7 +41,7 @@ class TrainConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     net_arch: tuple[int, ...] = (64, 64)
-    log_std_init: float = -1.0
+    log_std_init: float = -2.0
     p_training_piece: float = 0.3
     surface_length_m: float = 0.4
     checkpoint_every: int = 100_000

@@ -128,12 +128,12 @@ def test_episode_starts_at_working_distance_and_succeeds_at_the_end():
     while True:
         _, r, term, trunc, info = scan.step(np.array([[0.5, 0.0, 0.0]]))
         steps += 1
-        # on target every term is 0, and the profile advanced by Δs_opt: the full bonus
-        assert r[0] == pytest.approx(CFG.progress_bonus, abs=1e-6)
+        assert r[0] == pytest.approx(0.0, abs=1e-6)  # on target: every term 0
         if term[0] or trunc[0]:
             break
     assert term[0] and info["success"][0] and not trunc[0]
-    assert steps == pytest.approx(0.4 / 0.5e-3, abs=2)  # the 0.4 m box at 0.5 mm a profile
+    # the 0.4 m box, from 3 mm inside its edge, at 0.5 mm a profile
+    assert steps == pytest.approx((0.4 - CFG.start_inset_m) / 0.5e-3, abs=2)
 
 
 def test_blind_termination():
@@ -142,7 +142,7 @@ def test_blind_termination():
     scan.h[:] += 0.2 - 1e-3  # lift the sensor: nothing within the depth of field
     for _k in range(3):
         _, r, term, _, info = scan.step(np.array([[0.5, 0.0, 0.0]]))
-    assert term[0] and info["blind"][0] and r[0] == -1.0
+    assert term[0] and info["blind"][0] and r[0] == -CFG.failure_penalty
 
 
 def test_workspace_termination():
@@ -152,7 +152,8 @@ def test_workspace_termination():
     assert not term[0] and r[0] > -1
     scan.h[:] += 0.0095  # the sensor is now 10.5 mm above its start height
     _, r, term, _, info = scan.step(np.array([[0.5, 0.0, 0.0]]))
-    assert term[0] and info["out_of_workspace"][0] and not info["success"][0] and r[0] == -1.0
+    assert term[0] and info["out_of_workspace"][0] and not info["success"][0]
+    assert r[0] == -CFG.failure_penalty
 
 
 def test_step_cap_truncates():

@@ -12,7 +12,7 @@ from inspectsdk.testing import box_part
 def test_flat_plane_scores_perfect():
     box = box_part()
     sensor = isk.SensorSpec(n_points=512)
-    plan = isk.plan_passes(box, [isk.centre_pass(box)], sensor)
+    plan = isk.plan_passes(box, [isk.centre_pass(box)], sensor, policy="straight")
     m = isk.evaluate(box, plan, noise=False)
     # the straight baseline sits W_d above the plane: z_s = W_d for every ray of the fan
     assert m.distance_mae_mm == pytest.approx(0.0, abs=1e-9)
@@ -30,7 +30,7 @@ def test_flat_plane_scores_perfect():
 def test_noise_shows_in_distance_error():
     box = box_part()
     sensor = isk.SensorSpec(n_points=256, speckle_amplitude_m=0.0, depth_noise_sigma_m=50e-6)
-    plan = isk.plan_passes(box, [isk.centre_pass(box)], sensor)
+    plan = isk.plan_passes(box, [isk.centre_pass(box)], sensor, policy="straight")
     m = isk.evaluate(box, plan, seed=1)
     # E|N(0, σ)| = σ·sqrt(2/π)
     assert m.distance_mae_mm == pytest.approx(0.05 * math.sqrt(2 / math.pi), rel=0.02)
@@ -44,12 +44,14 @@ def test_uphill_plane_gives_negative_orientation_error():
     ramp = from_arrays(m.vertices, m.faces, name="ramp")  # rises along +X at 10°
     sensor = isk.SensorSpec(n_points=256)
     p = isk.Pass((-0.15, 0, 0.1), (0.15, 0, 0.1))
-    metrics = isk.evaluate(ramp, isk.plan_passes(ramp, [p], sensor), noise=False)
+    metrics = isk.evaluate(ramp, isk.plan_passes(ramp, [p], sensor, policy="straight"), noise=False)
     # the normal leans back, against the scan direction
     assert metrics.orientation_median_deg == pytest.approx(-10.0, abs=1e-6)
     assert metrics.orientation_mae_deg == pytest.approx(10.0, abs=1e-6)
     # scanned in the other direction the sign flips
-    back = isk.evaluate(ramp, isk.plan_passes(ramp, [p.reversed()], sensor), noise=False)
+    back = isk.evaluate(
+        ramp, isk.plan_passes(ramp, [p.reversed()], sensor, policy="straight"), noise=False
+    )
     assert back.orientation_median_deg == pytest.approx(10.0, abs=1e-6)
     # the straight pass sits W_d above the highest point: the rest is farther
     assert metrics.distance_median_mm > 10
@@ -57,7 +59,9 @@ def test_uphill_plane_gives_negative_orientation_error():
 
 def test_pose_arrays_need_their_passes():
     box = box_part()
-    plan = isk.plan_passes(box, [isk.centre_pass(box)], isk.SensorSpec(n_points=64))
+    plan = isk.plan_passes(
+        box, [isk.centre_pass(box)], isk.SensorSpec(n_points=64), policy="straight"
+    )
     arrays = [t.T_part_sensor for t in plan]
     m = isk.evaluate(box, arrays, sensor=plan.sensor, passes=[t.scan_pass for t in plan])
     assert m.n_profiles == plan.n_profiles
@@ -67,7 +71,9 @@ def test_pose_arrays_need_their_passes():
 
 def test_keeps_cloud_and_maps():
     box = box_part()
-    plan = isk.plan_passes(box, [isk.centre_pass(box)], isk.SensorSpec(n_points=64))
+    plan = isk.plan_passes(
+        box, [isk.centre_pass(box)], isk.SensorSpec(n_points=64), policy="straight"
+    )
     m = isk.evaluate(box, plan, cloud_stride=8)
     assert m.cloud_points.shape == (m.n_points // 8, 3)
     assert len(m.cloud_distance_errors_m) == len(m.cloud_points)

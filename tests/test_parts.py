@@ -84,7 +84,7 @@ def test_straight_pass_suffers(built):
     name, part = built
     sensor = isk.SensorSpec(n_points=256)
     passes = isk.boustrophedon(part, sensor)[2:3] if name == "car_door" else [isk.centre_pass(part)]
-    m = isk.evaluate(part, isk.plan_passes(part, passes, sensor), noise=False)
+    m = isk.evaluate(part, isk.plan_passes(part, passes, sensor, policy="straight"), noise=False)
     assert m.distance_mae_mm > 3.0
     assert m.orientation_mae_deg > 1.0
 

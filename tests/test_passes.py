@@ -76,9 +76,9 @@ def test_pass_that_misses_the_part():
     with pytest.raises(
         PassError, match=r"Pass 1: from \(2\.0, 2\.0, 0\.1\).*does not cross the part"
     ):
-        isk.plan_passes(box, passes)
+        isk.plan_passes(box, passes, policy="straight")
 
 
 def test_no_passes():
     with pytest.raises(PassError, match="no passes"):
-        isk.plan_passes(box_part(), [])
+        isk.plan_passes(box_part(), [], policy="straight")

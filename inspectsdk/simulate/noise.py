@@ -6,6 +6,8 @@ the measured point's surface coordinates, so neighbouring points share it (spati
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 # Perlin's 12 edge gradients, padded to 16 for a cheap `& 15` lookup; one table per axis
@@ -85,12 +87,21 @@ def speckle(
     """
     if amplitude_m == 0 or len(points) == 0:
         return np.zeros(len(points))
-    perm = permutation(seed)
+    perm, shifts = _tables(seed, octaves)
+    m = len(points)
+    freq = 2.0 ** np.arange(octaves) / correlation_m
+    # all octaves in one call: (octaves·m, 3) lattice coordinates
+    lattice = (points[None, :, :] * freq[:, None, None] + shifts[:, None, :]).reshape(-1, 3)
+    values = perlin3(lattice, perm).reshape(octaves, m)
+    w = persistence ** np.arange(octaves, dtype=np.float32)
+    return amplitude_m * (w @ values) / w.sum()
+
+
+@lru_cache(maxsize=32)
+def _tables(seed: int, octaves: int) -> tuple[np.ndarray, np.ndarray]:
+    """The permutation table and the per-octave lattice shifts of a seed."""
     shifts = np.random.default_rng([seed, 1]).uniform(0, 256, size=(octaves, 3))
-    total = np.zeros(len(points), dtype=np.float32)
-    weight = 0.0
-    for k in range(octaves):
-        w = persistence**k
-        total += w * perlin3(points * (2.0**k / correlation_m) + shifts[k], perm)
-        weight += w
-    return amplitude_m * total / weight
+    perm = permutation(seed)
+    perm.setflags(write=False)
+    shifts.setflags(write=False)
+    return perm, shifts

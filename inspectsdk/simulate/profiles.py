@@ -75,6 +75,7 @@ def simulate_profiles(
     noise: bool = False,
     seed: int = 0,
     threads: int | None = None,
+    noise_stream: int = 0,
 ) -> Profiles:
     """Simulate one laser profile per sensor pose.
 
@@ -85,8 +86,11 @@ def simulate_profiles(
         backend: Ray-caster name ("embree" built in, "pybullet" through its plugin) or
             a :class:`RayCaster`.
         noise: Add Gaussian depth noise and Perlin speckle (valid points only).
-        seed: Seed of the noise. The same seed and poses give the same profiles.
+        seed: Seed of the noise. The same seed and poses give the same profiles. The speckle
+            pattern is a property of the surface: it depends on the seed only.
         threads: Worker threads; all cores by default.
+        noise_stream: Draw the Gaussian depth noise from another stream of the same seed
+            (repeated scans of one surface: same speckle, fresh Gaussian noise).
 
     Returns:
         :class:`Profiles` for the n poses.
@@ -104,7 +108,7 @@ def simulate_profiles(
         valid=np.empty((n, N), dtype=bool),
     )
     chunks = [(i, min(i + CHUNK_POSES, n)) for i in range(0, n, CHUNK_POSES)]
-    work = _ChunkWork(caster, sensor, T, out, noise, seed)
+    work = _ChunkWork(caster, sensor, T, out, noise, seed, noise_stream)
     threads = threads or min(os.cpu_count() or 1, len(chunks))
     if not getattr(caster, "thread_safe", False):
         threads = 1
@@ -126,9 +130,10 @@ class _ChunkWork:
         out: Profiles,
         noise: bool,
         seed: int,
+        stream: int = 0,
     ):
         self.caster, self.sensor, self.T, self.out = caster, sensor, T, out
-        self.noise, self.seed = noise, seed
+        self.noise, self.seed, self.stream = noise, seed, stream
         self.cos_max = math.cos(sensor.max_incidence_rad)
 
     def __call__(self, chunk: tuple[int, int]) -> None:
@@ -161,7 +166,7 @@ class _ChunkWork:
         valid[idx[~blocked]] = True
         if self.noise:
             vi = np.flatnonzero(valid)
-            rng = np.random.default_rng([self.seed, i0])
+            rng = np.random.default_rng([self.seed, self.stream, i0])
             dz = rng.normal(0.0, s.depth_noise_sigma_m, len(vi)) + speckle(
                 p[vi],
                 s.speckle_amplitude_m,

@@ -1,0 +1,116 @@
+"""toppra timing and the exports (issue 4)."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+import inspectsdk as isk
+from inspectsdk.export import ExportError, export, load_trajectory
+from inspectsdk.robot import load_robot
+from inspectsdk.timing import TimingError, time_parameterize
+
+
+@pytest.fixture(scope="module")
+def timed():
+    part = isk.parts.pen_holder()
+    sensor = isk.SensorSpec()
+    there = isk.centre_pass(part)
+    plan = isk.plan_passes(part, [there, there.reversed()], sensor, policy="feedback")
+    T_bp = np.eye(4)
+    T_bp[:3, 3] = [-0.30, -0.13, 0.0]
+    robot = load_robot("ur3e", "pinocchio")
+    joints = robot.solve(plan, T_bp)
+    assert joints.ok, joints.report()
+    return robot, joints, time_parameterize(joints, robot, sensor, rate_hz=2000), sensor
+
+
+def test_limits_hold_on_a_fine_sampling(timed):
+    robot, _, tr, _ = timed
+    d = robot.description
+    assert np.all(np.abs(tr.qd) <= d.velocity * 1.001)
+    assert np.all(np.abs(tr.qdd) <= d.acceleration * 1.001)
+    # velocities are the derivative of the positions
+    dq = np.gradient(tr.q, tr.t, axis=0)
+    scan = tr.pass_index == 0
+    np.testing.assert_allclose(dq[scan][5:-5], tr.qd[scan][5:-5], atol=2e-3)
+
+
+def test_profile_rate_and_exact_profile_poses(timed):
+    _robot, joints, tr, sensor = timed
+    for k in (0, 1):
+        t = tr.profile_t[tr.profile_pass == k]
+        assert np.all(np.diff(t) >= 1 / sensor.max_profile_rate_hz - 1e-9)
+        np.testing.assert_array_equal(tr.profile_q[tr.profile_pass == k], joints[k].q)
+        # the timed motion passes through every profile pose at its instant
+        m = tr.pass_index == k
+        q_at = np.stack([np.interp(t, tr.t[m], tr.q[m][:, j]) for j in range(6)], axis=1)
+        np.testing.assert_allclose(q_at, joints[k].q, atol=1e-4)
+    assert (tr.pass_index == -1).any()  # the move between the passes
+    assert np.all(np.diff(tr.t) > 0)
+
+
+def test_profile_rate_binds_on_a_slow_sensor(timed):
+    robot, joints, _, _ = timed
+    slow = isk.SensorSpec(max_profile_rate_hz=20.0)
+    tr = time_parameterize(joints, robot, slow)
+    t = tr.profile_t[tr.profile_pass == 0]
+    assert np.diff(t).min() >= 1 / 20 - 1e-9
+    assert np.median(np.diff(t)) == pytest.approx(1 / 20, rel=0.02)
+
+
+def test_unreachable_plan_is_refused_with_the_report():
+    part = isk.parts.pen_holder()
+    plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="straight")
+    robot = load_robot("ur3e")
+    T_far = np.eye(4)
+    T_far[0, 3] = 2.0  # 2 m away: beyond the UR3e's reach
+    joints = robot.solve(plan, T_far)
+    with pytest.raises(
+        TimingError, match=r"(?s)unreachable poses.*pass 0: \d+ of \d+ poses failed"
+    ):
+        time_parameterize(joints, robot)
+
+
+@pytest.mark.parametrize("fmt", ["csv", "json", "yaml", "urscript"])
+def test_exports_read_back(timed, tmp_path, fmt):
+    _, _, tr, _ = timed
+    path = export(tr, tmp_path / f"scan.{ {'urscript': 'script'}.get(fmt, fmt) }")
+    assert path.is_file()
+    assert not list(tmp_path.glob(".*"))  # no temporary file left
+    if fmt == "csv":
+        data = np.loadtxt(path, delimiter=",", skiprows=1)
+        np.testing.assert_array_equal(data[:, 0], tr.t)
+        np.testing.assert_array_equal(data[:, 1:7], tr.q)
+        assert path.read_text().splitlines()[0].split(",")[1:7] == list(tr.joint_names)
+    elif fmt == "json":
+        back = load_trajectory(path)
+        for k in ("t", "q", "qd", "qdd", "profile_t", "profile_q", "pass_index"):
+            np.testing.assert_array_equal(getattr(back, k), getattr(tr, k))
+        assert back.joint_names == tr.joint_names
+    elif fmt == "yaml":
+        doc = yaml.safe_load(path.read_text())
+        assert doc["joint_names"] == list(tr.joint_names)
+        pts = doc["points"]
+        assert len(pts) == len(tr.t)
+        np.testing.assert_array_equal([p["positions"] for p in pts], tr.q)
+        t = [p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in pts]
+        np.testing.assert_allclose(t, tr.t, atol=1e-9)
+    else:
+        text = path.read_text().splitlines()
+        servo = [ln for ln in text if ln.strip().startswith("servoj(")]
+        assert len(servo) == len(tr.t)
+        q = np.array([json.loads(ln.strip()[7:].split("]")[0] + "]") for ln in servo])
+        np.testing.assert_allclose(q, tr.q, atol=5e-7)
+        assert text[2] == "def inspectsdk_scan():" and text[-1] == "inspectsdk_scan()"
+        assert "t=0.0005" in servo[0]
+
+
+def test_export_errors_leave_nothing(timed, tmp_path):
+    _, _, tr, _ = timed
+    with pytest.raises(ExportError, match="unknown format 'docx'"):
+        export(tr, tmp_path / "scan.docx")
+    with pytest.raises(ExportError, match="ply needs the Metrics"):
+        export(tr, tmp_path / "scan.ply")
+    assert not list(tmp_path.iterdir())
