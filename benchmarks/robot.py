@@ -64,33 +64,28 @@ def main() -> None:
     print(f"car door raster: {len(plan)} passes, {plan.n_profiles} poses (feedback plan)")
     for name in ("ur3e", "panda", "ur5", "ur10"):
         robot = load_robot(name, "pinocchio")
-        found = False
-        for dx in (-0.5, -0.7, -0.9):
-            for dz in (-0.3, -0.1):
-                T_bp = np.eye(4)
-                T_bp[:3, 3] = [dx, 0.0, dz]
-                t0 = time.perf_counter()
-                joints = robot.solve(plan, T_bp)
-                t_ik = time.perf_counter() - t0
-                if not joints.ok:
-                    continue
-                t0 = time.perf_counter()
-                traj = time_parameterize(joints, robot, sensor)
-                t_time = time.perf_counter() - t0
-                total = t_ik + t_time
-                print(
-                    f"{name}: reaches the whole door with the part at ({dx}, 0, {dz}) m: IK "
-                    f"{t_ik:.2f} s + timing {t_time:.2f} s = {total:.2f} s for "
-                    f"{plan.n_profiles} poses; motion {traj.duration_s:.1f} s. target <= 2 s: "
-                    f"{'met' if total <= 2 else 'NOT met'}"
-                )
-                found = True
-                break
-            if found:
-                break
-        if found:
+        # the part's centre in front of the base at 60% of the arm's reach, on the table
+        T_bp = np.eye(4)
+        T_bp[:3, 3] = [-0.6 * robot.reach_m, 0.0, -0.1]
+        t0 = time.perf_counter()
+        joints = robot.solve(plan, T_bp)
+        t_ik = time.perf_counter() - t0
+        failed = sum(len(p.failures) for p in joints)
+        line = (
+            f"{name}: part at ({T_bp[0, 3]:.2f}, 0, -0.1) m: IK {t_ik:.2f} s for "
+            f"{plan.n_profiles} poses, {failed} failed"
+        )
+        if joints.ok:
+            t0 = time.perf_counter()
+            traj = time_parameterize(joints, robot, sensor)
+            t_time = time.perf_counter() - t0
+            total = t_ik + t_time
+            print(
+                f"{line}; timing {t_time:.2f} s; total {total:.2f} s (target <= 2 s: "
+                f"{'met' if total <= 2 else 'NOT met'}); motion {traj.duration_s:.1f} s"
+            )
             break
-        print(f"{name}: does not reach the whole door at any tried placement")
+        print(f"{line}: does not reach the whole door")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from . import parts
 from .errors import InspectError
 from .metrics import evaluate
@@ -30,23 +32,27 @@ def _load(spec: str, units: str) -> Part:
     return parts.get(spec)  # raises with the list of built-in names
 
 
-def _write_ply(path: Path, points, values) -> None:
-    import numpy as np
+def _part_pose(text: str | None, robot_name: str) -> np.ndarray:
+    T = np.eye(4)
+    if text:
+        vals = [float(v) for v in text.split(",")]
+        if len(vals) not in (3, 6):
+            raise InspectError(
+                f"--part-pose wants x,y,z[,roll,pitch,yaw] in m and deg, got {text!r}"
+            )
+        T[:3, 3] = vals[:3]
+        if len(vals) == 6:
+            from scipy.spatial.transform import Rotation
 
-    header = (
-        "ply\nformat binary_little_endian 1.0\n"
-        f"element vertex {len(points)}\n"
-        "property float x\nproperty float y\nproperty float z\n"
-        "property float distance_error\nend_header\n"
-    )
-    data = np.empty(len(points), dtype=[("p", "<f4", 3), ("e", "<f4")])
-    data["p"], data["e"] = points, values
-    with open(path, "wb") as f:
-        f.write(header.encode())
-        f.write(data.tobytes())
+            T[:3, :3] = Rotation.from_euler("xyz", vals[3:], degrees=True).as_matrix()
+    elif robot_name in ("ur3e", "ur5", "ur10"):
+        T[:3, 3] = [-0.30, -0.13, 0.0]  # under the UR home pose
+    return T
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    from .export import export
+
     part = _load(args.part, args.units)
     sensor = SensorSpec(n_points=args.n_points) if args.n_points else SensorSpec()
     if args.passes == "boustrophedon":
@@ -58,6 +64,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
     plan = plan_passes(part, passes, sensor, policy=args.policy)
     print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({args.policy})")
     metrics = evaluate(part, plan, sensor, seed=args.seed, progress=True)
+    results = {str(args.policy): (plan, metrics)}
+    if not args.no_report and not args.no_compare:
+        for other in ("feedback", "straight"):
+            if other != args.policy:
+                p_other = plan_passes(part, passes, sensor, policy=other)
+                results[other] = (
+                    p_other,
+                    evaluate(part, p_other, sensor, seed=args.seed, progress=True),
+                )
     rows = [
         ("distance MAE", f"{metrics.distance_mae_mm:.3f} mm"),
         ("distance median", f"{metrics.distance_median_mm:.3f} mm"),
@@ -69,6 +84,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
     ]
     for k, v in rows:
         print(f"  {k:<20}{v}")
+    traj = None
+    if args.robot != "none":
+        from .robot import load_robot
+        from .timing import time_parameterize
+
+        robot = load_robot(args.robot, args.kinematics)
+        joints = robot.solve(plan, _part_pose(args.part_pose, args.robot))
+        if not joints.ok:
+            raise InspectError(
+                f"the plan is not reachable by the {args.robot} with the part "
+                f"at --part-pose:\n{joints.report()}"
+            )
+        traj = time_parameterize(joints, robot, sensor)
+        print(
+            f"  {args.robot} motion: {traj.duration_s:.1f} s, {len(traj.t)} samples at "
+            f"{traj.rate_hz:g} Hz"
+        )
     out = Path(args.out or f"out/{part.name}")
     # write into a temporary folder, then move: no half-written outputs on failure
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -76,15 +108,29 @@ def cmd_plan(args: argparse.Namespace) -> int:
     try:
         summary = {"part": part.name, "planner": args.policy, "passes": len(plan)}
         summary.update(metrics.summary())
+        if traj is not None:
+            summary["robot"] = args.robot
+            summary["motion_s"] = traj.duration_s
         (tmp / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
-        _write_ply(tmp / "scan.ply", metrics.cloud_points, metrics.cloud_distance_errors_m)
+        export(metrics, tmp / "scan.ply")
+        if not args.no_report:
+            from .report import write_report
+
+            extra = {"passes": str(len(plan)), "profiles": str(plan.n_profiles)}
+            if traj is not None:
+                extra["robot motion"] = f"{args.robot}, {traj.duration_s:.1f} s"
+            write_report(tmp, part, results, main=str(args.policy), extra=extra)
+        if traj is not None:
+            export(traj, tmp / "program.script")
+            export(traj, tmp / "trajectory.csv")
+            export(traj, tmp / "trajectory.json")
         if out.exists():
             shutil.rmtree(out)
         tmp.rename(out)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp)
-    print(f"wrote {out}/metrics.json and {out}/scan.ply")
+    print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))} to {out}/")
     return 0
 
 
@@ -113,8 +159,10 @@ def cmd_parts(args: argparse.Namespace) -> int:
     if not args.name or not args.file:
         raise InspectError("usage: inspectsdk parts export NAME FILE")
     part = parts.get(args.name)
-    part.export(args.file)
-    print(f"wrote {args.file}")
+    mesh = part.copy()
+    mesh.apply_scale(1000.0)  # files in millimetres, as load_part expects by default
+    mesh.export(args.file)
+    print(f"wrote {args.file} (millimetres)")
     return 0
 
 
@@ -125,7 +173,14 @@ def build_parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", help="plan and evaluate a scan of a part")
     plan.add_argument("part", help="a mesh file (STL, OBJ, PLY) or a built-in part name")
     plan.add_argument("--units", default="mm", help="units of a mesh file (default mm)")
-    plan.add_argument("--policy", default="straight", help="planner (default: straight)")
+    plan.add_argument(
+        "--policy",
+        default="default",
+        help="default (shipped RL policy), feedback, straight, or a .onnx/.zip",
+    )
+    plan.add_argument("--robot", default="ur3e", help="robot name, or none (default ur3e)")
+    plan.add_argument("--kinematics", default="pinocchio", help="kinematics plugin")
+    plan.add_argument("--part-pose", help="part in the robot base frame: x,y,z[,r,p,y] m, deg")
     plan.add_argument(
         "--passes",
         choices=["default", "boustrophedon", "centre"],
@@ -136,6 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--n-points", type=int, default=0, help="rays per profile (default 2048)")
     plan.add_argument("--seed", type=int, default=0, help="noise seed")
     plan.add_argument("--out", help="output folder (default out/PART)")
+    plan.add_argument("--no-report", action="store_true", help="skip the figures and HTML")
+    plan.add_argument(
+        "--no-compare",
+        action="store_true",
+        help="report the chosen policy only (no feedback/straight baselines)",
+    )
     plan.set_defaults(func=cmd_plan)
     tr = sub.add_parser("train", help="train a PPO policy with the shipped config")
     tr.add_argument("--out", default="runs/default", help="run folder (default runs/default)")
@@ -158,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     warnings.simplefilter("default")
+    warnings.filterwarnings("ignore", category=DeprecationWarning, module="hppfcl")
     try:
         return int(args.func(args))
     except InspectError as exc:

@@ -34,6 +34,9 @@ def _atomic(path: Path, write: Callable[[IO[Any]], None], binary: bool = False) 
     try:
         with os.fdopen(fd, "wb" if binary else "w") as f:
             write(f)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)

@@ -233,7 +233,7 @@ class Robot:
     def __init__(self, description: RobotDescription, kinematics: Kinematics):
         self.description = description
         self.kinematics = kinematics
-        self._reach = _reach(kinematics, description)
+        self.reach_m = _reach(kinematics, description)
 
     def solve(
         self,
@@ -267,7 +267,7 @@ class Robot:
             failures: list[tuple[int, str]] = []
             prev = seed
             for i, T in enumerate(targets):
-                if np.linalg.norm(T[:3, 3] - base_pos) > self._reach:
+                if np.linalg.norm(T[:3, 3] - base_pos) > self.reach_m:
                     failures.append((i, "out of reach"))
                     continue
                 if i == 0:

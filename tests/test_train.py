@@ -46,8 +46,22 @@ def test_short_ppo_run_improves_and_exports(tmp_path):
         assert len(plan[0]) > 1
 
 
-@pytest.mark.skipif(not isk.policy.DEFAULT_POLICY.is_file(), reason="no shipped policy yet")
-def test_default_policy_plans_the_pen_holder():
+def test_shipped_default_policy_and_its_record():
+    import json
+
+    meta = json.loads(isk.policy.DEFAULT_POLICY.with_suffix(".json").read_text())
+    # produced by the project's training command with the shipped config
+    from dataclasses import asdict
+
+    from inspectsdk.train import TrainConfig
+
+    assert meta["train_config"] == json.loads(json.dumps(asdict(TrainConfig())))
+    assert meta["sensor"] == asdict(isk.SensorSpec())
+    assert set(meta["metrics"]) == {"training_piece", "pen_holder", "drone_body", "car_door"}
     part = isk.parts.pen_holder()
     plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="default")
     assert plan[0].status == "complete"
+    m = isk.evaluate(part, plan, seed=0)
+    # the same figure the training run measured and recorded
+    assert m.distance_mae_mm == pytest.approx(meta["metrics"]["pen_holder"]["distance_mae_mm"],
+                                              rel=1e-6)

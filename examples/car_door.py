@@ -1,0 +1,40 @@
+"""Car door (1440 × 1060 × 190 mm): a boustrophedon raster with the RL policy, compared with
+the straight raster, and the reachability of the raster for each shipped arm.
+
+    python examples/car_door.py      # writes out/examples/car_door/ (INSPECTSDK_FAST=1: 3 passes)
+"""
+
+import numpy as np
+from _common import FAST, out_dir, sensor
+
+import inspectsdk as isk
+from inspectsdk.report import write_report
+from inspectsdk.robot import load_robot
+
+
+def main() -> None:
+    out = out_dir("car_door")
+    part, s = isk.parts.car_door(), sensor()
+    passes = isk.boustrophedon(part, s, direction=(1, 0, 0), overlap=0.2)
+    if FAST:
+        passes = passes[5:8]
+    scored = {}
+    for p in ("default", "straight"):
+        plan = isk.plan_passes(part, passes, s, policy=p)
+        scored[p] = (plan, isk.evaluate(part, plan, s, progress=not FAST))
+        m = scored[p][1]
+        print(
+            f"{p:<9} {len(plan)} passes  distance MAE {m.distance_mae_mm:6.3f} mm  "
+            f"orientation MAE {m.orientation_mae_deg:6.3f}°  coverage {100 * m.coverage:.1f} %"
+        )
+    write_report(out, part, scored, main="default")
+    # a 1.4 m door is beyond a UR3e: the reachability report says where
+    robot = load_robot("ur3e")
+    T = np.eye(4)
+    T[:3, 3] = [-0.45, -0.13, -0.1]
+    print(robot.solve(scored["default"][0], T).report())
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

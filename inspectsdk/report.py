@@ -1,0 +1,289 @@
+"""The scan report: PNG figures and one HTML page that shows them.
+
+    write_report("out/pen_holder", part, {"default": (plan, metrics), "straight": ...})
+
+Figures, in the spirit of the paper's: sensor height and pitch along each pass for every
+planner; histograms and boxplots of the distance and orientation errors per planner; the
+point cloud coloured by distance error (top view); the point-density map; the trajectory over
+the part in 3-D. matplotlib runs with its non-interactive Agg backend.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .metrics import Metrics
+from .part import Part
+from .planner import Plan
+
+log = logging.getLogger(__name__)
+
+Results = Mapping[str, tuple[Plan, Metrics]]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _profile_along(plan: Plan, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Advance along the pass [mm], sensor height above the pass start [mm], pitch [deg]."""
+    tr = plan[k]
+    p = tr.scan_pass
+    rel = tr.T_part_sensor[:, :3, 3] - np.asarray(p.start)
+    u = rel @ p.direction * 1e3
+    h = rel @ -p.approach_unit * 1e3
+    return u, h, np.degrees(tr.pitch_rad)
+
+
+def fig_height_pitch(results: Results, path: Path, max_passes: int = 3) -> None:
+    plt = _plt()
+    n = min(max_passes, min(len(plan) for plan, _ in results.values()))
+    fig, axes = plt.subplots(2, n, figsize=(5.5 * n, 6), squeeze=False, sharex="col")
+    for k in range(n):
+        for name, (plan, _) in results.items():
+            u, h, pitch = _profile_along(plan, k)
+            axes[0, k].plot(u, h, label=name, lw=1.2)
+            axes[1, k].plot(u, pitch, label=name, lw=1.2)
+        axes[0, k].set_title(f"pass {k}")
+        axes[0, k].set_ylabel("sensor height above pass start [mm]")
+        axes[1, k].set_ylabel("pitch [deg]")
+        axes[1, k].set_xlabel("advance along the pass [mm]")
+        for ax in axes[:, k]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend()
+    fig.suptitle("Sensor height and pitch along the passes")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_errors(results: Results, path: Path) -> None:
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    rng = np.random.default_rng(0)
+    dist, ori, names = [], [], []
+    for name, (_, m) in results.items():
+        d = m.distance_errors_m * 1e3
+        o = np.degrees(m.orientation_errors_rad)
+        if len(d) > 200_000:  # plotting sample; the statistics in the titles use all points
+            pick = rng.choice(len(d), 200_000, replace=False)
+            d, o = d[pick], o[pick]
+        dist.append(d)
+        ori.append(o)
+        names.append(f"{name}\nMAE {m.distance_mae_mm:.2f} mm / {m.orientation_mae_deg:.2f}°")
+    bins_d = np.linspace(-30, 30, 121)
+    bins_o = np.linspace(-45, 45, 121)
+    for d, o, name in zip(dist, ori, results, strict=True):
+        axes[0, 0].hist(d, bins=bins_d, alpha=0.5, label=name, density=True)
+        axes[0, 1].hist(o, bins=bins_o, alpha=0.5, label=name, density=True)
+    axes[0, 0].set_xlabel("distance error z_s − W_d [mm]")
+    axes[0, 1].set_xlabel("orientation error (pitch plane) [deg]")
+    for ax in axes[0]:
+        ax.set_ylabel("density")
+        ax.legend()
+        ax.grid(alpha=0.3)
+    axes[1, 0].boxplot(dist, showfliers=False)
+    axes[1, 0].set_xticks(range(1, len(names) + 1), names, fontsize=8)
+    axes[1, 0].set_ylabel("distance error [mm]")
+    axes[1, 1].boxplot(ori, showfliers=False)
+    axes[1, 1].set_xticks(range(1, len(names) + 1), names, fontsize=8)
+    axes[1, 1].set_ylabel("orientation error [deg]")
+    for ax in axes[1]:
+        ax.axhline(0, color="k", lw=0.8)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Distance and orientation errors over all valid points")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_cloud(part: Part, m: Metrics, name: str, path: Path) -> None:
+    plt = _plt()
+    p = m.cloud_points * 1e3
+    e = m.cloud_distance_errors_m * 1e3
+    if len(p) > 300_000:
+        pick = np.random.default_rng(0).choice(len(p), 300_000, replace=False)
+        p, e = p[pick], e[pick]
+    b = part.bounds * 1e3
+    aspect = (b[1, 1] - b[0, 1]) / max(b[1, 0] - b[0, 0], 1e-9)
+    fig, ax = plt.subplots(figsize=(11, max(3.0, 11 * aspect) + 1))
+    lim = max(1.0, float(np.percentile(np.abs(e), 99))) if len(e) else 1.0
+    sc = ax.scatter(
+        p[:, 0], p[:, 1], c=e, s=0.3, cmap="coolwarm", vmin=-lim, vmax=lim, rasterized=True
+    )
+    ax.set_aspect("equal")
+    ax.set_xlim(b[0, 0], b[1, 0])
+    ax.set_ylim(b[0, 1], b[1, 1])
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    fig.colorbar(sc, ax=ax, label="distance error [mm]", shrink=0.8)
+    ax.set_title(f"Scanned points coloured by distance error, top view ({name})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
+    plt = _plt()
+    n = len(m.density_maps)
+    cols = min(n, 4)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.5 * cols, 3.2 * rows), squeeze=False)
+    vmax = max(1, max(int(d.max()) for d in m.density_maps))
+    im = None
+    for k, d in enumerate(m.density_maps):
+        ax = axes[k // cols, k % cols]
+        show = np.ma.masked_less(d.T.astype(float) / m.cell_mm**2, 0)
+        im = ax.imshow(
+            show,
+            origin="lower",
+            aspect="auto",
+            cmap="viridis",
+            vmin=0,
+            vmax=vmax / m.cell_mm**2,
+            extent=(
+                0,
+                d.shape[0] * m.cell_mm,
+                -d.shape[1] * m.cell_mm / 2,
+                d.shape[1] * m.cell_mm / 2,
+            ),
+        )
+        ax.set_title(f"pass {k}", fontsize=9)
+        ax.set_xlabel("along the pass [mm]", fontsize=8)
+        ax.set_ylabel("along the line [mm]", fontsize=8)
+    for k in range(n, rows * cols):
+        axes[k // cols, k % cols].axis("off")
+    if im is not None:
+        fig.colorbar(im, ax=axes, label="points per mm²", shrink=0.8)
+    fig.suptitle(
+        f"Point density per pass strip ({name}; white: no part under the strip; "
+        f"coverage {100 * m.coverage:.1f} %)"
+    )
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
+    plt = _plt()
+    from .passes import surface_heights
+
+    fig = plt.figure(figsize=(10, 7))
+    ax = fig.add_subplot(projection="3d")
+    b = part.bounds
+    gx, gy = np.meshgrid(np.linspace(b[0, 0], b[1, 0], 120), np.linspace(b[0, 1], b[1, 1], 80))
+    pts = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
+    gz = surface_heights(part, pts, np.array([0.0, 0.0, -1.0])).reshape(gx.shape)
+    ax.plot_surface(
+        gx * 1e3,
+        gy * 1e3,
+        np.ma.masked_invalid(gz * 1e3),
+        color="0.7",
+        alpha=0.6,
+        linewidth=0,
+        antialiased=False,
+    )
+    tops = []
+    for k, tr in enumerate(plan):
+        o = tr.T_part_sensor[:, :3, 3] * 1e3
+        tops.append(o[:, 2].max())
+        ax.plot(o[:, 0], o[:, 1], o[:, 2], lw=1.5, label=f"pass {k}" if k < 6 else None)
+        idx = np.linspace(0, len(o) - 1, 12).astype(int)
+        z = tr.T_part_sensor[idx, :3, 2] * 40
+        ax.quiver(
+            o[idx, 0],
+            o[idx, 1],
+            o[idx, 2],
+            z[:, 0],
+            z[:, 1],
+            z[:, 2],
+            color="k",
+            lw=0.6,
+            arrow_length_ratio=0.15,
+        )
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    span = max((b[1] - b[0])[:2].max() * 1e3, max(tops))
+    c = b.mean(axis=0) * 1e3
+    ax.set_xlim(c[0] - span / 2, c[0] + span / 2)
+    ax.set_ylim(c[1] - span / 2, c[1] + span / 2)
+    ax.set_zlim(0, max(tops) * 1.05)
+    ax.set_box_aspect((1, 1, max(tops) * 1.05 / span))
+    ax.set_title(f"Sensor trajectory over the part ({name}; arrows: optical axis)")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_report(
+    out: str | Path,
+    part: Part,
+    results: Results,
+    main: str | None = None,
+    extra: Mapping[str, str] | None = None,
+) -> Path:
+    """Write the figures and ``report.html`` into ``out``; returns the HTML's path.
+
+    Args:
+        results: planner name → (plan, metrics); ``main`` names the one shown in the cloud,
+            density and 3-D figures (the first by default).
+        extra: more lines for the summary table (label → text).
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    main = main or next(iter(results))
+    plan, m = results[main]
+    figs = [
+        (
+            "height_pitch.png",
+            "Sensor height and pitch along the passes",
+            lambda p: fig_height_pitch(results, p),
+        ),
+        ("errors.png", "Distance and orientation errors", lambda p: fig_errors(results, p)),
+        ("cloud.png", "Point cloud, top view", lambda p: fig_cloud(part, m, main, p)),
+        ("density.png", "Point density", lambda p: fig_density(plan, m, main, p)),
+        (
+            "trajectory_3d.png",
+            "Trajectory over the part",
+            lambda p: fig_trajectory_3d(part, plan, main, p),
+        ),
+    ]
+    for name, _, draw in figs:
+        draw(out / name)
+    rows = "".join(
+        f"<tr><td>{html.escape(n)}</td><td>{r.distance_mae_mm:.3f}</td>"
+        f"<td>{r.distance_median_mm:.3f}</td><td>{r.orientation_mae_deg:.3f}</td>"
+        f"<td>{r.orientation_median_deg:.3f}</td><td>{100 * r.coverage:.1f} %</td>"
+        f"<td>{r.spacing_mean_mm:.3f}</td><td>{r.n_points:,}</td></tr>"
+        for n, (_, r) in results.items()
+    )
+    more = "".join(f"<li>{html.escape(k)}: {html.escape(v)}</li>" for k, v in (extra or {}).items())
+    body = "".join(
+        f"<h2>{html.escape(t)}</h2><img src='{n}' alt='{html.escape(t)}'>" for n, t, _ in figs
+    )
+    page = f"""<!doctype html><html><head><meta charset="utf-8">
+<title>inspectsdk report: {html.escape(part.name)}</title>
+<style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}img{{max-width:100%}}
+table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:4px 8px;text-align:right}}
+</style></head><body>
+<h1>Scan report: {html.escape(part.name)}</h1>
+<p>Full-resolution simulated scans (N = {plan.sensor.n_points}, noise on), scored by
+inspectsdk.evaluate. Distance error z_s − W_d; orientation error in the pitch plane.</p>
+<table><tr><th>planner</th><th>distance MAE [mm]</th><th>distance median [mm]</th>
+<th>orientation MAE [°]</th><th>orientation median [°]</th><th>coverage</th>
+<th>spacing [mm]</th><th>points</th></tr>{rows}</table><ul>{more}</ul>{body}</body></html>
+"""
+    path = out / "report.html"
+    path.write_text(page)
+    return path

@@ -1,0 +1,125 @@
+"""The command line, end to end, and its handling of bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from inspectsdk.cli import main
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "inspectsdk", *args], capture_output=True, text=True, timeout=600
+    )
+
+
+def test_plan_a_small_part_end_to_end(tmp_path):
+    mesh = trimesh.creation.box(extents=(120.0, 60.0, 30.0))  # mm
+    mesh.apply_translation([0, 0, 15.0])
+    path = tmp_path / "block.stl"
+    mesh.export(path)
+    out = tmp_path / "out"
+    r = run("plan", str(path), "--policy", "feedback", "--n-points", "128", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    names = {p.name for p in out.iterdir()}
+    assert {
+        "metrics.json",
+        "scan.ply",
+        "program.script",
+        "trajectory.csv",
+        "trajectory.json",
+        "report.html",
+        "errors.png",
+    } <= names
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["planner"] == "feedback" and m["distance_mae_mm"] < 1.0 and m["robot"] == "ur3e"
+    csv = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    assert csv.shape[1] == 8
+    assert "servoj(" in (out / "program.script").read_text()
+
+
+def no_outputs(tmp_path):
+    return not (tmp_path / "out").exists() and not list(tmp_path.glob(".inspectsdk-*"))
+
+
+def test_missing_file(tmp_path, capsys):
+    assert main(["plan", str(tmp_path / "nope.stl"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "nope.stl" in err and "no such file" in err and "Traceback" not in err
+    assert no_outputs(tmp_path)
+
+
+def test_unsupported_format(tmp_path, capsys):
+    path = tmp_path / "part.step"
+    path.write_text("ISO-10303-21;")
+    assert main(["plan", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "'step' is not supported" in capsys.readouterr().err
+    assert no_outputs(tmp_path)
+
+
+def test_unknown_robot(tmp_path, capsys):
+    code = main(
+        [
+            "plan",
+            "pen_holder",
+            "--policy",
+            "straight",
+            "--n-points",
+            "64",
+            "--robot",
+            "ur3x",
+            "--no-report",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "'ur3x'" in err and "Did you mean: ur3e" in err
+    assert no_outputs(tmp_path)
+
+
+def test_unreachable_plan(tmp_path, capsys):
+    code = main(
+        [
+            "plan",
+            "pen_holder",
+            "--policy",
+            "straight",
+            "--n-points",
+            "64",
+            "--part-pose",
+            "2.0,0,0",
+            "--no-report",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "not reachable by the ur3e" in err and "out of reach" in err
+    assert no_outputs(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "cmd", [["--help"], ["plan", "--help"], ["train", "--help"], ["parts", "--help"]]
+)
+def test_help(cmd):
+    r = run(*cmd)
+    assert r.returncode == 0 and "usage: inspectsdk" in r.stdout
+
+
+def test_parts_list_and_export(tmp_path):
+    r = run("parts", "list")
+    assert r.returncode == 0 and "pen_holder" in r.stdout and "1440 × 1060 × 190 mm" in r.stdout
+    r = run("parts", "export", "drone_body", str(tmp_path / "drone.stl"))
+    assert r.returncode == 0
+    from inspectsdk import load_part
+
+    back = load_part(tmp_path / "drone.stl", units="mm")
+    np.testing.assert_allclose(back.extents, [0.35, 0.095, 0.065], atol=1e-6)
+    assert back.is_watertight
