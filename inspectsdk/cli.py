@@ -64,7 +64,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     plan = plan_passes(part, passes, sensor, policy=args.policy)
     print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({args.policy})")
     metrics = evaluate(part, plan, sensor, seed=args.seed, progress=True)
-    results = {str(args.policy): (plan, metrics)}
+    label = Path(args.policy).stem if Path(args.policy).suffix else str(args.policy)
+    results = {label: (plan, metrics)}
     if not args.no_report and not args.no_compare:
         for other in ("feedback", "straight"):
             if other != args.policy:
@@ -119,7 +120,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             extra = {"passes": str(len(plan)), "profiles": str(plan.n_profiles)}
             if traj is not None:
                 extra["robot motion"] = f"{args.robot}, {traj.duration_s:.1f} s"
-            write_report(tmp, part, results, main=str(args.policy), extra=extra)
+            write_report(tmp, part, results, main=label, extra=extra)
         if traj is not None:
             export(traj, tmp / "program.script")
             export(traj, tmp / "trajectory.csv")

@@ -138,7 +138,9 @@ def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
     n = len(m.density_maps)
     cols = min(n, 4)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.5 * cols, 3.2 * rows), squeeze=False)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(max(8.0, 4.5 * cols), 1.0 + 3.2 * rows), squeeze=False
+    )
     vmax = max(1, max(int(d.max()) for d in m.density_maps))
     im = None
     for k, d in enumerate(m.density_maps):

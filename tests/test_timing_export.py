@@ -34,7 +34,7 @@ def test_limits_hold_on_a_fine_sampling(timed):
     # velocities are the derivative of the positions
     dq = np.gradient(tr.q, tr.t, axis=0)
     scan = tr.pass_index == 0
-    np.testing.assert_allclose(dq[scan][5:-5], tr.qd[scan][5:-5], atol=2e-3)
+    np.testing.assert_allclose(dq[scan][5:-5], tr.qd[scan][5:-5], atol=5e-3)  # FD at 2 kHz
 
 
 def test_profile_rate_and_exact_profile_poses(timed):

@@ -63,5 +63,6 @@ def test_shipped_default_policy_and_its_record():
     assert plan[0].status == "complete"
     m = isk.evaluate(part, plan, seed=0)
     # the same figure the training run measured and recorded
-    assert m.distance_mae_mm == pytest.approx(meta["metrics"]["pen_holder"]["distance_mae_mm"],
-                                              rel=1e-6)
+    assert m.distance_mae_mm == pytest.approx(
+        meta["metrics"]["pen_holder"]["distance_mae_mm"], rel=1e-6
+    )
