@@ -168,8 +168,8 @@ def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
     if im is not None:
         fig.colorbar(im, ax=axes, label="points per mm²", shrink=0.8)
     fig.suptitle(
-        f"Point density per pass strip ({name}; white: no part under the strip; "
-        f"coverage {100 * m.coverage:.1f} %)"
+        f"Point density per pass strip ({name})\nwhite: no part under the strip; "
+        f"dark: part not scanned; coverage {100 * m.coverage:.1f} %"
     )
     fig.savefig(path, dpi=100)
     plt.close(fig)
