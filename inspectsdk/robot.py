@@ -37,6 +37,14 @@ class RobotDescriptionError(InspectError, ValueError):
         super().__init__(f"Robot {robot!r}: {problem}")
 
 
+def axial_mount(offset_m: float = 0.05) -> np.ndarray:
+    """(4, 4) T_flange_sensor of a sensor whose axes are the flange's, ``offset_m`` out along
+    the flange's z (the tool axis): the default mount of the shipped robots."""
+    T = np.eye(4)
+    T[2, 3] = offset_m
+    return T
+
+
 @runtime_checkable
 class Kinematics(Protocol):
     """What a kinematics plugin implements. Built as ``Plugin(description)``."""

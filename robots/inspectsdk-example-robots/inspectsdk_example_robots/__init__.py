@@ -12,9 +12,7 @@ import site
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from inspectsdk.robot import RobotDescription, RobotDescriptionError
+from inspectsdk.robot import RobotDescription, RobotDescriptionError, axial_mount
 
 UR_ACCELERATION = (2 * math.pi,) * 3 + (4 * math.pi,) * 3
 PANDA_ACCELERATION = (7.5, 3.75, 5.0, 6.25, 7.5, 10.0, 10.0)
@@ -35,12 +33,6 @@ def robots_dir() -> Path:
     )
 
 
-def _mount(offset_m: float = 0.05) -> np.ndarray:
-    T = np.eye(4)
-    T[2, 3] = offset_m
-    return T
-
-
 def ur5(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription:
     return RobotDescription.from_urdf(
         "ur5",
@@ -48,7 +40,7 @@ def ur5(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription:
         "base_link",
         "tool0",
         acceleration,
-        _mount() if T_flange_sensor is None else T_flange_sensor,
+        axial_mount() if T_flange_sensor is None else T_flange_sensor,
         UR_HOME,
     )
 
@@ -60,7 +52,7 @@ def ur10(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription
         "base_link",
         "tool0",
         acceleration,
-        _mount() if T_flange_sensor is None else T_flange_sensor,
+        axial_mount() if T_flange_sensor is None else T_flange_sensor,
         UR_HOME,
     )
 
@@ -72,6 +64,6 @@ def panda(acceleration=PANDA_ACCELERATION, T_flange_sensor=None) -> RobotDescrip
         "panda_link0",
         "panda_link8",
         acceleration,
-        _mount() if T_flange_sensor is None else T_flange_sensor,
+        axial_mount() if T_flange_sensor is None else T_flange_sensor,
         PANDA_HOME,
     )

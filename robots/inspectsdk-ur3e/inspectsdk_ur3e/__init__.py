@@ -5,7 +5,7 @@ velocity limits from the UR3e data sheet. The data sheet gives no joint accelera
 ours: 2π rad/s² on the first three joints and 4π rad/s² on the wrists (change them with
 ``description(acceleration=...)``).
 Default sensor mount: the sensor's optical axis along the flange's z (tool axis), its origin
-0.05 m out from the flange, its laser line along the flange's x.
+0.05 m out from the flange, its laser line along the flange's x (``axial_mount``).
 """
 
 from __future__ import annotations
@@ -13,23 +13,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
-
-from inspectsdk.robot import RobotDescription
+from inspectsdk.robot import RobotDescription, axial_mount
 
 URDF = Path(__file__).with_name("ur3e.urdf")
 ACCELERATION = (2 * math.pi,) * 3 + (4 * math.pi,) * 3
 #: Elbow up, wrist down: the flange 0.30 m above the base plane at (-0.30, -0.13) m, its z
-#: axis straight down and its y axis along +X: a sensor mounted by default_mount() then
+#: axis straight down and its y axis along +X: a sensor mounted by axial_mount() then
 #: scans along +X of the base. Place parts around there.
 HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
-
-
-def default_mount(offset_m: float = 0.05) -> np.ndarray:
-    """(4, 4) T_flange_sensor: sensor axes = flange axes, origin ``offset_m`` along z."""
-    T = np.eye(4)
-    T[2, 3] = offset_m
-    return T
 
 
 def description(acceleration=ACCELERATION, T_flange_sensor=None) -> RobotDescription:
@@ -39,6 +30,6 @@ def description(acceleration=ACCELERATION, T_flange_sensor=None) -> RobotDescrip
         "base_link",
         "tool0",
         acceleration,
-        default_mount() if T_flange_sensor is None else T_flange_sensor,
+        axial_mount() if T_flange_sensor is None else T_flange_sensor,
         HOME,
     )
