@@ -21,7 +21,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from . import _plugins
-from .errors import InspectError, PoseError
+from .errors import InspectError
 from .planner import Plan
 from .simulate import check_poses
 
@@ -360,8 +360,3 @@ def load_robot(name: str, kinematics: str = "pinocchio") -> Robot:
     description = describe()
     plugin = _plugins.load("inspectsdk.kinematics", kinematics)
     return Robot(description, plugin(description))
-
-
-def check_pose_finite(T: np.ndarray, name: str) -> None:
-    if not np.isfinite(T).all():
-        raise PoseError(name, "holds NaN or inf")
