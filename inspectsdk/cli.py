@@ -135,6 +135,45 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    part = _load(args.part, args.units)
+    sensor = SensorSpec(n_points=args.n_points) if args.n_points else SensorSpec()
+    passes = default_passes(part, sensor)
+    print(f"{part.name}: {len(passes)} passes; N = {sensor.n_points}, noise on, seed {args.seed}")
+    head = (
+        f"{'planner':<22}{'dist MAE':>10}{'dist med':>10}{'ori MAE':>9}{'ori med':>9}"
+        f"{'coverage':>10}{'spacing':>9}"
+    )
+    print(head + "\n" + "-" * len(head))
+    summary = {}
+    for policy in args.policy or ["default", "feedback", "straight"]:
+        plan = plan_passes(part, passes, sensor, policy=policy)
+        m = evaluate(part, plan, sensor, seed=args.seed, progress=True)
+        summary[policy] = m.summary()
+        print(
+            f"{policy:<22}{m.distance_mae_mm:10.3f}{m.distance_median_mm:10.3f}"
+            f"{m.orientation_mae_deg:9.3f}{m.orientation_median_deg:9.3f}"
+            f"{100 * m.coverage:9.1f}%{m.spacing_mean_mm:9.3f}"
+        )
+    print("(distance mm, orientation degrees, spacing mm)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(summary, indent=2) + "\n")
+    return 0
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    from . import _plugins
+
+    for group, what in (
+        ("inspectsdk.robots", "robots"),
+        ("inspectsdk.kinematics", "kinematics plugins"),
+        ("inspectsdk.simulators", "simulators"),
+    ):
+        names = _plugins.available(group)
+        print(f"{what + ':':<20}{', '.join(names) or '(none installed)'}")
+    return 0
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -199,6 +238,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="report the chosen policy only (no feedback/straight baselines)",
     )
     plan.set_defaults(func=cmd_plan)
+    ev = sub.add_parser("evaluate", help="score planners on a part (full-resolution noisy scan)")
+    ev.add_argument("part", help="a mesh file (STL, OBJ, PLY) or a built-in part name")
+    ev.add_argument("--units", default="mm", help="units of a mesh file (default mm)")
+    ev.add_argument(
+        "--policy",
+        action="append",
+        help="planner to score; repeat for several (default: default, feedback, straight)",
+    )
+    ev.add_argument("--n-points", type=int, default=0, help="rays per profile (default 2048)")
+    ev.add_argument("--seed", type=int, default=0, help="noise seed")
+    ev.add_argument("--json", help="also write the figures to this JSON file")
+    ev.set_defaults(func=cmd_evaluate)
+    rb = sub.add_parser("robots", help="list installed robots, kinematics and simulators")
+    rb.set_defaults(func=cmd_robots)
     tr = sub.add_parser("train", help="train a PPO policy with the shipped config")
     tr.add_argument("--out", default="runs/default", help="run folder (default runs/default)")
     tr.add_argument("--timesteps", type=int, default=0, help="override total timesteps")

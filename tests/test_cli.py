@@ -123,3 +123,38 @@ def test_parts_list_and_export(tmp_path):
     back = load_part(tmp_path / "drone.stl", units="mm")
     np.testing.assert_allclose(back.extents, [0.35, 0.095, 0.065], atol=1e-6)
     assert back.is_watertight
+
+
+def test_robots_lists_what_is_installed(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "ur3e" in out and "panda" in out and "pinocchio" in out and "placo" in out
+    assert "embree" in out and "pybullet" in out
+
+
+def test_evaluate_prints_and_writes_the_figures(tmp_path, capsys):
+    path = tmp_path / "figures.json"
+    code = main(
+        [
+            "evaluate",
+            "pen_holder",
+            "--policy",
+            "feedback",
+            "--policy",
+            "straight",
+            "--n-points",
+            "64",
+            "--json",
+            str(path),
+        ]
+    )
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "feedback" in out and "straight" in out
+    data = json.loads(path.read_text())
+    assert data["straight"]["distance_mae_mm"] > data["feedback"]["distance_mae_mm"] > 0
+
+
+def test_evaluate_unknown_policy(capsys):
+    assert main(["evaluate", "pen_holder", "--policy", "bogus", "--n-points", "64"]) == 2
+    assert "unknown policy" in capsys.readouterr().err
