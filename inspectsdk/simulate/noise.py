@@ -41,35 +41,36 @@ def permutation(seed: int) -> np.ndarray:
     return np.concatenate([p, p]).astype(np.int32)
 
 
+#: The 8 corners of a lattice cell, (8, 3).
+_CORNERS = np.array([[i, j, k] for k in (0, 1) for j in (0, 1) for i in (0, 1)], dtype=np.float32)
+
+
 def perlin3(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
-    """Improved Perlin noise (Perlin 2002) at (m, 3) points; float32 values in about [-1, 1]."""
+    """Improved Perlin noise (Perlin 2002) at (m, 3) points; float32 values in about [-1, 1].
+
+    The 8 corner gradients are gathered and dotted in one vectorised step.
+    """
     cell = np.floor(points)
     f = (points - cell).astype(np.float32)
     i = cell.astype(np.int32) & 255
-    fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
-    gx, gy, gz = fx - 1, fy - 1, fz - 1
     x, y, z = i[:, 0], i[:, 1], i[:, 2]
     a = perm[x] + y
     b = perm[x + 1] + y
     aa, ab, ba, bb = perm[a] + z, perm[a + 1] + z, perm[b] + z, perm[b + 1] + z
+    # corner order (x fastest): 000, 100, 010, 110, 001, 101, 011, 111
+    h = perm[np.stack([aa, ba, ab, bb, aa + 1, ba + 1, ab + 1, bb + 1])] & 15  # (8, m)
+    d = f[None, :, :] - _CORNERS[:, None, :]  # (8, m, 3)
+    g = _GX[h] * d[..., 0] + _GY[h] * d[..., 1] + _GZ[h] * d[..., 2]
 
-    def grad(h: np.ndarray, px: np.ndarray, py: np.ndarray, pz: np.ndarray) -> np.ndarray:
-        h = perm[h] & 15
-        return _GX[h] * px + _GY[h] * py + _GZ[h] * pz
-
-    def fade(t: np.ndarray) -> np.ndarray:
-        return t * t * t * (t * (t * 6 - 15) + 10)
-
-    ux, uy, uz = fade(fx), fade(fy), fade(fz)
-
-    def lerp(t: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        return lo + t * (hi - lo)
-
-    x00 = lerp(ux, grad(aa, fx, fy, fz), grad(ba, gx, fy, fz))
-    x10 = lerp(ux, grad(ab, fx, gy, fz), grad(bb, gx, gy, fz))
-    x01 = lerp(ux, grad(aa + 1, fx, fy, gz), grad(ba + 1, gx, fy, gz))
-    x11 = lerp(ux, grad(ab + 1, fx, gy, gz), grad(bb + 1, gx, gy, gz))
-    return lerp(uz, lerp(uy, x00, x10), lerp(uy, x01, x11))
+    u = f * f * f * (f * (f * 6 - 15) + 10)
+    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
+    x00 = g[0] + ux * (g[1] - g[0])
+    x10 = g[2] + ux * (g[3] - g[2])
+    x01 = g[4] + ux * (g[5] - g[4])
+    x11 = g[6] + ux * (g[7] - g[6])
+    y0 = x00 + uy * (x10 - x00)
+    y1 = x01 + uy * (x11 - x01)
+    return y0 + uz * (y1 - y0)
 
 
 def speckle(
