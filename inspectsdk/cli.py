@@ -206,13 +206,20 @@ def cmd_parts(args: argparse.Namespace) -> int:
     return 0
 
 
+def _part_arguments(p: argparse.ArgumentParser) -> None:
+    """The part and scan-sampling arguments that plan and evaluate share."""
+    p.add_argument("part", help="a mesh file (STL, OBJ, PLY) or a built-in part name")
+    p.add_argument("--units", default="mm", help="units of a mesh file (default mm)")
+    p.add_argument("--n-points", type=int, default=0, help="rays per profile (default 2048)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="inspectsdk", description=__doc__)
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = p.add_subparsers(dest="command", required=True)
     plan = sub.add_parser("plan", help="plan and evaluate a scan of a part")
-    plan.add_argument("part", help="a mesh file (STL, OBJ, PLY) or a built-in part name")
-    plan.add_argument("--units", default="mm", help="units of a mesh file (default mm)")
+    _part_arguments(plan)
     plan.add_argument(
         "--policy",
         default="default",
@@ -228,8 +235,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="how to lay the scan passes",
     )
     plan.add_argument("--overlap", type=float, default=0.2, help="raster overlap, 0..1")
-    plan.add_argument("--n-points", type=int, default=0, help="rays per profile (default 2048)")
-    plan.add_argument("--seed", type=int, default=0, help="noise seed")
     plan.add_argument("--out", help="output folder (default out/PART)")
     plan.add_argument("--no-report", action="store_true", help="skip the figures and HTML")
     plan.add_argument(
@@ -239,15 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.set_defaults(func=cmd_plan)
     ev = sub.add_parser("evaluate", help="score planners on a part (full-resolution noisy scan)")
-    ev.add_argument("part", help="a mesh file (STL, OBJ, PLY) or a built-in part name")
-    ev.add_argument("--units", default="mm", help="units of a mesh file (default mm)")
+    _part_arguments(ev)
     ev.add_argument(
         "--policy",
         action="append",
         help="planner to score; repeat for several (default: default, feedback, straight)",
     )
-    ev.add_argument("--n-points", type=int, default=0, help="rays per profile (default 2048)")
-    ev.add_argument("--seed", type=int, default=0, help="noise seed")
     ev.add_argument("--json", help="also write the figures to this JSON file")
     ev.set_defaults(func=cmd_evaluate)
     rb = sub.add_parser("robots", help="list installed robots, kinematics and simulators")

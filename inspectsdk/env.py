@@ -184,6 +184,7 @@ class BatchScan:
     def sense(self, idx: np.ndarray) -> None:
         """Simulate the current profile of scans ``idx`` and update D, α, Δs, centroid."""
         T = self.poses(idx)
+        self.last_poses = T  # the poses of the profiles just simulated, for idx
         prof = simulate_profiles(
             self.part,
             T,

@@ -51,20 +51,22 @@ class Pass:
         """(3,) unit optical axis of the nominal sensor (+z_s)."""
         return np.asarray(self.approach)
 
+    def _across(self) -> np.ndarray:
+        """start → end with the component along the (unit) approach removed."""
+        d = np.subtract(self.end, self.start)
+        a = self.approach_unit
+        return d - a * (d @ a)
+
     @property
     def direction(self) -> np.ndarray:
         """(3,) unit scan direction (+y_s): start → end with the approach component removed."""
-        d = np.subtract(self.end, self.start)
-        a = self.approach_unit
-        d = d - a * (d @ a)
+        d = self._across()
         return d / np.linalg.norm(d)
 
     @property
     def length_m(self) -> float:
         """Length of the pass across the approach axis [m]."""
-        d = np.subtract(self.end, self.start)
-        a = np.asarray(self.approach) / np.linalg.norm(self.approach)
-        return float(np.linalg.norm(d - a * (d @ a)))
+        return float(np.linalg.norm(self._across()))
 
     @property
     def R_part_sensor(self) -> np.ndarray:

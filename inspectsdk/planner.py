@@ -193,7 +193,7 @@ def _closed_loop(
                 str(policy), f"returned NaN or inf on pass {int(active[bad][0])} at step {step}"
             )
         obs[active], _, term, trunc, info = scan.step(action, active)
-        new = scan.poses(active)
+        new = scan.last_poses  # step() simulated exactly these poses
         for j, i in enumerate(active):
             poses[i].append(new[j])
             pitches[i].append(float(scan.theta[i]))

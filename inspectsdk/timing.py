@@ -69,13 +69,13 @@ def _toppra_segment(
     path_rate_max: float | None,
     name: str,
 ):
-    """Time a path through waypoints (n, dof); returns the toppra trajectory, the times at
-    the waypoints and dof."""
+    """Time a path through waypoints (n, dof); returns the toppra trajectory and the times at
+    the waypoints."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
-    n, dof = waypoints.shape
+    n = len(waypoints)
     # toppra wants a path parameter of order 1 (over 0..n it reports "not controllable")
     ss = np.linspace(0.0, 1.0, n)
     pts = waypoints
@@ -104,7 +104,7 @@ def _toppra_segment(
     gs = inst.problem_data.gridpoints
     dt = 2 * np.diff(gs) / np.maximum(sd[1:] + sd[:-1], 1e-12)
     tg = np.concatenate([[0.0], np.cumsum(dt)])
-    return traj, np.interp(ss, gs, tg), dof
+    return traj, np.interp(ss, gs, tg)
 
 
 def _stretch(traj, dof: int, vmax: np.ndarray, amax: np.ndarray, n: int) -> float:
@@ -161,7 +161,8 @@ def time_parameterize(
         name = f"pass {k}" if k >= 0 else "move between passes"
         if len(wp) < 2:
             continue
-        traj, t_wp, dof = _toppra_segment(wp, vmax, amax, rate, name)
+        dof = wp.shape[1]
+        traj, t_wp = _toppra_segment(wp, vmax, amax, rate, name)
         c = _stretch(traj, dof, d.velocity, d.acceleration, len(wp))
         if c > 1.0 + 1e-9:
             log.info("%s: stretched in time by %.3f to hold the limits between gridpoints", name, c)
