@@ -2,8 +2,9 @@
 
 1. IK time per pose along a real plan (the pen holder's feedback plan, seeded pose to pose)
    for each kinematics plugin on the UR3e: median over poses, and the median of repeats.
-2. The car-door raster (13 passes, ~39 000 poses) on the smallest shipped arm that reaches
-   all of it, over a few part placements: total time of IK plus toppra timing.
+2. The car-door raster (13 passes, ~38 000 poses of the feedback plan) on the smallest shipped
+   arm that reaches all of it, the door standing on a fixture in front of the arm at a few
+   distances: total time of IK plus toppra timing.
 
 Targets: <= 50 µs per pose with the pinocchio plugin; <= 2 s for the whole door.
 
@@ -12,6 +13,7 @@ Targets: <= 50 µs per pose with the pinocchio plugin; <= 2 s for the whole door
 
 from __future__ import annotations
 
+import logging
 import statistics
 import time
 
@@ -23,69 +25,97 @@ from inspectsdk.robot import load_robot
 from inspectsdk.timing import time_parameterize
 
 
-def ik_per_pose(plugin: str, repeats: int = 3) -> float:
+def ik_per_pose(plugin: str, repeats: int = 5) -> tuple[float, float]:
+    """IK along a real plan: the pen holder's feedback pass, part in front of the UR3e.
+
+    Returns (median µs of the plugin's ``inverse`` per pose, as ``robot.solve`` calls it:
+    seeded by extrapolating the last two solutions; ``robot.solve``'s whole time / poses,
+    the first pose's multi-start search and the checks included), medians of repeats."""
     part = isk.parts.pen_holder()
     plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="feedback")
     T_bp = np.eye(4)
     T_bp[:3, 3] = [-0.30, -0.13, 0.0]
     robot = load_robot("ur3e", plugin)
-    T_sf = np.linalg.inv(robot.description.T_flange_sensor)
-    targets = T_bp @ plan[0].T_part_sensor @ T_sf
-    q0 = robot.solve(plan, T_bp)[0].q[0]
-    runs = []
+    inverse = robot.kinematics.inverse
+    times: list[float] = []
+
+    def timed(T, q_seed):
+        t0 = time.perf_counter()
+        out = inverse(T, q_seed)
+        times.append(time.perf_counter() - t0)
+        return out
+
+    per_pose, whole = [], []
     for _ in range(repeats):
-        q, times = q0, []
-        for T in targets[1:]:
+        times.clear()
+        robot.kinematics.inverse = timed  # type: ignore[method-assign]
+        try:
             t0 = time.perf_counter()
-            q = robot.kinematics.inverse(T, q)
-            times.append(time.perf_counter() - t0)
-            assert q is not None
-        runs.append(statistics.median(times))
-    return statistics.median(runs)
+            joints = robot.solve(plan, T_bp)
+            whole.append((time.perf_counter() - t0) / plan.n_profiles)
+        finally:
+            del robot.kinematics.inverse
+        assert joints.ok, joints.report()
+        per_pose.append(statistics.median(times))
+    return statistics.median(per_pose) * 1e6, statistics.median(whole) * 1e6
 
 
 def main() -> None:
     print(f"machine: {machine()}")
     for plugin in ("pinocchio", "placo"):
-        us = ik_per_pose(plugin) * 1e6
+        us, us_whole = ik_per_pose(plugin)
         extra = (
             f"  target <= 50 µs: {'met' if us <= 50 else 'NOT met'}"
             if plugin == "pinocchio"
             else ""
         )
         print(
-            f"IK per pose, UR3e, {plugin:<9}: {us:7.1f} µs (median over a pen-holder pass, "
-            f"median of 3){extra}"
+            f"IK per pose, UR3e, {plugin:<9}: {us:6.1f} µs (median over a pen-holder pass, "
+            f"median of 5; robot.solve in all {us_whole:6.1f} µs/pose){extra}"
         )
 
     door = isk.parts.car_door()
     sensor = isk.SensorSpec()
     plan = isk.plan_passes(door, isk.boustrophedon(door, sensor), sensor, policy="feedback")
     print(f"car door raster: {len(plan)} passes, {plan.n_profiles} poses (feedback plan)")
-    for name in ("ur3e", "panda", "ur5", "ur10"):
+    # The door stands on a vertical fixture facing the robot (its long side horizontal, its
+    # outer surface towards the base): a UR's inner singular cylinder around joint 1 then
+    # stays off the raster, which it does not with the door lying flat under an overhead arm.
+    logging.disable(logging.WARNING)  # the failing arms' per-pass IK warnings
+    for name in ("ur3e", "ur5", "panda", "ur10"):
         robot = load_robot(name, "pinocchio")
-        # the part's centre in front of the base at 60% of the arm's reach, on the table
-        T_bp = np.eye(4)
-        T_bp[:3, 3] = [-0.6 * robot.reach_m, 0.0, -0.1]
-        t0 = time.perf_counter()
-        joints = robot.solve(plan, T_bp)
-        t_ik = time.perf_counter() - t0
-        failed = sum(len(p.failures) for p in joints)
-        line = (
-            f"{name}: part at ({T_bp[0, 3]:.2f}, 0, -0.1) m: IK {t_ik:.2f} s for "
-            f"{plan.n_profiles} poses, {failed} failed"
-        )
-        if joints.ok:
+        # the smaller arms fail at any of these, and each failed pose costs a full IK search
+        placements = ((0.8, 0.2), (0.7, 0.2), (0.9, 0.2)) if name == "ur10" else ((0.7, 0.2),)
+        for distance, height in placements:
+            T_bp = door_on_fixture(distance, height)
             t0 = time.perf_counter()
-            traj = time_parameterize(joints, robot, sensor)
-            t_time = time.perf_counter() - t0
-            total = t_ik + t_time
-            print(
-                f"{line}; timing {t_time:.2f} s; total {total:.2f} s (target <= 2 s: "
-                f"{'met' if total <= 2 else 'NOT met'}); motion {traj.duration_s:.1f} s"
+            joints = robot.solve(plan, T_bp)
+            t_ik = time.perf_counter() - t0
+            failed = sum(len(p.failures) for p in joints)
+            line = (
+                f"{name:<6}: door's back {distance:.1f} m in front, centre {height:.1f} m up: "
+                f"IK {t_ik:.2f} s, {failed} of {plan.n_profiles} poses failed"
             )
-            break
-        print(f"{line}: does not reach the whole door")
+            if joints.ok:
+                t0 = time.perf_counter()
+                traj = time_parameterize(joints, robot, sensor)
+                t_time = time.perf_counter() - t0
+                total = t_ik + t_time
+                print(
+                    f"{line}; timing {t_time:.2f} s; total {total:.2f} s (target <= 2 s: "
+                    f"{'met' if total <= 2 else 'NOT met'}); motion {traj.duration_s:.1f} s"
+                )
+                return
+            print(line)
+
+
+def door_on_fixture(distance: float, height: float) -> np.ndarray:
+    """T_base_part of the door standing up in front of the base: part x (its length) along
+    base −y, part y up, part z (out of its outer surface) towards the base (−x)."""
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    T[:3, 3] = [distance, 0.0, height]
+    return T
 
 
 if __name__ == "__main__":

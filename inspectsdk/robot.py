@@ -266,35 +266,38 @@ class Robot:
         T_fs = d.T_flange_sensor if T_flange_sensor is None else np.asarray(T_flange_sensor)
         T_sf = np.linalg.inv(check_poses(T_fs, "T_flange_sensor")[0])
         seed = _seed(d) if q_seed is None else np.asarray(q_seed, dtype=float)
-        base_pos = np.zeros(3)
+        kin, lo, hi = self.kinematics, d.lower, d.upper
         paths = []
         for k, traj in enumerate(plan):
             T_ps = check_poses(traj.T_part_sensor, f"plan pass {k}")
             targets = T_bp @ T_ps @ T_sf
+            far = np.linalg.norm(targets[:, :3, 3], axis=1) > self.reach_m
             q = np.full((len(targets), d.dof), np.nan)
             failures: list[tuple[int, str]] = []
-            prev = seed
+            prev, prev_ok, prev2_ok = seed, False, False
             for i, T in enumerate(targets):
-                if np.linalg.norm(T[:3, 3] - base_pos) > self.reach_m:
+                if far[i]:
                     failures.append((i, "out of reach"))
+                    prev_ok, prev2_ok = False, prev_ok
                     continue
                 if i == 0:
                     sol = self._first(T, prev)
-                elif not np.isfinite(q[i - 1]).all():  # after a failure: two cheap tries
+                elif not prev_ok:  # after a failure: two cheap tries
                     sol = self._first(T, prev, restarts=0)
+                elif prev2_ok:  # along a smooth path: extrapolate the last two solutions
+                    sol = kin.inverse(T, np.minimum(np.maximum(2 * prev - q[i - 2], lo), hi))
                 else:
-                    sol = self.kinematics.inverse(T, prev)
+                    sol = kin.inverse(T, prev)
                 if sol is None:
                     failures.append((i, "no IK solution within the joint limits"))
+                    prev_ok, prev2_ok = False, prev_ok
                     continue
-                if (
-                    i > 0
-                    and np.isfinite(q[i - 1]).all()
-                    and np.abs(sol - q[i - 1]).max() > max_joint_step_rad
-                ):
-                    failures.append((i, "jump"))
                 q[i] = sol
-                prev = sol
+                prev, prev_ok, prev2_ok = sol, True, prev_ok
+            # a joint step above the bound between two solved neighbours is a branch change
+            steps = np.abs(np.diff(q, axis=0)).max(axis=1, initial=0.0)
+            jumps = np.flatnonzero(steps > max_joint_step_rad) + 1  # NaN compares False
+            failures = sorted([*failures, *((int(i), "jump") for i in jumps)])
             if failures:
                 log.warning("pass %d: %d of %d poses failed IK", k, len(failures), len(q))
             paths.append(

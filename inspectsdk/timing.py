@@ -74,6 +74,7 @@ def _toppra_segment(
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
+    from toppra.algorithm.algorithm import ParameterizationReturnCode
 
     n = len(waypoints)
     # toppra wants a path parameter of order 1 (over 0..n it reports "not controllable")
@@ -91,20 +92,39 @@ def _toppra_segment(
         constraint.JointAccelerationConstraint(np.column_stack([-alim, alim])),
     ]
     grid = np.linspace(0.0, 1.0, 2 * n - 1) if n < 2000 else ss
-    inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
-    traj = inst.compute_trajectory(0.0, 0.0)
-    if traj is None:
+    inst = algo.TOPPRA(cons, path, gridpoints=grid)
+    inst.compute_parameterization(0.0, 0.0)
+    data = inst.problem_data
+    if data.return_code != ParameterizationReturnCode.Ok or data.sd_vec is None:
         raise TimingError(
-            name,
-            f"toppra found no feasible parameterization "
-            f"(return code {inst.problem_data.return_code})",
+            name, f"toppra found no feasible parameterization ({data.return_code.value})"
         )
-    # times at the waypoints from the gridpoints' path velocities
-    sd = inst.problem_data.sd_vec
-    gs = inst.problem_data.gridpoints
-    dt = 2 * np.diff(gs) / np.maximum(sd[1:] + sd[:-1], 1e-12)
-    tg = np.concatenate([[0.0], np.cumsum(dt)])
-    return traj, np.interp(ss, gs, tg)
+    traj = _ConstAccel(path, np.asarray(data.gridpoints), np.maximum(data.sd_vec, 0.0))
+    return traj, np.interp(ss, traj.gridpoints, traj.times)
+
+
+class _ConstAccel:
+    """toppra's ``ParametrizeConstAccel`` (constant path acceleration between gridpoints),
+    evaluated vectorised: toppra's own evaluates sample by sample in Python, which dominated
+    the timing of long passes."""
+
+    def __init__(self, path, gridpoints: np.ndarray, sd: np.ndarray):
+        self._path, self.gridpoints, self._sd = path, gridpoints, sd
+        ds = np.diff(gridpoints)
+        self._u = 0.5 * (sd[1:] ** 2 - sd[:-1] ** 2) / ds
+        dt = 2 * ds / np.maximum(sd[1:] + sd[:-1], 1e-12)
+        self.times = np.concatenate([[0.0], np.cumsum(dt)])
+        self.duration = float(self.times[-1])
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Path coordinates, their velocities and accelerations at times t."""
+        t = np.asarray(t, dtype=float)
+        i = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self._u) - 1)
+        tau, u, v0 = t - self.times[i], self._u[i], self._sd[i]
+        s = np.clip(self.gridpoints[i] + tau * v0 + 0.5 * tau**2 * u, 0.0, self.gridpoints[-1])
+        v = (v0 + tau * u)[:, None]
+        d1 = self._path(s, 1)
+        return self._path(s), d1 * v, self._path(s, 2) * v**2 + d1 * u[:, None]
 
 
 def _stretch(traj, dof: int, vmax: np.ndarray, amax: np.ndarray, n: int) -> float:
@@ -112,9 +132,9 @@ def _stretch(traj, dof: int, vmax: np.ndarray, amax: np.ndarray, n: int) -> floa
     exceed them. Sample finely and return the uniform time stretch k >= 1 (velocities scale by
     1/k, accelerations by 1/k²) that brings every sample within the limits."""
     dur = float(traj.duration)
-    t = np.linspace(0.0, dur, max(20 * n, int(dur * 4000)))
-    v = np.abs(traj(t, 1)[:, :dof]) / vmax
-    a = np.abs(traj(t, 2)[:, :dof]) / amax
+    _, qd, qdd = traj.sample(np.linspace(0.0, dur, max(20 * n, int(dur * 4000))))
+    v = np.abs(qd[:, :dof]) / vmax
+    a = np.abs(qdd[:, :dof]) / amax
     return max(1.0, float(v.max()), float(np.sqrt(a.max())))
 
 
@@ -172,9 +192,10 @@ def time_parameterize(
         if ts:  # the segment starts at rest where the previous one stopped
             t = t[1:]
         ts.append(t0 + t)
-        qs.append(traj(t / c)[:, :dof])
-        qds.append(traj(t / c, 1)[:, :dof] / c)
-        qdds.append(traj(t / c, 2)[:, :dof] / c**2)
+        q, qd, qdd = traj.sample(t / c)
+        qs.append(q[:, :dof])
+        qds.append(qd[:, :dof] / c)
+        qdds.append(qdd[:, :dof] / c**2)
         passes.append(np.full(len(t), k))
         if k >= 0:
             pt.append(t0 + t_wp * c)

@@ -147,3 +147,17 @@ def test_nan_pose_in_plan():
 def test_plugins_are_registered():
     assert {"pinocchio", "placo"} <= set(_plugins.available("inspectsdk.kinematics"))
     assert set(ROBOTS) <= set(_plugins.available("inspectsdk.robots"))
+
+
+def test_car_door_on_a_fixture_is_reached_by_the_ur10():
+    """The benchmark's placement: the outermost passes (the hardest) reach with no jump."""
+    door = isk.parts.car_door()
+    sensor = isk.SensorSpec()
+    passes = isk.boustrophedon(door, sensor)
+    plan = isk.plan_passes(door, [passes[0], passes[-1]], sensor, policy="straight")
+    T_bp = np.eye(4)  # standing up 0.8 m in front of the base, centre 0.2 m up
+    T_bp[:3, :3] = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    T_bp[:3, 3] = [0.8, 0.0, 0.2]
+    joints = load_robot("ur10", "pinocchio").solve(plan, T_bp)
+    assert joints.ok, joints.report()
+    assert all(len(p.q) > 2000 for p in joints)

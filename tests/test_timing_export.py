@@ -114,3 +114,23 @@ def test_export_errors_leave_nothing(timed, tmp_path):
     with pytest.raises(ExportError, match="ply needs the Metrics"):
         export(tr, tmp_path / "scan.ply")
     assert not list(tmp_path.iterdir())
+
+
+def test_vectorised_parametrization_equals_toppras():
+    """Our evaluation of the constant-acceleration parametrization is toppra's own."""
+    import toppra as ta
+    from toppra.parametrizer import ParametrizeConstAccel
+
+    from inspectsdk.timing import _ConstAccel
+
+    rng = np.random.default_rng(3)
+    ss = np.linspace(0, 1, 30)
+    path = ta.SplineInterpolator(ss, np.cumsum(rng.normal(0, 0.1, (30, 3)), axis=0))
+    sd = np.concatenate([[0.0], rng.uniform(0.2, 2.0, 28), [0.0]])
+    ours, theirs = _ConstAccel(path, ss, sd), ParametrizeConstAccel(path, ss, sd)
+    assert ours.duration == pytest.approx(theirs.duration, rel=1e-12)
+    t = np.sort(rng.uniform(0, ours.duration, 500))
+    q, qd, qdd = ours.sample(t)
+    np.testing.assert_allclose(q, theirs(t), atol=1e-12)
+    np.testing.assert_allclose(qd, theirs(t, 1), atol=1e-10)
+    np.testing.assert_allclose(qdd, theirs(t, 2), atol=1e-8)
