@@ -65,6 +65,26 @@ class EnvConfig:
         return asdict(self)
 
 
+def feedback_law(
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    g_d: float = 0.5,
+    g_alpha: float = 0.5,
+    g_s: float = 0.5,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(W (3, 7), b (3,)) of the proportional controller on the normalised observation:
+    action = clip(W @ obs + b, -1, 1), in action units. Per step Δz = g_d·(D − W_d),
+    Δθ = g_alpha·α, Δy = Δs_opt + g_s·(Δs_opt − Δs)."""
+    lim = np.asarray(cfg.step_limits, dtype=np.float64)
+    opt = sensor.profile_spacing_m
+    W, b = np.zeros((3, OBS_DIM)), np.zeros(3)
+    W[0, 6] = -g_s * 2 * opt / lim[0]  # obs[6] = Δs / (2 Δs_opt)
+    b[0] = (1 + g_s) * opt / lim[0]
+    W[1, 4] = g_d * (sensor.measuring_range_m / 2) / lim[1]  # obs[4] = (D − W_d) / (W_r / 2)
+    W[2, 5] = g_alpha * cfg.alpha_norm_rad / lim[2]  # obs[5] = α / α_norm
+    return W, b
+
+
 def reward_terms(
     D: np.ndarray,
     alpha: np.ndarray,
@@ -329,6 +349,10 @@ class ProfilometerEnv(gym.Env):
 
     Each reset draws a surface: the training piece with probability ``p_training_piece``, else
     a fresh :func:`random_surface`, and scans it along X through its middle.
+
+    With ``residual=True`` [ours] the agent's action is added to the feedback controller's
+    (:func:`feedback_law`) before execution, so an untrained agent (zero output) scans like
+    the controller and training can only learn corrections to it.
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012 (Gymnasium's convention)
@@ -340,6 +364,7 @@ class ProfilometerEnv(gym.Env):
         p_training_piece: float = 0.3,
         surface_length_m: float = 0.4,
         part: Part | None = None,
+        residual: bool = False,
     ):
         super().__init__()
         self.sensor = sensor or SensorSpec()
@@ -347,6 +372,9 @@ class ProfilometerEnv(gym.Env):
         self.p_training_piece = p_training_piece
         self.surface_length_m = surface_length_m
         self.fixed_part = part
+        self.residual = residual
+        self._fb = feedback_law(self.sensor, self.config)
+        self._obs = np.zeros(OBS_DIM, np.float32)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (OBS_DIM,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
         self._scan: BatchScan | None = None
@@ -375,12 +403,17 @@ class ProfilometerEnv(gym.Env):
             self.config,
             seed=int(self.np_random.integers(2**31)),
         )
-        obs = self._scan.reset()[0]
-        return obs, {}
+        self._obs = self._scan.reset()[0]
+        return self._obs, {}
 
     def step(self, action):
         assert self._scan is not None, "call reset() first"
-        obs, r, term, trunc, info = self._scan.step(np.asarray(action, np.float64)[None])
+        a = np.asarray(action, np.float64)
+        if self.residual:  # [ours] the agent corrects the feedback controller's action
+            W, b = self._fb
+            a = np.clip(np.clip(W @ self._obs + b, -1, 1) + np.clip(a, -1, 1), -1, 1)
+        obs, r, term, trunc, info = self._scan.step(a[None])
+        self._obs = obs[0]
         out = {k: v[0] for k, v in info.items()}
         return obs[0], float(r[0]), bool(term[0]), bool(trunc[0]), out
 

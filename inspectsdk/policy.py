@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .env import OBS_DIM, OBS_NAMES, EnvConfig
+from .env import OBS_DIM, OBS_NAMES, EnvConfig, feedback_law
 from .errors import InspectError
 from .sensor import SensorSpec
 
@@ -49,15 +49,8 @@ class FeedbackPolicy:
     g_s: float = 0.5
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        s, c = self.sensor, self.config
-        e_d = obs[:, 4] * s.measuring_range_m / 2
-        alpha = obs[:, 5] * c.alpha_norm_rad
-        ds = obs[:, 6] * 2 * s.profile_spacing_m
-        opt = s.profile_spacing_m
-        dy = opt + self.g_s * (opt - ds)
-        a = np.stack([dy, self.g_d * e_d, self.g_alpha * alpha], axis=1)
-        return np.clip(a / np.asarray(c.step_limits), -1.0, 1.0)
+        W, b = feedback_law(self.sensor, self.config, self.g_d, self.g_alpha, self.g_s)
+        return np.clip(np.asarray(obs, dtype=np.float64) @ W.T + b, -1.0, 1.0)
 
 
 class OnnxPolicy:
@@ -114,9 +107,27 @@ class SB3Policy:
                 f"expects observations of shape {shape}, the environment gives ({OBS_DIM},)",
             )
 
+        # a residual agent corrects the feedback controller: its run's policy.json says so
+        self.residual_on: tuple[np.ndarray, np.ndarray] | None = None
+        for meta in (self.path.parent / "policy.json", self.path.parent.parent / "policy.json"):
+            if meta.is_file():
+                data = json.loads(meta.read_text())
+                if data.get("train_config", {}).get("residual"):
+                    sensor = SensorSpec(**data["sensor"])
+                    env = dict(data["train_config"]["env"])
+                    env["step_limits"] = tuple(env["step_limits"])
+                    env["reward_weights"] = tuple(env["reward_weights"])
+                    self.residual_on = feedback_law(sensor, EnvConfig(**env))
+                break
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        action, _ = self.model.predict(np.asarray(obs, dtype=np.float32), deterministic=True)
-        return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        obs = np.asarray(obs, dtype=np.float32)
+        action, _ = self.model.predict(obs, deterministic=True)
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        if self.residual_on is not None:
+            W, b = self.residual_on
+            a = np.clip(np.clip(obs.astype(np.float64) @ W.T + b, -1, 1) + a, -1.0, 1.0)
+        return a
 
 
 def load_policy(

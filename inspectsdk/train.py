@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .env import OBS_DIM, EnvConfig, ProfilometerEnv
+from .env import OBS_DIM, EnvConfig, ProfilometerEnv, feedback_law
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -28,7 +28,10 @@ log = logging.getLogger(__name__)
 class TrainConfig:
     """The training run. PPO settings start from the paper's (SB3 defaults); ours: the
     initial action noise (log_std_init -2: std 0.14 instead of 1, since Δy must hold
-    Δs_opt = half the action range precisely) and the procedural surfaces."""
+    Δs_opt = half the action range precisely), the procedural surfaces, and ``residual``:
+    the agent learns a correction added to the feedback controller's action (see
+    :class:`~inspectsdk.env.ProfilometerEnv`), so training starts from the controller
+    instead of from scratch."""
 
     total_timesteps: int = 500_000
     n_envs: int = 2
@@ -45,6 +48,7 @@ class TrainConfig:
     p_training_piece: float = 0.3
     surface_length_m: float = 0.4
     checkpoint_every: int = 100_000
+    residual: bool = True
     env: EnvConfig = field(default_factory=EnvConfig)
 
     def to_dict(self) -> dict[str, Any]:
@@ -55,7 +59,9 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
     def thunk():
         from stable_baselines3.common.monitor import Monitor
 
-        env = ProfilometerEnv(sensor, cfg.env, cfg.p_training_piece, cfg.surface_length_m)
+        env = ProfilometerEnv(
+            sensor, cfg.env, cfg.p_training_piece, cfg.surface_length_m, residual=cfg.residual
+        )
         wrapped = Monitor(env, str(monitor_dir / f"env{rank}"), info_keywords=("success",))
         wrapped.reset(seed=cfg.seed + rank)
         return wrapped
@@ -63,9 +69,13 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
     return thunk
 
 
-def export_onnx(model: Any, path: str | Path) -> None:
+def export_onnx(
+    model: Any, path: str | Path, residual_on: tuple[np.ndarray, np.ndarray] | None = None
+) -> None:
     """Write the deterministic actor of an SB3 PPO MlpPolicy (Tanh) as ONNX: obs → action,
-    clipped to [-1, 1] as SB3's predict does."""
+    clipped to [-1, 1] as SB3's predict does. ``residual_on`` = (W, b) of a linear base
+    controller (:func:`~inspectsdk.env.feedback_law`) that the actor corrects: the graph
+    then outputs clip(clip(W obs + b) + clip(actor(obs))), as the training env executes."""
     import onnx
     from onnx import TensorProto, helper, numpy_helper
 
@@ -87,7 +97,18 @@ def export_onnx(model: Any, path: str | Path) -> None:
         numpy_helper.from_array(np.array(-1.0, np.float32), "lo"),
         numpy_helper.from_array(np.array(1.0, np.float32), "hi"),
     ]
-    nodes.append(helper.make_node("Clip", [x, "lo", "hi"], ["action"]))
+    if residual_on is None:
+        nodes.append(helper.make_node("Clip", [x, "lo", "hi"], ["action"]))
+    else:
+        W, b = (np.asarray(v, np.float32) for v in residual_on)
+        inits += [numpy_helper.from_array(W, "W_fb"), numpy_helper.from_array(b, "b_fb")]
+        nodes += [
+            helper.make_node("Clip", [x, "lo", "hi"], ["residual"]),
+            helper.make_node("Gemm", ["obs", "W_fb", "b_fb"], ["fb_raw"], transB=1),
+            helper.make_node("Clip", ["fb_raw", "lo", "hi"], ["feedback"]),
+            helper.make_node("Add", ["feedback", "residual"], ["sum"]),
+            helper.make_node("Clip", ["sum", "lo", "hi"], ["action"]),
+        ]
     graph = helper.make_graph(
         nodes,
         "inspectsdk_policy",
@@ -200,7 +221,7 @@ def train(
     venv.close()
     model.save(str(out / "model.zip"))
     onnx_path = out / "policy.onnx"
-    export_onnx(model, onnx_path)
+    export_onnx(model, onnx_path, feedback_law(sensor, config.env) if config.residual else None)
     episodes = _episodes(out / "monitor")
     meta: dict[str, Any] = {
         "sensor": asdict(sensor),

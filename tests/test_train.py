@@ -66,3 +66,47 @@ def test_shipped_default_policy_and_its_record():
     assert m.distance_mae_mm == pytest.approx(
         meta["metrics"]["pen_holder"]["distance_mae_mm"], rel=1e-6
     )
+
+
+def test_residual_agent_starts_as_the_feedback_controller():
+    """A zero residual scans exactly like the feedback controller."""
+    from inspectsdk.env import feedback_law
+    from inspectsdk.policy import FeedbackPolicy
+
+    part = box_part(size=(0.12, 0.2, 0.05))
+    cfg = EnvConfig(noise=False, max_steps_factor=1.5)
+    runs = []
+    for residual in (True, False):
+        env = ProfilometerEnv(config=cfg, part=part, residual=residual)
+        obs, _ = env.reset(seed=1)
+        fb, rewards = FeedbackPolicy(config=cfg), []
+        for _ in range(60):
+            a = np.zeros(3) if residual else fb(obs[None])[0]
+            obs, r, term, trunc, info = env.step(a)
+            rewards.append(r)
+            if term or trunc:
+                break
+        runs.append((np.array(rewards), info["action"]))
+    np.testing.assert_allclose(runs[0][0], runs[1][0], atol=1e-9)
+    np.testing.assert_allclose(runs[0][1], runs[1][1], atol=1e-9)
+    W, b = feedback_law(isk.SensorSpec(), cfg)
+    obs = np.random.default_rng(0).uniform(-1, 1, (50, 7))
+    np.testing.assert_allclose(FeedbackPolicy(config=cfg)(obs), np.clip(obs @ W.T + b, -1, 1))
+
+
+def test_residual_training_exports_the_executed_action(tmp_path):
+    """`train` with residual=True: the ONNX graph adds the feedback law exactly as the
+    training env does, and the SB3 .zip (read with its policy.json) agrees with it."""
+    from inspectsdk.env import feedback_law
+    from inspectsdk.train import TrainConfig, train
+
+    cfg = TrainConfig(total_timesteps=256, n_envs=1, n_steps=128, batch_size=64, n_epochs=1)
+    onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
+    obs = np.random.default_rng(0).uniform(-1, 1, (256, 7)).astype(np.float32)
+    onnx_a = OnnxPolicy(onnx_path)(obs)
+    zip_a = SB3Policy(tmp_path / "run" / "model.zip")(obs)
+    np.testing.assert_allclose(onnx_a, zip_a, atol=1e-5)
+    W, b = feedback_law(isk.SensorSpec(), cfg.env)
+    fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
+    assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
+    assert np.abs(onnx_a - fb).max() < 0.2  # and still small after 256 steps
