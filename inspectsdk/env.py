@@ -19,7 +19,8 @@ from .errors import PassError
 from .part import Part
 from .passes import Pass
 from .sensor import SensorSpec
-from .simulate import simulate_profiles
+from .simulate import get_raycaster
+from .simulate.profiles import _simulate
 
 OBS_NAMES = ("u", "v", "h", "pitch", "distance", "alpha", "spacing")
 OBS_DIM = len(OBS_NAMES)
@@ -143,6 +144,7 @@ class BatchScan:
         from .planner import strip_heights
 
         self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
+        self._caster = get_raycaster(self.part, self.backend)
         n = len(self.passes)
         self.n = n
         self.d = np.stack([p.direction for p in self.passes])
@@ -205,15 +207,9 @@ class BatchScan:
         """Simulate the current profile of scans ``idx`` and update D, α, Δs, centroid."""
         T = self.poses(idx)
         self.last_poses = T  # the poses of the profiles just simulated, for idx
-        prof = simulate_profiles(
-            self.part,
-            T,
-            self.obs_sensor,
-            backend=self.backend,
-            noise=self.config.noise,
-            seed=self.seed,
-            threads=1,
-            noise_stream=self._calls,
+        # rigid by construction: skip the pose checks and the per-call caster lookup
+        prof = _simulate(
+            self._caster, T, self.obs_sensor, self.config.noise, self.seed, 1, self._calls
         )
         self._calls += 1
         v = prof.valid

@@ -181,8 +181,8 @@ def _closed_loop(
 
     scan = BatchScan(part, passes, sensor, config, backend=backend, seed=seed)
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
-    poses: list[list[np.ndarray]] = [[T] for T in scan.poses()]
-    pitches: list[list[float]] = [[0.0] for _ in passes]
+    # per step: which passes moved, their new poses and pitches (assembled per pass at the end)
+    log_idx, log_T, log_theta = [np.arange(len(passes))], [scan.poses()], [np.zeros(len(passes))]
     status = ["step_cap"] * len(passes)
     active = np.arange(len(passes))
     step = 0
@@ -200,31 +200,34 @@ def _closed_loop(
                 str(policy), f"returned NaN or inf on pass {int(active[bad][0])} at step {step}"
             )
         obs[active], _, term, trunc, info = scan.step(action, active)
-        new = scan.last_poses  # step() simulated exactly these poses
-        for j, i in enumerate(active):
-            poses[i].append(new[j])
-            pitches[i].append(float(scan.theta[i]))
-            if term[j] or trunc[j]:
-                status[i] = (
-                    "complete"
-                    if info["success"][j]
-                    else "out_of_workspace"
-                    if info["out_of_workspace"][j]
-                    else "blind"
-                    if info["blind"][j]
-                    else "step_cap"
-                )
-        active = active[~(term | trunc)]
+        log_idx.append(active)
+        log_T.append(scan.last_poses)  # step() simulated exactly these poses
+        log_theta.append(scan.theta[active])
+        done = term | trunc
+        for j in np.flatnonzero(done):
+            status[active[j]] = (
+                "complete"
+                if info["success"][j]
+                else "out_of_workspace"
+                if info["out_of_workspace"][j]
+                else "blind"
+                if info["blind"][j]
+                else "step_cap"
+            )
+        active = active[~done]
         step += 1
+    idx, T_all, th_all = np.concatenate(log_idx), np.concatenate(log_T), np.concatenate(log_theta)
+    order = np.argsort(idx, kind="stable")  # by pass, in step order within each
+    bounds = np.searchsorted(idx[order], np.arange(len(passes) + 1))
     out = []
     for k, p in enumerate(passes):
+        rows = order[bounds[k] : bounds[k + 1]]
         if status[k] != "complete":
             log.warning(
                 "pass %d: planning stopped early (%s) after %d profiles",
                 k,
                 status[k],
-                len(poses[k]),
+                len(rows),
             )
-        T = np.stack(poses[k])
-        out.append(SensorTrajectory(T, np.asarray(pitches[k]), np.arange(len(T)), p, status[k]))
+        out.append(SensorTrajectory(T_all[rows], th_all[rows], np.arange(len(rows)), p, status[k]))
     return tuple(out)

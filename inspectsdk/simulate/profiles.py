@@ -97,7 +97,20 @@ def simulate_profiles(
     """
     sensor = sensor or SensorSpec()
     T = check_poses(T_part_sensor)
-    caster = get_raycaster(part, backend)
+    return _simulate(get_raycaster(part, backend), T, sensor, noise, seed, threads, noise_stream)
+
+
+def _simulate(
+    caster: RayCaster,
+    T: np.ndarray,
+    sensor: SensorSpec,
+    noise: bool,
+    seed: int,
+    threads: int | None,
+    noise_stream: int,
+) -> Profiles:
+    """:func:`simulate_profiles` on checked (n, 4, 4) poses and a ready caster (the
+    planner's inner loop builds its poses itself and calls this once per step)."""
     n, N = len(T), sensor.n_points
     out = Profiles(
         T_part_sensor=T,
