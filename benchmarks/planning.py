@@ -1,5 +1,5 @@
 """Planning time of the whole car-door raster (13 passes, ~39 000 profiles), and what the
-observation's ray count costs in accuracy.
+observation's ray count and noise cost in accuracy.
 
 Target (issue 3): <= 5 s on 2 cores with the default policy (median of repeats).
 
@@ -41,7 +41,25 @@ def main() -> None:
             )
         )
 
-    print("observation rays vs accuracy (full-resolution noisy evaluation of each plan):")
+    print("observation noise and rays vs accuracy (full-resolution noisy evaluation of each plan):")
+    for name in ("pen_holder", "drone_body", "car_door"):
+        part = isk.parts.get(name)
+        ps = isk.default_passes(part, sensor)[:3]
+        for noise in (False, True):
+            t = median_time(
+                lambda p=part, q=ps, z=noise: isk.plan_passes(
+                    p, q, sensor, policy=args.policy, noise=z
+                ),
+                1,
+                warmup=0,
+            )
+            plan = isk.plan_passes(part, ps, sensor, policy=args.policy, noise=noise)
+            m = isk.evaluate(part, plan, sensor, seed=0)
+            print(
+                f"  {name:<11} {len(ps)} pass(es)  obs noise {'on ' if noise else 'off'}: "
+                f"plan {t:6.2f} s  distance MAE {m.distance_mae_mm:6.3f} mm  orientation MAE "
+                f"{m.orientation_mae_deg:6.3f}°"
+            )
     for name in ("pen_holder", "car_door"):
         part = isk.parts.get(name)
         ps = isk.default_passes(part, sensor)[:3]

@@ -100,10 +100,23 @@ def main() -> None:
                 t0 = time.perf_counter()
                 traj = time_parameterize(joints, robot, sensor)
                 t_time = time.perf_counter() - t0
-                total = t_ik + t_time
                 print(
-                    f"{line}; timing {t_time:.2f} s; total {total:.2f} s (target <= 2 s: "
-                    f"{'met' if total <= 2 else 'NOT met'}); motion {traj.duration_s:.1f} s"
+                    f"{line}; timing {t_time:.2f} s; total {t_ik + t_time:.2f} s in one "
+                    f"process; motion {traj.duration_s:.1f} s"
+                )
+                totals = []
+                for _ in range(3):
+                    t0 = time.perf_counter()
+                    par = robot.solve(plan, T_bp, workers=2)
+                    t1 = time.perf_counter()
+                    time_parameterize(par, robot, sensor, workers=2)
+                    totals.append((t1 - t0, time.perf_counter() - t1))
+                ik2, time2 = (statistics.median(x) for x in zip(*totals, strict=True))
+                total = statistics.median(a + b for a, b in totals)
+                print(
+                    f"{name:<6}: 2 worker processes (passes shared): IK {ik2:.2f} s, timing "
+                    f"{time2:.2f} s, total {total:.2f} s (median of 3; target <= 2 s: "
+                    f"{'met' if total <= 2 else 'NOT met'})"
                 )
                 return
             print(line)

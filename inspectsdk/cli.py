@@ -91,13 +91,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
         from .timing import time_parameterize
 
         robot = load_robot(args.robot, args.kinematics)
-        joints = robot.solve(plan, _part_pose(args.part_pose, args.robot))
+        joints = robot.solve(plan, _part_pose(args.part_pose, args.robot), workers=None)
         if not joints.ok:
             raise InspectError(
                 f"the plan is not reachable by the {args.robot} with the part "
                 f"at --part-pose:\n{joints.report()}"
             )
-        traj = time_parameterize(joints, robot, sensor)
+        traj = time_parameterize(joints, robot, sensor, workers=None)
         print(
             f"  {args.robot} motion: {traj.duration_s:.1f} s, {len(traj.t)} samples at "
             f"{traj.rate_hz:g} Hz"

@@ -250,67 +250,84 @@ class Robot:
         T_flange_sensor: np.ndarray | None = None,
         q_seed: np.ndarray | None = None,
         max_joint_step_rad: float = 0.2,
+        workers: int | None = 1,
     ) -> JointPaths:
         """IK for every pose of every pass, seeded from the previous solution.
+
+        Each pass starts from a multi-start search for the solution closest to ``q_seed``'s
+        branch (the home pose by default), then follows its poses in order, each seeded by
+        extrapolating the last two solutions. The passes are independent, so ``workers``
+        processes can share them (``None``: every core); the result does not depend on it.
 
         Args:
             plan: The sensor trajectories (part frame).
             T_base_part: (4, 4) the part's pose in the robot base frame.
             T_flange_sensor: The sensor mount; the description's default if None.
-            q_seed: Seed of the first pose; the description's home by default.
+            q_seed: Seed of each pass's first pose; the description's home by default.
             max_joint_step_rad: A step above this on any joint between consecutive poses is
                 reported as a configuration jump.
+            workers: Processes to solve passes in (forked; 1: this process only).
         """
+        from ._parallel import parallel_map, workers_for
+
         d = self.description
         T_bp = check_poses(T_base_part, "T_base_part")[0]
         T_fs = d.T_flange_sensor if T_flange_sensor is None else np.asarray(T_flange_sensor)
         T_sf = np.linalg.inv(check_poses(T_fs, "T_flange_sensor")[0])
         seed = _seed(d) if q_seed is None else np.asarray(q_seed, dtype=float)
-        kin, lo, hi = self.kinematics, d.lower, d.upper
+        jobs = [
+            (T_bp @ check_poses(traj.T_part_sensor, f"plan pass {k}") @ T_sf, seed, k)
+            for k, traj in enumerate(plan)
+        ]
+        results = parallel_map(
+            lambda T, s, k: self._solve_pass(T, s, k, max_joint_step_rad),
+            jobs,
+            workers_for(workers, len(jobs)),
+        )
         paths = []
-        for k, traj in enumerate(plan):
-            T_ps = check_poses(traj.T_part_sensor, f"plan pass {k}")
-            targets = T_bp @ T_ps @ T_sf
-            far = np.linalg.norm(targets[:, :3, 3], axis=1) > self.reach_m
-            q = np.full((len(targets), d.dof), np.nan)
-            failures: list[tuple[int, str]] = []
-            prev, prev_ok, prev2_ok = seed, False, False
-            for i, T in enumerate(targets):
-                if far[i]:
-                    failures.append((i, "out of reach"))
-                    prev_ok, prev2_ok = False, prev_ok
-                    continue
-                if i == 0:
-                    sol = self._first(T, prev)
-                elif not prev_ok:  # after a failure: two cheap tries
-                    sol = self._first(T, prev, restarts=0)
-                elif prev2_ok:  # along a smooth path: extrapolate the last two solutions
-                    sol = kin.inverse(T, np.minimum(np.maximum(2 * prev - q[i - 2], lo), hi))
-                else:
-                    sol = kin.inverse(T, prev)
-                if sol is None:
-                    failures.append((i, "no IK solution within the joint limits"))
-                    prev_ok, prev2_ok = False, prev_ok
-                    continue
-                q[i] = sol
-                prev, prev_ok, prev2_ok = sol, True, prev_ok
-            # a joint step above the bound between two solved neighbours is a branch change
-            steps = np.abs(np.diff(q, axis=0)).max(axis=1, initial=0.0)
-            jumps = np.flatnonzero(steps > max_joint_step_rad) + 1  # NaN compares False
-            failures = sorted([*failures, *((int(i), "jump") for i in jumps)])
+        for (q, failures), traj, (_, _, k) in zip(results, plan, jobs, strict=True):
             if failures:
                 log.warning("pass %d: %d of %d poses failed IK", k, len(failures), len(q))
             paths.append(
                 JointPath(
-                    q,
-                    np.isfinite(q).all(axis=1),
-                    tuple(failures),
-                    k,
-                    np.asarray(traj.profile_index),
+                    q, np.isfinite(q).all(axis=1), failures, k, np.asarray(traj.profile_index)
                 )
             )
-            seed = prev
         return JointPaths(tuple(paths), d.name, T_bp, T_fs)
+
+    def _solve_pass(
+        self, targets: np.ndarray, seed: np.ndarray, k: int, max_joint_step_rad: float
+    ) -> tuple[np.ndarray, tuple[tuple[int, str], ...]]:
+        """(q (n, dof), failures) of one pass's T_base_flange targets."""
+        d = self.description
+        kin, lo, hi = self.kinematics, d.lower, d.upper
+        far = np.linalg.norm(targets[:, :3, 3], axis=1) > self.reach_m
+        q = np.full((len(targets), d.dof), np.nan)
+        failures: list[tuple[int, str]] = []
+        prev, prev_ok, prev2_ok = seed, False, False
+        for i, T in enumerate(targets):
+            if far[i]:
+                failures.append((i, "out of reach"))
+                prev_ok, prev2_ok = False, prev_ok
+                continue
+            if i == 0:
+                sol = self._first(T, prev)
+            elif not prev_ok:  # after a failure: two cheap tries
+                sol = self._first(T, prev, restarts=0)
+            elif prev2_ok:  # along a smooth path: extrapolate the last two solutions
+                sol = kin.inverse(T, np.minimum(np.maximum(2 * prev - q[i - 2], lo), hi))
+            else:
+                sol = kin.inverse(T, prev)
+            if sol is None:
+                failures.append((i, "no IK solution within the joint limits"))
+                prev_ok, prev2_ok = False, prev_ok
+                continue
+            q[i] = sol
+            prev, prev_ok, prev2_ok = sol, True, prev_ok
+        # a joint step above the bound between two solved neighbours is a branch change
+        steps = np.abs(np.diff(q, axis=0)).max(axis=1, initial=0.0)
+        jumps = np.flatnonzero(steps > max_joint_step_rad) + 1  # NaN compares False
+        return q, tuple(sorted([*failures, *((int(i), "jump") for i in jumps)]))
 
     def _first(self, T: np.ndarray, seed: np.ndarray, restarts: int = 12) -> np.ndarray | None:
         """IK without a close seed: from the seed, the home pose and random restarts, the

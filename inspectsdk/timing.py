@@ -146,6 +146,7 @@ def time_parameterize(
     limit_margin: float = 0.98,
     retract_m: float = 0.05,
     transition_points: int = 20,
+    workers: int | None = 1,
 ) -> JointTrajectory:
     """Time every scan pass and the moves between them.
 
@@ -153,11 +154,14 @@ def time_parameterize(
     1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
     axis, transfer, and approach, in joint space. Everything stops at rest between segments.
     Limits are used at ``limit_margin`` of their value so that sampling between toppra's
-    gridpoints stays inside them.
+    gridpoints stays inside them. Segments are independent: ``workers`` processes can share
+    them (``None``: every core); the result does not depend on it.
 
     Raises:
         TimingError: a joint path has unreachable poses, or toppra failed.
     """
+    from ._parallel import parallel_map, workers_for
+
     sensor = sensor or SensorSpec()
     d = robot.description
     if not joints.ok:
@@ -168,6 +172,12 @@ def time_parameterize(
         if k > 0:
             segments.append((_transition(joints, robot, k, retract_m, transition_points), -1, None))
         segments.append((jp.q, k, sensor.max_profile_rate_hz))
+    segments = [s for s in segments if len(s[0]) >= 2]
+
+    def job(wp: np.ndarray, k: int, rate: float | None):
+        return _time_segment(wp, k, rate, vmax, amax, d.velocity, d.acceleration, rate_hz)
+
+    timed = parallel_map(job, segments, workers_for(workers, len(segments)))
     ts: list[np.ndarray] = []
     qs: list[np.ndarray] = []
     qds: list[np.ndarray] = []
@@ -177,28 +187,15 @@ def time_parameterize(
     pq: list[np.ndarray] = []
     pp: list[np.ndarray] = []
     t0 = 0.0
-    for wp, k, rate in segments:
-        name = f"pass {k}" if k >= 0 else "move between passes"
-        if len(wp) < 2:
-            continue
-        dof = wp.shape[1]
-        traj, t_wp = _toppra_segment(wp, vmax, amax, rate, name)
-        c = _stretch(traj, dof, d.velocity, d.acceleration, len(wp))
-        if c > 1.0 + 1e-9:
-            log.info("%s: stretched in time by %.3f to hold the limits between gridpoints", name, c)
-        dur = float(traj.duration) * c
-        t = np.arange(0.0, dur, 1.0 / rate_hz)
-        t = np.append(t, dur) if dur - t[-1] > 1e-9 else t
-        if ts:  # the segment starts at rest where the previous one stopped
-            t = t[1:]
-        ts.append(t0 + t)
-        q, qd, qdd = traj.sample(t / c)
-        qs.append(q[:, :dof])
-        qds.append(qd[:, :dof] / c)
-        qdds.append(qdd[:, :dof] / c**2)
-        passes.append(np.full(len(t), k))
+    for (wp, k, _), (t, q, qd, qdd, t_wp, dur) in zip(segments, timed, strict=True):
+        first = 1 if ts else 0  # a segment starts at rest where the previous one stopped
+        ts.append(t0 + t[first:])
+        qs.append(q[first:])
+        qds.append(qd[first:])
+        qdds.append(qdd[first:])
+        passes.append(np.full(len(t) - first, k))
         if k >= 0:
-            pt.append(t0 + t_wp * c)
+            pt.append(t0 + t_wp)
             pq.append(wp)
             pp.append(np.full(len(wp), k))
         t0 += dur
@@ -214,6 +211,31 @@ def time_parameterize(
         d.joint_names,
         rate_hz,
     )
+
+
+def _time_segment(
+    wp: np.ndarray,
+    k: int,
+    rate: float | None,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    rate_hz: float,
+):
+    """One segment through waypoints wp: (t, q, qd, qdd) sampled at rate_hz from 0, the
+    waypoints' instants, and the duration."""
+    name = f"pass {k}" if k >= 0 else "move between passes"
+    dof = wp.shape[1]
+    traj, t_wp = _toppra_segment(wp, vmax, amax, rate, name)
+    c = _stretch(traj, dof, velocity, acceleration, len(wp))
+    if c > 1.0 + 1e-9:
+        log.info("%s: stretched in time by %.3f to hold the limits between gridpoints", name, c)
+    dur = float(traj.duration) * c
+    t = np.arange(0.0, dur, 1.0 / rate_hz)
+    t = np.append(t, dur) if dur - t[-1] > 1e-9 else t
+    q, qd, qdd = traj.sample(t / c)
+    return t, q[:, :dof], qd[:, :dof] / c, qdd[:, :dof] / c**2, t_wp * c, dur
 
 
 def _transition(joints: JointPaths, robot: Robot, k: int, retract_m: float, n: int):

@@ -134,3 +134,18 @@ def test_vectorised_parametrization_equals_toppras():
     np.testing.assert_allclose(q, theirs(t), atol=1e-12)
     np.testing.assert_allclose(qd, theirs(t, 1), atol=1e-10)
     np.testing.assert_allclose(qdd, theirs(t, 2), atol=1e-8)
+
+
+def test_workers_give_the_same_result(timed):
+    """Passes and segments shared over forked workers: identical IK and timing."""
+    robot, joints, tr, sensor = timed
+    part = isk.parts.pen_holder()
+    there = isk.centre_pass(part)
+    plan = isk.plan_passes(part, [there, there.reversed()], sensor, policy="feedback")
+    par = robot.solve(plan, joints.T_base_part, workers=2)
+    for a, b in zip(joints, par, strict=True):
+        np.testing.assert_array_equal(a.q, b.q)
+        assert a.failures == b.failures
+    tr2 = time_parameterize(par, robot, sensor, rate_hz=2000, workers=2)
+    for f in ("t", "q", "qd", "qdd", "pass_index", "profile_t", "profile_q"):
+        np.testing.assert_array_equal(getattr(tr, f), getattr(tr2, f), err_msg=f)

@@ -1,0 +1,44 @@
+"""Run independent jobs (one per scan pass) in forked worker processes.
+
+IK and toppra timing are Python-bound, so threads do not help; each pass is independent, so
+processes do. Workers are forked (Linux): they inherit the robot and its kinematics without
+pickling them, and return plain arrays. Where fork is unavailable, or for one worker, the jobs
+run in this process; either way the results are the same.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from typing import Any
+
+_JOB: Callable[..., Any] | None = None
+
+
+def _run(args: tuple) -> Any:
+    assert _JOB is not None
+    return _JOB(*args)
+
+
+def workers_for(workers: int | None, jobs: int) -> int:
+    """The worker count to use: ``None`` means every core, never more than the jobs."""
+    n = (os.cpu_count() or 1) if workers is None else int(workers)
+    if n < 1:
+        raise ValueError(f"workers must be >= 1 or None, got {workers}")
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    return max(1, min(n, jobs))
+
+
+def parallel_map(fn: Callable[..., Any], jobs: Sequence[tuple], workers: int) -> list[Any]:
+    """[fn(*job) for job in jobs], over ``workers`` forked processes, in order."""
+    global _JOB
+    if workers <= 1 or len(jobs) < 2:
+        return [fn(*job) for job in jobs]
+    _JOB = fn
+    try:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            return pool.map(_run, jobs, chunksize=1)
+    finally:
+        _JOB = None
