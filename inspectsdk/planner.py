@@ -140,9 +140,10 @@ def plan_passes(
         seed: Seed of the observation noise.
         noise: Simulate sensor noise in the observations while planning. Off by default:
             the policies act on the mean depth, normal and centroid of a profile, which
-            10 µm of noise moves by nothing that matters (measured: distance MAE of the
-            default policy 5.041 vs 5.040 mm on the pen holder, 4.987 vs 4.989 mm on the
-            drone), while the Perlin speckle was a third of the planning time.
+            10 µm of noise moves by nothing that matters (``benchmarks/planning.py``: the
+            default policy's distance MAE with and without it agrees within 0.004 mm on the
+            pen holder, drone and door), while the Perlin speckle was a third of the
+            planning time.
 
     The closed-loop planners run all passes together, one simulator call per step.
 
