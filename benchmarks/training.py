@@ -1,7 +1,9 @@
 """Train the default policy from scratch with the shipped config and report what it took.
 
 Prints wall-clock time, steps per second and episodes, then the policy's metrics on the four
-built-in parts (full-resolution noisy scans). Target (issue 3): <= 15 min on 2 cores.
+built-in parts (full-resolution noisy scans), and the mean reward per step of each checkpoint
+on held-out procedural surfaces next to the feedback controller's (the training objective,
+measured where no evaluation part is involved). Target (issue 3): <= 15 min on 2 cores.
 
     python benchmarks/training.py [--out runs/benchmark] [--timesteps N]
     python benchmarks/training.py --report runs/default   # print an earlier run's figures
@@ -16,7 +18,9 @@ from pathlib import Path
 
 from _common import machine
 
-from inspectsdk.train import TrainConfig, train
+from inspectsdk.env import EnvConfig
+from inspectsdk.sensor import SensorSpec
+from inspectsdk.train import TrainConfig, select_checkpoint, train, validation_surfaces
 
 
 def main() -> None:
@@ -25,8 +29,9 @@ def main() -> None:
     ap.add_argument("--timesteps", type=int, default=0)
     ap.add_argument("--report", help="print the figures of an earlier run folder instead")
     args = ap.parse_args()
+    run = Path(args.report or args.out)
     if args.report:
-        meta = json.loads((Path(args.report) / "policy.json").read_text())
+        meta = json.loads((run / "policy.json").read_text())
         print(f"run: {args.report} (figures measured by that run)")
     else:
         cfg = TrainConfig()
@@ -49,6 +54,20 @@ def main() -> None:
             f"  median {m['orientation_median_deg']:6.3f}°  coverage {100 * m['coverage']:.1f}%"
             f"  complete passes {m['complete_passes']}/{m['passes']}"
         )
+    sel = select_checkpoint(run, SensorSpec(), EnvConfig(**_env_args(meta)))
+    n = len(validation_surfaces())
+    print(f"held-out procedural surfaces ({n}), deterministic, mean reward per step:")
+    for name, v in sel["scores"].items():
+        print(f"  {name:<36} {v['reward_per_step']:8.4f}  failed {v['failed']:.0%}")
+    fb = sel["feedback"]
+    print(f"  {'feedback controller':<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
+
+
+def _env_args(meta: dict) -> dict:
+    env = dict(meta["train_config"]["env"])
+    env["step_limits"] = tuple(env["step_limits"])
+    env["reward_weights"] = tuple(env["reward_weights"])
+    return env
 
 
 if __name__ == "__main__":

@@ -156,6 +156,58 @@ def measure(
     return out
 
 
+def validation_surfaces(n: int = 8, seed: int = 20_251_212, length_m: float = 0.4) -> list:
+    """Held-out procedural surfaces for model selection: drawn from their own seed, never
+    the evaluation parts (door, pen holder, drone) nor the training piece."""
+    from .env import random_surface
+
+    rng = np.random.default_rng(seed)
+    return [random_surface(rng, length_m) for _ in range(n)]
+
+
+def validation_reward(
+    policy: Any, surfaces: list, sensor: SensorSpec, cfg: EnvConfig, seed: int = 0
+) -> dict[str, float]:
+    """Deterministic episodes of ``policy`` (obs → action) on each surface's centre pass:
+    the mean reward per step over all of them (failures at their penalty) and the share of
+    episodes that fail. Noise as in training."""
+    from .env import BatchScan
+    from .passes import centre_pass
+
+    total, steps, failed = 0.0, 0, 0
+    for k, part in enumerate(surfaces):
+        scan = BatchScan(part, [centre_pass(part)], sensor, cfg, seed=seed + k)
+        obs = scan.reset()
+        while True:
+            obs, r, term, trunc, info = scan.step(np.asarray(policy(obs), np.float64))
+            total += float(r[0])
+            steps += 1
+            if term[0] or trunc[0]:
+                failed += int(not info["success"][0])
+                break
+    return {"reward_per_step": total / steps, "failed": failed / len(surfaces)}
+
+
+def select_checkpoint(run_dir: str | Path, sensor: SensorSpec, cfg: EnvConfig) -> dict[str, Any]:
+    """Score the run's checkpoints and final model on :func:`validation_surfaces`; the
+    feedback controller is scored beside them for reference (never selected)."""
+    from .policy import FeedbackPolicy, SB3Policy
+
+    run = Path(run_dir)
+    surfaces = validation_surfaces()
+    candidates = sorted(
+        (run / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])
+    )
+    candidates.append(run / "model.zip")
+    scores = {
+        str(c.relative_to(run)): validation_reward(SB3Policy(c), surfaces, sensor, cfg)
+        for c in candidates
+    }
+    best = max(scores, key=lambda c: scores[c]["reward_per_step"])
+    feedback = validation_reward(FeedbackPolicy(sensor, cfg), surfaces, sensor, cfg)
+    return {"scores": scores, "selected": best, "feedback": feedback}
+
+
 def train(
     cfg: TrainConfig | None = None,
     out_dir: str | Path = "runs/default",

@@ -110,3 +110,21 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
     assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
     assert np.abs(onnx_a - fb).max() < 0.2  # and still small after 256 steps
+
+
+def test_validation_reward_scores_a_policy_on_held_out_surfaces():
+    from inspectsdk.policy import FeedbackPolicy
+    from inspectsdk.train import validation_reward, validation_surfaces
+
+    surfaces = validation_surfaces(n=1, length_m=0.15)
+    again = validation_surfaces(n=1, length_m=0.15)
+    np.testing.assert_array_equal(surfaces[0].vertices, again[0].vertices)  # reproducible
+    cfg = EnvConfig(noise=False)
+    fb = validation_reward(FeedbackPolicy(config=cfg), surfaces, isk.SensorSpec(), cfg)
+    assert -1.0 <= fb["reward_per_step"] <= 0.0 and fb["failed"] == 0.0
+
+    def back(obs):  # walks backwards until the step cap: an episode that does not succeed
+        return np.tile([-1.0, 0.0, 0.0], (len(obs), 1))
+
+    bad = validation_reward(back, surfaces, isk.SensorSpec(), cfg)
+    assert bad["failed"] == 1.0 and bad["reward_per_step"] < fb["reward_per_step"]
