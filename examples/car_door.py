@@ -1,5 +1,6 @@
 """Car door (1440 × 1060 × 190 mm): a boustrophedon raster with the RL policy, compared with
-the straight raster, and the reachability of the raster for each shipped arm.
+the straight raster; a UR3e cannot reach it (the report says where), a UR10 can with the door
+standing on a fixture in front of it: IK, toppra timing and a URScript program.
 
     python examples/car_door.py      # writes out/examples/car_door/ (INSPECTSDK_FAST=1: 3 passes)
 """
@@ -8,8 +9,10 @@ import numpy as np
 from _common import FAST, out_dir, sensor
 
 import inspectsdk as isk
+from inspectsdk.export import export
 from inspectsdk.report import write_report
 from inspectsdk.robot import load_robot
+from inspectsdk.timing import time_parameterize
 
 
 def main() -> None:
@@ -33,6 +36,17 @@ def main() -> None:
     T = np.eye(4)
     T[:3, 3] = [-0.45, -0.13, -0.1]
     print(robot.solve(scored["default"][0], T).report())
+    # the door standing up 0.8 m in front of a UR10, its outer surface towards the base
+    ur10 = load_robot("ur10")
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    T[:3, 3] = [0.8, 0.0, 0.2]
+    joints = ur10.solve(scored["default"][0], T, workers=None)
+    print(joints.report())
+    if joints.ok:
+        traj = time_parameterize(joints, ur10, s, workers=None)
+        export(traj, out / "ur10.script")
+        print(f"UR10 motion {traj.duration_s:.1f} s for {len(traj.profile_t)} profiles")
     print(f"wrote {out}")
 
 

@@ -53,7 +53,9 @@ def test_training_piece(run_example):
 
 
 def test_car_door(run_example):
-    check_report(run_example("car_door"))
+    out = run_example("car_door")
+    check_report(out)
+    assert "servoj(" in (out / "ur10.script").read_text()  # the UR10 reaches it
 
 
 def test_custom_robot(run_example):
