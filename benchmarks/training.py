@@ -54,20 +54,13 @@ def main() -> None:
             f"  median {m['orientation_median_deg']:6.3f}°  coverage {100 * m['coverage']:.1f}%"
             f"  complete passes {m['complete_passes']}/{m['passes']}"
         )
-    sel = select_checkpoint(run, SensorSpec(), EnvConfig(**_env_args(meta)))
+    sel = select_checkpoint(run, SensorSpec(), EnvConfig.from_dict(meta["train_config"]["env"]))
     n = len(validation_surfaces())
     print(f"held-out procedural surfaces ({n}), deterministic, mean reward per step:")
     for name, v in sel["scores"].items():
         print(f"  {name:<36} {v['reward_per_step']:8.4f}  failed {v['failed']:.0%}")
     fb = sel["feedback"]
     print(f"  {'feedback controller':<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
-
-
-def _env_args(meta: dict) -> dict:
-    env = dict(meta["train_config"]["env"])
-    env["step_limits"] = tuple(env["step_limits"])
-    env["reward_weights"] = tuple(env["reward_weights"])
-    return env
 
 
 if __name__ == "__main__":

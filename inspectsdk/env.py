@@ -65,6 +65,14 @@ class EnvConfig:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
+        """The inverse of :meth:`to_dict` (also on its JSON round trip: lists → tuples)."""
+        d = dict(data)
+        for key in ("step_limits", "reward_weights"):
+            d[key] = tuple(d[key])
+        return cls(**d)
+
 
 def feedback_law(
     sensor: SensorSpec,
@@ -84,6 +92,16 @@ def feedback_law(
     W[1, 4] = g_d * (sensor.measuring_range_m / 2) / lim[1]  # obs[4] = (D − W_d) / (W_r / 2)
     W[2, 5] = g_alpha * cfg.alpha_norm_rad / lim[2]  # obs[5] = α / α_norm
     return W, b
+
+
+def residual_action(
+    obs: np.ndarray, correction: np.ndarray, law: tuple[np.ndarray, np.ndarray]
+) -> np.ndarray:
+    """[ours] The action executed for a residual agent: clip(clip(W obs + b) + clip(correction))
+    with (W, b) from :func:`feedback_law`; obs (n, 7) or (7,)."""
+    W, b = law
+    base = np.clip(np.asarray(obs, np.float64) @ W.T + b, -1.0, 1.0)
+    return np.clip(base + np.clip(np.asarray(correction, np.float64), -1.0, 1.0), -1.0, 1.0)
 
 
 def reward_terms(
@@ -406,8 +424,7 @@ class ProfilometerEnv(gym.Env):
         assert self._scan is not None, "call reset() first"
         a = np.asarray(action, np.float64)
         if self.residual:  # [ours] the agent corrects the feedback controller's action
-            W, b = self._fb
-            a = np.clip(np.clip(W @ self._obs + b, -1, 1) + np.clip(a, -1, 1), -1, 1)
+            a = residual_action(self._obs, a, self._fb)
         obs, r, term, trunc, info = self._scan.step(a[None])
         self._obs = obs[0]
         out = {k: v[0] for k, v in info.items()}

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .env import OBS_DIM, OBS_NAMES, EnvConfig, feedback_law
+from .env import OBS_DIM, OBS_NAMES, EnvConfig, feedback_law, residual_action
 from .errors import InspectError
 from .sensor import SensorSpec
 
@@ -113,21 +113,18 @@ class SB3Policy:
             if meta.is_file():
                 data = json.loads(meta.read_text())
                 if data.get("train_config", {}).get("residual"):
-                    sensor = SensorSpec(**data["sensor"])
-                    env = dict(data["train_config"]["env"])
-                    env["step_limits"] = tuple(env["step_limits"])
-                    env["reward_weights"] = tuple(env["reward_weights"])
-                    self.residual_on = feedback_law(sensor, EnvConfig(**env))
+                    self.residual_on = feedback_law(
+                        SensorSpec(**data["sensor"]),
+                        EnvConfig.from_dict(data["train_config"]["env"]),
+                    )
                 break
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
         action, _ = self.model.predict(obs, deterministic=True)
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         if self.residual_on is not None:
-            W, b = self.residual_on
-            a = np.clip(np.clip(obs.astype(np.float64) @ W.T + b, -1, 1) + a, -1.0, 1.0)
-        return a
+            return residual_action(obs, action, self.residual_on)
+        return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
 
 
 def load_policy(
