@@ -43,42 +43,30 @@ def main() -> None:
 
     print("observation noise and rays vs accuracy (full-resolution noisy evaluation of each plan):")
     for name in ("pen_holder", "drone_body", "car_door"):
-        part = isk.parts.get(name)
-        ps = isk.default_passes(part, sensor)[:3]
         for noise in (False, True):
-            t = median_time(
-                lambda p=part, q=ps, z=noise: isk.plan_passes(
-                    p, q, sensor, policy=args.policy, noise=z
-                ),
-                1,
-                warmup=0,
-            )
-            plan = isk.plan_passes(part, ps, sensor, policy=args.policy, noise=noise)
-            m = isk.evaluate(part, plan, sensor, seed=0)
-            print(
-                f"  {name:<11} {len(ps)} pass(es)  obs noise {'on ' if noise else 'off'}: "
-                f"plan {t:6.2f} s  distance MAE {m.distance_mae_mm:6.3f} mm  orientation MAE "
-                f"{m.orientation_mae_deg:6.3f}°"
-            )
+            accuracy_row(name, f"obs noise {'on ' if noise else 'off'}", args.policy, noise=noise)
     for name in ("pen_holder", "car_door"):
-        part = isk.parts.get(name)
-        ps = isk.default_passes(part, sensor)[:3]
         for n in (32, 64, 256, 2048):
             cfg = replace(EnvConfig(), obs_points=n)
-            t = median_time(
-                lambda c=cfg, p=part, q=ps: isk.plan_passes(
-                    p, q, sensor, policy=args.policy, config=c
-                ),
-                1,
-                warmup=0,
-            )
-            plan = isk.plan_passes(part, ps, sensor, policy=args.policy, config=cfg)
-            m = isk.evaluate(part, plan, sensor, seed=0)
-            print(
-                f"  {name:<11} {len(ps)} pass(es)  obs rays {n:5d}: plan {t:6.2f} s  "
-                f"distance MAE {m.distance_mae_mm:6.3f} mm  orientation MAE "
-                f"{m.orientation_mae_deg:6.3f}°"
-            )
+            accuracy_row(name, f"obs rays {n:5d}", args.policy, config=cfg)
+
+
+def accuracy_row(name: str, label: str, policy: str, **plan_args) -> None:
+    """Plan the part's first 3 default passes with ``plan_args`` (timed once), then score
+    the plan with a full-resolution noisy scan."""
+    sensor = isk.SensorSpec()
+    part = isk.parts.get(name)
+    ps = isk.default_passes(part, sensor)[:3]
+
+    def plan():
+        return isk.plan_passes(part, ps, sensor, policy=policy, **plan_args)
+
+    t = median_time(plan, 1, warmup=0)
+    m = isk.evaluate(part, plan(), sensor, seed=0)
+    print(
+        f"  {name:<11} {len(ps)} pass(es)  {label}: plan {t:6.2f} s  distance MAE "
+        f"{m.distance_mae_mm:6.3f} mm  orientation MAE {m.orientation_mae_deg:6.3f}°"
+    )
 
 
 if __name__ == "__main__":
