@@ -31,13 +31,17 @@ class TrainConfig:
     Δs_opt = half the action range precisely), the procedural surfaces, and ``residual``:
     the agent learns a correction added to the feedback controller's action (see
     :class:`~inspectsdk.env.ProfilometerEnv`), so training starts from the controller
-    instead of from scratch."""
+    instead of from scratch; 8 envs of 256 steps, so each update sees 2048 samples as the
+    paper's single env did, with the policy evaluated on 8 observations at a time (1.5×
+    the steps per second of 2 envs); and ``select_on_validation``: the checkpoint (or final
+    model) with the best mean reward on held-out procedural surfaces
+    (:func:`select_checkpoint`) is the one exported."""
 
-    total_timesteps: int = 500_000
-    n_envs: int = 2
+    total_timesteps: int = 700_000
+    n_envs: int = 8
     seed: int = 0
     learning_rate: float = 3e-4
-    n_steps: int = 2048
+    n_steps: int = 256
     batch_size: int = 64
     n_epochs: int = 10
     gamma: float = 0.99
@@ -49,6 +53,7 @@ class TrainConfig:
     surface_length_m: float = 0.4
     checkpoint_every: int = 100_000
     residual: bool = True
+    select_on_validation: bool = True
     env: EnvConfig = field(default_factory=EnvConfig)
 
     def to_dict(self) -> dict[str, Any]:
@@ -273,7 +278,8 @@ def train(
     venv.close()
     model.save(str(out / "model.zip"))
     onnx_path = out / "policy.onnx"
-    export_onnx(model, onnx_path, feedback_law(sensor, config.env) if config.residual else None)
+    residual_on = feedback_law(sensor, config.env) if config.residual else None
+    export_onnx(model, onnx_path, residual_on)
     episodes = _episodes(out / "monitor")
     meta: dict[str, Any] = {
         "sensor": asdict(sensor),
@@ -286,8 +292,19 @@ def train(
             **episodes,
         },
         "observation": list(_obs_names()),
+        "exported": "model.zip",
     }
-    _write_json(out / "policy.json", meta)
+    _write_json(out / "policy.json", meta)  # SB3Policy reads the residual flag from it
+    if config.select_on_validation:
+        t1 = time.perf_counter()
+        selection = select_checkpoint(out, sensor, config.env)
+        meta["training"]["selection_seconds"] = time.perf_counter() - t1
+        meta["selection"] = selection
+        meta["exported"] = selection["selected"]
+        if selection["selected"] != "model.zip":
+            chosen = PPO.load(str(out / selection["selected"]), device="cpu")
+            export_onnx(chosen, onnx_path, residual_on)
+        _write_json(out / "policy.json", meta)
     if evaluate_parts:
         meta["metrics"] = measure(onnx_path, sensor, config.env)
         _write_json(out / "policy.json", meta)
