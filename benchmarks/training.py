@@ -46,7 +46,13 @@ def main() -> None:
         f"{tr['steps_per_second']:.0f} steps/s, {tr['episodes']} episodes, final mean "
         f"episode reward {tr['final_mean_reward']:.1f}, success {tr['final_success_rate']:.0%}"
     )
-    print(f"target <= 15 min: {'met' if tr['seconds'] <= 900 else 'NOT met'}")
+    total_s = tr["seconds"] + tr.get("selection_seconds", 0.0)
+    if "selection_seconds" in tr:
+        print(
+            f"checkpoint selection on held-out surfaces: {tr['selection_seconds'] / 60:.1f} min; "
+            f"training in all {total_s / 60:.1f} min; exported {meta['exported']}"
+        )
+    print(f"target <= 15 min: {'met' if total_s <= 900 else 'NOT met'}")
     for name, m in meta["metrics"].items():
         print(
             f"  {name:<15} distance MAE {m['distance_mae_mm']:7.3f} mm  median "
@@ -54,7 +60,9 @@ def main() -> None:
             f"  median {m['orientation_median_deg']:6.3f}°  coverage {100 * m['coverage']:.1f}%"
             f"  complete passes {m['complete_passes']}/{m['passes']}"
         )
-    sel = select_checkpoint(run, SensorSpec(), EnvConfig.from_dict(meta["train_config"]["env"]))
+    sel = meta.get("selection") or select_checkpoint(
+        run, SensorSpec(), EnvConfig.from_dict(meta["train_config"]["env"])
+    )
     n = len(validation_surfaces())
     print(f"held-out procedural surfaces ({n}), deterministic, mean reward per step:")
     for name, v in sel["scores"].items():

@@ -110,6 +110,13 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
     assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
     assert np.abs(onnx_a - fb).max() < 0.2  # and still small after 256 steps
+    import json
+
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    sel = meta["selection"]  # scored on the held-out surfaces, the feedback law beside it
+    assert set(sel["scores"]) == {"model.zip"} and meta["exported"] == sel["selected"]
+    for score in (*sel["scores"].values(), sel["feedback"]):
+        assert -100.0 <= score["reward_per_step"] <= 0.0 and 0.0 <= score["failed"] <= 1.0
 
 
 def test_validation_reward_scores_a_policy_on_held_out_surfaces():
