@@ -336,7 +336,8 @@ class Robot:
         home = _seed(d)
         rng = np.random.default_rng(0)
         lo, hi = np.maximum(d.lower, -math.pi), np.minimum(d.upper, math.pi)
-        seeds = [seed, home, *(rng.uniform(lo, hi) for _ in range(restarts))]
+        first = [seed] if np.array_equal(seed, home) else [seed, home]  # home: the default seed
+        seeds = [*first, *(rng.uniform(lo, hi) for _ in range(restarts))]
         best, best_cost = None, np.inf
         for s in seeds:
             sol = self.kinematics.inverse(T, s)

@@ -278,8 +278,6 @@ def train(
     venv.close()
     model.save(str(out / "model.zip"))
     onnx_path = out / "policy.onnx"
-    residual_on = feedback_law(sensor, config.env) if config.residual else None
-    export_onnx(model, onnx_path, residual_on)
     episodes = _episodes(out / "monitor")
     meta: dict[str, Any] = {
         "sensor": asdict(sensor),
@@ -301,10 +299,13 @@ def train(
         meta["training"]["selection_seconds"] = time.perf_counter() - t1
         meta["selection"] = selection
         meta["exported"] = selection["selected"]
-        if selection["selected"] != "model.zip":
-            chosen = PPO.load(str(out / selection["selected"]), device="cpu")
-            export_onnx(chosen, onnx_path, residual_on)
         _write_json(out / "policy.json", meta)
+    chosen = (
+        model
+        if meta["exported"] == "model.zip"
+        else PPO.load(str(out / meta["exported"]), device="cpu")
+    )
+    export_onnx(chosen, onnx_path, feedback_law(sensor, config.env) if config.residual else None)
     if evaluate_parts:
         meta["metrics"] = measure(onnx_path, sensor, config.env)
         _write_json(out / "policy.json", meta)
