@@ -69,6 +69,32 @@ def main() -> None:
         print(f"  {name:<36} {v['reward_per_step']:8.4f}  failed {v['failed']:.0%}")
     fb = sel["feedback"]
     print(f"  {'feedback controller':<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
+    position_probe(run / "policy.onnx")
+
+
+def position_probe(path: Path) -> None:
+    """How the exported policy's action at rest depends on where the sensor is: at D = W_d,
+    Δs = Δs_opt and pitch 0, the α at which it stops pitching (Δθ = 0) and its forward step,
+    for positions u along the pass (normalised; the training surfaces span -1 to -0.47, the
+    door's passes -1 to +0.92) and heights h. A policy that reads the surface only prints
+    the same figures in every row."""
+    import numpy as np
+
+    from inspectsdk.policy import OnnxPolicy
+
+    policy, s = OnnxPolicy(path), SensorSpec()
+    alpha = np.linspace(-3.0, 3.0, 601)  # deg
+    print("at rest (D = W_d, Δs = Δs_opt, pitch 0): α where Δθ = 0, and the forward step Δy")
+    for u in (-1.0, 0.0, 0.9):
+        row = []
+        for h in (-0.2, 0.0, 0.2):
+            obs = np.zeros((len(alpha), 7), np.float32)
+            obs[:, 0], obs[:, 2], obs[:, 5], obs[:, 6] = u, h, alpha / 45.0, 0.5
+            a = policy(obs)
+            k = int(np.argmin(np.abs(a[:, 2])))
+            dy = a[300, 0] * EnvConfig().step_limits[0] / s.profile_spacing_m
+            row.append(f"h {h:+.1f}: α {alpha[k]:+.2f}° Δy {dy:.2f}·Δs_opt")
+        print(f"  u {u:+.1f}  " + "   ".join(row))
 
 
 if __name__ == "__main__":

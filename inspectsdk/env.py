@@ -46,6 +46,12 @@ class EnvConfig:
             an episode early pays: with -1, PPO learned to fail within ~15 steps (mean
             episode length 339 → 14 in 100k steps). 100 = 1/(1-γ) for γ = 0.99 is what
             continuing at the worst per-step reward would cost, so failing never pays.
+        observe_position: The state holds the sensor position P (u, v, h; METHOD.md §5,
+            the paper's). ``False`` [ours] sets those three entries to 0, so a policy cannot
+            depend on where along (or above) the pass it is — which says nothing about the
+            surface under the sensor, and on passes longer or deeper than the training
+            surfaces (the door's 1.44 m against 0.4 m) puts the policy outside what it was
+            trained on. The state keeps its size either way.
     """
 
     obs_points: int = 64
@@ -61,6 +67,7 @@ class EnvConfig:
     max_blind_steps: int = 10
     max_steps_factor: float = 3.0
     start_inset_m: float = 0.003
+    observe_position: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -72,6 +79,15 @@ class EnvConfig:
         for key in ("step_limits", "reward_weights"):
             d[key] = tuple(d[key])
         return cls(**d)
+
+
+def observation_mask(cfg: EnvConfig) -> np.ndarray:
+    """(7,) 1 for each state entry the policy sees, 0 where :attr:`EnvConfig.observe_position`
+    hides the position."""
+    mask = np.ones(OBS_DIM)
+    if not cfg.observe_position:
+        mask[:3] = 0.0
+    return mask
 
 
 def feedback_law(
@@ -268,6 +284,8 @@ class BatchScan:
             ],
             axis=1,
         )
+        if not cfg.observe_position:
+            obs[:, :3] = 0.0
         return np.clip(obs, -1.0, 1.0).astype(np.float32)
 
     def reset(self) -> np.ndarray:

@@ -15,7 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from .env import OBS_DIM, OBS_NAMES, EnvConfig, feedback_law, residual_action
+from .env import (
+    OBS_DIM,
+    OBS_NAMES,
+    EnvConfig,
+    feedback_law,
+    observation_mask,
+    residual_action,
+)
 from .errors import InspectError
 from .sensor import SensorSpec
 
@@ -107,20 +114,23 @@ class SB3Policy:
                 f"expects observations of shape {shape}, the environment gives ({OBS_DIM},)",
             )
 
-        # a residual agent corrects the feedback controller: its run's policy.json says so
+        # the run's policy.json says whether the agent corrects the feedback controller
+        # (residual) and which state entries it saw
         self.residual_on: tuple[np.ndarray, np.ndarray] | None = None
+        self.obs_mask = np.ones(OBS_DIM, np.float32)
         for meta in (self.path.parent / "policy.json", self.path.parent.parent / "policy.json"):
             if meta.is_file():
                 data = json.loads(meta.read_text())
-                if data.get("train_config", {}).get("residual"):
-                    self.residual_on = feedback_law(
-                        SensorSpec(**data["sensor"]),
-                        EnvConfig.from_dict(data["train_config"]["env"]),
-                    )
+                train_cfg = data.get("train_config", {})
+                if "env" in train_cfg:
+                    env_cfg = EnvConfig.from_dict(train_cfg["env"])
+                    self.obs_mask = observation_mask(env_cfg).astype(np.float32)
+                    if train_cfg.get("residual"):
+                        self.residual_on = feedback_law(SensorSpec(**data["sensor"]), env_cfg)
                 break
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float32)
+        obs = np.asarray(obs, dtype=np.float32) * self.obs_mask
         action, _ = self.model.predict(obs, deterministic=True)
         if self.residual_on is not None:
             return residual_action(obs, action, self.residual_on)

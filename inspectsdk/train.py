@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .env import OBS_DIM, EnvConfig, ProfilometerEnv, feedback_law
+from .env import OBS_DIM, EnvConfig, ProfilometerEnv, feedback_law, observation_mask
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -35,7 +35,9 @@ class TrainConfig:
     paper's single env did, with the policy evaluated on 8 observations at a time (1.5×
     the steps per second of 2 envs); and ``select_on_validation``: the checkpoint (or final
     model) with the best mean reward on held-out procedural surfaces
-    (:func:`select_checkpoint`) is the one exported."""
+    (:func:`select_checkpoint`) is the one exported; and the state without the
+    sensor position (``EnvConfig(observe_position=False)``, see there: a run with it
+    learned corrections that drift with the distance along the pass)."""
 
     total_timesteps: int = 700_000
     n_envs: int = 8
@@ -54,7 +56,7 @@ class TrainConfig:
     checkpoint_every: int = 100_000
     residual: bool = True
     select_on_validation: bool = True
-    env: EnvConfig = field(default_factory=EnvConfig)
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(observe_position=False))
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -75,12 +77,17 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
 
 
 def export_onnx(
-    model: Any, path: str | Path, residual_on: tuple[np.ndarray, np.ndarray] | None = None
+    model: Any,
+    path: str | Path,
+    residual_on: tuple[np.ndarray, np.ndarray] | None = None,
+    obs_mask: np.ndarray | None = None,
 ) -> None:
     """Write the deterministic actor of an SB3 PPO MlpPolicy (Tanh) as ONNX: obs → action,
     clipped to [-1, 1] as SB3's predict does. ``residual_on`` = (W, b) of a linear base
     controller (:func:`~inspectsdk.env.feedback_law`) that the actor corrects: the graph
-    then outputs clip(clip(W obs + b) + clip(actor(obs))), as the training env executes."""
+    then outputs clip(clip(W obs + b) + clip(actor(obs))), as the training env executes.
+    ``obs_mask`` (7,) (:func:`~inspectsdk.env.observation_mask`) multiplies the observation
+    first, so the file gives the trained actions when fed the full state of METHOD.md §5."""
     import onnx
     from onnx import TensorProto, helper, numpy_helper
 
@@ -89,6 +96,11 @@ def export_onnx(
     layers.append(policy.action_net)
     nodes, inits = [], []
     x = "obs"
+    if obs_mask is not None:
+        inits.append(numpy_helper.from_array(np.asarray(obs_mask, np.float32), "obs_mask"))
+        nodes.append(helper.make_node("Mul", ["obs", "obs_mask"], ["obs_seen"]))
+        x = "obs_seen"
+    obs_in = x
     for k, lin in enumerate(layers):
         w = lin.weight.detach().cpu().numpy().astype(np.float32)
         b = lin.bias.detach().cpu().numpy().astype(np.float32)
@@ -109,7 +121,7 @@ def export_onnx(
         inits += [numpy_helper.from_array(W, "W_fb"), numpy_helper.from_array(b, "b_fb")]
         nodes += [
             helper.make_node("Clip", [x, "lo", "hi"], ["residual"]),
-            helper.make_node("Gemm", ["obs", "W_fb", "b_fb"], ["fb_raw"], transB=1),
+            helper.make_node("Gemm", [obs_in, "W_fb", "b_fb"], ["fb_raw"], transB=1),
             helper.make_node("Clip", ["fb_raw", "lo", "hi"], ["feedback"]),
             helper.make_node("Add", ["feedback", "residual"], ["sum"]),
             helper.make_node("Clip", ["sum", "lo", "hi"], ["action"]),
@@ -161,13 +173,17 @@ def measure(
     return out
 
 
-def validation_surfaces(n: int = 8, seed: int = 20_251_212, length_m: float = 0.4) -> list:
+def validation_surfaces(
+    n: int = 8, seed: int = 20_251_212, lengths_m: tuple[float, ...] = (0.4, 1.2)
+) -> list:
     """Held-out procedural surfaces for model selection: drawn from their own seed, never
-    the evaluation parts (door, pen holder, drone) nor the training piece."""
+    the evaluation parts (door, pen holder, drone) nor the training piece. Their lengths
+    cycle through ``lengths_m``: the training surfaces' 0.4 m, and passes three times as
+    long, as long as the training piece's and the door's."""
     from .env import random_surface
 
     rng = np.random.default_rng(seed)
-    return [random_surface(rng, length_m) for _ in range(n)]
+    return [random_surface(rng, lengths_m[k % len(lengths_m)]) for k in range(n)]
 
 
 def validation_reward(
@@ -305,7 +321,12 @@ def train(
         if meta["exported"] == "model.zip"
         else PPO.load(str(out / meta["exported"]), device="cpu")
     )
-    export_onnx(chosen, onnx_path, feedback_law(sensor, config.env) if config.residual else None)
+    export_onnx(
+        chosen,
+        onnx_path,
+        feedback_law(sensor, config.env) if config.residual else None,
+        observation_mask(config.env),
+    )
     if evaluate_parts:
         meta["metrics"] = measure(onnx_path, sensor, config.env)
         _write_json(out / "policy.json", meta)

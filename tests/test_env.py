@@ -169,3 +169,27 @@ def test_random_surfaces_are_valid_and_varied():
     a, b = random_surface(rng), random_surface(rng)
     assert a.is_watertight and b.is_watertight
     assert not np.array_equal(a.vertices[:50], b.vertices[:50])
+
+
+def test_observe_position_false_hides_only_the_position():
+    """[ours] EnvConfig(observe_position=False): u, v, h read 0; the rest of the state, the
+    rewards and the motion are those of the paper's state."""
+    part = box_part(size=(0.12, 0.3, 0.05))
+    runs = []
+    for seen in (True, False):
+        scan = BatchScan(part, [isk.centre_pass(part)], S, EnvConfig(observe_position=seen))
+        obs, rows = scan.reset(), []
+        for _ in range(30):
+            obs, r, *_ = scan.step(np.array([[1.0, 0.3, 0.2]]))
+            rows.append(np.append(obs[0], r))
+        runs.append(np.array(rows))
+    paper, hidden = runs
+    assert np.abs(paper[:, 0]).max() > 0 and np.abs(paper[:, 2]).max() > 0  # u, h move
+    np.testing.assert_array_equal(hidden[:, :3], 0.0)
+    np.testing.assert_array_equal(hidden[:, 3:], paper[:, 3:])
+    from inspectsdk.env import observation_mask
+
+    np.testing.assert_array_equal(observation_mask(EnvConfig()), np.ones(7))
+    np.testing.assert_array_equal(
+        observation_mask(EnvConfig(observe_position=False)), [0, 0, 0, 1, 1, 1, 1]
+    )

@@ -106,6 +106,12 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     onnx_a = OnnxPolicy(onnx_path)(obs)
     zip_a = SB3Policy(tmp_path / "run" / "model.zip")(obs)
     np.testing.assert_allclose(onnx_a, zip_a, atol=1e-5)
+    # the shipped config hides the position (u, v, h): both files ignore those entries
+    assert not cfg.env.observe_position
+    moved = obs.copy()
+    moved[:, :3] = np.random.default_rng(1).uniform(-1, 1, (256, 3))
+    np.testing.assert_array_equal(OnnxPolicy(onnx_path)(moved), onnx_a)
+    np.testing.assert_allclose(SB3Policy(tmp_path / "run" / "model.zip")(moved), zip_a, atol=1e-7)
     W, b = feedback_law(isk.SensorSpec(), cfg.env)
     fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
     assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
@@ -123,8 +129,8 @@ def test_validation_reward_scores_a_policy_on_held_out_surfaces():
     from inspectsdk.policy import FeedbackPolicy
     from inspectsdk.train import validation_reward, validation_surfaces
 
-    surfaces = validation_surfaces(n=1, length_m=0.15)
-    again = validation_surfaces(n=1, length_m=0.15)
+    surfaces = validation_surfaces(n=1, lengths_m=(0.15,))
+    again = validation_surfaces(n=1, lengths_m=(0.15,))
     np.testing.assert_array_equal(surfaces[0].vertices, again[0].vertices)  # reproducible
     cfg = EnvConfig(noise=False)
     fb = validation_reward(FeedbackPolicy(config=cfg), surfaces, isk.SensorSpec(), cfg)
