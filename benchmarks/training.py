@@ -73,28 +73,36 @@ def main() -> None:
 
 
 def position_probe(path: Path) -> None:
-    """How the exported policy's action at rest depends on where the sensor is: at D = W_d,
-    Δs = Δs_opt and pitch 0, the α at which it stops pitching (Δθ = 0) and its forward step,
-    for positions u along the pass (normalised; the training surfaces span -1 to -0.47, the
-    door's passes -1 to +0.92) and heights h. A policy that reads the surface only prints
-    the same figures in every row."""
+    """Where the exported policy comes to rest, by where the sensor is: at Δs = Δs_opt and
+    pitch 0, the α at which it stops pitching (Δθ = 0, at D = W_d), the D - W_d at which it
+    stops moving along the axis (Δz = 0, at α = 0; dynamic clipping holds it there), and its
+    forward step, for positions u along the pass (normalised: the training surfaces span -1
+    to -0.47, the door's passes -1 to +0.92) and heights h. The feedback law rests at α = 0,
+    D = W_d, Δy = Δs_opt; a policy that reads only the surface prints the same in every row."""
     import numpy as np
 
     from inspectsdk.policy import OnnxPolicy
 
     policy, s = OnnxPolicy(path), SensorSpec()
-    alpha = np.linspace(-3.0, 3.0, 601)  # deg
-    print("at rest (D = W_d, Δs = Δs_opt, pitch 0): α where Δθ = 0, and the forward step Δy")
+    sweep = np.linspace(-1.0, 1.0, 801)  # α [deg] / D - W_d [mm]
+    print("at rest: α where Δθ = 0, D - W_d where Δz = 0, and the forward step Δy")
     for u in (-1.0, 0.0, 0.9):
         row = []
         for h in (-0.2, 0.0, 0.2):
-            obs = np.zeros((len(alpha), 7), np.float32)
-            obs[:, 0], obs[:, 2], obs[:, 5], obs[:, 6] = u, h, alpha / 45.0, 0.5
-            a = policy(obs)
+            obs = np.zeros((len(sweep), 7), np.float32)
+            obs[:, 0], obs[:, 2], obs[:, 6] = u, h, 0.5
+            at_wd = obs.copy()
+            at_wd[:, 5] = np.radians(sweep) / EnvConfig().alpha_norm_rad
+            a = policy(at_wd)
             k = int(np.argmin(np.abs(a[:, 2])))
-            dy = a[300, 0] * EnvConfig().step_limits[0] / s.profile_spacing_m
-            row.append(f"h {h:+.1f}: α {alpha[k]:+.2f}° Δy {dy:.2f}·Δs_opt")
-        print(f"  u {u:+.1f}  " + "   ".join(row))
+            level = obs.copy()
+            level[:, 4] = sweep * 1e-3 / (s.measuring_range_m / 2)
+            j = int(np.argmin(np.abs(policy(level)[:, 1])))
+            dy = a[400, 0] * EnvConfig().step_limits[0] / s.profile_spacing_m
+            row.append(
+                f"h {h:+.1f}: α {sweep[k]:+.2f}° D-W_d {sweep[j]:+.2f} mm Δy {dy:.2f}·Δs_opt"
+            )
+        print(f"  u {u:+.1f}  " + "  ".join(row))
 
 
 if __name__ == "__main__":
