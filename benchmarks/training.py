@@ -20,7 +20,13 @@ from _common import machine
 
 from inspectsdk.env import EnvConfig
 from inspectsdk.sensor import SensorSpec
-from inspectsdk.train import TrainConfig, select_checkpoint, train, validation_surfaces
+from inspectsdk.train import (
+    TrainConfig,
+    select_checkpoint,
+    train,
+    validation_metrics,
+    validation_surfaces,
+)
 
 
 def main() -> None:
@@ -69,6 +75,14 @@ def main() -> None:
         print(f"  {name:<36} {v['reward_per_step']:8.4f}  failed {v['failed']:.0%}")
     fb = sel["feedback"]
     print(f"  {'feedback controller':<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
+    cfg = EnvConfig.from_dict(meta["train_config"]["env"])
+    print("held-out procedural surfaces, scan metrics (full N, noise; points pooled):")
+    for name, pol in (("exported policy.onnx", str(run / "policy.onnx")), ("feedback", "feedback")):
+        m = validation_metrics(pol, validation_surfaces(), SensorSpec(), cfg)
+        print(
+            f"  {name:<36} distance MAE {m['distance_mae_mm']:6.3f} mm  orientation MAE "
+            f"{m['orientation_mae_deg']:6.3f}°  passes complete {m['complete']:.0%}"
+        )
     position_probe(run / "policy.onnx")
 
 

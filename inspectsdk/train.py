@@ -209,6 +209,33 @@ def validation_reward(
     return {"reward_per_step": total / steps, "failed": failed / len(surfaces)}
 
 
+def validation_metrics(
+    policy: Any, surfaces: list, sensor: SensorSpec, cfg: EnvConfig
+) -> dict[str, float]:
+    """The scan metrics of ``policy`` on :func:`validation_surfaces`: each surface's centre
+    pass planned (noise-free observations, as ``plan_passes`` plans) and scored by
+    :func:`~inspectsdk.metrics.evaluate` (full N, noise, seed k), errors pooled over all
+    surfaces' points; and the share of passes planned to their end."""
+    from .metrics import evaluate
+    from .passes import centre_pass
+    from .planner import plan_passes
+
+    d_sum = a_sum = 0.0
+    n, complete = 0, 0
+    for k, part in enumerate(surfaces):
+        plan = plan_passes(part, [centre_pass(part)], sensor, policy=policy, config=cfg)
+        m = evaluate(part, plan, sensor, seed=k)
+        d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
+        a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
+        n += m.n_points
+        complete += int(plan[0].status == "complete")
+    return {
+        "distance_mae_mm": d_sum / n * 1e3,
+        "orientation_mae_deg": float(np.degrees(a_sum / n)),
+        "complete": complete / len(surfaces),
+    }
+
+
 def select_checkpoint(run_dir: str | Path, sensor: SensorSpec, cfg: EnvConfig) -> dict[str, Any]:
     """Score the run's checkpoints and final model on :func:`validation_surfaces`; the
     feedback controller is scored beside them for reference (never selected)."""

@@ -141,3 +141,22 @@ def test_validation_reward_scores_a_policy_on_held_out_surfaces():
 
     bad = validation_reward(back, surfaces, isk.SensorSpec(), cfg)
     assert bad["failed"] == 1.0 and bad["reward_per_step"] < fb["reward_per_step"]
+
+
+def test_validation_metrics_pool_the_scans_of_the_held_out_surfaces():
+    from inspectsdk.metrics import evaluate
+    from inspectsdk.train import validation_metrics, validation_surfaces
+
+    surfaces = validation_surfaces(n=2, lengths_m=(0.15,))
+    cfg = EnvConfig()
+    m = validation_metrics("feedback", surfaces, isk.SensorSpec(), cfg)
+    assert m["complete"] == 1.0
+    # pooled over both surfaces' points: between the two surfaces' own MAEs
+    own = []
+    for k, part in enumerate(surfaces):
+        plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="feedback", config=cfg)
+        own.append(evaluate(part, plan, seed=k).distance_mae_mm)
+    assert min(own) - 1e-9 <= m["distance_mae_mm"] <= max(own) + 1e-9
+    assert own[0] != own[1]
+    straight = validation_metrics("straight", surfaces, isk.SensorSpec(), cfg)
+    assert straight["distance_mae_mm"] > m["distance_mae_mm"]
