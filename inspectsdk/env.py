@@ -285,7 +285,7 @@ class BatchScan:
             axis=1,
         )
         if not cfg.observe_position:
-            obs[:, :3] = 0.0
+            obs *= observation_mask(cfg)
         return np.clip(obs, -1.0, 1.0).astype(np.float32)
 
     def reset(self) -> np.ndarray:
