@@ -69,7 +69,8 @@ def main() -> None:
     sel = meta.get("selection") or select_checkpoint(
         run, SensorSpec(), EnvConfig.from_dict(meta["train_config"]["env"])
     )
-    n = len(validation_surfaces())
+    surfaces = validation_surfaces()
+    n = len(surfaces)
     print(f"held-out procedural surfaces ({n}), deterministic, mean reward per step:")
     for name, v in sel["scores"].items():
         print(f"  {name:<36} {v['reward_per_step']:8.4f}  failed {v['failed']:.0%}")
@@ -78,7 +79,7 @@ def main() -> None:
     cfg = EnvConfig.from_dict(meta["train_config"]["env"])
     print("held-out procedural surfaces, scan metrics (full N, noise; points pooled):")
     for name, pol in (("exported policy.onnx", str(run / "policy.onnx")), ("feedback", "feedback")):
-        m = validation_metrics(pol, validation_surfaces(), SensorSpec(), cfg)
+        m = validation_metrics(pol, surfaces, SensorSpec(), cfg)
         print(
             f"  {name:<36} distance MAE {m['distance_mae_mm']:6.3f} mm  orientation MAE "
             f"{m['orientation_mae_deg']:6.3f}°  passes complete {m['complete']:.0%}"

@@ -219,7 +219,10 @@ def validation_metrics(
     from .metrics import evaluate
     from .passes import centre_pass
     from .planner import plan_passes
+    from .policy import load_policy
 
+    if policy != "straight":  # load a file once, not once per surface
+        policy = load_policy(policy, sensor, cfg)
     d_sum = a_sum = 0.0
     n, complete = 0, 0
     for k, part in enumerate(surfaces):
