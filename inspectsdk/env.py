@@ -110,6 +110,19 @@ def feedback_law(
     return W, b
 
 
+def recovery_action(obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig) -> np.ndarray:
+    """[ours] (n, 3) actions for scans whose last profile saw nothing (the planner's blind
+    fallback): the feedback controller's advance and approach, and the pitch turned back
+    towards the pass's nominal orientation at up to the full rate — with no points, the
+    nominal orientation is the best guess of the surface normal."""
+    obs = np.asarray(obs, np.float64)
+    W, b = feedback_law(sensor, cfg)
+    a = np.clip(obs @ W.T + b, -1.0, 1.0)
+    theta = obs[:, 3] * cfg.pitch_limit_rad
+    a[:, 2] = np.clip(-theta / cfg.step_limits[2], -1.0, 1.0)
+    return a
+
+
 def residual_action(
     obs: np.ndarray, correction: np.ndarray, law: tuple[np.ndarray, np.ndarray]
 ) -> np.ndarray:

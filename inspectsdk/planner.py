@@ -9,11 +9,12 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from .env import EnvConfig
+from .env import EnvConfig, recovery_action
 from .errors import PassError
 from .part import Part
 from .passes import Pass, surface_heights
@@ -33,6 +34,8 @@ class SensorTrajectory:
         scan_pass: The pass this trajectory scans.
         status: "complete", or why the planner stopped early: "blind" (no points for
             several profiles), "out_of_workspace", "step_cap".
+        fallback_steps: Steps at which the planner acted with its blind recovery
+            because the profile before them had no points (``plan_passes(blind_fallback=)``).
     """
 
     T_part_sensor: np.ndarray
@@ -40,6 +43,7 @@ class SensorTrajectory:
     profile_index: np.ndarray
     scan_pass: Pass
     status: str = "complete"
+    fallback_steps: int = 0
 
     def __len__(self) -> int:
         return len(self.T_part_sensor)
@@ -125,6 +129,7 @@ def plan_passes(
     config: EnvConfig | None = None,
     seed: int = 0,
     noise: bool = False,
+    blind_fallback: bool = True,
 ) -> Plan:
     """Plan sensor trajectories along each pass.
 
@@ -144,6 +149,13 @@ def plan_passes(
             default policy's distance MAE with and without it agrees within 0.004 mm on the
             pen holder, drone and door), while the Perlin speckle was a third of the
             planning time.
+        blind_fallback: [ours] While the last profile saw no points, act with
+            :func:`~inspectsdk.env.recovery_action` instead of the policy: advance and
+            approach as the feedback controller does, and pitch back towards the nominal
+            orientation. A blind state says nothing about the surface, and a learned policy
+            can pitch on until the pass fails (the shipped one did on a held-out 1.2 m
+            surface, past a ridge it had pitched -21° towards). Applies to every closed-loop
+            policy, "feedback" included; each trajectory counts its ``fallback_steps``.
 
     The closed-loop planners run all passes together, one simulator call per step.
 
@@ -162,7 +174,8 @@ def plan_passes(
 
         fn = load_policy(policy, sensor, config)
         cfg = replace(config or EnvConfig(), noise=noise)
-        trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed)
+        fallback = partial(recovery_action, sensor=sensor, cfg=cfg) if blind_fallback else None
+        trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed, fallback)
         name = policy if isinstance(policy, str) else str(getattr(policy, "__name__", policy))
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
     return Plan(trajs, sensor, str(name))
@@ -176,6 +189,7 @@ def _closed_loop(
     backend: str,
     config: EnvConfig,
     seed: int,
+    fallback: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[SensorTrajectory, ...]:
     from .env import BatchScan
     from .policy import PolicyError
@@ -185,10 +199,11 @@ def _closed_loop(
     # per step: which passes moved, their new poses and pitches (assembled per pass at the end)
     log_idx, log_T, log_theta = [np.arange(len(passes))], [scan.poses()], [np.zeros(len(passes))]
     status = ["step_cap"] * len(passes)
+    fallback_steps = np.zeros(len(passes), dtype=np.int64)
     active = np.arange(len(passes))
     step = 0
     while active.size:
-        action = np.asarray(policy(obs[active]), dtype=np.float64)
+        action = np.array(policy(obs[active]), dtype=np.float64)
         if action.shape != (active.size, 3):
             raise PolicyError(
                 str(policy),
@@ -200,6 +215,11 @@ def _closed_loop(
             raise PolicyError(
                 str(policy), f"returned NaN or inf on pass {int(active[bad][0])} at step {step}"
             )
+        if fallback is not None:
+            blind = ~scan.seen[active]
+            if blind.any():
+                action[blind] = fallback(obs[active[blind]])
+                fallback_steps[active[blind]] += 1
         obs[active], _, term, trunc, info = scan.step(action, active)
         log_idx.append(active)
         log_T.append(scan.last_poses)  # step() simulated exactly these poses
@@ -230,5 +250,14 @@ def _closed_loop(
                 status[k],
                 len(rows),
             )
-        out.append(SensorTrajectory(T_all[rows], th_all[rows], np.arange(len(rows)), p, status[k]))
+        out.append(
+            SensorTrajectory(
+                T_all[rows],
+                th_all[rows],
+                np.arange(len(rows)),
+                p,
+                status[k],
+                int(fallback_steps[k]),
+            )
+        )
     return tuple(out)

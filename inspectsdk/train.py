@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,9 +33,10 @@ class TrainConfig:
     :class:`~inspectsdk.env.ProfilometerEnv`), so training starts from the controller
     instead of from scratch; 8 envs of 256 steps, so each update sees 2048 samples as the
     paper's single env did, with the policy evaluated on 8 observations at a time (1.5×
-    the steps per second of 2 envs); and ``select_on_validation``: the checkpoint (or final
-    model) with the best mean reward on held-out procedural surfaces
-    (:func:`select_checkpoint`) is the one exported; and the state without the
+    the steps per second of 2 envs); ``selection``: the checkpoint (or final model) exported
+    is the one :func:`select_checkpoint` picks on held-out procedural surfaces — by their
+    scan metrics against the feedback controller's ("metrics"), by the mean reward
+    ("reward"), or the final model ("none"); and the state without the
     sensor position (``EnvConfig(observe_position=False)``, see there: a run with it
     learned corrections that drift with the distance along the pass)."""
 
@@ -55,8 +56,14 @@ class TrainConfig:
     surface_length_m: float = 0.4
     checkpoint_every: int = 100_000
     residual: bool = True
-    select_on_validation: bool = True
+    selection: str = "metrics"
     env: EnvConfig = field(default_factory=lambda: EnvConfig(observe_position=False))
+
+    def __post_init__(self) -> None:
+        if self.selection not in ("metrics", "reward", "none"):
+            raise ValueError(
+                f"TrainConfig.selection={self.selection!r}: use 'metrics', 'reward' or 'none'"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -210,12 +217,17 @@ def validation_reward(
 
 
 def validation_metrics(
-    policy: Any, surfaces: list, sensor: SensorSpec, cfg: EnvConfig
+    policy: Any,
+    surfaces: list,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    n_points: int | None = None,
 ) -> dict[str, float]:
     """The scan metrics of ``policy`` on :func:`validation_surfaces`: each surface's centre
-    pass planned (noise-free observations, as ``plan_passes`` plans) and scored by
-    :func:`~inspectsdk.metrics.evaluate` (full N, noise, seed k), errors pooled over all
-    surfaces' points; and the share of passes planned to their end."""
+    pass planned (noise-free observations, as ``plan_passes`` plans, with its blind
+    fallback) and scored by :func:`~inspectsdk.metrics.evaluate` (noise, seed k; all N rays,
+    or ``n_points`` per profile), errors pooled over all surfaces' points; and the share of
+    passes planned to their end."""
     from .metrics import evaluate
     from .passes import centre_pass
     from .planner import plan_passes
@@ -223,11 +235,12 @@ def validation_metrics(
 
     if policy != "straight":  # load a file once, not once per surface
         policy = load_policy(policy, sensor, cfg)
+    scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
     d_sum = a_sum = 0.0
     n, complete = 0, 0
     for k, part in enumerate(surfaces):
         plan = plan_passes(part, [centre_pass(part)], sensor, policy=policy, config=cfg)
-        m = evaluate(part, plan, sensor, seed=k)
+        m = evaluate(part, plan, scan_sensor, seed=k)
         d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
         a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
         n += m.n_points
@@ -239,24 +252,54 @@ def validation_metrics(
     }
 
 
-def select_checkpoint(run_dir: str | Path, sensor: SensorSpec, cfg: EnvConfig) -> dict[str, Any]:
-    """Score the run's checkpoints and final model on :func:`validation_surfaces`; the
-    feedback controller is scored beside them for reference (never selected)."""
+SELECTION_RAYS = 256  # rays per profile of the scans that score checkpoints
+
+
+def select_checkpoint(
+    run_dir: str | Path, sensor: SensorSpec, cfg: EnvConfig, by: str = "metrics"
+) -> dict[str, Any]:
+    """Score the run's checkpoints and final model on :func:`validation_surfaces` and pick
+    one; the feedback controller is scored beside them for reference (never selected).
+
+    ``by="metrics"`` [ours]: :func:`validation_metrics` (256 rays per profile: the pooled
+    MAEs agree with all 2048 to 0.001 mm and 0.001° at a quarter of the time); the candidate
+    that completes the most passes, then the one with the smallest
+    ``max(distance MAE / feedback's, orientation MAE / feedback's)`` — the issue's target is
+    a policy no worse than the controller on either, and the paper's reward, which prices
+    1° of α like 30 mm of standoff, trades standoff error for orientation as training goes
+    on. ``by="reward"``: the best mean reward per step (:func:`validation_reward`, the
+    paper's objective)."""
     from .policy import FeedbackPolicy, SB3Policy
 
+    if by not in ("metrics", "reward"):
+        raise ValueError(f"select_checkpoint(by={by!r}): use 'metrics' or 'reward'")
     run = Path(run_dir)
     surfaces = validation_surfaces()
     candidates = sorted(
         (run / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])
     )
     candidates.append(run / "model.zip")
-    scores = {
-        str(c.relative_to(run)): validation_reward(SB3Policy(c), surfaces, sensor, cfg)
-        for c in candidates
-    }
-    best = max(scores, key=lambda c: scores[c]["reward_per_step"])
-    feedback = validation_reward(FeedbackPolicy(sensor, cfg), surfaces, sensor, cfg)
-    return {"scores": scores, "selected": best, "feedback": feedback}
+    feedback_policy = FeedbackPolicy(sensor, cfg)
+    if by == "reward":
+        scores = {
+            str(c.relative_to(run)): validation_reward(SB3Policy(c), surfaces, sensor, cfg)
+            for c in candidates
+        }
+        best = max(scores, key=lambda c: scores[c]["reward_per_step"])
+        feedback = validation_reward(feedback_policy, surfaces, sensor, cfg)
+        return {"by": by, "scores": scores, "selected": best, "feedback": feedback}
+    n = SELECTION_RAYS
+    feedback = validation_metrics(feedback_policy, surfaces, sensor, cfg, n_points=n)
+    scores = {}
+    for c in candidates:
+        m = validation_metrics(SB3Policy(c), surfaces, sensor, cfg, n_points=n)
+        m["worst_ratio"] = max(
+            m["distance_mae_mm"] / feedback["distance_mae_mm"],
+            m["orientation_mae_deg"] / feedback["orientation_mae_deg"],
+        )
+        scores[str(c.relative_to(run))] = m
+    best = min(scores, key=lambda c: (-scores[c]["complete"], scores[c]["worst_ratio"]))
+    return {"by": by, "scores": scores, "selected": best, "feedback": feedback}
 
 
 def train(
@@ -339,9 +382,9 @@ def train(
         "exported": "model.zip",
     }
     _write_json(out / "policy.json", meta)  # SB3Policy reads the residual flag from it
-    if config.select_on_validation:
+    if config.selection != "none":
         t1 = time.perf_counter()
-        selection = select_checkpoint(out, sensor, config.env)
+        selection = select_checkpoint(out, sensor, config.env, by=config.selection)
         meta["training"]["selection_seconds"] = time.perf_counter() - t1
         meta["selection"] = selection
         meta["exported"] = selection["selected"]

@@ -95,3 +95,43 @@ def test_unknown_policy_name():
 
 def test_feedback_is_the_loaded_feedback():
     assert isinstance(load_policy("feedback"), FeedbackPolicy)
+
+
+def _gap_part(gap_m: float = 0.004):
+    """Two boxes with a gap across the pass: a few profiles over the gap see nothing."""
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    boxes = []
+    for sign in (-1, 1):
+        b = trimesh.creation.box(extents=(0.1, 0.1, 0.05))
+        b.apply_translation((sign * (0.05 + gap_m / 2), 0.0, -0.025))
+        boxes.append(b)
+    m = trimesh.util.concatenate(boxes)
+    return from_arrays(m.vertices, m.faces, name="gap")
+
+
+def test_blind_fallback_recovers_a_policy_that_is_lost_when_blind():
+    part, sensor = _gap_part(), isk.SensorSpec()
+    fb = FeedbackPolicy(sensor)
+
+    def lost_when_blind(obs):  # the controller, but backs off from nothing when blind
+        a = fb(obs)
+        blind = (obs[:, 4] == 1.0) & (obs[:, 5] == 0.0)  # D at the far end, α = 0: no points
+        a[blind] = [0.0, -1.0, 0.0]
+        return a
+
+    passes = [isk.centre_pass(part)]
+    lost = isk.plan_passes(part, passes, sensor, policy=lost_when_blind, blind_fallback=False)
+    assert lost[0].status == "blind" and lost[0].fallback_steps == 0
+    saved = isk.plan_passes(part, passes, sensor, policy=lost_when_blind)
+    assert saved[0].status == "complete"
+    # 4 mm at the controller's 1.5·Δs_opt = 0.75 mm per blind step: about 6 steps
+    assert 3 <= saved[0].fallback_steps <= 9
+    # where the profile sees points, the policy acts: the fallback only fills the gap
+    fb_plan = isk.plan_passes(part, passes, sensor, policy="feedback")
+    np.testing.assert_array_equal(saved[0].T_part_sensor, fb_plan[0].T_part_sensor)
+    assert fb_plan[0].fallback_steps == saved[0].fallback_steps
+    fb_off = isk.plan_passes(part, passes, sensor, policy="feedback", blind_fallback=False)
+    np.testing.assert_array_equal(fb_off[0].T_part_sensor, fb_plan[0].T_part_sensor)
