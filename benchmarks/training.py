@@ -1,9 +1,10 @@
 """Train the default policy from scratch with the shipped config and report what it took.
 
 Prints wall-clock time, steps per second and episodes, then the policy's metrics on the four
-built-in parts (full-resolution noisy scans), and the mean reward per step of each checkpoint
-on held-out procedural surfaces next to the feedback controller's (the training objective,
-measured where no evaluation part is involved). Target (issue 3): <= 15 min on 2 cores.
+built-in parts (full-resolution noisy scans); on held-out procedural surfaces (no evaluation
+part involved), each checkpoint's scan metrics (the selection's score) and mean reward per
+step (the training objective) next to the feedback controller's; and where the exported policy
+comes to rest. Target (issue 3): <= 15 min on 2 cores.
 
     python benchmarks/training.py [--out runs/benchmark] [--timesteps N]
     python benchmarks/training.py --report runs/default   # print an earlier run's figures
@@ -21,6 +22,7 @@ from _common import machine
 from inspectsdk.env import EnvConfig
 from inspectsdk.sensor import SensorSpec
 from inspectsdk.train import (
+    SELECTION_RAYS,
     TrainConfig,
     select_checkpoint,
     train,
@@ -66,17 +68,38 @@ def main() -> None:
             f"  median {m['orientation_median_deg']:6.3f}°  coverage {100 * m['coverage']:.1f}%"
             f"  complete passes {m['complete_passes']}/{m['passes']}"
         )
-    sel = meta.get("selection") or select_checkpoint(
-        run, SensorSpec(), EnvConfig.from_dict(meta["train_config"]["env"])
-    )
+    cfg = EnvConfig.from_dict(meta["train_config"]["env"])
+    sel = meta.get("selection")
+    if sel is None:
+        sel = select_checkpoint(run, SensorSpec(), cfg, by="metrics")
+    by = sel.get("by", "reward")
     surfaces = validation_surfaces()
     n = len(surfaces)
+    if by == "metrics":
+        print(
+            f"held-out procedural surfaces ({n}), scan metrics at {SELECTION_RAYS} rays "
+            "(points pooled), the selection's score:"
+        )
+        for name, v in sel["scores"].items():
+            print(
+                f"  {name:<36} distance MAE {v['distance_mae_mm']:6.3f} mm  orientation MAE "
+                f"{v['orientation_mae_deg']:6.3f}°  complete {v['complete']:4.0%}  worst ratio "
+                f"to feedback {v['worst_ratio']:.3f}"
+            )
+        fb = sel["feedback"]
+        print(
+            f"  {'feedback controller':<36} distance MAE {fb['distance_mae_mm']:6.3f} mm  "
+            f"orientation MAE {fb['orientation_mae_deg']:6.3f}°  complete {fb['complete']:4.0%}"
+        )
+        reward = select_checkpoint(run, SensorSpec(), cfg, by="reward")
+    else:
+        reward = sel
     print(f"held-out procedural surfaces ({n}), deterministic, mean reward per step:")
-    for name, v in sel["scores"].items():
+    for name, v in reward["scores"].items():
         print(f"  {name:<36} {v['reward_per_step']:8.4f}  failed {v['failed']:.0%}")
-    fb = sel["feedback"]
+    fb = reward["feedback"]
     print(f"  {'feedback controller':<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
-    cfg = EnvConfig.from_dict(meta["train_config"]["env"])
+    print(f"selected by {by}: {sel['selected']}; by reward: {reward['selected']}")
     print("held-out procedural surfaces, scan metrics (full N, noise; points pooled):")
     for name, pol in (("exported policy.onnx", str(run / "policy.onnx")), ("feedback", "feedback")):
         m = validation_metrics(pol, surfaces, SensorSpec(), cfg)

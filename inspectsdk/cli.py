@@ -184,6 +184,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg = replace(cfg, total_timesteps=args.timesteps)
     if args.seed is not None:
         cfg = replace(cfg, seed=args.seed)
+    if args.selection is not None:
+        cfg = replace(cfg, selection=args.selection)
     path = train(cfg, args.out, progress=True, evaluate_parts=not args.no_eval)
     print(f"wrote {path} and {path.with_suffix('.json')}")
     return 0
@@ -258,6 +260,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", default="runs/default", help="run folder (default runs/default)")
     tr.add_argument("--timesteps", type=int, default=0, help="override total timesteps")
     tr.add_argument("--seed", type=int, default=None, help="override the seed")
+    tr.add_argument(
+        "--selection",
+        choices=("metrics", "reward", "none"),
+        default=None,
+        help="override how the exported checkpoint is chosen on held-out surfaces",
+    )
     tr.add_argument("--no-eval", action="store_true", help="skip measuring the built-in parts")
     tr.set_defaults(func=cmd_train)
     pp = sub.add_parser("parts", help="list or export the built-in parts")

@@ -193,3 +193,21 @@ def test_observe_position_false_hides_only_the_position():
     np.testing.assert_array_equal(
         observation_mask(EnvConfig(observe_position=False)), [0, 0, 0, 1, 1, 1, 1]
     )
+
+
+def test_recovery_action_turns_the_pitch_back_to_nominal():
+    from inspectsdk.env import recovery_action
+    from inspectsdk.policy import FeedbackPolicy
+
+    cfg, sensor = EnvConfig(), isk.SensorSpec()
+    obs = np.zeros((3, 7))
+    obs[:, 4], obs[:, 6] = 1.0, 0.0  # a blind profile: D at the far end, no spacing
+    obs[:, 3] = np.radians([10.0, 0.5, -0.25]) / cfg.pitch_limit_rad
+    a = recovery_action(obs, sensor, cfg)
+    fb = FeedbackPolicy(sensor, cfg)(obs)
+    np.testing.assert_allclose(a[:, :2], fb[:, :2])  # the controller's advance and approach
+    assert a[0, 1] == 1.0  # full approach
+    step = cfg.step_limits[2]
+    np.testing.assert_allclose(
+        a[:, 2], [-1.0, -math.radians(0.5) / step, math.radians(0.25) / step]
+    )

@@ -1,5 +1,7 @@
 """Training smoke runs: PPO improves on a flat surface; ONNX export matches torch."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -47,7 +49,6 @@ def test_short_ppo_run_improves_and_exports(tmp_path):
 
 
 def test_shipped_default_policy_and_its_record():
-    import json
 
     meta = json.loads(isk.policy.DEFAULT_POLICY.with_suffix(".json").read_text())
     # produced by the project's training command with the shipped config
@@ -100,29 +101,67 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     from inspectsdk.env import feedback_law
     from inspectsdk.train import TrainConfig, train
 
-    cfg = TrainConfig(total_timesteps=256, n_envs=1, n_steps=128, batch_size=64, n_epochs=1)
+    cfg = TrainConfig(
+        total_timesteps=256, n_envs=1, n_steps=128, batch_size=64, n_epochs=1, checkpoint_every=256
+    )
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    exported = tmp_path / "run" / meta["exported"]  # the checkpoint the selection picked
     obs = np.random.default_rng(0).uniform(-1, 1, (256, 7)).astype(np.float32)
     onnx_a = OnnxPolicy(onnx_path)(obs)
-    zip_a = SB3Policy(tmp_path / "run" / "model.zip")(obs)
+    zip_a = SB3Policy(exported)(obs)
     np.testing.assert_allclose(onnx_a, zip_a, atol=1e-5)
     # the shipped config hides the position (u, v, h): both files ignore those entries
     assert not cfg.env.observe_position
     moved = obs.copy()
     moved[:, :3] = np.random.default_rng(1).uniform(-1, 1, (256, 3))
     np.testing.assert_array_equal(OnnxPolicy(onnx_path)(moved), onnx_a)
-    np.testing.assert_allclose(SB3Policy(tmp_path / "run" / "model.zip")(moved), zip_a, atol=1e-7)
+    np.testing.assert_allclose(SB3Policy(exported)(moved), zip_a, atol=1e-7)
     W, b = feedback_law(isk.SensorSpec(), cfg.env)
     fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
     assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
     assert np.abs(onnx_a - fb).max() < 0.2  # and still small after 256 steps
-    import json
-
-    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
     sel = meta["selection"]  # scored on the held-out surfaces, the feedback law beside it
-    assert set(sel["scores"]) == {"model.zip"} and meta["exported"] == sel["selected"]
+    assert sel["by"] == "metrics" and meta["exported"] == sel["selected"]
+    ckpts = sorted((tmp_path / "run" / "checkpoints").glob("ppo_*_steps.zip"))
+    assert ckpts and set(sel["scores"]) == {f"checkpoints/{c.name}" for c in ckpts} | {"model.zip"}
+    fb = sel["feedback"]
+    assert fb["complete"] == 1.0 and fb["distance_mae_mm"] > 0 and fb["orientation_mae_deg"] > 0
+    for score in sel["scores"].values():
+        assert 0.0 <= score["complete"] <= 1.0
+        assert score["worst_ratio"] == pytest.approx(
+            max(
+                score["distance_mae_mm"] / fb["distance_mae_mm"],
+                score["orientation_mae_deg"] / fb["orientation_mae_deg"],
+            )
+        )
+    # the rule: most passes complete, then the smallest worst ratio against the controller
+    ranked = sorted(
+        sel["scores"].items(), key=lambda kv: (-kv[1]["complete"], kv[1]["worst_ratio"])
+    )
+    assert sel["selected"] == ranked[0][0]
+
+
+def test_select_checkpoint_by_reward_and_bad_selection(tmp_path):
+    import shutil
+
+    from inspectsdk.train import TrainConfig, select_checkpoint, train
+
+    with pytest.raises(ValueError, match="selection='best'"):
+        TrainConfig(selection="best")
+    cfg = TrainConfig(
+        total_timesteps=128, n_envs=1, n_steps=128, batch_size=64, n_epochs=1, selection="none"
+    )
+    train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert "selection" not in meta and meta["exported"] == "model.zip"
+    shutil.rmtree(tmp_path / "run" / "checkpoints", ignore_errors=True)
+    sel = select_checkpoint(tmp_path / "run", isk.SensorSpec(), cfg.env, by="reward")
+    assert set(sel["scores"]) == {"model.zip"} and sel["selected"] == "model.zip"
     for score in (*sel["scores"].values(), sel["feedback"]):
         assert -100.0 <= score["reward_per_step"] <= 0.0 and 0.0 <= score["failed"] <= 1.0
+    with pytest.raises(ValueError, match="by='best'"):
+        select_checkpoint(tmp_path / "run", isk.SensorSpec(), cfg.env, by="best")
 
 
 def test_validation_reward_scores_a_policy_on_held_out_surfaces():
