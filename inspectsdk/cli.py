@@ -82,6 +82,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         ("profile spacing", f"{metrics.spacing_mean_mm:.3f} ± {metrics.spacing_std_mm:.3f} mm"),
         ("coverage", f"{100 * metrics.coverage:.1f} %"),
         ("points", f"{metrics.n_points:,}"),
+        ("blind recovery", f"{sum(t.fallback_steps for t in plan)} steps"),
+        ("passes complete", f"{sum(t.status == 'complete' for t in plan)} of {len(plan)}"),
     ]
     for k, v in rows:
         print(f"  {k:<20}{v}")

@@ -1,6 +1,7 @@
 """The command line, end to end, and its handling of bad input."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -25,6 +26,9 @@ def test_plan_a_small_part_end_to_end(tmp_path):
     out = tmp_path / "out"
     r = run("plan", str(path), "--policy", "feedback", "--n-points", "128", "--out", str(out))
     assert r.returncode == 0, r.stderr
+    done = re.search(r"passes complete\s+(\d+) of (\d+)", r.stdout)
+    assert done and done[1] == done[2]  # a block: every pass planned to its end
+    assert re.search(r"blind recovery\s+0 steps", r.stdout)  # and nothing to recover from
     names = {p.name for p in out.iterdir()}
     assert {
         "metrics.json",
