@@ -36,15 +36,13 @@ class TrainConfig:
     the steps per second of 2 envs); ``selection``: the checkpoint (or final model) exported
     is the one :func:`select_checkpoint` picks on held-out procedural surfaces — by their
     scan metrics against the feedback controller's ("metrics"), by the mean reward
-    ("reward"), or the final model ("none"); ``seed`` 2, chosen among seeds 0, 1 and 2 of
-    this config by the same held-out score (each run's selected checkpoint: worst ratio to
-    the controller 1.067, 1.099, 0.956); and the state without the sensor position
-    (``EnvConfig(observe_position=False)``, see there: a run with it learned corrections
-    that drift with the distance along the pass)."""
+    ("reward"), or the final model ("none"); and the state without the
+    sensor position (``EnvConfig(observe_position=False)``, see there: a run with it
+    learned corrections that drift with the distance along the pass)."""
 
     total_timesteps: int = 700_000
     n_envs: int = 8
-    seed: int = 2
+    seed: int = 0
     learning_rate: float = 3e-4
     n_steps: int = 256
     batch_size: int = 64
