@@ -3,8 +3,9 @@
 Prints wall-clock time, steps per second and episodes, then the policy's metrics on the four
 built-in parts (full-resolution noisy scans); on held-out procedural surfaces (no evaluation
 part involved), each checkpoint's scan metrics (the selection's score) and mean reward per
-step (the training objective) next to the feedback controller's; and where the exported policy
-comes to rest. Target (issue 3): <= 15 min on 2 cores.
+step (the training objective) next to the feedback controller's; where the exported policy
+comes to rest; and what it costs the robot on the pen holder (profiles, pitch jitter, UR3e
+motion time). Target (issue 3): <= 15 min on 2 cores.
 
     python benchmarks/training.py [--out runs/benchmark] [--timesteps N]
     python benchmarks/training.py --report runs/default   # print an earlier run's figures
@@ -108,6 +109,33 @@ def main() -> None:
             f"{m['orientation_mae_deg']:6.3f}°  passes complete {m['complete']:.0%}"
         )
     position_probe(run / "policy.onnx")
+    motion_cost(run / "policy.onnx")
+
+
+def motion_cost(path: Path) -> None:
+    """What a policy costs the robot on the pen holder's pass: profiles, pitch jitter (mean
+    |Δ²θ| between consecutive profiles) and the UR3e's motion time (pinocchio IK, toppra),
+    next to the feedback controller's. The checkpoint selection does not see these."""
+    import numpy as np
+
+    from inspectsdk import parts, plan_passes
+    from inspectsdk.cli import _part_pose
+    from inspectsdk.passes import default_passes
+    from inspectsdk.robot import load_robot
+    from inspectsdk.timing import time_parameterize
+
+    part, s = parts.pen_holder(), SensorSpec()
+    robot = load_robot("ur3e", "pinocchio")
+    print("pen holder pass, what the robot pays:")
+    for name, pol in (("exported policy.onnx", str(path)), ("feedback", "feedback")):
+        plan = plan_passes(part, default_passes(part, s), s, policy=pol)
+        jitter = np.degrees(np.abs(np.diff(plan[0].pitch_rad, 2)).mean())
+        joints = robot.solve(plan, _part_pose(None, "ur3e"), workers=1)
+        motion = time_parameterize(joints, robot, s, workers=1).duration_s
+        print(
+            f"  {name:<36} profiles {plan.n_profiles:5d}  mean |Δ²θ| {jitter:.3f}°  "
+            f"UR3e motion {motion:5.2f} s"
+        )
 
 
 def position_probe(path: Path) -> None:
