@@ -20,6 +20,7 @@ from .part import Part, load_part
 from .passes import boustrophedon, centre_pass, default_passes
 from .planner import plan_passes
 from .sensor import SensorSpec
+from .train import SELECTIONS
 
 log = logging.getLogger("inspectsdk.cli")
 
@@ -264,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=None, help="override the seed")
     tr.add_argument(
         "--selection",
-        choices=("metrics", "reward", "none"),
+        choices=SELECTIONS,
         default=None,
         help="override how the exported checkpoint is chosen on held-out surfaces",
     )

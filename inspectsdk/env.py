@@ -110,14 +110,19 @@ def feedback_law(
     return W, b
 
 
+def controller_action(obs: np.ndarray, law: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """clip(W @ obs + b, -1, 1) for (W, b) from :func:`feedback_law`; obs (n, 7) or (7,)."""
+    W, b = law
+    return np.clip(np.asarray(obs, np.float64) @ W.T + b, -1.0, 1.0)
+
+
 def recovery_action(obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig) -> np.ndarray:
     """[ours] (n, 3) actions for scans whose last profile saw nothing (the planner's blind
     fallback): the feedback controller's advance and approach, and the pitch turned back
     towards the pass's nominal orientation at up to the full rate — with no points, the
     nominal orientation is the best guess of the surface normal."""
     obs = np.asarray(obs, np.float64)
-    W, b = feedback_law(sensor, cfg)
-    a = np.clip(obs @ W.T + b, -1.0, 1.0)
+    a = controller_action(obs, feedback_law(sensor, cfg))
     theta = obs[:, 3] * cfg.pitch_limit_rad
     a[:, 2] = np.clip(-theta / cfg.step_limits[2], -1.0, 1.0)
     return a
@@ -128,8 +133,7 @@ def residual_action(
 ) -> np.ndarray:
     """[ours] The action executed for a residual agent: clip(clip(W obs + b) + clip(correction))
     with (W, b) from :func:`feedback_law`; obs (n, 7) or (7,)."""
-    W, b = law
-    base = np.clip(np.asarray(obs, np.float64) @ W.T + b, -1.0, 1.0)
+    base = controller_action(obs, law)
     return np.clip(base + np.clip(np.asarray(correction, np.float64), -1.0, 1.0), -1.0, 1.0)
 
 

@@ -19,6 +19,7 @@ from .env import (
     OBS_DIM,
     OBS_NAMES,
     EnvConfig,
+    controller_action,
     feedback_law,
     observation_mask,
     residual_action,
@@ -56,8 +57,8 @@ class FeedbackPolicy:
     g_s: float = 0.5
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        W, b = feedback_law(self.sensor, self.config, self.g_d, self.g_alpha, self.g_s)
-        return np.clip(np.asarray(obs, dtype=np.float64) @ W.T + b, -1.0, 1.0)
+        law = feedback_law(self.sensor, self.config, self.g_d, self.g_alpha, self.g_s)
+        return controller_action(obs, law)
 
 
 class OnnxPolicy:

@@ -24,6 +24,9 @@ from .sensor import SensorSpec
 log = logging.getLogger(__name__)
 
 
+SELECTIONS = ("metrics", "reward", "none")  # TrainConfig.selection: how the export is chosen
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """The training run. PPO settings start from the paper's (SB3 defaults); ours: the
@@ -60,9 +63,9 @@ class TrainConfig:
     env: EnvConfig = field(default_factory=lambda: EnvConfig(observe_position=False))
 
     def __post_init__(self) -> None:
-        if self.selection not in ("metrics", "reward", "none"):
+        if self.selection not in SELECTIONS:
             raise ValueError(
-                f"TrainConfig.selection={self.selection!r}: use 'metrics', 'reward' or 'none'"
+                f"TrainConfig.selection={self.selection!r}: use one of {', '.join(SELECTIONS)}"
             )
 
     def to_dict(self) -> dict[str, Any]:
