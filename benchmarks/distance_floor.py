@@ -72,18 +72,24 @@ def main() -> None:
     print(f"machine: {machine()}")
     for name in args.parts:
         part = isk.parts.get(name)
-        plan = isk.plan_passes(part, isk.default_passes(part, sensor), sensor, args.planner)
-        f = floor(part, plan, sensor)
-        paper = PAPER_RL.get(name, (None, None))
-        print(
-            f"{name:<15} {args.planner}: distance MAE {f['distance_mae_mm']:6.3f} mm, floor "
-            f"{f['distance_floor_mm']:6.3f} mm (each profile's median at W_d; its mean: "
-            f"{f['distance_floor_mean_mm']:6.3f})"
-            + (f", paper RL {paper[0]:.3f} mm" if paper[0] else "")
-            + f"; orientation MAE {f['orientation_mae_deg']:6.3f}°, floor "
-            f"{f['orientation_floor_deg']:6.3f}°"
-            + (f", paper RL {paper[1]:.3f}°" if paper[1] else "")
-        )
+        layouts = {name: isk.default_passes(part, sensor)}
+        if name == "car_door":  # also the raster along X, the long side: slopes across it
+            layouts["car_door X"] = isk.boustrophedon(part, sensor, direction=(1.0, 0.0, 0.0))
+        for label, passes in layouts.items():
+            report(label, part, passes, sensor, args.planner, PAPER_RL.get(name, (None, None)))
+
+
+def report(label, part, passes, sensor, planner, paper) -> None:
+    plan = isk.plan_passes(part, passes, sensor, planner)
+    f = floor(part, plan, sensor)
+    print(
+        f"{label:<15} {planner}: distance MAE {f['distance_mae_mm']:6.3f} mm, floor "
+        f"{f['distance_floor_mm']:6.3f} mm (each profile's median at W_d; its mean: "
+        f"{f['distance_floor_mean_mm']:6.3f})"
+        + (f", paper RL {paper[0]:.3f} mm" if paper[0] else "")
+        + f"; orientation MAE {f['orientation_mae_deg']:6.3f}°, floor "
+        f"{f['orientation_floor_deg']:6.3f}°" + (f", paper RL {paper[1]:.3f}°" if paper[1] else "")
+    )
 
 
 if __name__ == "__main__":

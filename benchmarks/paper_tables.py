@@ -4,7 +4,8 @@ Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, score
 ``inspectsdk.evaluate``. Planners: the straight baseline (fixed height and pitch, W_d above the
 highest point under each pass), the feedback controller (proportional on D - W_d and α) and the
 shipped default RL policy (PPO, ONNX). The car door is scanned with a
-boustrophedon raster, the other parts with one centre pass along X.
+boustrophedon raster along ``raster_direction`` (Y, its height: 18 passes; the paper does not
+say which way it rastered), the other parts with one centre pass along X.
 
     python benchmarks/paper_tables.py [--parts car_door pen_holder ...] [--seed 0]
 """

@@ -1,6 +1,9 @@
 """Car door (1440 × 1060 × 190 mm): a boustrophedon raster with the RL policy, compared with
-the straight raster; a UR3e cannot reach it (the report says where), a UR10 can with the door
-standing on a fixture in front of it: IK, toppra timing and a URScript program.
+the straight raster. The passes run along the door's height (Y), the direction
+``raster_direction`` picks: its lower quarter turns down steeply in Y, and only a slope along
+the pass can be followed by the pitch. A UR3e cannot reach the door (the report says where), a
+UR10 can with the door standing on a fixture in front of it: IK, toppra timing and a URScript
+program.
 
     python examples/car_door.py      # writes out/examples/car_door/ (INSPECTSDK_FAST=1: 3 passes)
 """
@@ -18,9 +21,9 @@ from inspectsdk.timing import time_parameterize
 def main() -> None:
     out = out_dir("car_door")
     part, s = isk.parts.car_door(), sensor()
-    passes = isk.boustrophedon(part, s, direction=(1, 0, 0), overlap=0.2)
+    passes = isk.boustrophedon(part, s, direction=isk.raster_direction(part), overlap=0.2)
     if FAST:
-        passes = passes[5:8]
+        passes = passes[7:10]
     scored = {}
     for p in ("default", "straight"):
         plan = isk.plan_passes(part, passes, s, policy=p)

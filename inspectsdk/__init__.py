@@ -9,7 +9,7 @@ from .env import EnvConfig, ProfilometerEnv, register
 from .errors import InspectError
 from .metrics import Metrics, evaluate
 from .part import Part, load_part
-from .passes import Pass, boustrophedon, centre_pass, default_passes
+from .passes import Pass, boustrophedon, centre_pass, default_passes, raster_direction
 from .planner import Plan, SensorTrajectory, plan_passes
 from .sensor import SensorSpec
 from .simulate import Profiles, simulate_profiles
@@ -36,5 +36,6 @@ __all__ = [
     "load_part",
     "parts",
     "plan_passes",
+    "raster_direction",
     "simulate_profiles",
 ]

@@ -33,6 +33,22 @@ def _load(spec: str, units: str) -> Part:
     return parts.get(spec)  # raises with the list of built-in names
 
 
+def _direction(text: str | None) -> tuple[float, float, float] | None:
+    """--direction: "x", "y" or "dx,dy,dz" in the part frame; None: the layout's default."""
+    if text is None:
+        return None
+    named = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0)}
+    if text.lower() in named:
+        return named[text.lower()]
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not np.isfinite(vals).all() or np.linalg.norm(vals) == 0:
+        raise InspectError(f"--direction wants x, y or dx,dy,dz (a non-zero vector), got {text!r}")
+    return (vals[0], vals[1], vals[2])
+
+
 def _part_pose(text: str | None, robot_name: str) -> np.ndarray:
     T = np.eye(4)
     if text:
@@ -56,14 +72,21 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     part = _load(args.part, args.units)
     sensor = SensorSpec(n_points=args.n_points) if args.n_points else SensorSpec()
+    direction = _direction(args.direction)
     if args.passes == "boustrophedon":
-        passes = boustrophedon(part, sensor, overlap=args.overlap)
+        passes = boustrophedon(part, sensor, direction=direction, overlap=args.overlap)
     elif args.passes == "centre":
-        passes = [centre_pass(part)]
+        passes = [centre_pass(part, direction=direction or (1.0, 0.0, 0.0))]
+    elif direction is not None:
+        raise InspectError("--direction sets --passes boustrophedon or centre, not default")
     else:
         passes = default_passes(part, sensor)
     plan = plan_passes(part, passes, sensor, policy=args.policy)
-    print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({args.policy})")
+    along = ", ".join(f"{v:g}" for v in np.round(passes[0].direction, 3) + 0.0)
+    print(
+        f"{part.name}: {len(plan)} passes along ({along}), {plan.n_profiles} profiles "
+        f"({args.policy})"
+    )
     metrics = evaluate(part, plan, sensor, seed=args.seed, progress=True)
     label = Path(args.policy).stem if Path(args.policy).suffix else str(args.policy)
     results = {label: (plan, metrics)}
@@ -238,6 +261,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["default", "boustrophedon", "centre"],
         default="default",
         help="how to lay the scan passes",
+    )
+    plan.add_argument(
+        "--direction",
+        help="scan direction of a boustrophedon or centre pass: x, y or dx,dy,dz (part frame;"
+        " default: the raster's raster_direction, X for a centre pass)",
     )
     plan.add_argument("--overlap", type=float, default=0.2, help="raster overlap, 0..1")
     plan.add_argument("--out", help="output folder (default out/PART)")

@@ -98,13 +98,74 @@ def surface_heights(part: Part, origins_xy: np.ndarray, approach: np.ndarray) ->
     return np.where(np.isfinite(t), top - t, np.nan)
 
 
+def raster_direction(
+    part: Part,
+    approach: Vec3 = (0.0, 0.0, -1.0),
+    sensor: SensorSpec | None = None,
+    step_deg: float = 15.0,
+) -> Vec3:
+    """[ours] The scan direction of a raster that puts the part's slopes along its passes.
+
+    The sensor follows slopes along the pass with its pitch, but its roll is fixed: a slope
+    across the pass tilts the whole laser line, its points spread in depth by about
+    ``tan(tilt)`` times the line's width, and no height or pitch removes that spread. So for
+    each candidate direction across ``approach`` — the part's X axis turned about
+    ``approach`` in steps of ``step_deg`` over [0°, 180°) — this takes the area-weighted
+    mean of ``|tan|`` of the across-line tilt of the faces the sensor can see (normal within
+    the sensor's incidence limit of ``-approach``) and returns the direction with the
+    smallest; ties go to the earlier candidate, X first. On the car door: Y (mean 0.108
+    against 0.129 along X): the steep turn-down of its lower quarter then lies along the
+    passes.
+    """
+    sensor = sensor or SensorSpec()
+    if not (math.isfinite(step_deg) and 0.0 < step_deg <= 90.0):
+        raise PassError(None, f"step_deg must lie in (0, 90] degrees, got {step_deg!r}")
+    try:
+        a, e1 = _unit_across((1.0, 0.0, 0.0), approach)
+    except PassError:  # looking along X (or a bad approach, which this raises again)
+        a, e1 = _unit_across((0.0, 1.0, 0.0), approach)
+    up = -a
+    e2 = np.cross(e1, a)  # e1 turned by 90° about approach: X → Y for a downward look
+    n = part.face_normals
+    cos_up = n @ up
+    seen = cos_up > math.cos(sensor.max_incidence_rad)
+    if not seen.any():
+        raise PassError(None, f"no face of {part.name!r} faces the sensor along {tuple(a)}")
+    n, cos_up, area = n[seen], cos_up[seen], part.area_faces[seen]
+    phis = np.radians(np.arange(0.0, 180.0 - 1e-9, step_deg))
+    best, best_cost = e1, math.inf
+    for phi in phis:
+        d = math.cos(phi) * e1 + math.sin(phi) * e2
+        c = np.cross(d, a)  # x_s, the laser line
+        cost = float((np.abs(n @ c) / cos_up * area).sum() / area.sum())
+        if cost < best_cost - 1e-9:
+            best, best_cost = d, cost
+    best = np.where(np.abs(best) < 1e-12, 0.0, best)
+    return (float(best[0]), float(best[1]), float(best[2]))
+
+
 def default_passes(part: Part, sensor: SensorSpec | None = None) -> list[Pass]:
-    """The passes the paper scans a part with: a boustrophedon raster along X where the part
-    is wider than two laser lines (the car door), else one centre pass along X."""
+    """The passes the paper scans a part with: a boustrophedon raster where the part is wider
+    than two laser lines (the car door), along :func:`raster_direction` [ours; the paper does
+    not give its direction], else one centre pass along X."""
     sensor = sensor or SensorSpec()
     if part.extents[1] > 2 * sensor.line_width_m:
         return boustrophedon(part, sensor)
     return [centre_pass(part)]
+
+
+def _unit_across(direction: object, approach: object) -> tuple[np.ndarray, np.ndarray]:
+    """(unit approach, unit direction with its approach component removed); PassError if
+    either is not 3 finite numbers, the approach is zero or the direction parallel to it."""
+    a = np.asarray(_vec3(approach, "approach"))
+    if np.linalg.norm(a) < 1e-12:
+        raise PassError(None, "approach must be a non-zero vector")
+    a = a / np.linalg.norm(a)
+    d = np.asarray(_vec3(direction, "direction"))
+    d = d - a * (d @ a)
+    if np.linalg.norm(d) < 1e-9:
+        raise PassError(None, f"direction {direction} is parallel to approach {approach}")
+    return a, d / np.linalg.norm(d)
 
 
 def centre_pass(
@@ -114,10 +175,7 @@ def centre_pass(
     approach: Vec3 = (0.0, 0.0, -1.0),
 ) -> Pass:
     """One pass along ``direction`` through the middle of the part, over its whole extent."""
-    a = np.asarray(approach, float) / np.linalg.norm(approach)
-    d = np.asarray(direction, float)
-    d = d - a * (d @ a)
-    d /= np.linalg.norm(d)
+    a, d = _unit_across(direction, approach)
     c = np.cross(d, a)  # x_s of the nominal sensor
     v = part.vertices @ c
     return _clipped_pass(part, d, c, a, 0.5 * (v.min() + v.max()), 0.0, margin_m, 0)
@@ -154,7 +212,7 @@ def _clipped_pass(
 def boustrophedon(
     part: Part,
     sensor: SensorSpec | None = None,
-    direction: Vec3 = (1.0, 0.0, 0.0),
+    direction: Vec3 | None = None,
     overlap: float = 0.2,
     margin_m: float = 0.01,
     approach: Vec3 = (0.0, 0.0, -1.0),
@@ -166,18 +224,16 @@ def boustrophedon(
     ``margin_m`` at both ends.
 
     Args:
-        direction: Scan direction of the first pass, in the part frame.
+        direction: Scan direction of the first pass, in the part frame; by default
+            :func:`raster_direction`, the one that puts the part's slopes along the passes.
         overlap: Fraction of the line width shared by neighbouring strips, in [0, 1).
     """
     sensor = sensor or SensorSpec()
     if not 0.0 <= overlap < 1.0 or not math.isfinite(overlap):
         raise PassError(None, f"overlap must lie in [0, 1), got {overlap!r}")
-    a = np.asarray(approach, float) / np.linalg.norm(approach)
-    d = np.asarray(direction, float)
-    d = d - a * (d @ a)
-    if np.linalg.norm(d) < 1e-9:
-        raise PassError(None, f"direction {direction} is parallel to approach {approach}")
-    d /= np.linalg.norm(d)
+    if direction is None:
+        direction = raster_direction(part, approach, sensor)
+    a, d = _unit_across(direction, approach)
     c = np.cross(d, a)  # x_s of the nominal sensor
     v = part.vertices @ c
     width = sensor.line_width_m

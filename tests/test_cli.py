@@ -162,3 +162,16 @@ def test_evaluate_prints_and_writes_the_figures(tmp_path, capsys):
 def test_evaluate_unknown_policy(capsys):
     assert main(["evaluate", "pen_holder", "--policy", "bogus", "--n-points", "64"]) == 2
     assert "unknown policy" in capsys.readouterr().err
+
+
+def test_plan_direction(tmp_path, capsys):
+    args = ["plan", "pen_holder", "--policy", "straight", "--robot", "none", "--no-report"]
+    args += ["--n-points", "64", "--out", str(tmp_path / "out"), "--passes", "centre"]
+    assert main([*args, "--direction", "y"]) == 0
+    assert "1 passes along (0, 1, 0)" in capsys.readouterr().out
+    assert main([*args, "--direction", "0,0,0"]) == 2
+    assert "--direction wants x, y or dx,dy,dz" in capsys.readouterr().err
+    assert main([*args, "--direction", "0,0,1"]) == 2  # along the approach
+    assert "parallel to approach" in capsys.readouterr().err
+    assert main([*args[:-2], "--direction", "x"]) == 2  # the default layout has its own
+    assert "--direction sets --passes boustrophedon or centre" in capsys.readouterr().err

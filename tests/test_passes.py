@@ -82,3 +82,54 @@ def test_pass_that_misses_the_part():
 def test_no_passes():
     with pytest.raises(PassError, match="no passes"):
         isk.plan_passes(box_part(), [], policy="straight")
+
+
+def _roof(slope_deg: float, along_y: bool):
+    """A 0.3 × 0.3 m block whose top slopes by ``slope_deg`` along Y (or along X)."""
+    from inspectsdk.part import from_arrays
+    from inspectsdk.parts import heightfield_solid
+
+    xs = ys = np.linspace(-0.15, 0.15, 31)
+    x, y = np.meshgrid(xs, ys, indexing="ij")
+    z = 0.1 + np.tan(np.radians(slope_deg)) * (y if along_y else x)
+    return from_arrays(*heightfield_solid(xs, ys, z), name="roof")
+
+
+def test_raster_direction_puts_the_slope_along_the_passes():
+    assert isk.raster_direction(box_part()) == (1.0, 0.0, 0.0)  # flat: a tie, X first
+    assert isk.raster_direction(_roof(20.0, along_y=True)) == (0.0, 1.0, 0.0)
+    assert isk.raster_direction(_roof(20.0, along_y=False)) == (1.0, 0.0, 0.0)
+    door = isk.parts.car_door()
+    assert isk.raster_direction(door) == (0.0, 1.0, 0.0)  # its lower quarter turns down in Y
+    passes = isk.boustrophedon(door)  # the default direction is raster_direction's
+    assert len(passes) == 18  # ceil((1440 - 100) / 80) + 1
+    assert passes[0].direction[1] == pytest.approx(1.0)
+    # looking along -X, the candidates start from Y
+    assert isk.raster_direction(box_part(), approach=(-1, 0, 0)) == (0.0, 1.0, 0.0)
+
+
+def test_raster_direction_lowers_the_distance_error():
+    """Why: on a roof sloping 20° along Y, the line of an X pass is tilted 20° and its points
+    spread in depth (about 100 mm · tan 20° = 36 mm); a Y pass pitches with the slope."""
+    roof = _roof(20.0, along_y=True)
+    sensor = isk.SensorSpec(n_points=256)
+    mae = {}
+    for d in [(1.0, 0.0, 0.0), isk.raster_direction(roof)]:
+        passes = [isk.centre_pass(roof, direction=d)]
+        plan = isk.plan_passes(roof, passes, sensor, policy="feedback")
+        mae[d] = isk.evaluate(roof, plan, sensor, noise=False).distance_mae_mm
+    assert mae[(0.0, 1.0, 0.0)] < 1.0 < 5.0 < mae[(1.0, 0.0, 0.0)]
+
+
+def test_raster_direction_bad_input():
+    with pytest.raises(PassError, match=r"step_deg must lie in \(0, 90\]"):
+        isk.raster_direction(box_part(), step_deg=0.0)
+    with pytest.raises(PassError, match="approach must be a non-zero"):
+        isk.raster_direction(box_part(), approach=(0, 0, 0))
+
+
+def test_a_pass_along_the_approach_is_refused():
+    with pytest.raises(PassError, match="parallel to approach"):
+        isk.centre_pass(box_part(), direction=(0, 0, 1))
+    with pytest.raises(PassError, match="direction must be 3 finite"):
+        isk.boustrophedon(box_part(), direction=(1, np.nan, 0))
