@@ -2,17 +2,19 @@
 
 1. IK time per pose along a real plan (the pen holder's feedback plan, seeded pose to pose)
    for each kinematics plugin on the UR3e: median over poses, and the median of repeats.
-2. The car-door raster (13 passes, ~38 000 poses of the feedback plan) on the smallest shipped
-   arm that reaches all of it, the door standing on a fixture in front of the arm at a few
-   distances: total time of IK plus toppra timing.
+2. The car-door raster (by default along ``raster_direction``, Y: 18 passes, ~39 000 poses of
+   the feedback plan; ``--direction x``: along X, 13 passes) on the smallest shipped arm that
+   reaches all of it, the door standing on a fixture in front of the arm at a few distances:
+   total time of IK plus toppra timing, and the motion's duration.
 
 Targets: <= 50 µs per pose with the pinocchio plugin; <= 2 s for the whole door.
 
-    python benchmarks/robot.py
+    python benchmarks/robot.py [--direction x]
 """
 
 from __future__ import annotations
 
+import argparse
 import logging
 import statistics
 import time
@@ -61,6 +63,9 @@ def ik_per_pose(plugin: str, repeats: int = 5) -> tuple[float, float]:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--direction", choices=["auto", "x"], default="auto", help="door raster")
+    args = ap.parse_args()
     print(f"machine: {machine()}")
     for plugin in ("pinocchio", "placo"):
         us, us_whole = ik_per_pose(plugin)
@@ -76,8 +81,13 @@ def main() -> None:
 
     door = isk.parts.car_door()
     sensor = isk.SensorSpec()
-    plan = isk.plan_passes(door, isk.boustrophedon(door, sensor), sensor, policy="feedback")
-    print(f"car door raster: {len(plan)} passes, {plan.n_profiles} poses (feedback plan)")
+    direction = (1.0, 0.0, 0.0) if args.direction == "x" else isk.raster_direction(door)
+    passes = isk.boustrophedon(door, sensor, direction=direction)
+    plan = isk.plan_passes(door, passes, sensor, policy="feedback")
+    print(
+        f"car door raster along {direction}: {len(plan)} passes, {plan.n_profiles} poses "
+        "(feedback plan)"
+    )
     # The door stands on a vertical fixture facing the robot (its long side horizontal, its
     # outer surface towards the base): a UR's inner singular cylinder around joint 1 then
     # stays off the raster, which it does not with the door lying flat under an overhead arm.

@@ -2,8 +2,11 @@
 
 IK and toppra timing are Python-bound, so threads do not help; each pass is independent, so
 processes do. Workers are forked (Linux): they inherit the robot and its kinematics without
-pickling them, and return plain arrays. Where fork is unavailable, or for one worker, the jobs
-run in this process; either way the results are the same.
+pickling them, and return plain arrays. BLAS runs on one thread while they do (set here
+before the fork, which they inherit): two workers on two cores, each with OpenBLAS's own
+threads, ran toppra at half the speed of one process.
+Where fork is unavailable, or for one worker, the jobs run in this process; either way the
+results are the same.
 """
 
 from __future__ import annotations
@@ -36,9 +39,14 @@ def parallel_map(fn: Callable[..., Any], jobs: Sequence[tuple], workers: int) ->
     global _JOB
     if workers <= 1 or len(jobs) < 2:
         return [fn(*job) for job in jobs]
+    from threadpoolctl import threadpool_limits
+
     _JOB = fn
     try:
-        with multiprocessing.get_context("fork").Pool(workers) as pool:
+        with (
+            threadpool_limits(limits=1),
+            multiprocessing.get_context("fork").Pool(workers) as pool,
+        ):
             return pool.map(_run, jobs, chunksize=1)
     finally:
         _JOB = None

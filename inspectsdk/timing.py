@@ -62,6 +62,18 @@ class JointTrajectory:
         return self.pass_index >= 0
 
 
+def _spline(waypoints: np.ndarray, path_rate_max: float | None):
+    """The cubic spline through waypoints (n, dof), on a path parameter in [0, 1] (toppra
+    wants one of order 1: over 0..n it reports "not controllable"); with a profile-rate
+    bound, the profile index itself as an extra coordinate."""
+    import toppra as ta
+
+    n = len(waypoints)
+    ss = np.linspace(0.0, 1.0, n)
+    pts = waypoints if path_rate_max is None else np.column_stack([waypoints, ss * (n - 1)])
+    return ta.SplineInterpolator(ss, pts), ss
+
+
 def _toppra_segment(
     waypoints: np.ndarray,
     vmax: np.ndarray,
@@ -69,24 +81,17 @@ def _toppra_segment(
     path_rate_max: float | None,
     name: str,
 ):
-    """Time a path through waypoints (n, dof); returns the toppra trajectory and the times at
-    the waypoints."""
-    import toppra as ta
+    """Time a path through waypoints (n, dof) with toppra; returns the trajectory."""
     import toppra.algorithm as algo
     import toppra.constraint as constraint
     from toppra.algorithm.algorithm import ParameterizationReturnCode
 
     n = len(waypoints)
-    # toppra wants a path parameter of order 1 (over 0..n it reports "not controllable")
-    ss = np.linspace(0.0, 1.0, n)
-    pts = waypoints
+    path, ss = _spline(waypoints, path_rate_max)
     vlim, alim = vmax, amax
-    if path_rate_max is not None:
-        # bound the profile rate through an extra coordinate: the profile index itself
-        pts = np.column_stack([waypoints, ss * (n - 1)])
+    if path_rate_max is not None:  # bound the profile rate through the index coordinate
         vlim = np.append(vmax, path_rate_max)
         alim = np.append(amax, 1e9)
-    path = ta.SplineInterpolator(ss, pts)
     cons = [
         constraint.JointVelocityConstraint(np.column_stack([-vlim, vlim])),
         constraint.JointAccelerationConstraint(np.column_stack([-alim, alim])),
@@ -99,8 +104,7 @@ def _toppra_segment(
         raise TimingError(
             name, f"toppra found no feasible parameterization ({data.return_code.value})"
         )
-    traj = _ConstAccel(path, np.asarray(data.gridpoints), np.maximum(data.sd_vec, 0.0))
-    return traj, np.interp(ss, traj.gridpoints, traj.times)
+    return _ConstAccel(path, np.asarray(data.gridpoints), np.maximum(data.sd_vec, 0.0))
 
 
 class _ConstAccel:
@@ -109,7 +113,7 @@ class _ConstAccel:
     the timing of long passes."""
 
     def __init__(self, path, gridpoints: np.ndarray, sd: np.ndarray):
-        self._path, self.gridpoints, self._sd = path, gridpoints, sd
+        self._path, self.gridpoints, self.sd = path, gridpoints, sd
         ds = np.diff(gridpoints)
         self._u = 0.5 * (sd[1:] ** 2 - sd[:-1] ** 2) / ds
         dt = 2 * ds / np.maximum(sd[1:] + sd[:-1], 1e-12)
@@ -120,19 +124,23 @@ class _ConstAccel:
         """Path coordinates, their velocities and accelerations at times t."""
         t = np.asarray(t, dtype=float)
         i = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self._u) - 1)
-        tau, u, v0 = t - self.times[i], self._u[i], self._sd[i]
+        tau, u, v0 = t - self.times[i], self._u[i], self.sd[i]
         s = np.clip(self.gridpoints[i] + tau * v0 + 0.5 * tau**2 * u, 0.0, self.gridpoints[-1])
         v = (v0 + tau * u)[:, None]
         d1 = self._path(s, 1)
         return self._path(s), d1 * v, self._path(s, 2) * v**2 + d1 * u[:, None]
 
 
-def _stretch(traj, dof: int, vmax: np.ndarray, amax: np.ndarray, n: int) -> float:
+def _stretch(traj, dof: int, vmax: np.ndarray, amax: np.ndarray, per_interval: int = 12) -> float:
     """toppra holds the limits at its gridpoints only; between them the spline's curvature can
-    exceed them. Sample finely and return the uniform time stretch k >= 1 (velocities scale by
-    1/k, accelerations by 1/k²) that brings every sample within the limits."""
-    dur = float(traj.duration)
-    _, qd, qdd = traj.sample(np.linspace(0.0, dur, max(20 * n, int(dur * 4000))))
+    exceed them. Sample each gridpoint interval ``per_interval`` times (within one, velocity
+    and acceleration are low-order polynomials of time) and return the uniform time stretch
+    k >= 1 (velocities scale by 1/k, accelerations by 1/k²) that brings every sample within
+    the limits."""
+    t = traj.times
+    frac = np.arange(per_interval) / per_interval
+    samples = np.append((t[:-1, None] + np.diff(t)[:, None] * frac).ravel(), t[-1])
+    _, qd, qdd = traj.sample(samples)
     v = np.abs(qd[:, :dof]) / vmax
     a = np.abs(qdd[:, :dof]) / amax
     return max(1.0, float(v.max()), float(np.sqrt(a.max())))
@@ -175,9 +183,14 @@ def time_parameterize(
     segments = [s for s in segments if len(s[0]) >= 2]
 
     def job(wp: np.ndarray, k: int, rate: float | None):
-        return _time_segment(wp, k, rate, vmax, amax, d.velocity, d.acceleration, rate_hz)
+        return _solve_segment(wp, k, rate, vmax, amax, d.velocity, d.acceleration)
 
-    timed = parallel_map(job, segments, workers_for(workers, len(segments)))
+    # toppra in the workers; the sampling here (the samples would cost more to send back)
+    solved = parallel_map(job, segments, workers_for(workers, len(segments)))
+    timed = [
+        _sample_segment(wp, rate, sol, rate_hz)
+        for (wp, _, rate), sol in zip(segments, solved, strict=True)
+    ]
     ts: list[np.ndarray] = []
     qs: list[np.ndarray] = []
     qds: list[np.ndarray] = []
@@ -213,7 +226,7 @@ def time_parameterize(
     )
 
 
-def _time_segment(
+def _solve_segment(
     wp: np.ndarray,
     k: int,
     rate: float | None,
@@ -221,16 +234,31 @@ def _time_segment(
     amax: np.ndarray,
     velocity: np.ndarray,
     acceleration: np.ndarray,
-    rate_hz: float,
-):
-    """One segment through waypoints wp: (t, q, qd, qdd) sampled at rate_hz from 0, the
-    waypoints' instants, and the duration."""
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """toppra on one segment through waypoints wp: its gridpoints, path velocities there and
+    the uniform time stretch that holds the limits between them. Small arrays: a worker
+    process returns these, and :func:`_sample_segment` rebuilds the trajectory from them."""
     name = f"pass {k}" if k >= 0 else "move between passes"
-    dof = wp.shape[1]
-    traj, t_wp = _toppra_segment(wp, vmax, amax, rate, name)
-    c = _stretch(traj, dof, velocity, acceleration, len(wp))
+    traj = _toppra_segment(wp, vmax, amax, rate, name)
+    c = _stretch(traj, wp.shape[1], velocity, acceleration)
     if c > 1.0 + 1e-9:
         log.info("%s: stretched in time by %.3f to hold the limits between gridpoints", name, c)
+    return traj.gridpoints, traj.sd, c
+
+
+def _sample_segment(
+    wp: np.ndarray,
+    rate: float | None,
+    solved: tuple[np.ndarray, np.ndarray, float],
+    rate_hz: float,
+):
+    """(t, q, qd, qdd) of a solved segment sampled at rate_hz from 0, the waypoints' instants,
+    and the duration."""
+    gridpoints, sd, c = solved
+    path, ss = _spline(wp, rate)
+    traj = _ConstAccel(path, gridpoints, sd)
+    t_wp = np.interp(ss, traj.gridpoints, traj.times)
+    dof = wp.shape[1]
     dur = float(traj.duration) * c
     t = np.arange(0.0, dur, 1.0 / rate_hz)
     t = np.append(t, dur) if dur - t[-1] > 1e-9 else t
