@@ -97,7 +97,7 @@ def _toppra_segment(
         constraint.JointAccelerationConstraint(np.column_stack([-alim, alim])),
     ]
     grid = np.linspace(0.0, 1.0, 2 * n - 1) if n < 2000 else ss
-    inst = algo.TOPPRA(cons, path, gridpoints=grid)
+    inst = algo.TOPPRA(cons, path, gridpoints=_refined(grid, waypoints, ss, amax))
     inst.compute_parameterization(0.0, 0.0)
     data = inst.problem_data
     if data.return_code != ParameterizationReturnCode.Ok or data.sd_vec is None:
@@ -105,6 +105,29 @@ def _toppra_segment(
             name, f"toppra found no feasible parameterization ({data.return_code.value})"
         )
     return _ConstAccel(path, np.asarray(data.gridpoints), np.maximum(data.sd_vec, 0.0))
+
+
+def _refined(
+    grid: np.ndarray,
+    waypoints: np.ndarray,
+    ss: np.ndarray,
+    amax: np.ndarray,
+    share: float = 0.05,
+    split: int = 4,
+) -> np.ndarray:
+    """toppra's gridpoints with the intervals next to the most sharply bending waypoints (the
+    ``share`` with the largest second difference, joint by joint over its acceleration limit)
+    split in ``split``: there the spline overshoots between gridpoints, where toppra does
+    not hold the limits, and one such interval made :func:`_stretch` slow a whole pass down
+    (the car door's UR10 motion 586 s unrefined, 461 s refined, at 10 % more timing work)."""
+    n = len(waypoints)
+    if n < 4:
+        return grid
+    bend = (np.abs(np.diff(waypoints, 2, axis=0)) / amax[: waypoints.shape[1]]).max(axis=1)
+    sharp = np.flatnonzero(bend > np.quantile(bend, 1.0 - share)) + 1  # waypoint indices
+    iv = np.unique(np.concatenate([sharp - 1, sharp]))
+    extra = (ss[iv, None] + (ss[iv + 1] - ss[iv])[:, None] * np.arange(1, split) / split).ravel()
+    return np.unique(np.round(np.concatenate([grid, extra]), 12))  # midpoints may coincide
 
 
 class _ConstAccel:

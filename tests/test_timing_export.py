@@ -149,3 +149,18 @@ def test_workers_give_the_same_result(timed):
     tr2 = time_parameterize(par, robot, sensor, rate_hz=2000, workers=2)
     for f in ("t", "q", "qd", "qdd", "pass_index", "profile_t", "profile_q"):
         np.testing.assert_array_equal(getattr(tr, f), getattr(tr2, f), err_msg=f)
+
+
+def test_toppra_grid_is_refined_where_the_path_bends():
+    from inspectsdk.timing import _refined
+
+    n = 201
+    ss = np.linspace(0.0, 1.0, n)
+    wp = np.column_stack([ss, np.abs(ss - 0.5)])  # one kink, at waypoint 100
+    grid = _refined(ss, wp, ss, np.array([1.0, 1.0]), share=0.005, split=4)
+    added = np.setdiff1d(np.round(grid, 9), np.round(ss, 9))
+    # the two intervals beside the kink, split in four: three new points in each
+    quarters = np.arange(1, 4) / 4
+    expected = np.concatenate([ss[99] + 0.005 * quarters, ss[100] + 0.005 * quarters])
+    np.testing.assert_allclose(added, expected, atol=1e-9)
+    assert np.all(np.diff(grid) > 0)
