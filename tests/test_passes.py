@@ -133,3 +133,14 @@ def test_a_pass_along_the_approach_is_refused():
         isk.centre_pass(box_part(), direction=(0, 0, 1))
     with pytest.raises(PassError, match="direction must be 3 finite"):
         isk.boustrophedon(box_part(), direction=(1, np.nan, 0))
+
+
+def test_raster_direction_needs_a_face_towards_the_sensor():
+    from inspectsdk.errors import NotWatertightWarning
+    from inspectsdk.part import from_arrays
+
+    v = np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.1], [0.0, 0.1, 0.1]])
+    with pytest.warns(NotWatertightWarning):
+        ceiling = from_arrays(v, np.array([[0, 2, 1]]), name="ceiling")  # faces down
+    with pytest.raises(PassError, match="no face of 'ceiling' faces the sensor"):
+        isk.raster_direction(ceiling)
