@@ -154,19 +154,30 @@ class _ConstAccel:
         return self._path(s), d1 * v, self._path(s, 2) * v**2 + d1 * u[:, None]
 
 
-def _stretch(traj, dof: int, vmax: np.ndarray, amax: np.ndarray, per_interval: int = 12) -> float:
+def _stretch(
+    traj,
+    dof: int,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    per_interval: int = 12,
+    target: float = 0.995,
+) -> float:
     """toppra holds the limits at its gridpoints only; between them the spline's curvature can
     exceed them. Sample each gridpoint interval ``per_interval`` times (within one, velocity
     and acceleration are low-order polynomials of time) and return the uniform time stretch
     k >= 1 (velocities scale by 1/k, accelerations by 1/k²) that brings every sample within
-    the limits."""
+    the limits: every sample within ``target`` of them, since between the samples the
+    peaks rise a little further (on the pen holder's passes by up to 0.15 % with 12
+    samples). The path acceleration is constant within an interval and jumps at its
+    gridpoints, so each interval is also sampled just before its end, where the joint
+    accelerations take its own value, not the next one's."""
     t = traj.times
-    frac = np.arange(per_interval) / per_interval
+    frac = np.append(np.arange(per_interval) / per_interval, 1.0 - 1e-9)
     samples = np.append((t[:-1, None] + np.diff(t)[:, None] * frac).ravel(), t[-1])
     _, qd, qdd = traj.sample(samples)
     v = np.abs(qd[:, :dof]) / vmax
     a = np.abs(qdd[:, :dof]) / amax
-    return max(1.0, float(v.max()), float(np.sqrt(a.max())))
+    return max(1.0, float(v.max()) / target, float(np.sqrt(a.max() / target)))
 
 
 def time_parameterize(
