@@ -2,8 +2,10 @@
 
 Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, scored by
 ``inspectsdk.evaluate``. Planners: the straight baseline (fixed height and pitch, W_d above the
-highest point under each pass), the feedback controller (proportional on D - W_d and α) and the
-shipped default RL policy (PPO, ONNX). The car door is scanned with a
+highest point under each pass), the feedback controller (proportional on D - W_d and α, on the
+paper's state), the same controller looking ahead at the CAD surface as the shipped policy
+does ("feedback+preview" [ours]: the non-learned competitor with the same information) and
+the shipped default RL policy (PPO, ONNX). The car door is scanned with a
 boustrophedon raster along ``raster_direction`` (Y, its height: 18 passes; the paper does not
 say which way it rastered), the other parts with one centre pass along X.
 
@@ -28,7 +30,19 @@ PAPER = {
     ("drone_body", "rl"): (3.222, 0.325, None, 7.269),
     ("drone_body", "straight"): (22.205, 17.426, None, 8.977),
 }
-PLANNERS = ["straight", "feedback", "default"]
+PLANNERS = ["straight", "feedback", "feedback+preview", "default"]
+
+
+def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
+    """plan_passes' policy and config for a row of the table."""
+    if planner != "feedback+preview":
+        return {"policy": planner}
+    from inspectsdk.policy import FeedbackPolicy, load_policy
+
+    cfg = load_policy("default").env_config  # the shipped policy's state, with its preview
+    if cfg is None or cfg.preview_m <= 0:
+        raise SystemExit("the shipped policy does not look ahead: drop feedback+preview")
+    return {"policy": FeedbackPolicy(sensor, cfg), "config": cfg}
 
 
 def fmt(x: float | None) -> str:
@@ -56,7 +70,7 @@ def main() -> None:
         passes = isk.default_passes(part, sensor)
         for planner in PLANNERS:
             t0 = time.perf_counter()
-            plan = isk.plan_passes(part, passes, sensor, policy=planner)
+            plan = isk.plan_passes(part, passes, sensor, **planner_args(planner, sensor))
             m = isk.evaluate(part, plan, sensor, seed=args.seed)
             dt = time.perf_counter() - t0
             print(

@@ -23,7 +23,9 @@ from .simulate import get_raycaster
 from .simulate.profiles import _simulate
 
 OBS_NAMES = ("u", "v", "h", "pitch", "distance", "alpha", "spacing")
-OBS_DIM = len(OBS_NAMES)
+OBS_DIM = len(OBS_NAMES)  # the paper's state
+PREVIEW_NAMES = ("alpha_ahead", "distance_ahead")  # [ours] EnvConfig.preview_m > 0
+PREVIEW_RAYS = 16  # rays of the preview profile
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,13 @@ class EnvConfig:
             surface under the sensor, and on passes longer or deeper than the training
             surfaces (the door's 1.44 m against 0.4 m) puts the policy outside what it was
             trained on. The state keeps its size either way.
+        preview_m: [ours] 0 (the paper's state) or a distance L > 0: the state then ends with
+            two more entries, α and D − W_d (normalised like α and D) of a profile cast from the
+            CAD mesh L ahead along the pass, at the sensor's present height and pitch
+            (:data:`PREVIEW_NAMES`, :meth:`BatchScan._preview`).
+            Planning is offline, from the mesh, so the surface ahead is known; the paper's
+            state holds only the present profile, and the dynamic clipping lets the pitch
+            only chase the present α, so at an edge it lags at most 1° a profile behind.
     """
 
     obs_points: int = 64
@@ -68,23 +77,42 @@ class EnvConfig:
     max_steps_factor: float = 3.0
     start_inset_m: float = 0.003
     observe_position: bool = True
+    preview_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.preview_m) and self.preview_m >= 0):
+            raise ValueError(f"EnvConfig.preview_m={self.preview_m!r}: use 0 or a length > 0 [m]")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
-        """The inverse of :meth:`to_dict` (also on its JSON round trip: lists → tuples)."""
+        """The inverse of :meth:`to_dict` (also on its JSON round trip: lists → tuples).
+        Fields missing from ``data`` (a run saved before they existed) take their defaults,
+        which reproduce the behaviour before they were added."""
         d = dict(data)
         for key in ("step_limits", "reward_weights"):
-            d[key] = tuple(d[key])
+            if key in d:
+                d[key] = tuple(d[key])
         return cls(**d)
 
 
+def obs_names(cfg: EnvConfig) -> tuple[str, ...]:
+    """The names of the state entries under ``cfg``: :data:`OBS_NAMES`, then
+    :data:`PREVIEW_NAMES` where :attr:`EnvConfig.preview_m` > 0."""
+    return OBS_NAMES + (PREVIEW_NAMES if cfg.preview_m > 0 else ())
+
+
+def obs_dim(cfg: EnvConfig) -> int:
+    """Size of the state under ``cfg`` (7, the paper's, or 9 with the preview)."""
+    return len(obs_names(cfg))
+
+
 def observation_mask(cfg: EnvConfig) -> np.ndarray:
-    """(7,) 1 for each state entry the policy sees, 0 where :attr:`EnvConfig.observe_position`
-    hides the position."""
-    mask = np.ones(OBS_DIM)
+    """(obs_dim,) 1 for each state entry the policy sees, 0 where
+    :attr:`EnvConfig.observe_position` hides the position."""
+    mask = np.ones(obs_dim(cfg))
     if not cfg.observe_position:
         mask[:3] = 0.0
     return mask
@@ -93,25 +121,36 @@ def observation_mask(cfg: EnvConfig) -> np.ndarray:
 def feedback_law(
     sensor: SensorSpec,
     cfg: EnvConfig,
-    g_d: float = 0.5,
+    g_d: float = 1.0,
     g_alpha: float = 0.5,
     g_s: float = 0.5,
+    w_ahead: float = 0.3,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(W (3, 7), b (3,)) of the proportional controller on the normalised observation:
+    """(W (3, k), b (3,)) of the proportional controller on the normalised observation:
     action = clip(W @ obs + b, -1, 1), in action units. Per step Δz = g_d·(D − W_d),
-    Δθ = g_alpha·α, Δy = Δs_opt + g_s·(Δs_opt − Δs)."""
+    Δθ = g_alpha·α, Δy = Δs_opt + g_s·(Δs_opt − Δs). With the preview
+    (:attr:`EnvConfig.preview_m` > 0) [ours] the pitch aims between the present and the
+    coming surface: Δθ = g_alpha·((1 − w_ahead)·α + w_ahead·α_ahead).
+
+    The default gains are tuned on the held-out surfaces of the checkpoint selection
+    (``benchmarks/controller_gains.py``): g_d = 1 is dead-beat on D − W_d within the step
+    limit, and beat 0.5, the gains before, on every figure there."""
     lim = np.asarray(cfg.step_limits, dtype=np.float64)
     opt = sensor.profile_spacing_m
-    W, b = np.zeros((3, OBS_DIM)), np.zeros(3)
+    W, b = np.zeros((3, obs_dim(cfg))), np.zeros(3)
     W[0, 6] = -g_s * 2 * opt / lim[0]  # obs[6] = Δs / (2 Δs_opt)
     b[0] = (1 + g_s) * opt / lim[0]
     W[1, 4] = g_d * (sensor.measuring_range_m / 2) / lim[1]  # obs[4] = (D − W_d) / (W_r / 2)
-    W[2, 5] = g_alpha * cfg.alpha_norm_rad / lim[2]  # obs[5] = α / α_norm
+    pitch = g_alpha * cfg.alpha_norm_rad / lim[2]  # obs[5] = α / α_norm
+    if cfg.preview_m > 0:
+        W[2, 5], W[2, 7] = pitch * (1 - w_ahead), pitch * w_ahead  # obs[7] = α_ahead / α_norm
+    else:
+        W[2, 5] = pitch
     return W, b
 
 
 def controller_action(obs: np.ndarray, law: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """clip(W @ obs + b, -1, 1) for (W, b) from :func:`feedback_law`; obs (n, 7) or (7,)."""
+    """clip(W @ obs + b, -1, 1) for (W, b) from :func:`feedback_law`; obs (n, k) or (k,)."""
     W, b = law
     return np.clip(np.asarray(obs, np.float64) @ W.T + b, -1.0, 1.0)
 
@@ -132,7 +171,7 @@ def residual_action(
     obs: np.ndarray, correction: np.ndarray, law: tuple[np.ndarray, np.ndarray]
 ) -> np.ndarray:
     """[ours] The action executed for a residual agent: clip(clip(W obs + b) + clip(correction))
-    with (W, b) from :func:`feedback_law`; obs (n, 7) or (7,)."""
+    with (W, b) from :func:`feedback_law`; obs (n, k) or (k,)."""
     base = controller_action(obs, law)
     return np.clip(base + np.clip(np.asarray(correction, np.float64), -1.0, 1.0), -1.0, 1.0)
 
@@ -237,6 +276,9 @@ class BatchScan:
         self.ds = np.zeros(n)
         self.seen = np.zeros(n, dtype=bool)
         self.centroid = np.full(n, np.nan)
+        self.alpha_ahead = np.zeros(n)
+        self.D_ahead = np.full(n, np.nan)
+        self._preview_rays = replace(self.sensor, n_points=PREVIEW_RAYS).ray_directions_sensor
 
     # -- geometry ---------------------------------------------------------------------------
     def poses(self, idx: np.ndarray | None = None) -> np.ndarray:
@@ -283,12 +325,46 @@ class BatchScan:
         self.centroid[idx] = np.where(seen, c, self.centroid[idx])
         self.prev_c[idx] = np.where(seen, c, prev)
         self.blind[idx] = np.where(seen, 0, self.blind[idx] + 1)
+        if self.config.preview_m > 0:
+            self._preview(idx, T)
+
+    def _preview(self, idx: np.ndarray, T: np.ndarray) -> None:
+        """[ours] α and D ``preview_m`` ahead along each pass (EnvConfig.preview_m): the mean
+        depth and mean normal of the first hits, inside the measuring range, of
+        :data:`PREVIEW_RAYS` rays of the laser fan cast from the mesh at the present height
+        and pitch (geometry only: no noise, no camera test); the present α and D where
+        none hits."""
+        s = self.sensor
+        R, o = T[:, :3, :3], T[:, :3, 3] + self.config.preview_m * self.d[idx]
+        ds = self._preview_rays
+        m, k = len(idx), len(ds)
+        t, _, normal = self._caster.first_hit(
+            np.repeat(o, k, axis=0), (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
+        )
+        depth = (t.reshape(m, k) * ds[:, 2]).reshape(-1)
+        with np.errstate(invalid="ignore"):
+            v = (np.isfinite(t) & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)).reshape(m, k)
+        cnt = v.sum(axis=1)
+        seen = cnt > 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            D = np.where(v, depth.reshape(m, k), 0.0).sum(axis=1) / cnt
+            nrm = np.where(v[..., None], normal.reshape(m, k, 3), 0.0).sum(axis=1)
+            n_s = np.einsum("bji,bj->bi", R, nrm)
+            alpha = np.arctan2(n_s[:, 1], -n_s[:, 2])
+        self.alpha_ahead[idx] = np.where(seen, alpha, self.alpha[idx])
+        self.D_ahead[idx] = np.where(seen, D, self.D[idx])
 
     def observation(self, idx: np.ndarray | None = None) -> np.ndarray:
-        """(k, 7) float32 normalised state (METHOD.md §5) of scans ``idx``."""
+        """(k, obs_dim) float32 normalised state (METHOD.md §5; the preview after it) of
+        scans ``idx``."""
         idx = np.arange(self.n) if idx is None else idx
         s, cfg = self.sensor, self.config
         D = np.where(self.seen[idx], self.D[idx], s.depth_max_m)
+        half = s.measuring_range_m / 2
+        extra = []
+        if cfg.preview_m > 0:
+            D2 = np.where(np.isfinite(self.D_ahead[idx]), self.D_ahead[idx], s.depth_max_m)
+            extra = [self.alpha_ahead[idx] / cfg.alpha_norm_rad, (D2 - s.working_distance_m) / half]
         obs = np.stack(
             [
                 (self.u[idx] - self.u0[idx]) / cfg.workspace_u_m * 2 - 1,
@@ -298,6 +374,7 @@ class BatchScan:
                 (D - s.working_distance_m) / (s.measuring_range_m / 2),
                 self.alpha[idx] / cfg.alpha_norm_rad,
                 self.ds[idx] / (2 * s.profile_spacing_m),
+                *extra,
             ],
             axis=1,
         )
@@ -401,7 +478,8 @@ class ProfilometerEnv(gym.Env):
 
     With ``residual=True`` [ours] the agent's action is added to the feedback controller's
     (:func:`feedback_law`) before execution, so an untrained agent (zero output) scans like
-    the controller and training can only learn corrections to it.
+    the controller and training can only learn corrections to it. ``residual_base``:
+    that controller's (g_d, g_alpha, g_s, w_ahead), :func:`feedback_law`'s defaults if None.
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012 (Gymnasium's convention)
@@ -414,6 +492,7 @@ class ProfilometerEnv(gym.Env):
         surface_length_m: float = 0.4,
         part: Part | None = None,
         residual: bool = False,
+        residual_base: Sequence[float] | None = None,
     ):
         super().__init__()
         self.sensor = sensor or SensorSpec()
@@ -422,9 +501,10 @@ class ProfilometerEnv(gym.Env):
         self.surface_length_m = surface_length_m
         self.fixed_part = part
         self.residual = residual
-        self._fb = feedback_law(self.sensor, self.config)
-        self._obs = np.zeros(OBS_DIM, np.float32)
-        self.observation_space = gym.spaces.Box(-1.0, 1.0, (OBS_DIM,), np.float32)
+        self._fb = feedback_law(self.sensor, self.config, *(residual_base or ()))
+        dim = obs_dim(self.config)
+        self._obs = np.zeros(dim, np.float32)
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
         self._scan: BatchScan | None = None
         self._training_piece: Part | None = None

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .env import EnvConfig, recovery_action
+from .env import EnvConfig, obs_dim, obs_names, recovery_action
 from .errors import PassError
 from .part import Part
 from .passes import Pass, surface_heights
@@ -139,9 +139,11 @@ def plan_passes(
         sensor: The sensor; ``SensorSpec()`` by default.
         policy: "default" (the shipped ONNX policy), "feedback" (a proportional controller),
             "straight" (fixed height and pitch, the paper's baseline), a path to an ``.onnx``
-            or SB3 ``.zip`` policy, or a callable (n, 7) observations → (n, 3) actions.
+            or SB3 ``.zip`` policy, or a callable (n, k) observations → (n, 3) actions.
         backend: Ray caster used in the loop.
-        config: The environment settings the policy runs under.
+        config: The environment settings the policy runs under; by default those a policy
+            file was trained with (its JSON; for a callable, its ``env_config`` attribute if
+            it has one), else ``EnvConfig()``.
         seed: Seed of the observation noise.
         noise: Simulate sensor noise in the observations while planning. Off by default:
             the policies act on the mean depth, normal and centroid of a profile, which
@@ -170,10 +172,17 @@ def plan_passes(
         trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
         name = "straight"
     else:
-        from .policy import load_policy
+        from .policy import PolicyError, load_policy
 
         fn = load_policy(policy, sensor, config)
-        cfg = replace(config or EnvConfig(), noise=noise)
+        trained = getattr(fn, "env_config", None)  # a policy file's environment
+        if config is not None and trained is not None and obs_dim(config) != obs_dim(trained):
+            raise PolicyError(
+                str(policy),
+                f"was trained with {obs_dim(trained)} state entries "
+                f"({', '.join(obs_names(trained))}); config gives {obs_dim(config)}",
+            )
+        cfg = replace(config or trained or EnvConfig(), noise=noise)
         fallback = partial(recovery_action, sensor=sensor, cfg=cfg) if blind_fallback else None
         trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed, fallback)
         name = policy if isinstance(policy, str) else str(getattr(policy, "__name__", policy))

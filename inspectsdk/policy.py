@@ -1,4 +1,5 @@
-"""Policies: observation (n, 7) → action (n, 3) in [-1, 1].
+"""Policies: observation (n, k) → action (n, 3) in [-1, 1]; k = 7, the paper's state, or 9
+with :attr:`~inspectsdk.env.EnvConfig.preview_m`.
 
 :func:`load_policy` accepts the shipped ``"default"`` ONNX policy, a path to an ``.onnx`` file
 (onnxruntime) or a stable-baselines3 ``.zip`` (torch, loaded on first use), a callable, or the
@@ -16,11 +17,11 @@ from typing import Any
 import numpy as np
 
 from .env import (
-    OBS_DIM,
-    OBS_NAMES,
     EnvConfig,
     controller_action,
     feedback_law,
+    obs_dim,
+    obs_names,
     observation_mask,
     residual_action,
 )
@@ -47,24 +48,55 @@ class FeedbackPolicy:
     as the learned policy: the honest non-learned competitor.
 
     Per step: Δz = g_d·(D - W_d), Δθ = g_alpha·α, Δy = Δs_opt + g_s·(Δs_opt - Δs), each
-    then scaled to action units and clipped to [-1, 1].
+    then scaled to action units and clipped to [-1, 1]; under a ``config`` with the preview
+    (:attr:`~inspectsdk.env.EnvConfig.preview_m`) the pitch also looks ahead (``w_ahead``,
+    see :func:`~inspectsdk.env.feedback_law`, which holds the tuned default gains).
     """
 
     sensor: SensorSpec = field(default_factory=SensorSpec)
     config: EnvConfig = field(default_factory=EnvConfig)
-    g_d: float = 0.5
+    g_d: float = 1.0
     g_alpha: float = 0.5
     g_s: float = 0.5
+    w_ahead: float = 0.3
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        law = feedback_law(self.sensor, self.config, self.g_d, self.g_alpha, self.g_s)
+        law = feedback_law(self.sensor, self.config, self.g_d, self.g_alpha, self.g_s, self.w_ahead)
         return controller_action(obs, law)
 
 
-class OnnxPolicy:
-    """A policy in an ONNX file, run by onnxruntime (input "obs" (n, 7) float32)."""
+# the base controller of residual runs saved before TrainConfig.residual_base existed
+LEGACY_RESIDUAL_BASE = (0.5, 0.5, 0.5, 0.0)
 
-    def __init__(self, path: str | Path):
+
+def _trained_env(source: str, data: dict[str, Any]) -> EnvConfig | None:
+    """The environment config a run's JSON records (``train_config.env``), or None."""
+    env = data.get("train_config", {}).get("env")
+    if env is None:
+        return None
+    try:
+        return EnvConfig.from_dict(env)
+    except (TypeError, ValueError) as exc:
+        raise PolicyError(source, f"its JSON holds a bad environment config: {exc}") from exc
+
+
+def _check_size(source: str, size: object, cfg: EnvConfig) -> None:
+    if size != obs_dim(cfg):
+        raise PolicyError(
+            source,
+            f"expects observations of size {size}, the environment gives "
+            f"{obs_dim(cfg)} ({', '.join(obs_names(cfg))})",
+        )
+
+
+class OnnxPolicy:
+    """A policy in an ONNX file, run by onnxruntime (input "obs" (n, k) float32).
+
+    ``env_config`` is the environment it was trained in, from the JSON beside the file
+    (``train_config.env``), else the ``config`` given, else None; the planner runs the
+    policy under it."""
+
+    def __init__(self, path: str | Path, config: EnvConfig | None = None):
         import onnxruntime as ort
 
         self.path = Path(path)
@@ -74,17 +106,15 @@ class OnnxPolicy:
             self.session = ort.InferenceSession(str(self.path), providers=["CPUExecutionProvider"])
         except Exception as exc:  # onnxruntime raises its own types on corrupt files
             raise PolicyError(str(path), f"is not a valid ONNX model: {exc}") from exc
-        inp = self.session.get_inputs()[0]
-        size = inp.shape[-1]
-        if size != OBS_DIM:
-            raise PolicyError(
-                str(path),
-                f"expects observations of size {size}, the "
-                f"environment gives {OBS_DIM} ({', '.join(OBS_NAMES)})",
-            )
-        self._input = inp.name
         meta = self.path.with_suffix(".json")
-        self.metadata: dict[str, Any] = json.loads(meta.read_text()) if meta.is_file() else {}
+        try:
+            self.metadata: dict[str, Any] = json.loads(meta.read_text()) if meta.is_file() else {}
+        except json.JSONDecodeError as exc:
+            raise PolicyError(str(meta), f"is not valid JSON: {exc}") from exc
+        self.env_config = _trained_env(str(meta), self.metadata) or config
+        inp = self.session.get_inputs()[0]
+        _check_size(str(path), inp.shape[-1], self.env_config or EnvConfig())
+        self._input = inp.name
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         out = self.session.run(None, {self._input: np.asarray(obs, dtype=np.float32)})[0]
@@ -94,7 +124,7 @@ class OnnxPolicy:
 class SB3Policy:
     """A stable-baselines3 model ``.zip``, deterministic actions (torch)."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, config: EnvConfig | None = None):
         try:
             from stable_baselines3 import PPO
         except ImportError as exc:  # pragma: no cover - depends on the install
@@ -108,27 +138,25 @@ class SB3Policy:
             self.model = PPO.load(str(self.path), device="cpu")
         except Exception as exc:
             raise PolicyError(str(path), f"is not a stable-baselines3 model: {exc}") from exc
-        shape = self.model.observation_space.shape
-        if shape != (OBS_DIM,):
-            raise PolicyError(
-                str(path),
-                f"expects observations of shape {shape}, the environment gives ({OBS_DIM},)",
-            )
-
         # the run's policy.json says whether the agent corrects the feedback controller
         # (residual) and which state entries it saw
         self.residual_on: tuple[np.ndarray, np.ndarray] | None = None
-        self.obs_mask = np.ones(OBS_DIM, np.float32)
+        self.env_config = config
         for meta in (self.path.parent / "policy.json", self.path.parent.parent / "policy.json"):
             if meta.is_file():
                 data = json.loads(meta.read_text())
+                self.env_config = _trained_env(str(meta), data) or config
                 train_cfg = data.get("train_config", {})
-                if "env" in train_cfg:
-                    env_cfg = EnvConfig.from_dict(train_cfg["env"])
-                    self.obs_mask = observation_mask(env_cfg).astype(np.float32)
-                    if train_cfg.get("residual"):
-                        self.residual_on = feedback_law(SensorSpec(**data["sensor"]), env_cfg)
+                if self.env_config is not None and train_cfg.get("residual"):
+                    base = train_cfg.get("residual_base", LEGACY_RESIDUAL_BASE)
+                    self.residual_on = feedback_law(
+                        SensorSpec(**data["sensor"]), self.env_config, *base
+                    )
                 break
+        cfg = self.env_config or EnvConfig()
+        shape = tuple(self.model.observation_space.shape or ())
+        _check_size(str(path), shape[0] if len(shape) == 1 else shape, cfg)
+        self.obs_mask = observation_mask(cfg).astype(np.float32)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32) * self.obs_mask
@@ -154,12 +182,12 @@ def load_policy(
                 f"the shipped policy {DEFAULT_POLICY} is missing; train "
                 "one with `inspectsdk train`",
             )
-        return OnnxPolicy(DEFAULT_POLICY)
+        return OnnxPolicy(DEFAULT_POLICY, config)
     suffix = Path(text).suffix.lower()
     if suffix == ".onnx":
-        return OnnxPolicy(text)
+        return OnnxPolicy(text, config)
     if suffix == ".zip":
-        return SB3Policy(text)
+        return SB3Policy(text, config)
     raise PolicyError(
         text,
         "unknown policy: use 'default', 'feedback', 'straight', a .onnx "

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .env import OBS_DIM, EnvConfig, ProfilometerEnv, feedback_law, observation_mask
+from .env import EnvConfig, ProfilometerEnv, feedback_law, obs_names, observation_mask
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -43,7 +43,7 @@ class TrainConfig:
     sensor position (``EnvConfig(observe_position=False)``, see there: a run with it
     learned corrections that drift with the distance along the pass)."""
 
-    total_timesteps: int = 700_000
+    total_timesteps: int = 600_000
     n_envs: int = 8
     seed: int = 0
     learning_rate: float = 3e-4
@@ -59,8 +59,11 @@ class TrainConfig:
     surface_length_m: float = 0.4
     checkpoint_every: int = 100_000
     residual: bool = True
+    residual_base: tuple[float, float, float, float] = (1.0, 0.5, 0.5, 0.3)
     selection: str = "metrics"
-    env: EnvConfig = field(default_factory=lambda: EnvConfig(observe_position=False))
+    env: EnvConfig = field(
+        default_factory=lambda: EnvConfig(observe_position=False, preview_m=0.005)
+    )
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -77,7 +80,12 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
         from stable_baselines3.common.monitor import Monitor
 
         env = ProfilometerEnv(
-            sensor, cfg.env, cfg.p_training_piece, cfg.surface_length_m, residual=cfg.residual
+            sensor,
+            cfg.env,
+            cfg.p_training_piece,
+            cfg.surface_length_m,
+            residual=cfg.residual,
+            residual_base=cfg.residual_base,
         )
         wrapped = Monitor(env, str(monitor_dir / f"env{rank}"), info_keywords=("success",))
         wrapped.reset(seed=cfg.seed + rank)
@@ -96,12 +104,14 @@ def export_onnx(
     clipped to [-1, 1] as SB3's predict does. ``residual_on`` = (W, b) of a linear base
     controller (:func:`~inspectsdk.env.feedback_law`) that the actor corrects: the graph
     then outputs clip(clip(W obs + b) + clip(actor(obs))), as the training env executes.
-    ``obs_mask`` (7,) (:func:`~inspectsdk.env.observation_mask`) multiplies the observation
-    first, so the file gives the trained actions when fed the full state of METHOD.md §5."""
+    ``obs_mask`` (k,) (:func:`~inspectsdk.env.observation_mask`) multiplies the observation
+    first, so the file gives the trained actions when fed the full state of METHOD.md §5
+    (and the preview after it, for a run with ``EnvConfig.preview_m``)."""
     import onnx
     from onnx import TensorProto, helper, numpy_helper
 
     policy = model.policy
+    size = int(model.observation_space.shape[0])
     layers = [m for m in policy.mlp_extractor.policy_net if hasattr(m, "weight")]
     layers.append(policy.action_net)
     nodes, inits = [], []
@@ -139,7 +149,7 @@ def export_onnx(
     graph = helper.make_graph(
         nodes,
         "inspectsdk_policy",
-        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", OBS_DIM])],
+        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", size])],
         [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", 3])],
         inits,
     )
@@ -381,7 +391,7 @@ def train(
             "steps_per_second": config.total_timesteps / train_s,
             **episodes,
         },
-        "observation": list(_obs_names()),
+        "observation": list(obs_names(config.env)),
         "exported": "model.zip",
     }
     _write_json(out / "policy.json", meta)  # SB3Policy reads the residual flag from it
@@ -400,7 +410,7 @@ def train(
     export_onnx(
         chosen,
         onnx_path,
-        feedback_law(sensor, config.env) if config.residual else None,
+        feedback_law(sensor, config.env, *config.residual_base) if config.residual else None,
         observation_mask(config.env),
     )
     if evaluate_parts:
@@ -408,12 +418,6 @@ def train(
         _write_json(out / "policy.json", meta)
     log.info("trained in %.0f s; wrote %s", train_s, onnx_path)
     return onnx_path
-
-
-def _obs_names() -> tuple[str, ...]:
-    from .env import OBS_NAMES
-
-    return OBS_NAMES
 
 
 def _episodes(monitor_dir: Path) -> dict[str, Any]:

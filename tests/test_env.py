@@ -211,3 +211,99 @@ def test_recovery_action_turns_the_pitch_back_to_nominal():
     np.testing.assert_allclose(
         a[:, 2], [-1.0, -math.radians(0.5) / step, math.radians(0.25) / step]
     )
+
+
+def _ramp_part(angle_deg: float = 20.0):
+    """Flat at 50 mm for x < 0, then rising along +X at ``angle_deg`` to x = 0.1 m, then flat;
+    extruded across Y (the laser line's direction on a pass along X)."""
+    from inspectsdk.part import from_arrays
+    from inspectsdk.parts import heightfield_solid
+
+    xs = np.array([-0.15, 0.0, 0.1, 0.15])
+    z = 0.05 + np.tan(math.radians(angle_deg)) * np.clip(xs, 0.0, 0.1)
+    v, f = heightfield_solid(xs, np.array([-0.08, 0.08]), np.repeat(z[:, None], 2, 1))
+    return from_arrays(v, f, name="ramp")
+
+
+def test_preview_sees_the_surface_ahead():
+    """[ours] EnvConfig(preview_m=L): the state's last two entries are α and D - W_d of the
+    surface L ahead, at the present height and pitch, checked against the ramp's geometry."""
+    from inspectsdk.env import OBS_NAMES, PREVIEW_NAMES, obs_dim, obs_names
+
+    part = _ramp_part(20.0)
+    L = 0.2
+    cfg = EnvConfig(noise=False, preview_m=L)
+    assert obs_dim(EnvConfig()) == 7 and obs_names(cfg) == OBS_NAMES + PREVIEW_NAMES
+    scan = BatchScan(part, [isk.centre_pass(part)], S, cfg)
+    obs = scan.reset()
+    assert obs.shape == (1, 9)
+    x_ahead = scan.poses()[0, 0, 3] + L
+    assert 0.0 < x_ahead < 0.1  # on the ramp
+    z_ahead = 0.05 + math.tan(math.radians(20.0)) * x_ahead
+    D_ahead = scan.poses()[0, 2, 3] - z_ahead  # pitch 0: depth = height above the surface
+    # the ramp rises towards the scan direction: it faces back, α < 0
+    assert math.degrees(scan.alpha_ahead[0]) == pytest.approx(-20.0, abs=1e-3)
+    assert scan.D_ahead[0] == pytest.approx(D_ahead, abs=1e-6)
+    assert obs[0, 7] == pytest.approx(math.radians(-20.0) / cfg.alpha_norm_rad, abs=1e-5)
+    half = S.measuring_range_m / 2
+    assert obs[0, 8] == pytest.approx((D_ahead - S.working_distance_m) / half, abs=1e-5)
+    # the present profile, on the flat: α 0, D = W_d
+    assert obs[0, 5] == pytest.approx(0.0, abs=1e-6) and obs[0, 4] == pytest.approx(0, abs=1e-6)
+
+
+def test_preview_off_the_part_repeats_the_present_profile():
+    part = _ramp_part(20.0)
+    scan = BatchScan(part, [isk.centre_pass(part)], S, EnvConfig(noise=False, preview_m=1.0))
+    obs = scan.reset()
+    np.testing.assert_allclose(obs[0, 7:], obs[0, [5, 4]], atol=1e-7)
+
+
+def test_preview_leaves_the_paper_state_and_the_motion_alone():
+    part = _ramp_part(20.0)
+    runs = []
+    for L in (0.0, 0.01):
+        scan = BatchScan(part, [isk.centre_pass(part)], S, EnvConfig(preview_m=L))
+        obs, rows = scan.reset(), []
+        for _ in range(40):
+            obs, r, *_ = scan.step(np.array([[1.0, 0.3, -0.2]]))
+            rows.append(np.append(obs[0, :7], r))
+        runs.append(np.array(rows))
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_preview_env_passes_the_env_checkers_and_bad_lengths_are_refused():
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = isk.ProfilometerEnv(config=EnvConfig(preview_m=0.005), residual=True)
+    check_env(env, skip_render_check=True)
+    sb3_check(env, warn=True)
+    assert env.observation_space.shape == (9,)
+    for bad in (-0.01, math.nan, math.inf):
+        with pytest.raises(ValueError, match="preview_m"):
+            EnvConfig(preview_m=bad)
+    # a run saved before the field existed loads with the paper's state
+    d = EnvConfig().to_dict()
+    del d["preview_m"]
+    assert EnvConfig.from_dict(d) == EnvConfig()
+
+
+def test_feedback_law_with_the_preview_pitches_before_the_edge():
+    """[ours] The controller under EnvConfig(preview_m=L) weighs α ahead by w_ahead, and so
+    starts pitching before the laser line reaches a ramp; without the preview it waits."""
+    from inspectsdk.env import feedback_law
+    from inspectsdk.policy import FeedbackPolicy
+
+    cfg = EnvConfig(noise=False, preview_m=0.005)
+    W, _ = feedback_law(S, cfg, g_alpha=0.5, w_ahead=0.3)
+    paper, _ = feedback_law(S, EnvConfig(), g_alpha=0.5)
+    assert W.shape == (3, 9) and paper.shape == (3, 7)
+    np.testing.assert_allclose(W[2, [5, 7]], paper[2, 5] * np.array([0.7, 0.3]))
+    part = _ramp_part(20.0)
+    first_pitch = {}
+    for name, c in (("paper", EnvConfig(noise=False)), ("preview", cfg)):
+        scan = BatchScan(part, [isk.centre_pass(part)], S, c)
+        obs, policy = scan.reset(), FeedbackPolicy(S, c)
+        while abs(scan.theta[0]) < math.radians(0.5):
+            obs, *_ = scan.step(policy(obs))
+        first_pitch[name] = scan.centroid[0] + scan.origin[0] @ scan.d[0]  # x of the line
+    assert first_pitch["paper"] > 0.0 > first_pitch["preview"] > -0.006

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import inspectsdk as isk
+from inspectsdk.env import EnvConfig
 from inspectsdk.policy import FeedbackPolicy, OnnxPolicy, PolicyError, load_policy
 from inspectsdk.testing import box_part
 
@@ -135,3 +136,68 @@ def test_blind_fallback_recovers_a_policy_that_is_lost_when_blind():
     assert fb_plan[0].fallback_steps == saved[0].fallback_steps
     fb_off = isk.plan_passes(part, passes, sensor, policy="feedback", blind_fallback=False)
     np.testing.assert_array_equal(fb_off[0].T_part_sensor, fb_plan[0].T_part_sensor)
+
+
+def _constant_onnx(path, size: int, action=(0.5, 0.0, 0.0), env: EnvConfig | None = None):
+    """An ONNX policy of input size ``size`` that always returns ``action``; with ``env``, a
+    JSON beside it that records it as the run's environment."""
+    import json
+
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    graph = helper.make_graph(
+        [helper.make_node("Gemm", ["obs", "W", "b"], ["action"], transB=1)],
+        "g",
+        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", size])],
+        [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", 3])],
+        [
+            numpy_helper.from_array(np.zeros((3, size), np.float32), "W"),
+            numpy_helper.from_array(np.asarray(action, np.float32), "b"),
+        ],
+    )
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), path)
+    if env is not None:
+        path.with_suffix(".json").write_text(json.dumps({"train_config": {"env": env.to_dict()}}))
+    return path
+
+
+def test_a_policy_file_runs_in_the_environment_it_was_trained_in(tmp_path):
+    """The planner builds the state a policy file's JSON records (here: with the preview),
+    and refuses a config whose state has another size."""
+    box = box_part()
+    passes = [isk.centre_pass(box)]
+    preview = EnvConfig(preview_m=0.005)
+    path = _constant_onnx(tmp_path / "nine.onnx", 9, env=preview)
+    assert OnnxPolicy(path).env_config == preview
+    seen = []
+    fn = OnnxPolicy(path)
+
+    def spy(obs):
+        seen.append(obs.shape[1])
+        return fn(obs)
+
+    spy.env_config = preview  # type: ignore[attr-defined]
+    plan = isk.plan_passes(box, passes, policy=str(path))
+    assert plan[0].status == "complete"
+    isk.plan_passes(box, passes, policy=spy)
+    assert set(seen) == {9}
+    with pytest.raises(PolicyError, match=r"trained with 9 state entries.*config gives 7"):
+        isk.plan_passes(box, passes, policy=str(path), config=EnvConfig())
+
+
+def test_policy_file_sizes_against_the_state(tmp_path):
+    bare = _constant_onnx(tmp_path / "bare.onnx", 9)  # no JSON: the config given decides
+    with pytest.raises(PolicyError, match=r"size 9.*gives 7"):
+        OnnxPolicy(bare)
+    assert OnnxPolicy(bare, EnvConfig(preview_m=0.01)).env_config.preview_m == 0.01
+    seven = _constant_onnx(tmp_path / "seven.onnx", 7, env=EnvConfig(preview_m=0.01))
+    with pytest.raises(PolicyError, match=r"seven\.onnx.*size 7.*gives 9"):
+        OnnxPolicy(seven)  # the file and its JSON disagree
+    broken = _constant_onnx(tmp_path / "broken.onnx", 7)
+    broken.with_suffix(".json").write_text('{"train_config": {"env": {"preview_m": -1}}}')
+    with pytest.raises(PolicyError, match=r"broken\.json.*bad environment config"):
+        OnnxPolicy(broken)
+    broken.with_suffix(".json").write_text("{not json")
+    with pytest.raises(PolicyError, match=r"broken\.json.*not valid JSON"):
+        OnnxPolicy(broken)

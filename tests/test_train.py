@@ -98,7 +98,7 @@ def test_residual_agent_starts_as_the_feedback_controller():
 def test_residual_training_exports_the_executed_action(tmp_path):
     """`train` with residual=True: the ONNX graph adds the feedback law exactly as the
     training env does, and the SB3 .zip (read with its policy.json) agrees with it."""
-    from inspectsdk.env import feedback_law
+    from inspectsdk.env import feedback_law, obs_dim
     from inspectsdk.train import TrainConfig, train
 
     cfg = TrainConfig(
@@ -107,7 +107,9 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
     exported = tmp_path / "run" / meta["exported"]  # the checkpoint the selection picked
-    obs = np.random.default_rng(0).uniform(-1, 1, (256, 7)).astype(np.float32)
+    k = obs_dim(cfg.env)  # the shipped state: the paper's 7 entries and the preview's 2
+    assert k == 9
+    obs = np.random.default_rng(0).uniform(-1, 1, (256, k)).astype(np.float32)
     onnx_a = OnnxPolicy(onnx_path)(obs)
     zip_a = SB3Policy(exported)(obs)
     np.testing.assert_allclose(onnx_a, zip_a, atol=1e-5)
@@ -117,7 +119,7 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     moved[:, :3] = np.random.default_rng(1).uniform(-1, 1, (256, 3))
     np.testing.assert_array_equal(OnnxPolicy(onnx_path)(moved), onnx_a)
     np.testing.assert_allclose(SB3Policy(exported)(moved), zip_a, atol=1e-7)
-    W, b = feedback_law(isk.SensorSpec(), cfg.env)
+    W, b = feedback_law(isk.SensorSpec(), cfg.env, *cfg.residual_base)
     fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
     assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
     assert np.abs(onnx_a - fb).max() < 0.2  # and still small after 256 steps
@@ -199,3 +201,34 @@ def test_validation_metrics_pool_the_scans_of_the_held_out_surfaces():
     assert own[0] != own[1]
     straight = validation_metrics("straight", surfaces, isk.SensorSpec(), cfg)
     assert straight["distance_mae_mm"] > m["distance_mae_mm"]
+
+
+def test_a_run_saved_before_residual_base_corrects_the_old_controller(tmp_path):
+    """A residual run's policy.json without ``residual_base`` (runs before it existed) is read
+    as a residual on the controller of then: 0.5 on D - W_d and α, no preview."""
+    from inspectsdk.env import feedback_law
+    from inspectsdk.policy import LEGACY_RESIDUAL_BASE
+    from inspectsdk.train import TrainConfig, train
+
+    cfg = TrainConfig(
+        total_timesteps=128,
+        n_envs=1,
+        n_steps=128,
+        batch_size=64,
+        n_epochs=1,
+        selection="none",
+        env=EnvConfig(observe_position=False),
+    )
+    train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
+    meta_path = tmp_path / "run" / "policy.json"
+    meta = json.loads(meta_path.read_text())
+    obs = np.random.default_rng(0).uniform(-1, 1, (64, 7)).astype(np.float32)
+    new = SB3Policy(tmp_path / "run" / "model.zip")
+    np.testing.assert_allclose(new.residual_on[0], feedback_law(isk.SensorSpec(), cfg.env)[0])
+    del meta["train_config"]["residual_base"]
+    meta_path.write_text(json.dumps(meta))
+    old = SB3Policy(tmp_path / "run" / "model.zip")
+    W_old, _ = feedback_law(isk.SensorSpec(), cfg.env, *LEGACY_RESIDUAL_BASE)
+    np.testing.assert_array_equal(old.residual_on[0], W_old)
+    assert W_old[1, 4] == pytest.approx(new.residual_on[0][1, 4] / 2)  # g_d 0.5 against 1.0
+    assert not np.allclose(old(obs), new(obs))
