@@ -3,9 +3,9 @@
 Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, scored by
 ``inspectsdk.evaluate``. Planners: the straight baseline (fixed height and pitch, W_d above the
 highest point under each pass), the feedback controller (proportional on D - W_d and α, on the
-paper's state), the same controller looking ahead at the CAD surface as the shipped policy
-does ("feedback+preview" [ours]: the non-learned competitor with the same information) and
-the shipped default RL policy (PPO, ONNX). The car door is scanned with a
+paper's state; its gains tuned on held-out surfaces), the same controller looking 5 mm ahead
+at the CAD surface ("feedback+preview" [ours], ``EnvConfig(preview_m=0.005)``) and the shipped
+default RL policy (PPO, ONNX). The car door is scanned with a
 boustrophedon raster along ``raster_direction`` (Y, its height: 18 passes; the paper does not
 say which way it rastered), the other parts with one centre pass along X.
 
@@ -20,6 +20,8 @@ import time
 from _common import machine
 
 import inspectsdk as isk
+from inspectsdk.env import EnvConfig
+from inspectsdk.policy import FeedbackPolicy
 
 # (distance MAE mm, distance median mm, orientation MAE deg, orientation median deg)
 PAPER = {
@@ -33,16 +35,14 @@ PAPER = {
 PLANNERS = ["straight", "feedback", "feedback+preview", "default"]
 
 
+PREVIEW = EnvConfig(preview_m=0.005)  # [ours] the look ahead of feedback+preview
+
+
 def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     """plan_passes' policy and config for a row of the table."""
     if planner != "feedback+preview":
         return {"policy": planner}
-    from inspectsdk.policy import FeedbackPolicy, load_policy
-
-    cfg = load_policy("default").env_config  # the shipped policy's state, with its preview
-    if cfg is None or cfg.preview_m <= 0:
-        raise SystemExit("the shipped policy does not look ahead: drop feedback+preview")
-    return {"policy": FeedbackPolicy(sensor, cfg), "config": cfg}
+    return {"policy": FeedbackPolicy(sensor, PREVIEW), "config": PREVIEW}
 
 
 def fmt(x: float | None) -> str:

@@ -1,4 +1,4 @@
-"""Planning time of the whole car-door raster (13 passes, ~39 000 profiles), and what the
+"""Planning time of the whole car-door raster (18 passes, ~40 000 profiles), and what the
 observation's ray count and noise cost in accuracy.
 
 Target (issue 3): <= 5 s on 2 cores with the default policy (median of repeats).
@@ -45,9 +45,12 @@ def main() -> None:
     for name in ("pen_holder", "drone_body", "car_door"):
         for noise in (False, True):
             accuracy_row(name, f"obs noise {'on ' if noise else 'off'}", args.policy, noise=noise)
+    from inspectsdk.policy import load_policy
+
+    base = getattr(load_policy(args.policy), "env_config", None) or EnvConfig()
     for name in ("pen_holder", "car_door"):
         for n in (32, 64, 256, 2048):
-            cfg = replace(EnvConfig(), obs_points=n)
+            cfg = replace(base, obs_points=n)  # the policy's own state, with n rays
             accuracy_row(name, f"obs rays {n:5d}", args.policy, config=cfg)
 
 

@@ -70,6 +70,8 @@ def main() -> None:
             f"  complete passes {m['complete_passes']}/{m['passes']}"
         )
     cfg = EnvConfig.from_dict(meta["train_config"]["env"])
+    # the selection's reference: the controller on the run's state (with its preview, if any)
+    fb_label = "feedback controller" + (" + preview" if cfg.preview_m > 0 else "")
     sel = meta.get("selection")
     if sel is None:
         sel = select_checkpoint(run, SensorSpec(), cfg, by="metrics")
@@ -89,7 +91,7 @@ def main() -> None:
             )
         fb = sel["feedback"]
         print(
-            f"  {'feedback controller':<36} distance MAE {fb['distance_mae_mm']:6.3f} mm  "
+            f"  {fb_label:<36} distance MAE {fb['distance_mae_mm']:6.3f} mm  "
             f"orientation MAE {fb['orientation_mae_deg']:6.3f}°  complete {fb['complete']:4.0%}"
         )
         reward = select_checkpoint(run, SensorSpec(), cfg, by="reward")
@@ -99,10 +101,10 @@ def main() -> None:
     for name, v in reward["scores"].items():
         print(f"  {name:<36} {v['reward_per_step']:8.4f}  failed {v['failed']:.0%}")
     fb = reward["feedback"]
-    print(f"  {'feedback controller':<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
+    print(f"  {fb_label:<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
     print(f"selected by {by}: {sel['selected']}; by reward: {reward['selected']}")
     print("held-out procedural surfaces, scan metrics (full N, noise; points pooled):")
-    for name, pol in (("exported policy.onnx", str(run / "policy.onnx")), ("feedback", "feedback")):
+    for name, pol in (("exported policy.onnx", str(run / "policy.onnx")), (fb_label, "feedback")):
         m = validation_metrics(pol, surfaces, SensorSpec(), cfg)
         print(
             f"  {name:<36} distance MAE {m['distance_mae_mm']:6.3f} mm  orientation MAE "
@@ -147,22 +149,28 @@ def position_probe(path: Path) -> None:
     D = W_d, Δy = Δs_opt; a policy that reads only the surface prints the same in every row."""
     import numpy as np
 
+    from inspectsdk.env import obs_dim
     from inspectsdk.policy import OnnxPolicy
 
     policy, s = OnnxPolicy(path), SensorSpec()
+    k_obs = obs_dim(policy.env_config or EnvConfig())
     sweep = np.linspace(-1.0, 1.0, 801)  # α [deg] / D - W_d [mm]
     print("at rest: α where Δθ = 0, D - W_d where Δz = 0, and the forward step Δy")
     for u in (-1.0, 0.0, 0.9):
         row = []
         for h in (-0.2, 0.0, 0.2):
-            obs = np.zeros((len(sweep), 7), np.float32)
+            obs = np.zeros((len(sweep), k_obs), np.float32)
             obs[:, 0], obs[:, 2], obs[:, 6] = u, h, 0.5
             at_wd = obs.copy()
             at_wd[:, 5] = np.radians(sweep) / EnvConfig().alpha_norm_rad
+            if k_obs > 7:  # the preview sees the same surface ahead
+                at_wd[:, 7] = at_wd[:, 5]
             a = policy(at_wd)
             k = int(np.argmin(np.abs(a[:, 2])))
             level = obs.copy()
             level[:, 4] = sweep * 1e-3 / (s.measuring_range_m / 2)
+            if k_obs > 7:
+                level[:, 8] = level[:, 4]
             j = int(np.argmin(np.abs(policy(level)[:, 1])))
             dy = a[400, 0] * EnvConfig().step_limits[0] / s.profile_spacing_m
             row.append(

@@ -59,8 +59,9 @@ class EnvConfig:
             CAD mesh L ahead along the pass, at the sensor's present height and pitch
             (:data:`PREVIEW_NAMES`, :meth:`BatchScan._preview`).
             Planning is offline, from the mesh, so the surface ahead is known; the paper's
-            state holds only the present profile, and the dynamic clipping lets the pitch
-            only chase the present α, so at an edge it lags at most 1° a profile behind.
+            state holds only the present profile. The dynamic clipping still lets Δθ only
+            reduce the present α (and Δz only reduce the present D − W_d), so before an edge
+            the pitch can turn one step early, not more (``tests/test_env.py``).
     """
 
     obs_points: int = 64

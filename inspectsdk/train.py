@@ -41,9 +41,17 @@ class TrainConfig:
     scan metrics against the feedback controller's ("metrics"), by the mean reward
     ("reward"), or the final model ("none"); and the state without the
     sensor position (``EnvConfig(observe_position=False)``, see there: a run with it
-    learned corrections that drift with the distance along the pass)."""
+    learned corrections that drift with the distance along the pass).
 
-    total_timesteps: int = 600_000
+    ``residual_base`` is (g_d, g_alpha, g_s, w_ahead) of the controller a residual agent
+    corrects (:func:`~inspectsdk.env.feedback_law`). The shipped run corrects the controller
+    as it was before its gains were tuned, 0.5 on D - W_d and α: a residual on the tuned one
+    (g_d 1.0) was better than it on 4 of the 8 part figures, and one on the tuned one with a
+    5 mm preview (``EnvConfig(preview_m=0.005)``, w_ahead 0.3) scanned more accurately but
+    pitched with 3.5× the jitter and slowed down to 0.77·Δs_opt a profile: the UR3e took
+    12.6 s over the pen holder against 4.7 s (README, "Measured results")."""
+
+    total_timesteps: int = 700_000
     n_envs: int = 8
     seed: int = 0
     learning_rate: float = 3e-4
@@ -59,11 +67,9 @@ class TrainConfig:
     surface_length_m: float = 0.4
     checkpoint_every: int = 100_000
     residual: bool = True
-    residual_base: tuple[float, float, float, float] = (1.0, 0.5, 0.5, 0.3)
+    residual_base: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 0.0)
     selection: str = "metrics"
-    env: EnvConfig = field(
-        default_factory=lambda: EnvConfig(observe_position=False, preview_m=0.005)
-    )
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(observe_position=False))
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:

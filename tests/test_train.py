@@ -107,8 +107,7 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
     exported = tmp_path / "run" / meta["exported"]  # the checkpoint the selection picked
-    k = obs_dim(cfg.env)  # the shipped state: the paper's 7 entries and the preview's 2
-    assert k == 9
+    k = obs_dim(cfg.env)
     obs = np.random.default_rng(0).uniform(-1, 1, (256, k)).astype(np.float32)
     onnx_a = OnnxPolicy(onnx_path)(obs)
     zip_a = SB3Policy(exported)(obs)
@@ -203,13 +202,16 @@ def test_validation_metrics_pool_the_scans_of_the_held_out_surfaces():
     assert straight["distance_mae_mm"] > m["distance_mae_mm"]
 
 
-def test_a_run_saved_before_residual_base_corrects_the_old_controller(tmp_path):
-    """A residual run's policy.json without ``residual_base`` (runs before it existed) is read
-    as a residual on the controller of then: 0.5 on D - W_d and α, no preview."""
+def test_a_run_with_the_preview_exports_and_reads_its_base(tmp_path):
+    """A residual run on the state with the preview (9 entries) and the tuned controller with
+    its look ahead: the ONNX file and the SB3 .zip give the same actions, and both add that
+    controller. A policy.json without ``residual_base`` (runs before it existed) is read as a
+    residual on the controller of then: 0.5 on D - W_d and α, no look ahead."""
     from inspectsdk.env import feedback_law
     from inspectsdk.policy import LEGACY_RESIDUAL_BASE
     from inspectsdk.train import TrainConfig, train
 
+    base = (1.0, 0.5, 0.5, 0.3)
     cfg = TrainConfig(
         total_timesteps=128,
         n_envs=1,
@@ -217,18 +219,25 @@ def test_a_run_saved_before_residual_base_corrects_the_old_controller(tmp_path):
         batch_size=64,
         n_epochs=1,
         selection="none",
-        env=EnvConfig(observe_position=False),
+        residual_base=base,
+        env=EnvConfig(observe_position=False, preview_m=0.005),
     )
-    train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
+    onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta_path = tmp_path / "run" / "policy.json"
     meta = json.loads(meta_path.read_text())
-    obs = np.random.default_rng(0).uniform(-1, 1, (64, 7)).astype(np.float32)
+    assert meta["observation"][-2:] == ["alpha_ahead", "distance_ahead"]
+    obs = np.random.default_rng(0).uniform(-1, 1, (64, 9)).astype(np.float32)
     new = SB3Policy(tmp_path / "run" / "model.zip")
-    np.testing.assert_allclose(new.residual_on[0], feedback_law(isk.SensorSpec(), cfg.env)[0])
+    np.testing.assert_allclose(OnnxPolicy(onnx_path)(obs), new(obs), atol=1e-5)
+    W, b = feedback_law(isk.SensorSpec(), cfg.env, *base)
+    np.testing.assert_array_equal(new.residual_on[0], W)
+    assert W[2, 7] != 0  # the base looks ahead
+    fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
+    assert np.abs(new(obs) - fb).max() < 0.2  # a small correction of that base
     del meta["train_config"]["residual_base"]
     meta_path.write_text(json.dumps(meta))
     old = SB3Policy(tmp_path / "run" / "model.zip")
     W_old, _ = feedback_law(isk.SensorSpec(), cfg.env, *LEGACY_RESIDUAL_BASE)
     np.testing.assert_array_equal(old.residual_on[0], W_old)
-    assert W_old[1, 4] == pytest.approx(new.residual_on[0][1, 4] / 2)  # g_d 0.5 against 1.0
+    assert W_old[1, 4] == pytest.approx(W[1, 4] / 2) and W_old[2, 7] == 0
     assert not np.allclose(old(obs), new(obs))
