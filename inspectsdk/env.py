@@ -133,9 +133,10 @@ def feedback_law(
     (:attr:`EnvConfig.preview_m` > 0) [ours] the pitch aims between the present and the
     coming surface: Δθ = g_alpha·((1 − w_ahead)·α + w_ahead·α_ahead).
 
-    The default gains are tuned on the held-out surfaces of the checkpoint selection
+    The defaults are tuned on the held-out surfaces of the checkpoint selection
     (``benchmarks/controller_gains.py``): g_d = 1 is dead-beat on D − W_d within the step
-    limit, and beat 0.5, the gains before, on every figure there."""
+    limit, and beat 0.5, the gains before, on both figures there; with a 5 mm preview,
+    w_ahead = 0.3 had the smallest worse-of-the-two ratio to the controller without it."""
     lim = np.asarray(cfg.step_limits, dtype=np.float64)
     opt = sensor.profile_spacing_m
     W, b = np.zeros((3, obs_dim(cfg))), np.zeros(3)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -75,6 +76,12 @@ class TrainConfig:
         if self.selection not in SELECTIONS:
             raise ValueError(
                 f"TrainConfig.selection={self.selection!r}: use one of {', '.join(SELECTIONS)}"
+            )
+        base = tuple(self.residual_base)
+        if len(base) != 4 or not all(math.isfinite(float(g)) for g in base):
+            raise ValueError(
+                f"TrainConfig.residual_base={self.residual_base!r}: use four finite numbers "
+                "(g_d, g_alpha, g_s, w_ahead)"
             )
 
     def to_dict(self) -> dict[str, Any]:

@@ -1,6 +1,7 @@
 """Training smoke runs: PPO improves on a flat surface; ONNX export matches torch."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -150,6 +151,9 @@ def test_select_checkpoint_by_reward_and_bad_selection(tmp_path):
 
     with pytest.raises(ValueError, match="selection='best'"):
         TrainConfig(selection="best")
+    for bad in ((1.0, 0.5, 0.5), (1.0, math.nan, 0.5, 0.3)):
+        with pytest.raises(ValueError, match="residual_base"):
+            TrainConfig(residual_base=bad)  # type: ignore[arg-type]
     cfg = TrainConfig(
         total_timesteps=128, n_envs=1, n_steps=128, batch_size=64, n_epochs=1, selection="none"
     )
