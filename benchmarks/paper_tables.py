@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
 from _common import machine
 
 import inspectsdk as isk
@@ -45,6 +46,13 @@ def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     return {"policy": FeedbackPolicy(sensor, PREVIEW), "config": PREVIEW}
 
 
+def pitch_jitter_deg(plan: isk.Plan) -> float:
+    """Mean |Δ²θ| over consecutive profiles of every pass [deg]: what a jittery pitch costs
+    the robot (toppra slows down for it), which the scan metrics do not show."""
+    d2 = [np.abs(np.diff(t.pitch_rad, 2)) for t in plan if len(t) > 2]
+    return float(np.degrees(np.concatenate(d2).mean())) if d2 else 0.0
+
+
 def fmt(x: float | None) -> str:
     return "—" if x is None else f"{x:8.3f}"
 
@@ -61,7 +69,7 @@ def main() -> None:
     print("N = 2048, noise on (Gaussian σ 10 µm + Perlin speckle), seed", args.seed)
     head = (
         f"{'part':<15}{'planner':<17}{'dist MAE':>9}{'dist med':>9}{'ori MAE':>9}"
-        f"{'ori med':>9}{'coverage':>9}{'spacing':>9}{'points':>12}{'time':>7}"
+        f"{'ori med':>9}{'coverage':>9}{'spacing':>9}{'jitter':>8}{'points':>12}{'time':>7}"
     )
     print(head)
     print("-" * len(head))
@@ -77,7 +85,7 @@ def main() -> None:
                 f"{name:<15}{planner:<17}{fmt(m.distance_mae_mm):>9}"
                 f"{fmt(m.distance_median_mm):>9}{fmt(m.orientation_mae_deg):>9}"
                 f"{fmt(m.orientation_median_deg):>9}{100 * m.coverage:8.1f}%"
-                f"{m.spacing_mean_mm:9.3f}{m.n_points:12,d}{dt:6.0f}s"
+                f"{m.spacing_mean_mm:9.3f}{pitch_jitter_deg(plan):8.3f}{m.n_points:12,d}{dt:6.0f}s"
             )
             ref = PAPER.get((name, planner))
             if ref:
@@ -88,7 +96,7 @@ def main() -> None:
                 print(f"{'':<15}{'paper RL':<17}" + "".join(f"{fmt(v):>9}" for v in ref))
     print(
         "units: distance mm, orientation degrees (signed median; ours: pitch-plane angle, "
-        "METHOD.md §7); spacing mm on the surface"
+        "METHOD.md §7); spacing mm on the surface; jitter: mean |Δ²θ| between profiles, deg"
     )
 
 
