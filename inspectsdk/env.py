@@ -61,7 +61,9 @@ class EnvConfig:
             Planning is offline, from the mesh, so the surface ahead is known; the paper's
             state holds only the present profile. The dynamic clipping still lets Δθ only
             reduce the present α (and Δz only reduce the present D − W_d), so before an edge
-            the pitch can turn one step early, not more (``tests/test_env.py``).
+            the pitch can turn one step early, not more (``tests/test_env.py``), and on
+            curves it turns in stop-and-go pulses: on the pen holder the controller with a
+            5 mm preview has 4.5× the pitch jitter of the one without (README).
     """
 
     obs_points: int = 64
