@@ -1,7 +1,10 @@
 """Is the feedback controller tuned? Its gains on D - W_d and α, and [ours] its look at the
-surface ahead (``EnvConfig.preview_m``, weight w_ahead), scored on the held-out procedural
-surfaces (the selection set of ``inspectsdk train``: scan metrics at 256 rays, points
-pooled) and on the three single-pass parts (full N, noise, seed 0).
+surface ahead (``EnvConfig.preview_m``) with either pitch law: ``weighted`` (α and α_ahead
+weighed by w_ahead) or ``lever`` (the surface's turn fed forward by ``feedforward`` and
+divided by the lever of a pitch step, ``env.lever_pitch``). Scored on the held-out
+procedural surfaces (the selection set of ``inspectsdk train``: scan metrics at 256 rays,
+points pooled) and on the three single-pass parts (full N, noise, seed 0), each with the
+pitch jitter of its plans (mean |Δ²θ| between profiles, deg).
 
 Tuning belongs on the held-out surfaces; the parts' columns show what it changes there.
 ``env.feedback_law``'s defaults are the tuned gains (g_d 1.0, g_alpha 0.5); before this
@@ -17,20 +20,26 @@ from dataclasses import replace
 from _common import machine
 
 import inspectsdk as isk
+from inspectsdk.metrics import pitch_jitter_deg
 from inspectsdk.policy import FeedbackPolicy
 from inspectsdk.train import TrainConfig, validation_metrics, validation_surfaces
 
-# (g_d, g_alpha, preview_m, w_ahead)
+# (g_d, g_alpha, preview_m, preview law, w_ahead or feedforward)
 ROWS = (
-    (0.5, 0.5, 0.0, 0.0),
-    (1.0, 0.5, 0.0, 0.0),
-    (0.5, 1.0, 0.0, 0.0),
-    (1.0, 1.0, 0.0, 0.0),
-    (0.75, 0.75, 0.0, 0.0),
-    (1.0, 0.5, 0.003, 0.5),
-    (1.0, 0.5, 0.005, 0.5),
-    (1.0, 0.5, 0.008, 0.5),
-    (1.0, 0.5, 0.005, 0.3),
+    (0.5, 0.5, 0.0, "", 0.0),
+    (1.0, 0.5, 0.0, "", 0.0),
+    (0.5, 1.0, 0.0, "", 0.0),
+    (1.0, 1.0, 0.0, "", 0.0),
+    (0.75, 0.75, 0.0, "", 0.0),
+    (1.0, 0.5, 0.003, "weighted", 0.5),
+    (1.0, 0.5, 0.005, "weighted", 0.5),
+    (1.0, 0.5, 0.008, "weighted", 0.5),
+    (1.0, 0.5, 0.005, "weighted", 0.3),
+    (1.0, 0.5, 0.005, "weighted", 0.2),
+    (1.0, 0.5, 0.005, "lever", 1.0),
+    (1.0, 0.5, 0.005, "lever", 0.7),
+    (1.0, 0.5, 0.005, "lever", 0.5),
+    (1.0, 0.5, 0.008, "lever", 0.7),
 )
 PARTS = ("training_piece", "pen_holder", "drone_body")
 
@@ -40,21 +49,29 @@ def main() -> None:
     surfaces = validation_surfaces()
     parts = {name: isk.parts.get(name) for name in PARTS}
     print(f"machine: {machine()}")
-    print("distance MAE mm / orientation MAE deg")
-    for g_d, g_alpha, preview, w in ROWS:
+    print("distance MAE mm / orientation MAE deg / pitch jitter deg")
+    for g_d, g_alpha, preview, law, w in ROWS:
         cfg = replace(base, preview_m=preview)
-        policy = FeedbackPolicy(sensor, cfg, g_d=g_d, g_alpha=g_alpha, w_ahead=w)
+        gains = {"w_ahead": w} if law == "weighted" else {"feedforward": w}
+        policy = FeedbackPolicy(
+            sensor, cfg, g_d=g_d, g_alpha=g_alpha, preview_law=law or "lever", **gains
+        )
         h = validation_metrics(policy, surfaces, sensor, cfg, n_points=256)
+        label = f"preview {preview * 1e3:3.0f} mm {law:<8} {w:3.1f}" if preview else " " * 25
         row = [
-            f"g_d {g_d:4.2f} g_alpha {g_alpha:4.2f} preview {preview * 1e3:3.0f} mm "
-            f"w {w:3.1f}: held-out {h['distance_mae_mm']:.3f} / {h['orientation_mae_deg']:.3f}"
+            f"g_d {g_d:4.2f} g_alpha {g_alpha:4.2f} {label}: held-out "
+            f"{h['distance_mae_mm']:.3f} / {h['orientation_mae_deg']:.3f} / "
+            f"{h['pitch_jitter_deg']:.3f}"
         ]
         for name, part in parts.items():
             plan = isk.plan_passes(
                 part, isk.default_passes(part, sensor), sensor, policy, config=cfg
             )
             m = isk.evaluate(part, plan, sensor, seed=0)
-            row.append(f"{name} {m.distance_mae_mm:.3f} / {m.orientation_mae_deg:.3f}")
+            row.append(
+                f"{name} {m.distance_mae_mm:.3f} / {m.orientation_mae_deg:.3f} / "
+                f"{pitch_jitter_deg(plan):.3f}"
+            )
         print("  " + "  ".join(row), flush=True)
 
 

@@ -17,11 +17,11 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 from _common import machine
 
 import inspectsdk as isk
 from inspectsdk.env import EnvConfig
+from inspectsdk.metrics import pitch_jitter_deg
 from inspectsdk.policy import FeedbackPolicy
 
 # (distance MAE mm, distance median mm, orientation MAE deg, orientation median deg)
@@ -44,13 +44,6 @@ def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     if planner != "feedback+preview":
         return {"policy": planner}
     return {"policy": FeedbackPolicy(sensor, PREVIEW), "config": PREVIEW}
-
-
-def pitch_jitter_deg(plan: isk.Plan) -> float:
-    """Mean |Δ²θ| over consecutive profiles of every pass [deg]: what a jittery pitch costs
-    the robot (toppra slows down for it), which the scan metrics do not show."""
-    d2 = [np.abs(np.diff(t.pitch_rad, 2)) for t in plan if len(t) > 2]
-    return float(np.degrees(np.concatenate(d2).mean())) if d2 else 0.0
 
 
 def fmt(x: float | None) -> str:

@@ -153,6 +153,48 @@ def feedback_law(
     return W, b
 
 
+#: [ours] Bounds of the lever factor 1 + κ·D in :func:`lever_pitch`.
+LEVER_BOUNDS = (0.25, 2.0)
+
+
+def lever_pitch(
+    obs: np.ndarray,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    advance_m: np.ndarray,
+    g_alpha: float = 0.5,
+    feedforward: float = 0.7,
+) -> np.ndarray:
+    """[ours] (n,) pitch actions, in action units, of the controller with the preview that
+    models what a pitch step does to the next profile; obs (n, 9) under
+    :attr:`EnvConfig.preview_m` = L > 0, ``advance_m`` (n,) the step's Δy [m].
+
+    The sensor pitches about its own origin, so a step Δθ also moves the laser line on the
+    part by -D·Δθ along the pass. On a surface whose normal turns by κ per metre along the
+    pass the next profile's α is then α' = α + κ·Δy - Δθ·(1 + κ·D): on the pen holder's
+    barrel (radius ~0.12 m at D = 0.1 m) a pitch step turns α nearly twice as far as the
+    step. κ comes from the preview, κ = (α_ahead - α) / L, and Δθ = (g_alpha·α +
+    feedforward·κ·Δy) / (1 + κ·D) makes α' = (1 - g_alpha)·α + (1 - feedforward)·κ·Δy. The
+    lag that ``feedforward`` < 1 leaves keeps α on the side the surface turns to, so the
+    dynamic clipping, which stops the turn whenever α has the other sign, does not stop it
+    every other step, as it does the controller that weighs α_ahead (``w_ahead`` of
+    :func:`feedback_law`: mean |Δ²θ| 4.5 times the plain controller's on the pen holder).
+    1 + κ·D is held to :data:`LEVER_BOUNDS`: with an edge inside the preview, (α_ahead - α)
+    / L is no curvature, and near a concave surface's centre of curvature the factor
+    nears 0. ``feedforward`` 0.7 and the bounds were chosen on the held-out surfaces and
+    the parts (``benchmarks/controller_gains.py``).
+    """
+    if cfg.preview_m <= 0:
+        raise ValueError("lever_pitch needs the preview: EnvConfig.preview_m > 0")
+    obs = np.asarray(obs, np.float64)
+    alpha = obs[:, 5] * cfg.alpha_norm_rad
+    kappa = (obs[:, 7] * cfg.alpha_norm_rad - alpha) / cfg.preview_m
+    D = sensor.working_distance_m + obs[:, 4] * sensor.measuring_range_m / 2
+    lever = np.clip(1.0 + kappa * D, *LEVER_BOUNDS)
+    dth = (g_alpha * alpha + feedforward * kappa * np.asarray(advance_m, np.float64)) / lever
+    return np.clip(dth / cfg.step_limits[2], -1.0, 1.0)
+
+
 def controller_action(obs: np.ndarray, law: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """clip(W @ obs + b, -1, 1) for (W, b) from :func:`feedback_law`; obs (n, k) or (k,)."""
     W, b = law

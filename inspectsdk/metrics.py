@@ -82,6 +82,17 @@ class Metrics:
         return {k: getattr(self, k) for k in keys}
 
 
+def pitch_jitter_deg(plan: Plan | Sequence[SensorTrajectory]) -> float:
+    """Mean |Δ²θ| of the pitch between consecutive profiles, over every pass of ``plan``
+    [deg]: 0 for a pitch that is constant or turns at a steady rate. What a jittery pitch
+    costs the robot (toppra slows down for it), which the scan metrics do not show; passes
+    with fewer than three profiles add nothing."""
+    d2 = [np.abs(np.diff(np.asarray(t.pitch_rad, np.float64), 2)) for t in plan if len(t) > 2]
+    if not d2:
+        return 0.0
+    return float(np.degrees(np.concatenate(d2).mean()))
+
+
 def _as_trajectories(
     plan: Plan | Sequence[np.ndarray] | Sequence[SensorTrajectory], passes: Sequence[Pass] | None
 ) -> list[tuple[np.ndarray, Pass]]:

@@ -20,6 +20,7 @@ from .env import (
     EnvConfig,
     controller_action,
     feedback_law,
+    lever_pitch,
     obs_dim,
     obs_names,
     observation_mask,
@@ -31,6 +32,7 @@ from .sensor import SensorSpec
 Policy = Callable[[np.ndarray], np.ndarray]
 POLICY_DIR = Path(__file__).parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "default.onnx"
+PREVIEW_LAWS = ("lever", "weighted")  # FeedbackPolicy.preview_law
 
 
 class PolicyError(InspectError, ValueError):
@@ -48,9 +50,13 @@ class FeedbackPolicy:
     as the learned policy: the honest non-learned competitor.
 
     Per step: Δz = g_d·(D - W_d), Δθ = g_alpha·α, Δy = Δs_opt + g_s·(Δs_opt - Δs), each
-    then scaled to action units and clipped to [-1, 1]; under a ``config`` with the preview
-    (:attr:`~inspectsdk.env.EnvConfig.preview_m`) the pitch also looks ahead (``w_ahead``,
-    see :func:`~inspectsdk.env.feedback_law`, which holds the tuned default gains).
+    then scaled to action units and clipped to [-1, 1] (:func:`~inspectsdk.env.feedback_law`,
+    which holds the tuned default gains). Under a ``config`` with the preview
+    (:attr:`~inspectsdk.env.EnvConfig.preview_m`) [ours] the pitch also looks ahead:
+    ``preview_law="lever"`` (the default) feeds the surface's turn forward and divides by the
+    lever of a pitch step (:func:`~inspectsdk.env.lever_pitch`, ``feedforward``);
+    ``"weighted"`` aims at α and α_ahead weighed by ``w_ahead``, linear, as a residual agent's
+    base controller does.
     """
 
     sensor: SensorSpec = field(default_factory=SensorSpec)
@@ -59,10 +65,26 @@ class FeedbackPolicy:
     g_alpha: float = 0.5
     g_s: float = 0.5
     w_ahead: float = 0.3
+    preview_law: str = "lever"
+    feedforward: float = 0.7
+
+    def __post_init__(self) -> None:
+        if self.preview_law not in PREVIEW_LAWS:
+            raise ValueError(
+                f"FeedbackPolicy.preview_law={self.preview_law!r}: use one of {PREVIEW_LAWS}"
+            )
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         law = feedback_law(self.sensor, self.config, self.g_d, self.g_alpha, self.g_s, self.w_ahead)
-        return controller_action(obs, law)
+        a = controller_action(obs, law)
+        if self.config.preview_m > 0 and self.preview_law == "lever":
+            a2 = np.atleast_2d(a)
+            advance = a2[:, 0] * self.config.step_limits[0]
+            obs2 = np.atleast_2d(obs)
+            a2[:, 2] = lever_pitch(
+                obs2, self.sensor, self.config, advance, self.g_alpha, self.feedforward
+            )
+        return a
 
 
 # the base controller of residual runs saved before TrainConfig.residual_base existed

@@ -252,8 +252,9 @@ def validation_metrics(
     """The scan metrics of ``policy`` on :func:`validation_surfaces`: each surface's centre
     pass planned (noise-free observations, as ``plan_passes`` plans, with its blind
     fallback) and scored by :func:`~inspectsdk.metrics.evaluate` (noise, seed k; all N rays,
-    or ``n_points`` per profile), errors pooled over all surfaces' points; and the share of
-    passes planned to their end."""
+    or ``n_points`` per profile), errors pooled over all surfaces' points; the share of
+    passes planned to their end; and the pitch jitter of the plans
+    (:func:`~inspectsdk.metrics.pitch_jitter_deg`, pooled over all profiles)."""
     from .metrics import evaluate
     from .passes import centre_pass
     from .planner import plan_passes
@@ -264,8 +265,12 @@ def validation_metrics(
     scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
     d_sum = a_sum = 0.0
     n, complete = 0, 0
+    j_sum, j_n = 0.0, 0
     for k, part in enumerate(surfaces):
         plan = plan_passes(part, [centre_pass(part)], sensor, policy=policy, config=cfg)
+        if len(plan[0]) > 2:
+            j_sum += float(np.abs(np.diff(plan[0].pitch_rad, 2)).sum())
+            j_n += len(plan[0]) - 2
         m = evaluate(part, plan, scan_sensor, seed=k)
         d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
         a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
@@ -275,6 +280,7 @@ def validation_metrics(
         "distance_mae_mm": d_sum / n * 1e3,
         "orientation_mae_deg": float(np.degrees(a_sum / n)),
         "complete": complete / len(surfaces),
+        "pitch_jitter_deg": float(np.degrees(j_sum / j_n)) if j_n else 0.0,
     }
 
 

@@ -307,3 +307,64 @@ def test_feedback_law_with_the_preview_pitches_before_the_edge():
             obs, *_ = scan.step(policy(obs))
         first_pitch[name] = scan.centroid[0] + scan.origin[0] @ scan.d[0]  # x of the line
     assert first_pitch["paper"] > 0.0 > first_pitch["preview"] > -0.006
+
+
+def test_lever_pitch_matches_its_formula_on_hand_set_states():
+    """[ours] Δθ = (g·α + ff·κ·Δy) / clip(1 + κ·D, LEVER_BOUNDS), κ = (α_ahead - α) / L."""
+    from inspectsdk.env import LEVER_BOUNDS, lever_pitch
+    from inspectsdk.policy import FeedbackPolicy
+
+    cfg = EnvConfig(preview_m=0.005)
+    obs = np.zeros((3, 9))
+    obs[:, 4] = [0.1, 0.0, 0.0]  # D - W_d = 3 mm, 0, 0
+    obs[:, 5] = [0.01, 0.01, 0.01]  # α = 0.45°
+    obs[:, 7] = [0.05, 0.5, -0.5]  # a gentle convex curve, an edge ahead, a concave edge
+    alpha = math.radians(0.45)
+    kappa = (obs[:, 7] * cfg.alpha_norm_rad - alpha) / 0.005
+    D = np.array([0.103, 0.1, 0.1])
+    lever = np.array([1 + kappa[0] * D[0], LEVER_BOUNDS[1], LEVER_BOUNDS[0]])
+    assert 1.2 < lever[0] < 1.8  # the first row is inside the bounds, the others are held
+    dy = np.full(3, 0.5e-3)
+    want = (0.5 * alpha + 0.7 * kappa * dy) / lever / cfg.step_limits[2]
+    got = lever_pitch(obs, S, cfg, dy, g_alpha=0.5, feedforward=0.7)
+    np.testing.assert_allclose(got, np.clip(want, -1, 1), rtol=1e-12)
+    assert 0 < got[1] < 1 and got[2] == -1.0  # the concave row is clipped to the step limit
+    # FeedbackPolicy uses it under the preview, with its own advance; 1-D states too
+    pol = FeedbackPolicy(S, cfg)
+    a = pol(obs)
+    np.testing.assert_allclose(a[:, 2], lever_pitch(obs, S, cfg, a[:, 0] * 1e-3))
+    np.testing.assert_allclose(pol(obs[0]), a[0])
+    with pytest.raises(ValueError, match="preview_m"):
+        lever_pitch(obs[:, :7], S, EnvConfig(), dy)
+    with pytest.raises(ValueError, match="preview_law"):
+        FeedbackPolicy(S, cfg, preview_law="smooth")
+
+
+def test_lever_pitch_does_not_chatter_on_a_convex_arc():
+    """[ours] On an arc of radius 0.12 m (the pen holder's barrel, along the pass) the
+    controller that weighs α_ahead turns its pitch in stop-and-go pulses; the lever law
+    turns it as smoothly as the plain controller, and measures the orientation better."""
+    from inspectsdk.metrics import pitch_jitter_deg
+    from inspectsdk.part import from_arrays
+    from inspectsdk.parts import heightfield_solid
+    from inspectsdk.policy import FeedbackPolicy
+
+    R, xs = 0.12, np.linspace(-0.09, 0.09, 181)
+    z = 0.1 + np.sqrt(R**2 - xs**2) - R
+    v, f = heightfield_solid(xs, np.array([-0.08, 0.08]), np.repeat(z[:, None], 2, 1))
+    part = from_arrays(v, f, name="arc")
+    cfg = EnvConfig(preview_m=0.005)
+    rows = {
+        "plain": (FeedbackPolicy(S), EnvConfig()),
+        "weighted": (FeedbackPolicy(S, cfg, preview_law="weighted"), cfg),
+        "lever": (FeedbackPolicy(S, cfg), cfg),
+    }
+    jitter, ori = {}, {}
+    for name, (policy, c) in rows.items():
+        plan = isk.plan_passes(part, [isk.centre_pass(part)], S, policy, config=c)
+        assert plan[0].status == "complete"
+        jitter[name] = pitch_jitter_deg(plan)
+        ori[name] = isk.evaluate(part, plan, isk.SensorSpec(n_points=256)).orientation_mae_deg
+    assert jitter["lever"] < 0.5 * jitter["weighted"]
+    assert jitter["lever"] < jitter["plain"]
+    assert ori["lever"] < min(ori["plain"], ori["weighted"])
