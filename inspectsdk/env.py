@@ -201,6 +201,54 @@ def controller_action(obs: np.ndarray, law: tuple[np.ndarray, np.ndarray]) -> np
     return np.clip(np.asarray(obs, np.float64) @ W.T + b, -1.0, 1.0)
 
 
+GAIN_NAMES = ("g_d", "g_alpha", "g_s", "w_ahead")  # TrainConfig.residual_base, in order
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerLaw:
+    """The feedback controller as a function of the normalised state: the linear law of
+    :func:`feedback_law` (gains ``g_d``, ``g_alpha``, ``g_s``, ``w_ahead``) and, where
+    ``lever`` is a number and the state holds the preview [ours], the pitch of
+    :func:`lever_pitch` with ``feedforward=lever``. What a residual agent corrects
+    (:class:`ProfilometerEnv`, ``TrainConfig.residual_base`` and ``residual_lever``) and
+    what :class:`~inspectsdk.policy.FeedbackPolicy` runs."""
+
+    sensor: SensorSpec
+    config: EnvConfig
+    g_d: float = 1.0
+    g_alpha: float = 0.5
+    g_s: float = 0.5
+    w_ahead: float = 0.3
+    lever: float | None = None
+    W: np.ndarray = field(init=False, repr=False)
+    b: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.lever is not None and not math.isfinite(self.lever):
+            raise ValueError(f"ControllerLaw.lever={self.lever!r}: use None or a finite number")
+        W, b = feedback_law(
+            self.sensor, self.config, self.g_d, self.g_alpha, self.g_s, self.w_ahead
+        )
+        object.__setattr__(self, "W", W)
+        object.__setattr__(self, "b", b)
+
+    @property
+    def uses_lever(self) -> bool:
+        """Whether the pitch is :func:`lever_pitch`'s (a ``lever`` under the preview)."""
+        return self.lever is not None and self.config.preview_m > 0
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """(n, 3) actions for obs (n, k), or (3,) for (k,)."""
+        a = controller_action(obs, (self.W, self.b))
+        if self.lever is not None and self.config.preview_m > 0:
+            a2 = np.atleast_2d(a)  # a view: writes reach ``a``
+            advance = a2[:, 0] * self.config.step_limits[0]
+            a2[:, 2] = lever_pitch(
+                np.atleast_2d(obs), self.sensor, self.config, advance, self.g_alpha, self.lever
+            )
+        return a
+
+
 def recovery_action(obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig) -> np.ndarray:
     """[ours] (n, 3) actions for scans whose last profile saw nothing (the planner's blind
     fallback): the feedback controller's advance and approach, and the pitch turned back
@@ -214,11 +262,14 @@ def recovery_action(obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig) -> np.n
 
 
 def residual_action(
-    obs: np.ndarray, correction: np.ndarray, law: tuple[np.ndarray, np.ndarray]
+    obs: np.ndarray,
+    correction: np.ndarray,
+    law: ControllerLaw | tuple[np.ndarray, np.ndarray],
 ) -> np.ndarray:
-    """[ours] The action executed for a residual agent: clip(clip(W obs + b) + clip(correction))
-    with (W, b) from :func:`feedback_law`; obs (n, k) or (k,)."""
-    base = controller_action(obs, law)
+    """[ours] The action executed for a residual agent: clip(base(obs) + clip(correction)),
+    base a :class:`ControllerLaw` or clip(W obs + b) for (W, b) from :func:`feedback_law`;
+    obs (n, k) or (k,)."""
+    base = law(obs) if isinstance(law, ControllerLaw) else controller_action(obs, law)
     return np.clip(base + np.clip(np.asarray(correction, np.float64), -1.0, 1.0), -1.0, 1.0)
 
 
@@ -525,7 +576,9 @@ class ProfilometerEnv(gym.Env):
     With ``residual=True`` [ours] the agent's action is added to the feedback controller's
     (:func:`feedback_law`) before execution, so an untrained agent (zero output) scans like
     the controller and training can only learn corrections to it. ``residual_base``:
-    that controller's (g_d, g_alpha, g_s, w_ahead), :func:`feedback_law`'s defaults if None.
+    that controller's (g_d, g_alpha, g_s, w_ahead), :func:`feedback_law`'s defaults if None;
+    ``residual_lever``: None, or the feedforward of its :func:`lever_pitch` under the
+    preview (:class:`ControllerLaw`).
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012 (Gymnasium's convention)
@@ -539,6 +592,7 @@ class ProfilometerEnv(gym.Env):
         part: Part | None = None,
         residual: bool = False,
         residual_base: Sequence[float] | None = None,
+        residual_lever: float | None = None,
     ):
         super().__init__()
         self.sensor = sensor or SensorSpec()
@@ -547,7 +601,8 @@ class ProfilometerEnv(gym.Env):
         self.surface_length_m = surface_length_m
         self.fixed_part = part
         self.residual = residual
-        self._fb = feedback_law(self.sensor, self.config, *(residual_base or ()))
+        gains = dict(zip(GAIN_NAMES, map(float, residual_base or ()), strict=False))
+        self._fb = ControllerLaw(self.sensor, self.config, **gains, lever=residual_lever)
         dim = obs_dim(self.config)
         self._obs = np.zeros(dim, np.float32)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)

@@ -17,10 +17,9 @@ from typing import Any
 import numpy as np
 
 from .env import (
+    GAIN_NAMES,
+    ControllerLaw,
     EnvConfig,
-    controller_action,
-    feedback_law,
-    lever_pitch,
     obs_dim,
     obs_names,
     observation_mask,
@@ -75,16 +74,15 @@ class FeedbackPolicy:
             )
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        law = feedback_law(self.sensor, self.config, self.g_d, self.g_alpha, self.g_s, self.w_ahead)
-        a = controller_action(obs, law)
-        if self.config.preview_m > 0 and self.preview_law == "lever":
-            a2 = np.atleast_2d(a)
-            advance = a2[:, 0] * self.config.step_limits[0]
-            obs2 = np.atleast_2d(obs)
-            a2[:, 2] = lever_pitch(
-                obs2, self.sensor, self.config, advance, self.g_alpha, self.feedforward
-            )
-        return a
+        return self.law(obs)
+
+    @property
+    def law(self) -> ControllerLaw:
+        """The controller as a :class:`~inspectsdk.env.ControllerLaw`."""
+        lever = self.feedforward if self.preview_law == "lever" else None
+        return ControllerLaw(
+            self.sensor, self.config, self.g_d, self.g_alpha, self.g_s, self.w_ahead, lever
+        )
 
 
 # the base controller of residual runs saved before TrainConfig.residual_base existed
@@ -162,7 +160,7 @@ class SB3Policy:
             raise PolicyError(str(path), f"is not a stable-baselines3 model: {exc}") from exc
         # the run's policy.json says whether the agent corrects the feedback controller
         # (residual) and which state entries it saw
-        self.residual_on: tuple[np.ndarray, np.ndarray] | None = None
+        self.residual_on: ControllerLaw | None = None
         self.env_config = config
         for meta in (self.path.parent / "policy.json", self.path.parent.parent / "policy.json"):
             if meta.is_file():
@@ -171,8 +169,11 @@ class SB3Policy:
                 train_cfg = data.get("train_config", {})
                 if self.env_config is not None and train_cfg.get("residual"):
                     base = train_cfg.get("residual_base", LEGACY_RESIDUAL_BASE)
-                    self.residual_on = feedback_law(
-                        SensorSpec(**data["sensor"]), self.env_config, *base
+                    self.residual_on = ControllerLaw(
+                        SensorSpec(**data["sensor"]),
+                        self.env_config,
+                        **dict(zip(GAIN_NAMES, map(float, base), strict=True)),
+                        lever=train_cfg.get("residual_lever"),
                     )
                 break
         cfg = self.env_config or EnvConfig()

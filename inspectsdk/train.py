@@ -19,7 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from .env import EnvConfig, ProfilometerEnv, feedback_law, obs_names, observation_mask
+from .env import (
+    GAIN_NAMES,
+    ControllerLaw,
+    EnvConfig,
+    ProfilometerEnv,
+    obs_names,
+    observation_mask,
+)
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -69,6 +76,7 @@ class TrainConfig:
     checkpoint_every: int = 100_000
     residual: bool = True
     residual_base: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 0.0)
+    residual_lever: float | None = None
     selection: str = "metrics"
     env: EnvConfig = field(default_factory=lambda: EnvConfig(observe_position=False))
 
@@ -83,9 +91,35 @@ class TrainConfig:
                 f"TrainConfig.residual_base={self.residual_base!r}: use four finite numbers "
                 "(g_d, g_alpha, g_s, w_ahead)"
             )
+        if self.residual_lever is not None and not (
+            math.isfinite(self.residual_lever) and self.env.preview_m > 0
+        ):
+            raise ValueError(
+                f"TrainConfig.residual_lever={self.residual_lever!r}: use None, or a finite "
+                "feedforward with the preview (env=EnvConfig(preview_m=...) > 0)"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        """The inverse of :meth:`to_dict`, also on its JSON round trip. Fields missing from
+        ``data`` (a run saved before they existed) take their defaults, which reproduce the
+        behaviour before they were added."""
+        d = dict(data)
+        for key in ("net_arch", "residual_base"):
+            if key in d:
+                d[key] = tuple(d[key])
+        if "env" in d:
+            d["env"] = EnvConfig.from_dict(d["env"])
+        return cls(**d)
+
+
+def residual_law(cfg: TrainConfig, sensor: SensorSpec) -> ControllerLaw:
+    """The controller a residual agent of run ``cfg`` corrects."""
+    gains = dict(zip(GAIN_NAMES, map(float, cfg.residual_base), strict=True))
+    return ControllerLaw(sensor, cfg.env, **gains, lever=cfg.residual_lever)
 
 
 def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path):
@@ -99,6 +133,7 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
             cfg.surface_length_m,
             residual=cfg.residual,
             residual_base=cfg.residual_base,
+            residual_lever=cfg.residual_lever,
         )
         wrapped = Monitor(env, str(monitor_dir / f"env{rank}"), info_keywords=("success",))
         wrapped.reset(seed=cfg.seed + rank)
@@ -110,13 +145,15 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
 def export_onnx(
     model: Any,
     path: str | Path,
-    residual_on: tuple[np.ndarray, np.ndarray] | None = None,
+    residual_on: ControllerLaw | tuple[np.ndarray, np.ndarray] | None = None,
     obs_mask: np.ndarray | None = None,
 ) -> None:
     """Write the deterministic actor of an SB3 PPO MlpPolicy (Tanh) as ONNX: obs → action,
-    clipped to [-1, 1] as SB3's predict does. ``residual_on`` = (W, b) of a linear base
-    controller (:func:`~inspectsdk.env.feedback_law`) that the actor corrects: the graph
-    then outputs clip(clip(W obs + b) + clip(actor(obs))), as the training env executes.
+    clipped to [-1, 1] as SB3's predict does. ``residual_on``: the base controller the
+    actor corrects, a :class:`~inspectsdk.env.ControllerLaw` or the (W, b) of a linear one
+    (:func:`~inspectsdk.env.feedback_law`): the graph then outputs clip(base(obs) +
+    clip(actor(obs))), as the training env executes, with the lever pitch
+    (:func:`~inspectsdk.env.lever_pitch`) in the graph where the law has one.
     ``obs_mask`` (k,) (:func:`~inspectsdk.env.observation_mask`) multiplies the observation
     first, so the file gives the trained actions when fed the full state of METHOD.md §5
     (and the preview after it, for a run with ``EnvConfig.preview_m``)."""
@@ -150,13 +187,25 @@ def export_onnx(
     if residual_on is None:
         nodes.append(helper.make_node("Clip", [x, "lo", "hi"], ["action"]))
     else:
-        W, b = (np.asarray(v, np.float32) for v in residual_on)
-        inits += [numpy_helper.from_array(W, "W_fb"), numpy_helper.from_array(b, "b_fb")]
+        law = residual_on if isinstance(residual_on, ControllerLaw) else None
+        W, b = (law.W, law.b) if law is not None else residual_on  # type: ignore[misc]
+        inits += [
+            numpy_helper.from_array(np.asarray(W, np.float32), "W_fb"),
+            numpy_helper.from_array(np.asarray(b, np.float32), "b_fb"),
+        ]
         nodes += [
             helper.make_node("Clip", [x, "lo", "hi"], ["residual"]),
             helper.make_node("Gemm", [obs_in, "W_fb", "b_fb"], ["fb_raw"], transB=1),
             helper.make_node("Clip", ["fb_raw", "lo", "hi"], ["feedback"]),
-            helper.make_node("Add", ["feedback", "residual"], ["sum"]),
+        ]
+        fb = "feedback"
+        if law is not None and law.uses_lever:
+            lever_nodes, lever_inits = _lever_pitch_graph(law, obs_in, fb, size)
+            nodes += lever_nodes
+            inits += lever_inits
+            fb = "feedback_lever"
+        nodes += [
+            helper.make_node("Add", [fb, "residual"], ["sum"]),
             helper.make_node("Clip", ["sum", "lo", "hi"], ["action"]),
         ]
     graph = helper.make_graph(
@@ -174,6 +223,64 @@ def export_onnx(
     tmp = Path(str(path) + ".tmp")
     onnx.save(m, str(tmp))
     tmp.replace(path)
+
+
+def _lever_pitch_graph(law: ControllerLaw, obs: str, feedback: str, size: int):
+    """ONNX nodes and initialisers that replace the pitch (column 2) of ``feedback`` (n, 3)
+    by :func:`~inspectsdk.env.lever_pitch` of ``obs`` (n, size): "feedback_lever"."""
+    from onnx import helper, numpy_helper
+
+    from .env import LEVER_BOUNDS
+
+    cfg, s = law.config, law.sensor
+    assert law.lever is not None
+    # columns of obs @ M + c: g_alpha·α, κ = (α_ahead - α) / L, D
+    an, L = cfg.alpha_norm_rad, cfg.preview_m
+    M = np.zeros((size, 3))
+    M[5, 0] = law.g_alpha * an
+    M[5, 1], M[7, 1] = -an / L, an / L
+    M[4, 2] = s.measuring_range_m / 2
+    c = np.array([0.0, 0.0, s.working_distance_m])
+
+    def const(name: str, v: Any) -> Any:
+        return numpy_helper.from_array(np.asarray(v, np.float32), name)
+
+    inits = [
+        const("lev_M", M),
+        const("lev_c", c),
+        const("lev_ff_dy", law.lever * cfg.step_limits[0]),
+        const("lev_one", 1.0),
+        const("lev_lo", LEVER_BOUNDS[0]),
+        const("lev_hi", LEVER_BOUNDS[1]),
+        const("lev_inv_lim", 1.0 / cfg.step_limits[2]),
+        const("lev_lo1", -1.0),
+        const("lev_hi1", 1.0),
+        *(
+            numpy_helper.from_array(np.array(v, np.int64), name)
+            for name, v in (("c0", [0]), ("c1", [1]), ("c2", [2]), ("c3", [3]), ("ax1", [1]))
+        ),
+    ]
+    n = helper.make_node
+    nodes = [
+        n("Gemm", [obs, "lev_M", "lev_c"], ["lev_z"]),
+        n("Slice", ["lev_z", "c0", "c1", "ax1"], ["lev_ga"]),
+        n("Slice", ["lev_z", "c1", "c2", "ax1"], ["lev_kappa"]),
+        n("Slice", ["lev_z", "c2", "c3", "ax1"], ["lev_D"]),
+        n("Slice", [feedback, "c0", "c1", "ax1"], ["lev_a0"]),
+        # feedforward·κ·Δy, Δy = a0·step_limit
+        n("Mul", ["lev_kappa", "lev_a0"], ["lev_ka"]),
+        n("Mul", ["lev_ka", "lev_ff_dy"], ["lev_ff"]),
+        n("Add", ["lev_ga", "lev_ff"], ["lev_num"]),
+        n("Mul", ["lev_kappa", "lev_D"], ["lev_kD"]),
+        n("Add", ["lev_kD", "lev_one"], ["lev_1kD"]),
+        n("Clip", ["lev_1kD", "lev_lo", "lev_hi"], ["lev_den"]),
+        n("Div", ["lev_num", "lev_den"], ["lev_dth"]),
+        n("Mul", ["lev_dth", "lev_inv_lim"], ["lev_pitch_raw"]),
+        n("Clip", ["lev_pitch_raw", "lev_lo1", "lev_hi1"], ["lev_pitch"]),
+        n("Slice", [feedback, "c0", "c2", "ax1"], ["lev_a01"]),
+        n("Concat", ["lev_a01", "lev_pitch"], ["feedback_lever"], axis=1),
+    ]
+    return nodes, inits
 
 
 def measure(
@@ -429,7 +536,7 @@ def train(
     export_onnx(
         chosen,
         onnx_path,
-        feedback_law(sensor, config.env, *config.residual_base) if config.residual else None,
+        residual_law(config, sensor) if config.residual else None,
         observation_mask(config.env),
     )
     if evaluate_parts:

@@ -57,7 +57,9 @@ def test_shipped_default_policy_and_its_record():
 
     from inspectsdk.train import TrainConfig
 
-    assert meta["train_config"] == json.loads(json.dumps(asdict(TrainConfig())))
+    # (a field added since reads as its default, which reproduces the run)
+    assert set(meta["train_config"]) <= set(asdict(TrainConfig()))
+    assert TrainConfig.from_dict(meta["train_config"]) == TrainConfig()
     assert meta["sensor"] == asdict(isk.SensorSpec())
     assert set(meta["metrics"]) == {"training_piece", "pen_holder", "drone_body", "car_door"}
     part = isk.parts.pen_holder()
@@ -234,7 +236,8 @@ def test_a_run_with_the_preview_exports_and_reads_its_base(tmp_path):
     new = SB3Policy(tmp_path / "run" / "model.zip")
     np.testing.assert_allclose(OnnxPolicy(onnx_path)(obs), new(obs), atol=1e-5)
     W, b = feedback_law(isk.SensorSpec(), cfg.env, *base)
-    np.testing.assert_array_equal(new.residual_on[0], W)
+    assert new.residual_on is not None and not new.residual_on.uses_lever
+    np.testing.assert_array_equal(new.residual_on.W, W)
     assert W[2, 7] != 0  # the base looks ahead
     fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
     assert np.abs(new(obs) - fb).max() < 0.2  # a small correction of that base
@@ -242,6 +245,56 @@ def test_a_run_with_the_preview_exports_and_reads_its_base(tmp_path):
     meta_path.write_text(json.dumps(meta))
     old = SB3Policy(tmp_path / "run" / "model.zip")
     W_old, _ = feedback_law(isk.SensorSpec(), cfg.env, *LEGACY_RESIDUAL_BASE)
-    np.testing.assert_array_equal(old.residual_on[0], W_old)
+    assert old.residual_on is not None
+    np.testing.assert_array_equal(old.residual_on.W, W_old)
     assert W_old[1, 4] == pytest.approx(W[1, 4] / 2) and W_old[2, 7] == 0
     assert not np.allclose(old(obs), new(obs))
+
+
+def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
+    """[ours] TrainConfig(residual_lever=ff): the agent corrects the controller with the
+    lever pitch (env.lever_pitch). The ONNX graph computes that base (with the actor's
+    output zeroed it gives the controller's actions to 1e-5), the ONNX file and the SB3
+    .zip agree, and the config round-trips through its JSON."""
+    from stable_baselines3 import PPO
+
+    from inspectsdk.env import ControllerLaw
+    from inspectsdk.train import TrainConfig, export_onnx, train
+
+    env = EnvConfig(observe_position=False, preview_m=0.005)
+    for bad, cfg_env in ((0.7, EnvConfig()), (math.inf, env)):
+        with pytest.raises(ValueError, match="residual_lever"):
+            TrainConfig(residual_lever=bad, env=cfg_env)
+    cfg = TrainConfig(
+        total_timesteps=128,
+        n_envs=1,
+        n_steps=128,
+        batch_size=64,
+        n_epochs=1,
+        selection="none",
+        residual_base=(1.0, 0.5, 0.5, 0.0),
+        residual_lever=0.7,
+        env=env,
+    )
+    onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert TrainConfig.from_dict(meta["train_config"]) == cfg
+    obs = np.random.default_rng(0).uniform(-1, 1, (256, 9)).astype(np.float32)
+    obs[:, 7] = obs[:, 5] + np.random.default_rng(1).normal(0, 0.02, 256)  # gentle curves
+    zip_policy = SB3Policy(tmp_path / "run" / "model.zip")
+    assert zip_policy.residual_on is not None and zip_policy.residual_on.uses_lever
+    np.testing.assert_allclose(OnnxPolicy(onnx_path)(obs), zip_policy(obs), atol=1e-5)
+    law = ControllerLaw(isk.SensorSpec(), env, 1.0, 0.5, 0.5, 0.0, lever=0.7)
+    model = PPO.load(str(tmp_path / "run" / "model.zip"), device="cpu")
+    for p in model.policy.action_net.parameters():
+        p.data.zero_()
+    export_onnx(model, tmp_path / "base.onnx", law)
+    seen = obs * np.array([0, 0, 0, 1, 1, 1, 1, 1, 1], np.float32)
+    np.testing.assert_allclose(OnnxPolicy(tmp_path / "base.onnx", env)(obs), law(seen), atol=1e-5)
+    linear = np.clip(seen.astype(np.float64) @ law.W.T + law.b, -1, 1)
+    assert np.abs(law(seen)[:, 2] - linear[:, 2]).max() > 0.05  # the pitch is not linear
+    np.testing.assert_array_equal(law(seen)[:, :2], linear[:, :2])
+    # a record without the field reads as the linear base
+    d = cfg.to_dict()
+    del d["residual_lever"]
+    assert TrainConfig.from_dict(d).residual_lever is None
