@@ -392,6 +392,16 @@ def validation_metrics(
 
 
 SELECTION_RAYS = 256  # rays per profile of the scans that score checkpoints
+#: [ours] A checkpoint whose plans' pitch jitter on the held-out surfaces is more than this
+#: times the feedback controller's ranks after every one that is not (select_checkpoint).
+JITTER_TOLERANCE = 1.25
+
+
+def selection_rank(score: dict[str, Any]) -> tuple[float, bool, float]:
+    """The order of :func:`select_checkpoint` by metrics, smallest first: most passes
+    complete, then smooth (a score saved before ``"smooth"`` existed counts as smooth),
+    then the smallest worst ratio against the controller."""
+    return (-score["complete"], not score.get("smooth", True), score["worst_ratio"])
 
 
 def select_checkpoint(
@@ -402,7 +412,10 @@ def select_checkpoint(
 
     ``by="metrics"`` [ours]: :func:`validation_metrics` (256 rays per profile: the pooled
     MAEs agree with all 2048 to 0.001 mm and 0.001° at a quarter of the time); the candidate
-    that completes the most passes, then the one with the smallest
+    that completes the most passes, then one whose pitch jitter
+    (:func:`~inspectsdk.metrics.pitch_jitter_deg`) is at most :data:`JITTER_TOLERANCE` times
+    the controller's (``"smooth"``: the scan metrics do not see a pitch that chatters, the
+    robot's timing does), then the one with the smallest
     ``max(distance MAE / feedback's, orientation MAE / feedback's)`` — the issue's target is
     a policy no worse than the controller on either, and the paper's reward, which prices
     1° of α like 30 mm of standoff, trades standoff error for orientation as training goes
@@ -436,8 +449,9 @@ def select_checkpoint(
             m["distance_mae_mm"] / feedback["distance_mae_mm"],
             m["orientation_mae_deg"] / feedback["orientation_mae_deg"],
         )
+        m["smooth"] = m["pitch_jitter_deg"] <= JITTER_TOLERANCE * feedback["pitch_jitter_deg"]
         scores[str(c.relative_to(run))] = m
-    best = min(scores, key=lambda c: (-scores[c]["complete"], scores[c]["worst_ratio"]))
+    best = min(scores, key=lambda c: selection_rank(scores[c]))
     return {"by": by, "scores": scores, "selected": best, "feedback": feedback}
 
 

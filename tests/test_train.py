@@ -102,7 +102,7 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     """`train` with residual=True: the ONNX graph adds the feedback law exactly as the
     training env does, and the SB3 .zip (read with its policy.json) agrees with it."""
     from inspectsdk.env import feedback_law, obs_dim
-    from inspectsdk.train import TrainConfig, train
+    from inspectsdk.train import JITTER_TOLERANCE, TrainConfig, selection_rank, train
 
     cfg = TrainConfig(
         total_timesteps=256, n_envs=1, n_steps=128, batch_size=64, n_epochs=1, checkpoint_every=256
@@ -139,11 +139,19 @@ def test_residual_training_exports_the_executed_action(tmp_path):
                 score["orientation_mae_deg"] / fb["orientation_mae_deg"],
             )
         )
-    # the rule: most passes complete, then the smallest worst ratio against the controller
+        assert score["smooth"] == (
+            score["pitch_jitter_deg"] <= JITTER_TOLERANCE * fb["pitch_jitter_deg"]
+        )
+    # the rule: most passes complete, then a smooth pitch, then the smallest worst ratio
+    # against the controller
     ranked = sorted(
-        sel["scores"].items(), key=lambda kv: (-kv[1]["complete"], kv[1]["worst_ratio"])
+        sel["scores"].items(),
+        key=lambda kv: (-kv[1]["complete"], not kv[1]["smooth"], kv[1]["worst_ratio"]),
     )
     assert sel["selected"] == ranked[0][0]
+    # a jittery candidate ranks after a smooth one, whatever its scan metrics
+    smooth = {"complete": 1.0, "smooth": True, "worst_ratio": 1.2}
+    assert selection_rank(smooth) < selection_rank({**smooth, "smooth": False, "worst_ratio": 0.9})
 
 
 def test_select_checkpoint_by_reward_and_bad_selection(tmp_path):
