@@ -4,8 +4,8 @@ Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, score
 ``inspectsdk.evaluate``. Planners: the straight baseline (fixed height and pitch, W_d above the
 highest point under each pass), the feedback controller (proportional on D - W_d and α, on the
 paper's state; its gains tuned on held-out surfaces), the same controller looking 5 mm ahead
-at the CAD surface ("feedback+preview" [ours], ``EnvConfig(preview_m=0.005)``) and the shipped
-default RL policy (PPO, ONNX). The car door is scanned with a
+at the CAD surface ("feedback+preview" [ours], ``EnvConfig(preview_m=0.005)``, its pitch by
+``env.lever_pitch``) and the shipped default RL policy (PPO, ONNX). The car door is scanned with a
 boustrophedon raster along ``raster_direction`` (Y, its height: 18 passes; the paper does not
 say which way it rastered), the other parts with one centre pass along X.
 
@@ -66,12 +66,15 @@ def main() -> None:
     )
     print(head)
     print("-" * len(head))
+    pen_plans = {}
     for name in args.parts:
         part = isk.parts.get(name)
         passes = isk.default_passes(part, sensor)
         for planner in PLANNERS:
             t0 = time.perf_counter()
             plan = isk.plan_passes(part, passes, sensor, **planner_args(planner, sensor))
+            if name == "pen_holder":
+                pen_plans[planner] = plan
             m = isk.evaluate(part, plan, sensor, seed=args.seed)
             dt = time.perf_counter() - t0
             print(
@@ -91,6 +94,23 @@ def main() -> None:
         "units: distance mm, orientation degrees (signed median; ours: pitch-plane angle, "
         "METHOD.md §7); spacing mm on the surface; jitter: mean |Δ²θ| between profiles, deg"
     )
+    if pen_plans:
+        motion_cost(pen_plans)
+
+
+def motion_cost(plans: dict[str, isk.Plan]) -> None:
+    """What each plan of the pen holder's pass costs the robot: the UR3e's motion time
+    (pinocchio IK, toppra at the robot's limits), which a jittery pitch lengthens."""
+    from inspectsdk.cli import _part_pose
+    from inspectsdk.robot import load_robot
+    from inspectsdk.timing import time_parameterize
+
+    robot = load_robot("ur3e", "pinocchio")
+    print("pen holder pass on the UR3e (pinocchio IK, toppra):")
+    for planner, plan in plans.items():
+        joints = robot.solve(plan, _part_pose(None, "ur3e"), workers=1)
+        motion = time_parameterize(joints, robot, plan.sensor, workers=1).duration_s
+        print(f"  {planner:<17} profiles {plan.n_profiles:5d}  motion {motion:6.2f} s")
 
 
 if __name__ == "__main__":

@@ -57,7 +57,13 @@ class TrainConfig:
     (g_d 1.0) was better than it on 4 of the 8 part figures, and one on the tuned one with a
     5 mm preview (``EnvConfig(preview_m=0.005)``, w_ahead 0.3) scanned more accurately but
     pitched with 3.5× the jitter and slowed down to 0.77·Δs_opt a profile: the UR3e took
-    12.6 s over the pen holder against 4.7 s (README, "Measured results")."""
+    12.6 s over the pen holder against 4.7 s (README, "Measured results"). ``residual_lever``
+    [ours]: None, or the feedforward of the lever pitch (:func:`~inspectsdk.env.lever_pitch`)
+    of that controller, which needs the preview. A residual on the tuned controller with the
+    lever pitch and a 5 mm preview (run v13: ``residual_base=(1.0, 0.5, 0.5, 0.0)``,
+    ``residual_lever=0.7``, 600k steps) scored no checkpoint better than its base on the
+    held-out surfaces, and its pick was worse than the plain controller on five of the eight
+    part figures (the door's orientation MAE 0.435° against 0.229°): not shipped."""
 
     total_timesteps: int = 700_000
     n_envs: int = 8
