@@ -83,16 +83,24 @@ def main() -> None:
             f"held-out procedural surfaces ({n}), scan metrics at {SELECTION_RAYS} rays "
             "(points pooled), the selection's score:"
         )
+
+        def jitter(v: dict) -> str:  # runs saved before the selection saw it lack it
+            if "pitch_jitter_deg" not in v:
+                return ""
+            smooth = {True: "  smooth", False: "  jittery", None: ""}[v.get("smooth")]
+            return f"  jitter {v['pitch_jitter_deg']:.3f}°{smooth}"
+
         for name, v in sel["scores"].items():
             print(
                 f"  {name:<36} distance MAE {v['distance_mae_mm']:6.3f} mm  orientation MAE "
                 f"{v['orientation_mae_deg']:6.3f}°  complete {v['complete']:4.0%}  worst ratio "
-                f"to feedback {v['worst_ratio']:.3f}"
+                f"to feedback {v['worst_ratio']:.3f}{jitter(v)}"
             )
         fb = sel["feedback"]
         print(
             f"  {fb_label:<36} distance MAE {fb['distance_mae_mm']:6.3f} mm  "
             f"orientation MAE {fb['orientation_mae_deg']:6.3f}°  complete {fb['complete']:4.0%}"
+            f"{jitter(fb)}"
         )
         reward = select_checkpoint(run, SensorSpec(), cfg, by="reward")
     else:

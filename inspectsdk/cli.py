@@ -172,7 +172,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     )
     print(head + "\n" + "-" * len(head))
     summary = {}
-    for policy in args.policy or ["default", "feedback", "straight"]:
+    for policy in args.policy or ["default", "feedback", "preview", "straight"]:
         plan = plan_passes(part, passes, sensor, policy=policy)
         m = evaluate(part, plan, sensor, seed=args.seed, progress=True)
         summary[policy] = m.summary()
@@ -251,7 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--policy",
         default="default",
-        help="default (shipped RL policy), feedback, straight, or a .onnx/.zip",
+        help="default (shipped RL policy), feedback, preview (feedback looking 5 mm ahead), "
+        "straight, or a .onnx/.zip",
     )
     plan.add_argument("--robot", default="ur3e", help="robot name, or none (default ur3e)")
     plan.add_argument("--kinematics", default="pinocchio", help="kinematics plugin")
@@ -281,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--policy",
         action="append",
-        help="planner to score; repeat for several (default: default, feedback, straight)",
+        help="planner to score; repeat for several (default: default, feedback, preview, straight)",
     )
     ev.add_argument("--json", help="also write the figures to this JSON file")
     ev.set_defaults(func=cmd_evaluate)

@@ -3,14 +3,15 @@ with :attr:`~inspectsdk.env.EnvConfig.preview_m`.
 
 :func:`load_policy` accepts the shipped ``"default"`` ONNX policy, a path to an ``.onnx`` file
 (onnxruntime) or a stable-baselines3 ``.zip`` (torch, loaded on first use), a callable, or the
-non-learned ``"feedback"`` controller.
+non-learned ``"feedback"`` controller, or ``"preview"`` [ours]: that controller looking
+:data:`PREVIEW_M` ahead at the CAD surface, its pitch by :func:`~inspectsdk.env.lever_pitch`.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ Policy = Callable[[np.ndarray], np.ndarray]
 POLICY_DIR = Path(__file__).parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "default.onnx"
 PREVIEW_LAWS = ("lever", "weighted")  # FeedbackPolicy.preview_law
+PREVIEW_M = 0.005  # [ours] the look ahead of the "preview" planner [m]
 
 
 class PolicyError(InspectError, ValueError):
@@ -75,6 +77,12 @@ class FeedbackPolicy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.law(obs)
+
+    @property
+    def env_config(self) -> EnvConfig:
+        """The environment it runs in (``config``): :func:`~inspectsdk.plan_passes` uses
+        it when given no config, as it does a policy file's."""
+        return self.config
 
     @property
     def law(self) -> ControllerLaw:
@@ -198,6 +206,15 @@ def load_policy(
     text = str(policy)
     if text == "feedback":
         return FeedbackPolicy(sensor or SensorSpec(), config or EnvConfig())
+    if text == "preview":
+        if config is not None and config.preview_m <= 0:
+            raise PolicyError(
+                text,
+                "looks ahead, so it needs a config with preview_m > 0 (leave config out "
+                f"for {PREVIEW_M * 1e3:g} mm)",
+            )
+        cfg = config or replace(EnvConfig(), preview_m=PREVIEW_M)
+        return FeedbackPolicy(sensor or SensorSpec(), cfg)
     if text == "default":
         if not DEFAULT_POLICY.is_file():
             raise PolicyError(
@@ -213,6 +230,6 @@ def load_policy(
         return SB3Policy(text, config)
     raise PolicyError(
         text,
-        "unknown policy: use 'default', 'feedback', 'straight', a .onnx "
+        "unknown policy: use 'default', 'feedback', 'preview', 'straight', a .onnx "
         "or SB3 .zip file, or a callable obs -> action",
     )

@@ -146,6 +146,8 @@ def test_evaluate_prints_and_writes_the_figures(tmp_path, capsys):
             "feedback",
             "--policy",
             "straight",
+            "--policy",
+            "preview",
             "--n-points",
             "64",
             "--json",
@@ -157,6 +159,8 @@ def test_evaluate_prints_and_writes_the_figures(tmp_path, capsys):
     assert "feedback" in out and "straight" in out
     data = json.loads(path.read_text())
     assert data["straight"]["distance_mae_mm"] > data["feedback"]["distance_mae_mm"] > 0
+    assert "preview" in out and 0 < data["preview"]["distance_mae_mm"] < 5.0
+    assert data["preview"]["orientation_mae_deg"] < data["straight"]["orientation_mae_deg"]
 
 
 def test_evaluate_unknown_policy(capsys):

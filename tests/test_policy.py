@@ -98,6 +98,29 @@ def test_feedback_is_the_loaded_feedback():
     assert isinstance(load_policy("feedback"), FeedbackPolicy)
 
 
+def test_preview_is_the_feedback_controller_looking_ahead(small_part):
+    """[ours] policy="preview": FeedbackPolicy with the lever pitch under a 5 mm preview;
+    plan_passes takes its environment from it, as from a policy file's JSON."""
+    from inspectsdk.policy import PREVIEW_M
+
+    pol = load_policy("preview")
+    assert isinstance(pol, FeedbackPolicy) and pol.preview_law == "lever"
+    assert pol.env_config.preview_m == PREVIEW_M == 0.005
+    passes = [isk.centre_pass(small_part)]
+    plan = isk.plan_passes(small_part, passes, policy="preview")
+    cfg = EnvConfig(preview_m=0.005)
+    again = isk.plan_passes(small_part, passes, policy=FeedbackPolicy(config=cfg), config=cfg)
+    assert plan[0].status == "complete"
+    np.testing.assert_array_equal(plan[0].T_part_sensor, again[0].T_part_sensor)
+    plain = isk.plan_passes(small_part, passes, policy="feedback")
+    assert not np.allclose(plan[0].pitch_rad[:200], plain[0].pitch_rad[:200])
+    # a longer look ahead from the config; a config without one is an error naming it
+    longer = load_policy("preview", config=EnvConfig(preview_m=0.008))
+    assert longer.env_config.preview_m == 0.008
+    with pytest.raises(PolicyError, match=r"'preview'.*preview_m > 0"):
+        isk.plan_passes(small_part, passes, policy="preview", config=EnvConfig())
+
+
 def _gap_part(gap_m: float = 0.004):
     """Two boxes with a gap across the pass: a few profiles over the gap see nothing."""
     import trimesh
