@@ -19,7 +19,8 @@ def main() -> None:
     part, s = isk.parts.drone_body(), sensor()
     passes = [isk.centre_pass(part)]
     results = {
-        p: isk.plan_passes(part, passes, s, policy=p) for p in ("default", "feedback", "straight")
+        p: isk.plan_passes(part, passes, s, policy=p)
+        for p in ("default", "feedback", "preview", "straight")
     }
     scored = {p: (plan, isk.evaluate(part, plan, s)) for p, plan in results.items()}
     for p, (_, m) in scored.items():

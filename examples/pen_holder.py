@@ -1,6 +1,6 @@
 """Pen holder (150 × 75 × 75 mm, PLA): one straight pass with the shipped RL policy, compared
-with the feedback controller and the straight baseline, then IK on the UR3e, toppra timing
-and a URScript program.
+with the feedback controller, the same controller looking 5 mm ahead ("preview") and the
+straight baseline, then IK on the UR3e, toppra timing and a URScript program.
 
     python examples/pen_holder.py      # writes out/examples/pen_holder/
 """
@@ -20,7 +20,7 @@ def main() -> None:
     part, s = isk.parts.pen_holder(), sensor()
     passes = [isk.centre_pass(part)]
     results = {}
-    for policy in ("default", "feedback", "straight"):
+    for policy in ("default", "feedback", "preview", "straight"):
         plan = isk.plan_passes(part, passes, s, policy=policy)
         results[policy] = (plan, isk.evaluate(part, plan, s, seed=0))
         m = results[policy][1]
