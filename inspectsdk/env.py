@@ -61,9 +61,10 @@ class EnvConfig:
             Planning is offline, from the mesh, so the surface ahead is known; the paper's
             state holds only the present profile. The dynamic clipping still lets Δθ only
             reduce the present α (and Δz only reduce the present D − W_d), so before an edge
-            the pitch can turn one step early, not more (``tests/test_env.py``), and on
-            curves it turns in stop-and-go pulses: on the pen holder the controller with a
-            5 mm preview has 4.5× the pitch jitter of the one without (README).
+            the pitch can turn one step early, not more (``tests/test_env.py``). On curves a
+            controller that weighs α_ahead (``feedback_law``'s ``w_ahead``) turns in
+            stop-and-go pulses (on the pen holder 4.5× the pitch jitter of the one without
+            the preview); :func:`lever_pitch` models the pitch step and does not (README).
     """
 
     obs_points: int = 64
@@ -601,7 +602,9 @@ class ProfilometerEnv(gym.Env):
         self.surface_length_m = surface_length_m
         self.fixed_part = part
         self.residual = residual
-        gains = dict(zip(GAIN_NAMES, map(float, residual_base or ()), strict=False))
+        gains = {}
+        if residual_base is not None:
+            gains = dict(zip(GAIN_NAMES, map(float, residual_base), strict=True))
         self._fb = ControllerLaw(self.sensor, self.config, **gains, lever=residual_lever)
         dim = obs_dim(self.config)
         self._obs = np.zeros(dim, np.float32)

@@ -56,8 +56,8 @@ class FeedbackPolicy:
     (:attr:`~inspectsdk.env.EnvConfig.preview_m`) [ours] the pitch also looks ahead:
     ``preview_law="lever"`` (the default) feeds the surface's turn forward and divides by the
     lever of a pitch step (:func:`~inspectsdk.env.lever_pitch`, ``feedforward``);
-    ``"weighted"`` aims at α and α_ahead weighed by ``w_ahead``, linear, as a residual agent's
-    base controller does.
+    ``"weighted"`` (the law before) aims at α and α_ahead weighed by ``w_ahead``, linear; its
+    pitch turns in stop-and-go pulses on curves.
     """
 
     sensor: SensorSpec = field(default_factory=SensorSpec)
