@@ -154,6 +154,14 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     assert selection_rank(smooth) < selection_rank({**smooth, "smooth": False, "worst_ratio": 0.9})
 
 
+def _smoke_config(**overrides):
+    """A one-update run (128 steps, one env, no selection) of TrainConfig with overrides."""
+    from inspectsdk.train import TrainConfig
+
+    tiny = dict(total_timesteps=128, n_envs=1, n_steps=128, batch_size=64, n_epochs=1)
+    return TrainConfig(**{**tiny, "selection": "none", **overrides})
+
+
 def test_select_checkpoint_by_reward_and_bad_selection(tmp_path):
     import shutil
 
@@ -164,9 +172,7 @@ def test_select_checkpoint_by_reward_and_bad_selection(tmp_path):
     for bad in ((1.0, 0.5, 0.5), (1.0, math.nan, 0.5, 0.3)):
         with pytest.raises(ValueError, match="residual_base"):
             TrainConfig(residual_base=bad)  # type: ignore[arg-type]
-    cfg = TrainConfig(
-        total_timesteps=128, n_envs=1, n_steps=128, batch_size=64, n_epochs=1, selection="none"
-    )
+    cfg = _smoke_config()
     train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
     assert "selection" not in meta and meta["exported"] == "model.zip"
@@ -223,19 +229,10 @@ def test_a_run_with_the_preview_exports_and_reads_its_base(tmp_path):
     residual on the controller of then: 0.5 on D - W_d and α, no look ahead."""
     from inspectsdk.env import feedback_law
     from inspectsdk.policy import LEGACY_RESIDUAL_BASE
-    from inspectsdk.train import TrainConfig, train
+    from inspectsdk.train import train
 
     base = (1.0, 0.5, 0.5, 0.3)
-    cfg = TrainConfig(
-        total_timesteps=128,
-        n_envs=1,
-        n_steps=128,
-        batch_size=64,
-        n_epochs=1,
-        selection="none",
-        residual_base=base,
-        env=EnvConfig(observe_position=False, preview_m=0.005),
-    )
+    cfg = _smoke_config(residual_base=base, env=EnvConfig(observe_position=False, preview_m=0.005))
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta_path = tmp_path / "run" / "policy.json"
     meta = json.loads(meta_path.read_text())
@@ -273,17 +270,7 @@ def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
     for bad, cfg_env in ((0.7, EnvConfig()), (math.inf, env)):
         with pytest.raises(ValueError, match="residual_lever"):
             TrainConfig(residual_lever=bad, env=cfg_env)
-    cfg = TrainConfig(
-        total_timesteps=128,
-        n_envs=1,
-        n_steps=128,
-        batch_size=64,
-        n_epochs=1,
-        selection="none",
-        residual_base=(1.0, 0.5, 0.5, 0.0),
-        residual_lever=0.7,
-        env=env,
-    )
+    cfg = _smoke_config(residual_base=(1.0, 0.5, 0.5, 0.0), residual_lever=0.7, env=env)
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
     assert TrainConfig.from_dict(meta["train_config"]) == cfg
