@@ -27,6 +27,7 @@ from .env import (
     obs_names,
     observation_mask,
 )
+from .policy import LEGACY_RESIDUAL_BASE
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -35,39 +36,47 @@ log = logging.getLogger(__name__)
 SELECTIONS = ("metrics", "reward", "none")  # TrainConfig.selection: how the export is chosen
 
 
+#: What a run saved before these TrainConfig fields existed did (TrainConfig.from_dict).
+LEGACY_FIELDS: dict[str, Any] = {
+    "residual_base": LEGACY_RESIDUAL_BASE,
+    "residual_lever": None,
+}
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """The training run. PPO settings start from the paper's (SB3 defaults); ours: the
-    initial action noise (log_std_init -2: std 0.14 instead of 1, since Δy must hold
-    Δs_opt = half the action range precisely), the procedural surfaces, and ``residual``:
-    the agent learns a correction added to the feedback controller's action (see
-    :class:`~inspectsdk.env.ProfilometerEnv`), so training starts from the controller
-    instead of from scratch; 8 envs of 256 steps, so each update sees 2048 samples as the
-    paper's single env did, with the policy evaluated on 8 observations at a time (1.5×
-    the steps per second of 2 envs); ``selection``: the checkpoint (or final model) exported
-    is the one :func:`select_checkpoint` picks on held-out procedural surfaces — by their
-    scan metrics against the feedback controller's ("metrics"), by the mean reward
-    ("reward"), or the final model ("none"); and the state without the
-    sensor position (``EnvConfig(observe_position=False)``, see there: a run with it
-    learned corrections that drift with the distance along the pass).
+    initial action noise (log_std_init -3: std 0.05 instead of 1, since Δy must hold
+    Δs_opt = half the action range precisely, and the agent corrects a controller that is
+    already good), the procedural surfaces, and ``residual``: the agent learns a correction
+    added to the feedback controller's action (see :class:`~inspectsdk.env.ProfilometerEnv`),
+    so training starts from the controller instead of from scratch; 8 envs of 256 steps, so
+    each update sees 2048 samples as the paper's single env did, with the policy evaluated
+    on 8 observations at a time (1.5× the steps per second of 2 envs); ``selection``: the
+    checkpoint (or final model) exported is the one :func:`select_checkpoint` picks on
+    held-out procedural surfaces — by their scan metrics against the feedback controller's
+    ("metrics"), by the mean reward ("reward"), or the final model ("none"); and the state
+    without the sensor position (``EnvConfig(observe_position=False)``, see there: a run
+    with it learned corrections that drift with the distance along the pass) but with the
+    CAD surface 5 mm ahead (``preview_m=0.005``) [ours].
 
     ``residual_base`` is (g_d, g_alpha, g_s, w_ahead) of the controller a residual agent
-    corrects (:func:`~inspectsdk.env.feedback_law`). The shipped run corrects the controller
-    as it was before its gains were tuned, 0.5 on D - W_d and α: a residual on the tuned one
-    (g_d 1.0) was better than it on 4 of the 8 part figures, and one on the tuned one with a
-    5 mm preview (``EnvConfig(preview_m=0.005)``, w_ahead 0.3) scanned more accurately but
-    pitched with 3.5× the jitter and slowed down to 0.77·Δs_opt a profile: the UR3e took
-    12.6 s over the pen holder against 4.7 s (README, "Measured results"). ``residual_lever``
-    [ours]: None, or the feedforward of the lever pitch (:func:`~inspectsdk.env.lever_pitch`)
-    of that controller, which needs the preview. A residual on the tuned controller with the
-    lever pitch and a 5 mm preview (run v13: ``residual_base=(1.0, 0.5, 0.5, 0.0)``,
-    ``residual_lever=0.7``, 600k steps) scored no checkpoint better than its base on the
-    held-out surfaces, and its pick was worse than the plain controller on five of the eight
-    part figures (the door's orientation MAE 0.435° against 0.229°): not shipped."""
+    corrects (:func:`~inspectsdk.env.feedback_law`); ``residual_lever`` [ours] None, or the
+    feedforward of that controller's lever pitch (:func:`~inspectsdk.env.lever_pitch`), which
+    needs the preview. The shipped run (v14s1) corrects the tuned controller (g_d 1.0) with
+    the lever pitch and its 5 mm preview: the "preview" planner. Seed 1: of seeds 0 and 1 of
+    this config, its pick scored better on the held-out surfaces (worst ratio to the plain
+    controller 0.94 against 0.97). Runs measured before it (README, "Measured results"):
+    a residual on the controller of before (0.5 on D - W_d and α, no preview: v12, shipped
+    until this one) was worse than the tuned controller on 3 of the 8 part figures, by up to
+    26 %; one on the weighted preview controller (w_ahead 0.3, v11) pitched with 3.5× the
+    jitter (the UR3e took 12.6 s over the pen holder against 4.7 s); one on the lever
+    controller with log_std_init -2 and 600k steps (v13) scored no checkpoint better than
+    its base on the held-out surfaces and learned a +0.3° pitch bias."""
 
-    total_timesteps: int = 700_000
+    total_timesteps: int = 300_000
     n_envs: int = 8
-    seed: int = 0
+    seed: int = 1
     learning_rate: float = 3e-4
     n_steps: int = 256
     batch_size: int = 64
@@ -76,15 +85,17 @@ class TrainConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     net_arch: tuple[int, ...] = (64, 64)
-    log_std_init: float = -2.0
+    log_std_init: float = -3.0
     p_training_piece: float = 0.3
     surface_length_m: float = 0.4
-    checkpoint_every: int = 100_000
+    checkpoint_every: int = 50_000
     residual: bool = True
-    residual_base: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 0.0)
-    residual_lever: float | None = None
+    residual_base: tuple[float, float, float, float] = (1.0, 0.5, 0.5, 0.0)
+    residual_lever: float | None = 0.7
     selection: str = "metrics"
-    env: EnvConfig = field(default_factory=lambda: EnvConfig(observe_position=False))
+    env: EnvConfig = field(
+        default_factory=lambda: EnvConfig(observe_position=False, preview_m=0.005)
+    )
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -111,9 +122,9 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
         """The inverse of :meth:`to_dict`, also on its JSON round trip. Fields missing from
-        ``data`` (a run saved before they existed) take their defaults, which reproduce the
-        behaviour before they were added."""
-        d = dict(data)
+        ``data`` (a run saved before they existed) take the values that reproduce the
+        behaviour before they were added (:data:`LEGACY_FIELDS`), else their defaults."""
+        d = {**LEGACY_FIELDS, **data}
         for key in ("net_arch", "residual_base"):
             if key in d:
                 d[key] = tuple(d[key])

@@ -101,8 +101,14 @@ def test_residual_agent_starts_as_the_feedback_controller():
 def test_residual_training_exports_the_executed_action(tmp_path):
     """`train` with residual=True: the ONNX graph adds the feedback law exactly as the
     training env does, and the SB3 .zip (read with its policy.json) agrees with it."""
-    from inspectsdk.env import feedback_law, obs_dim
-    from inspectsdk.train import JITTER_TOLERANCE, TrainConfig, selection_rank, train
+    from inspectsdk.env import obs_dim
+    from inspectsdk.train import (
+        JITTER_TOLERANCE,
+        TrainConfig,
+        residual_law,
+        selection_rank,
+        train,
+    )
 
     cfg = TrainConfig(
         total_timesteps=256, n_envs=1, n_steps=128, batch_size=64, n_epochs=1, checkpoint_every=256
@@ -121,8 +127,7 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     moved[:, :3] = np.random.default_rng(1).uniform(-1, 1, (256, 3))
     np.testing.assert_array_equal(OnnxPolicy(onnx_path)(moved), onnx_a)
     np.testing.assert_allclose(SB3Policy(exported)(moved), zip_a, atol=1e-7)
-    W, b = feedback_law(isk.SensorSpec(), cfg.env, *cfg.residual_base)
-    fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
+    fb = residual_law(cfg, isk.SensorSpec())(obs.astype(np.float64))
     assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
     assert np.abs(onnx_a - fb).max() < 0.2  # and still small after 256 steps
     sel = meta["selection"]  # scored on the held-out surfaces, the feedback law beside it
@@ -232,7 +237,11 @@ def test_a_run_with_the_preview_exports_and_reads_its_base(tmp_path):
     from inspectsdk.train import train
 
     base = (1.0, 0.5, 0.5, 0.3)
-    cfg = _smoke_config(residual_base=base, env=EnvConfig(observe_position=False, preview_m=0.005))
+    cfg = _smoke_config(  # the linear (weighted) base: no lever
+        residual_base=base,
+        residual_lever=None,
+        env=EnvConfig(observe_position=False, preview_m=0.005),
+    )
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta_path = tmp_path / "run" / "policy.json"
     meta = json.loads(meta_path.read_text())
@@ -289,7 +298,8 @@ def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
     linear = np.clip(seen.astype(np.float64) @ law.W.T + law.b, -1, 1)
     assert np.abs(law(seen)[:, 2] - linear[:, 2]).max() > 0.05  # the pitch is not linear
     np.testing.assert_array_equal(law(seen)[:, :2], linear[:, :2])
-    # a record without the field reads as the linear base
+    # a record without the fields reads as the runs of then did: the linear base, the old gains
     d = cfg.to_dict()
-    del d["residual_lever"]
-    assert TrainConfig.from_dict(d).residual_lever is None
+    del d["residual_lever"], d["residual_base"]
+    old = TrainConfig.from_dict(d)
+    assert old.residual_lever is None and old.residual_base == (0.5, 0.5, 0.5, 0.0)
