@@ -62,17 +62,18 @@ class TrainConfig:
 
     ``residual_base`` is (g_d, g_alpha, g_s, w_ahead) of the controller a residual agent
     corrects (:func:`~inspectsdk.env.feedback_law`); ``residual_lever`` [ours] None, or the
-    feedforward of that controller's lever pitch (:func:`~inspectsdk.env.lever_pitch`), which
-    needs the preview. The shipped run (v14s1) corrects the tuned controller (g_d 1.0) with
-    the lever pitch and its 5 mm preview: the "preview" planner. Seed 1: of seeds 0 and 1 of
-    this config, its pick scored better on the held-out surfaces (worst ratio to the plain
-    controller 0.94 against 0.97). Runs measured before it (README, "Measured results"):
-    a residual on the controller of before (0.5 on D - W_d and α, no preview: v12, shipped
-    until this one) was worse than the tuned controller on 3 of the 8 part figures, by up to
-    26 %; one on the weighted preview controller (w_ahead 0.3, v11) pitched with 3.5× the
-    jitter (the UR3e took 12.6 s over the pen holder against 4.7 s); one on the lever
-    controller with log_std_init -2 and 600k steps (v13) scored no checkpoint better than
-    its base on the held-out surfaces and learned a +0.3° pitch bias."""
+    feedforward of that controller's lever pitch (:func:`~inspectsdk.env.lever_pitch`),
+    which needs the preview. The shipped run (v14s1; rerun as v15, the same ONNX file bit
+    for bit, in 4.0 + 1.3 min) corrects the tuned controller (g_d 1.0) with the lever pitch
+    and its 5 mm preview: the "preview" planner. Seed 1: of seeds 0 and 1 of this config,
+    its pick scored better on the held-out surfaces (worst ratio to the plain controller
+    0.94 against 0.97). Runs measured before it (README, "Measured results"): a residual on
+    the controller of before (0.5 on D - W_d and α, no preview: v12, shipped until this one)
+    was worse than the tuned controller on 3 of the 8 part figures, by up to 26 %; one on
+    the weighted preview controller (w_ahead 0.3, v11) pitched with 3.5× the jitter (the
+    UR3e took 12.6 s over the pen holder against 4.7 s); one on the lever controller with
+    log_std_init -2 and 600k steps (v13) scored no checkpoint better than its base on the
+    held-out surfaces and learned a +0.3° pitch bias."""
 
     total_timesteps: int = 300_000
     n_envs: int = 8
