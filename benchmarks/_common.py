@@ -21,6 +21,19 @@ def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> 
     return statistics.median(times)
 
 
+def ur3e_motion_s(plan) -> float:
+    """Seconds of UR3e motion for a plan (pinocchio IK from the CLI's default part pose,
+    toppra at the robot's limits): what a plan costs the robot, which a jittery pitch
+    lengthens."""
+    from inspectsdk.cli import _part_pose
+    from inspectsdk.robot import load_robot
+    from inspectsdk.timing import time_parameterize
+
+    robot = load_robot("ur3e", "pinocchio")
+    joints = robot.solve(plan, _part_pose(None, "ur3e"), workers=1)
+    return time_parameterize(joints, robot, plan.sensor, workers=1).duration_s
+
+
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"

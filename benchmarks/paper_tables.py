@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from _common import machine
+from _common import machine, ur3e_motion_s
 
 import inspectsdk as isk
 from inspectsdk.env import EnvConfig
@@ -100,17 +100,10 @@ def main() -> None:
 
 def motion_cost(plans: dict[str, isk.Plan]) -> None:
     """What each plan of the pen holder's pass costs the robot: the UR3e's motion time
-    (pinocchio IK, toppra at the robot's limits), which a jittery pitch lengthens."""
-    from inspectsdk.cli import _part_pose
-    from inspectsdk.robot import load_robot
-    from inspectsdk.timing import time_parameterize
-
-    robot = load_robot("ur3e", "pinocchio")
+    (:func:`_common.ur3e_motion_s`)."""
     print("pen holder pass on the UR3e (pinocchio IK, toppra):")
     for planner, plan in plans.items():
-        joints = robot.solve(plan, _part_pose(None, "ur3e"), workers=1)
-        motion = time_parameterize(joints, robot, plan.sensor, workers=1).duration_s
-        print(f"  {planner:<17} profiles {plan.n_profiles:5d}  motion {motion:6.2f} s")
+        print(f"  {planner:<17} profiles {plan.n_profiles:5d}  motion {ur3e_motion_s(plan):6.2f} s")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from _common import machine
+from _common import machine, ur3e_motion_s
 
 from inspectsdk.env import EnvConfig
 from inspectsdk.sensor import SensorSpec
@@ -123,28 +123,21 @@ def main() -> None:
 
 
 def motion_cost(path: Path) -> None:
-    """What a policy costs the robot on the pen holder's pass: profiles, pitch jitter (mean
-    |Δ²θ| between consecutive profiles) and the UR3e's motion time (pinocchio IK, toppra),
-    next to the feedback controller's. The checkpoint selection does not see these."""
-    import numpy as np
-
+    """What a policy costs the robot on the pen holder's pass: profiles, pitch jitter
+    (``metrics.pitch_jitter_deg``) and the UR3e's motion time (``_common.ur3e_motion_s``),
+    next to the feedback controller's. The checkpoint selection sees the jitter on the
+    held-out surfaces, not the robot's time."""
     from inspectsdk import parts, plan_passes
-    from inspectsdk.cli import _part_pose
+    from inspectsdk.metrics import pitch_jitter_deg
     from inspectsdk.passes import default_passes
-    from inspectsdk.robot import load_robot
-    from inspectsdk.timing import time_parameterize
 
     part, s = parts.pen_holder(), SensorSpec()
-    robot = load_robot("ur3e", "pinocchio")
     print("pen holder pass, what the robot pays:")
     for name, pol in (("exported policy.onnx", str(path)), ("feedback", "feedback")):
         plan = plan_passes(part, default_passes(part, s), s, policy=pol)
-        jitter = np.degrees(np.abs(np.diff(plan[0].pitch_rad, 2)).mean())
-        joints = robot.solve(plan, _part_pose(None, "ur3e"), workers=1)
-        motion = time_parameterize(joints, robot, s, workers=1).duration_s
         print(
-            f"  {name:<36} profiles {plan.n_profiles:5d}  mean |Δ²θ| {jitter:.3f}°  "
-            f"UR3e motion {motion:5.2f} s"
+            f"  {name:<36} profiles {plan.n_profiles:5d}  mean |Δ²θ| "
+            f"{pitch_jitter_deg(plan):.3f}°  UR3e motion {ur3e_motion_s(plan):5.2f} s"
         )
 
 

@@ -233,6 +233,21 @@ class ControllerLaw:
         object.__setattr__(self, "W", W)
         object.__setattr__(self, "b", b)
 
+    @classmethod
+    def from_gains(
+        cls,
+        sensor: SensorSpec,
+        config: EnvConfig,
+        gains: Sequence[float] | None = None,
+        lever: float | None = None,
+    ) -> ControllerLaw:
+        """The law for (g_d, g_alpha, g_s, w_ahead) in :data:`GAIN_NAMES` order (as
+        ``TrainConfig.residual_base`` holds them; the defaults if None)."""
+        named = {}
+        if gains is not None:
+            named = dict(zip(GAIN_NAMES, map(float, gains), strict=True))
+        return cls(sensor, config, **named, lever=lever)
+
     @property
     def uses_lever(self) -> bool:
         """Whether the pitch is :func:`lever_pitch`'s (a ``lever`` under the preview)."""
@@ -262,15 +277,10 @@ def recovery_action(obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig) -> np.n
     return a
 
 
-def residual_action(
-    obs: np.ndarray,
-    correction: np.ndarray,
-    law: ControllerLaw | tuple[np.ndarray, np.ndarray],
-) -> np.ndarray:
-    """[ours] The action executed for a residual agent: clip(base(obs) + clip(correction)),
-    base a :class:`ControllerLaw` or clip(W obs + b) for (W, b) from :func:`feedback_law`;
+def residual_action(obs: np.ndarray, correction: np.ndarray, law: ControllerLaw) -> np.ndarray:
+    """[ours] The action executed for a residual agent: clip(law(obs) + clip(correction));
     obs (n, k) or (k,)."""
-    base = law(obs) if isinstance(law, ControllerLaw) else controller_action(obs, law)
+    base = law(obs)
     return np.clip(base + np.clip(np.asarray(correction, np.float64), -1.0, 1.0), -1.0, 1.0)
 
 
@@ -602,10 +612,7 @@ class ProfilometerEnv(gym.Env):
         self.surface_length_m = surface_length_m
         self.fixed_part = part
         self.residual = residual
-        gains = {}
-        if residual_base is not None:
-            gains = dict(zip(GAIN_NAMES, map(float, residual_base), strict=True))
-        self._fb = ControllerLaw(self.sensor, self.config, **gains, lever=residual_lever)
+        self._fb = ControllerLaw.from_gains(self.sensor, self.config, residual_base, residual_lever)
         dim = obs_dim(self.config)
         self._obs = np.zeros(dim, np.float32)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)

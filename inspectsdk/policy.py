@@ -12,13 +12,13 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .env import (
-    GAIN_NAMES,
     ControllerLaw,
     EnvConfig,
     obs_dim,
@@ -76,7 +76,7 @@ class FeedbackPolicy:
             )
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.law(obs)
+        return self.law(obs)  # built once: the planner calls this every step
 
     @property
     def env_config(self) -> EnvConfig:
@@ -84,7 +84,7 @@ class FeedbackPolicy:
         it when given no config, as it does a policy file's."""
         return self.config
 
-    @property
+    @cached_property
     def law(self) -> ControllerLaw:
         """The controller as a :class:`~inspectsdk.env.ControllerLaw`."""
         lever = self.feedforward if self.preview_law == "lever" else None
@@ -176,12 +176,14 @@ class SB3Policy:
                 self.env_config = _trained_env(str(meta), data) or config
                 train_cfg = data.get("train_config", {})
                 if self.env_config is not None and train_cfg.get("residual"):
-                    base = train_cfg.get("residual_base", LEGACY_RESIDUAL_BASE)
-                    self.residual_on = ControllerLaw(
+                    from .train import LEGACY_FIELDS  # train imports this module
+
+                    run = {**LEGACY_FIELDS, **train_cfg}
+                    self.residual_on = ControllerLaw.from_gains(
                         SensorSpec(**data["sensor"]),
                         self.env_config,
-                        **dict(zip(GAIN_NAMES, map(float, base), strict=True)),
-                        lever=train_cfg.get("residual_lever"),
+                        run["residual_base"],
+                        run["residual_lever"],
                     )
                 break
         cfg = self.env_config or EnvConfig()

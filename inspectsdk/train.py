@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from .env import (
-    GAIN_NAMES,
     ControllerLaw,
     EnvConfig,
     ProfilometerEnv,
@@ -136,8 +135,7 @@ class TrainConfig:
 
 def residual_law(cfg: TrainConfig, sensor: SensorSpec) -> ControllerLaw:
     """The controller a residual agent of run ``cfg`` corrects."""
-    gains = dict(zip(GAIN_NAMES, map(float, cfg.residual_base), strict=True))
-    return ControllerLaw(sensor, cfg.env, **gains, lever=cfg.residual_lever)
+    return ControllerLaw.from_gains(sensor, cfg.env, cfg.residual_base, cfg.residual_lever)
 
 
 def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path):
@@ -163,13 +161,13 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
 def export_onnx(
     model: Any,
     path: str | Path,
-    residual_on: ControllerLaw | tuple[np.ndarray, np.ndarray] | None = None,
+    residual_on: ControllerLaw | None = None,
     obs_mask: np.ndarray | None = None,
 ) -> None:
     """Write the deterministic actor of an SB3 PPO MlpPolicy (Tanh) as ONNX: obs → action,
     clipped to [-1, 1] as SB3's predict does. ``residual_on``: the base controller the
-    actor corrects, a :class:`~inspectsdk.env.ControllerLaw` or the (W, b) of a linear one
-    (:func:`~inspectsdk.env.feedback_law`): the graph then outputs clip(base(obs) +
+    actor corrects (a :class:`~inspectsdk.env.ControllerLaw`): the graph then outputs
+    clip(base(obs) +
     clip(actor(obs))), as the training env executes, with the lever pitch
     (:func:`~inspectsdk.env.lever_pitch`) in the graph where the law has one.
     ``obs_mask`` (k,) (:func:`~inspectsdk.env.observation_mask`) multiplies the observation
@@ -205,11 +203,10 @@ def export_onnx(
     if residual_on is None:
         nodes.append(helper.make_node("Clip", [x, "lo", "hi"], ["action"]))
     else:
-        law = residual_on if isinstance(residual_on, ControllerLaw) else None
-        W, b = (law.W, law.b) if law is not None else residual_on  # type: ignore[misc]
+        law = residual_on
         inits += [
-            numpy_helper.from_array(np.asarray(W, np.float32), "W_fb"),
-            numpy_helper.from_array(np.asarray(b, np.float32), "b_fb"),
+            numpy_helper.from_array(np.asarray(law.W, np.float32), "W_fb"),
+            numpy_helper.from_array(np.asarray(law.b, np.float32), "b_fb"),
         ]
         nodes += [
             helper.make_node("Clip", [x, "lo", "hi"], ["residual"]),
@@ -217,7 +214,7 @@ def export_onnx(
             helper.make_node("Clip", ["fb_raw", "lo", "hi"], ["feedback"]),
         ]
         fb = "feedback"
-        if law is not None and law.uses_lever:
+        if law.uses_lever:
             lever_nodes, lever_inits = _lever_pitch_graph(law, obs_in, fb, size)
             nodes += lever_nodes
             inits += lever_inits
@@ -380,7 +377,7 @@ def validation_metrics(
     or ``n_points`` per profile), errors pooled over all surfaces' points; the share of
     passes planned to their end; and the pitch jitter of the plans
     (:func:`~inspectsdk.metrics.pitch_jitter_deg`, pooled over all profiles)."""
-    from .metrics import evaluate
+    from .metrics import evaluate, pitch_jitter_deg
     from .passes import centre_pass
     from .planner import plan_passes
     from .policy import load_policy
@@ -390,12 +387,10 @@ def validation_metrics(
     scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
     d_sum = a_sum = 0.0
     n, complete = 0, 0
-    j_sum, j_n = 0.0, 0
+    trajectories = []
     for k, part in enumerate(surfaces):
         plan = plan_passes(part, [centre_pass(part)], sensor, policy=policy, config=cfg)
-        if len(plan[0]) > 2:
-            j_sum += float(np.abs(np.diff(plan[0].pitch_rad, 2)).sum())
-            j_n += len(plan[0]) - 2
+        trajectories.append(plan[0])
         m = evaluate(part, plan, scan_sensor, seed=k)
         d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
         a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
@@ -405,7 +400,7 @@ def validation_metrics(
         "distance_mae_mm": d_sum / n * 1e3,
         "orientation_mae_deg": float(np.degrees(a_sum / n)),
         "complete": complete / len(surfaces),
-        "pitch_jitter_deg": float(np.degrees(j_sum / j_n)) if j_n else 0.0,
+        "pitch_jitter_deg": pitch_jitter_deg(trajectories),
     }
 
 
