@@ -3,8 +3,9 @@
 Prints wall-clock time, steps per second and episodes, then the policy's metrics on the four
 built-in parts (full-resolution noisy scans); on held-out procedural surfaces (no evaluation
 part involved), each checkpoint's scan metrics (the selection's score) and mean reward per
-step (the training objective) next to the feedback controller's; where the exported policy
-comes to rest; and what it costs the robot on the pen holder (profiles, pitch jitter, UR3e
+step (the training objective) next to the feedback controller's; the shift that zeroes its
+correction at the set point (``TrainConfig.zero_at_rest``); where the exported policy comes to
+rest; and what it costs the robot on the pen holder (profiles, pitch jitter, UR3e
 motion time). Target (issue 3): <= 15 min on 2 cores.
 
     python benchmarks/training.py [--out runs/benchmark] [--timesteps N]
@@ -111,6 +112,12 @@ def main() -> None:
     fb = reward["feedback"]
     print(f"  {fb_label:<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
     print(f"selected by {by}: {sel['selected']}; by reward: {reward['selected']}")
+    if "rest_shift" in meta:  # TrainConfig.zero_at_rest (policy.zero_at_rest)
+        _, dz, dth = meta["rest_shift"]
+        print(
+            f"zero at rest: the exported actor's Δz and Δθ shifted by {dz:+.4f} and {dth:+.4f}"
+            " of the action range (0 at the set point)"
+        )
     print("held-out procedural surfaces, scan metrics (full N, noise; points pooled):")
     for name, pol in (("exported policy.onnx", str(run / "policy.onnx")), (fb_label, "feedback")):
         m = validation_metrics(pol, surfaces, SensorSpec(), cfg)

@@ -122,6 +122,16 @@ def observation_mask(cfg: EnvConfig) -> np.ndarray:
     return mask
 
 
+def set_point_observation(cfg: EnvConfig) -> np.ndarray:
+    """(obs_dim,) the normalised state at the controller's set point: D = W_d, α = 0,
+    pitch 0, Δs = Δs_opt, a flat surface ahead (α_ahead 0, D_ahead = W_d) and the position
+    entries 0 (hidden by :attr:`EnvConfig.observe_position` = False). Where the feedback
+    law's Δz and Δθ are 0 (:func:`~inspectsdk.policy.zero_at_rest`)."""
+    obs = np.zeros(obs_dim(cfg))
+    obs[OBS_NAMES.index("spacing")] = 0.5  # obs[6] = Δs / (2 Δs_opt)
+    return obs
+
+
 def feedback_law(
     sensor: SensorSpec,
     cfg: EnvConfig,

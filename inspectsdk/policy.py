@@ -25,6 +25,7 @@ from .env import (
     obs_names,
     observation_mask,
     residual_action,
+    set_point_observation,
 )
 from .errors import InspectError
 from .sensor import SensorSpec
@@ -117,6 +118,33 @@ def _check_size(source: str, size: object, cfg: EnvConfig) -> None:
         )
 
 
+REST_AXES = (1, 2)  # the action entries zero_at_rest zeroes: Δz, Δθ (not Δy)
+
+
+def zero_at_rest(model: Any, cfg: EnvConfig) -> np.ndarray:
+    """[ours] Shift the output bias of an SB3 PPO actor, in place, so that its mean action's
+    Δz and Δθ (:data:`REST_AXES`) are 0 at the controller's set point
+    (:func:`~inspectsdk.env.set_point_observation`, masked as the policy sees it): a
+    residual agent then leaves the controller alone on a flat surface at W_d, where PPO's
+    noisy gradient leaves a small constant correction (run v14s1: -0.015 and -0.018 of the
+    action range, so the sensor rested pitched 0.03° off the normal, and on the door, whose
+    orientation errors are mostly below 0.01°, that one offset cost 0.02° of MAE). The last
+    layer is linear, so the shift is exact and carries into the ONNX export. Returns the
+    shift (3,) in action units (0 for Δy, whose rest step the reward sets)."""
+    import torch
+
+    policy = model.policy
+    obs = set_point_observation(cfg) * observation_mask(cfg)
+    with torch.no_grad():
+        x = torch.as_tensor(obs[None], dtype=torch.float32)
+        latent = policy.mlp_extractor.forward_actor(policy.extract_features(x))
+        mean = policy.action_net(latent)[0].double().numpy()
+        shift = np.zeros(3)
+        shift[list(REST_AXES)] = -mean[list(REST_AXES)]
+        policy.action_net.bias += torch.as_tensor(shift, dtype=policy.action_net.bias.dtype)
+    return shift
+
+
 class OnnxPolicy:
     """A policy in an ONNX file, run by onnxruntime (input "obs" (n, k) float32).
 
@@ -168,17 +196,18 @@ class SB3Policy:
             raise PolicyError(str(path), f"is not a stable-baselines3 model: {exc}") from exc
         # the run's policy.json says whether the agent corrects the feedback controller
         # (residual) and which state entries it saw
+        # and whether its export zeroes the correction at rest (zero_at_rest)
         self.residual_on: ControllerLaw | None = None
         self.env_config = config
+        run: dict[str, Any] = {}
         for meta in (self.path.parent / "policy.json", self.path.parent.parent / "policy.json"):
             if meta.is_file():
                 data = json.loads(meta.read_text())
                 self.env_config = _trained_env(str(meta), data) or config
-                train_cfg = data.get("train_config", {})
-                if self.env_config is not None and train_cfg.get("residual"):
-                    from .train import LEGACY_FIELDS  # train imports this module
+                from .train import LEGACY_FIELDS  # train imports this module
 
-                    run = {**LEGACY_FIELDS, **train_cfg}
+                run = {**LEGACY_FIELDS, **data.get("train_config", {})}
+                if self.env_config is not None and run.get("residual"):
                     self.residual_on = ControllerLaw.from_gains(
                         SensorSpec(**data["sensor"]),
                         self.env_config,
@@ -190,6 +219,8 @@ class SB3Policy:
         shape = tuple(self.model.observation_space.shape or ())
         _check_size(str(path), shape[0] if len(shape) == 1 else shape, cfg)
         self.obs_mask = observation_mask(cfg).astype(np.float32)
+        #: the shift zero_at_rest gave the actor's output (zeros where the run did not)
+        self.rest_shift = zero_at_rest(self.model, cfg) if run.get("zero_at_rest") else np.zeros(3)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32) * self.obs_mask

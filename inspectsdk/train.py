@@ -26,7 +26,7 @@ from .env import (
     obs_names,
     observation_mask,
 )
-from .policy import LEGACY_RESIDUAL_BASE
+from .policy import LEGACY_RESIDUAL_BASE, zero_at_rest
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -39,6 +39,7 @@ SELECTIONS = ("metrics", "reward", "none")  # TrainConfig.selection: how the exp
 LEGACY_FIELDS: dict[str, Any] = {
     "residual_base": LEGACY_RESIDUAL_BASE,
     "residual_lever": None,
+    "zero_at_rest": False,
 }
 
 
@@ -62,9 +63,16 @@ class TrainConfig:
     ``residual_base`` is (g_d, g_alpha, g_s, w_ahead) of the controller a residual agent
     corrects (:func:`~inspectsdk.env.feedback_law`); ``residual_lever`` [ours] None, or the
     feedforward of that controller's lever pitch (:func:`~inspectsdk.env.lever_pitch`),
-    which needs the preview. The shipped run (v14s1; rerun as v15, the same ONNX file bit
-    for bit, in 4.0 + 1.3 min) corrects the tuned controller (g_d 1.0) with the lever pitch
-    and its 5 mm preview: the "preview" planner. Seed 1: of seeds 0 and 1 of this config,
+    which needs the preview. ``zero_at_rest`` [ours]: the agent's output bias is shifted so
+    that it corrects neither Δz nor Δθ at the controller's set point
+    (:func:`~inspectsdk.policy.zero_at_rest`), in the selection's candidates and in the
+    export; the PPO run itself is unchanged. The shipped run (v16) corrects the tuned
+    controller (g_d 1.0) with the lever pitch and its 5 mm preview: the "preview" planner.
+    Its PPO weights are bit for bit those of run v14s1, this config without
+    ``zero_at_rest`` (shipped before it; it rested pitched +0.03°, which cost the door 0.02°
+    of orientation MAE), and the selection picked the same final model. It took 5.7 + 1.9
+    min of training and selection (v14s1's bit-identical rerun v15: 4.0 + 1.3 min on an idle
+    machine). Seed 1: of seeds 0 and 1 of this config,
     its pick scored better on the held-out surfaces (worst ratio to the plain controller
     0.94 against 0.97). Runs measured before it (README, "Measured results"): a residual on
     the controller of before (0.5 on D - W_d and α, no preview: v12, shipped until this one)
@@ -92,6 +100,7 @@ class TrainConfig:
     residual: bool = True
     residual_base: tuple[float, float, float, float] = (1.0, 0.5, 0.5, 0.0)
     residual_lever: float | None = 0.7
+    zero_at_rest: bool = True
     selection: str = "metrics"
     env: EnvConfig = field(
         default_factory=lambda: EnvConfig(observe_position=False, preview_m=0.005)
@@ -560,6 +569,9 @@ def train(
         if meta["exported"] == "model.zip"
         else PPO.load(str(out / meta["exported"]), device="cpu")
     )
+    if config.zero_at_rest:  # the selection scored the candidates so shifted (SB3Policy)
+        meta["rest_shift"] = zero_at_rest(chosen, config.env).tolist()
+        _write_json(out / "policy.json", meta)
     export_onnx(
         chosen,
         onnx_path,

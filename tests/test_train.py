@@ -269,10 +269,11 @@ def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
     """[ours] TrainConfig(residual_lever=ff): the agent corrects the controller with the
     lever pitch (env.lever_pitch). The ONNX graph computes that base (with the actor's
     output zeroed it gives the controller's actions to 1e-5), the ONNX file and the SB3
-    .zip agree, and the config round-trips through its JSON."""
+    .zip agree, and the config round-trips through its JSON. Both zero the agent's Δz and
+    Δθ at the set point (TrainConfig.zero_at_rest)."""
     from stable_baselines3 import PPO
 
-    from inspectsdk.env import ControllerLaw
+    from inspectsdk.env import ControllerLaw, set_point_observation
     from inspectsdk.train import TrainConfig, export_onnx, train
 
     env = EnvConfig(observe_position=False, preview_m=0.005)
@@ -293,13 +294,29 @@ def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
     for p in model.policy.action_net.parameters():
         p.data.zero_()
     export_onnx(model, tmp_path / "base.onnx", law)
-    seen = obs * np.array([0, 0, 0, 1, 1, 1, 1, 1, 1], np.float32)
+    mask = np.array([0, 0, 0, 1, 1, 1, 1, 1, 1], np.float32)
+    seen = obs * mask
     np.testing.assert_allclose(OnnxPolicy(tmp_path / "base.onnx", env)(obs), law(seen), atol=1e-5)
     linear = np.clip(seen.astype(np.float64) @ law.W.T + law.b, -1, 1)
     assert np.abs(law(seen)[:, 2] - linear[:, 2]).max() > 0.05  # the pitch is not linear
     np.testing.assert_array_equal(law(seen)[:, :2], linear[:, :2])
-    # a record without the fields reads as the runs of then did: the linear base, the old gains
+    # zero_at_rest (the default): at the set point the agent leaves the controller alone,
+    # in the ONNX file and in the .zip read with its policy.json
+    rest = set_point_observation(env)[None].astype(np.float32)
+    shift = zip_policy.rest_shift
+    assert shift[0] == 0 and np.all(shift[1:] != 0)
+    assert meta["rest_shift"] == pytest.approx(list(shift), abs=1e-12)
+    for p in (OnnxPolicy(onnx_path), zip_policy):
+        np.testing.assert_allclose(p(rest)[:, 1:], law(rest * mask)[:, 1:], atol=1e-6)
+    # a record without the fields reads as the runs of then did: the linear base, the old
+    # gains, no shift at rest
     d = cfg.to_dict()
-    del d["residual_lever"], d["residual_base"]
+    del d["residual_lever"], d["residual_base"], d["zero_at_rest"]
     old = TrainConfig.from_dict(d)
     assert old.residual_lever is None and old.residual_base == (0.5, 0.5, 0.5, 0.0)
+    assert not old.zero_at_rest
+    del meta["train_config"]["zero_at_rest"]
+    (tmp_path / "run" / "policy.json").write_text(json.dumps(meta))
+    unshifted = SB3Policy(tmp_path / "run" / "model.zip")
+    np.testing.assert_array_equal(unshifted.rest_shift, np.zeros(3))
+    np.testing.assert_allclose(unshifted(rest)[0] - zip_policy(rest)[0], -shift, atol=1e-6)
