@@ -6,7 +6,10 @@ procedural surfaces (the selection set of ``inspectsdk train``: scan metrics at 
 points pooled) and on the three single-pass parts (full N, noise, seed 0), each with the
 pitch jitter of its plans (mean |Δ²θ| between profiles, deg).
 
-Tuning belongs on the held-out surfaces; the parts' columns show what it changes there.
+Every row runs on the shipped policy's state (``TrainConfig().env``: the position hidden, D
+the profile's median depth) with its preview set by the row. Tuning belongs on the held-out
+surfaces (extrusions, whose profiles' median and mean depths agree); the parts' columns
+show what it changes there.
 ``env.feedback_law``'s defaults are the tuned gains (g_d 1.0, g_alpha 0.5); before this
 table they were 0.5 and 0.5 (first row).
 

@@ -3,11 +3,14 @@
 Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, scored by
 ``inspectsdk.evaluate``. Planners: the straight baseline (fixed height and pitch, W_d above the
 highest point under each pass), the feedback controller (proportional on D - W_d and α, on the
-paper's state; its gains tuned on held-out surfaces), the same controller looking 5 mm ahead
-at the CAD surface ("feedback+preview" [ours], ``EnvConfig(preview_m=0.005)``, its pitch by
-``env.lever_pitch``) and the shipped default RL policy (PPO, ONNX). The car door is scanned with a
-boustrophedon raster along ``raster_direction`` (Y, its height: 18 passes; the paper does not
-say which way it rastered), the other parts with one centre pass along X.
+paper's state; its gains tuned on held-out surfaces), the same controller holding the
+profile's median depth at W_d instead of its mean ("feedback+median" [ours],
+``EnvConfig(depth_statistic="median")``), that controller also looking 5 mm ahead at the CAD
+surface ("feedback+preview" [ours], the "preview" planner, ``policy.PREVIEW_CONFIG``, its pitch
+by ``env.lever_pitch``) and the shipped default RL policy (PPO, ONNX), a residual on the last.
+The car door is scanned with a boustrophedon raster along ``raster_direction`` (Y, its height:
+18 passes; the paper does not say which way it rastered), the other parts with one centre pass
+along X.
 
     python benchmarks/paper_tables.py [--parts car_door pen_holder ...] [--seed 0]
 """
@@ -22,7 +25,7 @@ from _common import machine, ur3e_motion_s
 import inspectsdk as isk
 from inspectsdk.env import EnvConfig
 from inspectsdk.metrics import pitch_jitter_deg
-from inspectsdk.policy import FeedbackPolicy
+from inspectsdk.policy import PREVIEW_CONFIG, FeedbackPolicy
 
 # (distance MAE mm, distance median mm, orientation MAE deg, orientation median deg)
 PAPER = {
@@ -33,17 +36,17 @@ PAPER = {
     ("drone_body", "rl"): (3.222, 0.325, None, 7.269),
     ("drone_body", "straight"): (22.205, 17.426, None, 8.977),
 }
-PLANNERS = ["straight", "feedback", "feedback+preview", "default"]
-
-
-PREVIEW = EnvConfig(preview_m=0.005)  # [ours] the look ahead of feedback+preview
+PLANNERS = ["straight", "feedback", "feedback+median", "feedback+preview", "default"]
+MEDIAN = EnvConfig(depth_statistic="median")  # [ours] the state of feedback+median
 
 
 def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     """plan_passes' policy and config for a row of the table."""
-    if planner != "feedback+preview":
-        return {"policy": planner}
-    return {"policy": FeedbackPolicy(sensor, PREVIEW), "config": PREVIEW}
+    if planner == "feedback+median":
+        return {"policy": FeedbackPolicy(sensor, MEDIAN), "config": MEDIAN}
+    if planner == "feedback+preview":  # the "preview" planner
+        return {"policy": FeedbackPolicy(sensor, PREVIEW_CONFIG), "config": PREVIEW_CONFIG}
+    return {"policy": planner}
 
 
 def fmt(x: float | None) -> str:

@@ -26,6 +26,7 @@ OBS_NAMES = ("u", "v", "h", "pitch", "distance", "alpha", "spacing")
 OBS_DIM = len(OBS_NAMES)  # the paper's state
 PREVIEW_NAMES = ("alpha_ahead", "distance_ahead")  # [ours] EnvConfig.preview_m > 0
 PREVIEW_RAYS = 16  # rays of the preview profile
+DEPTH_STATISTICS = ("mean", "median")  # EnvConfig.depth_statistic
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,14 @@ class EnvConfig:
             controller that weighs α_ahead (``feedback_law``'s ``w_ahead``) turns in
             stop-and-go pulses (on the pen holder 4.5× the pitch jitter of the one without
             the preview); :func:`lever_pitch` models the pitch step and does not (README).
+        depth_statistic: How a profile's valid points give D (and the preview's D):
+            ``"mean"`` (the paper's) or ``"median"`` [ours]. The scan is scored by the
+            points' mean absolute distance error, and a step along the optical axis shifts
+            every point's depth alike, so a controller that holds the median depth at W_d
+            holds each profile at its smallest distance MAE (the floor of
+            ``benchmarks/distance_floor.py``); one that holds the mean leaves the profile's
+            skew in every point's error (on the pen holder the signed median error is
+            -1.5 mm under the mean). α stays the angle of the mean normal (README).
     """
 
     obs_points: int = 64
@@ -82,8 +91,14 @@ class EnvConfig:
     start_inset_m: float = 0.003
     observe_position: bool = True
     preview_m: float = 0.0
+    depth_statistic: str = "mean"
 
     def __post_init__(self) -> None:
+        if self.depth_statistic not in DEPTH_STATISTICS:
+            raise ValueError(
+                f"EnvConfig.depth_statistic={self.depth_statistic!r}: use one of "
+                + ", ".join(map(repr, DEPTH_STATISTICS))
+            )
         if not (math.isfinite(self.preview_m) and self.preview_m >= 0):
             raise ValueError(f"EnvConfig.preview_m={self.preview_m!r}: use 0 or a length > 0 [m]")
 
@@ -120,6 +135,28 @@ def observation_mask(cfg: EnvConfig) -> np.ndarray:
     if not cfg.observe_position:
         mask[:3] = 0.0
     return mask
+
+
+def profile_d_alpha(
+    depth: np.ndarray, normals: np.ndarray, valid: np.ndarray, R: np.ndarray, statistic: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """(D, α) of m profiles of k rays: D the mean or the median (``statistic``,
+    :attr:`EnvConfig.depth_statistic`) of the valid points' depths, α the angle of their
+    mean normal in the pitch plane. depth (m, k), normals (m, k, 3) in the part frame, valid
+    (m, k), R (m, 3, 3) the sensor's orientation in the part frame. NaN where a profile has
+    no valid point."""
+    cnt = valid.sum(axis=1)
+    seen = cnt > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        nrm = np.where(valid[..., None], normals, 0.0).sum(axis=1)
+        n_s = np.einsum("bji,bj->bi", R, nrm)
+        alpha = np.where(seen, np.arctan2(n_s[:, 1], -n_s[:, 2]), np.nan)
+        if statistic == "mean":
+            return np.where(seen, np.where(valid, depth, 0.0).sum(axis=1) / cnt, np.nan), alpha
+    D = np.full(len(depth), np.nan)
+    if seen.any():
+        D[seen] = np.nanmedian(np.where(valid, depth, np.nan)[seen], axis=1)
+    return D, alpha
 
 
 def set_point_observation(cfg: EnvConfig) -> np.ndarray:
@@ -426,11 +463,10 @@ class BatchScan:
         v = prof.valid
         cnt = v.sum(axis=1)
         seen = cnt > 0
+        D, alpha = profile_d_alpha(
+            prof.depth, prof.normals, v, T[:, :3, :3], self.config.depth_statistic
+        )
         with np.errstate(invalid="ignore", divide="ignore"):
-            D = np.where(v, prof.depth, 0.0).sum(axis=1) / cnt
-            nrm = np.where(v[..., None], prof.normals, 0.0).sum(axis=1)
-            n_s = np.einsum("bji,bj->bi", T[:, :3, :3], nrm)
-            alpha = np.arctan2(n_s[:, 1], -n_s[:, 2])
             pts = np.where(v[..., None], prof.points, 0.0).sum(axis=1) / cnt[:, None]
         c = np.einsum("bi,bi->b", pts - self.origin[idx], self.d[idx])
         self.seen[idx] = seen
@@ -447,8 +483,8 @@ class BatchScan:
             self._preview(idx, T)
 
     def _preview(self, idx: np.ndarray, T: np.ndarray) -> None:
-        """[ours] α and D ``preview_m`` ahead along each pass (EnvConfig.preview_m): the mean
-        depth and mean normal of the first hits, inside the measuring range, of
+        """[ours] α and D ``preview_m`` ahead along each pass (EnvConfig.preview_m): D and α
+        (D by EnvConfig.depth_statistic) of the first hits, inside the measuring range, of
         :data:`PREVIEW_RAYS` rays of the laser fan cast from the mesh at the present height
         and pitch (geometry only: no noise, no camera test); the present α and D where
         none hits."""
@@ -462,13 +498,10 @@ class BatchScan:
         depth = (t.reshape(m, k) * ds[:, 2]).reshape(-1)
         with np.errstate(invalid="ignore"):
             v = (np.isfinite(t) & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)).reshape(m, k)
-        cnt = v.sum(axis=1)
-        seen = cnt > 0
-        with np.errstate(invalid="ignore", divide="ignore"):
-            D = np.where(v, depth.reshape(m, k), 0.0).sum(axis=1) / cnt
-            nrm = np.where(v[..., None], normal.reshape(m, k, 3), 0.0).sum(axis=1)
-            n_s = np.einsum("bji,bj->bi", R, nrm)
-            alpha = np.arctan2(n_s[:, 1], -n_s[:, 2])
+        seen = v.any(axis=1)
+        D, alpha = profile_d_alpha(
+            depth.reshape(m, k), normal.reshape(m, k, 3), v, R, self.config.depth_statistic
+        )
         self.alpha_ahead[idx] = np.where(seen, alpha, self.alpha[idx])
         self.D_ahead[idx] = np.where(seen, D, self.D[idx])
 

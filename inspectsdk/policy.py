@@ -4,14 +4,15 @@ with :attr:`~inspectsdk.env.EnvConfig.preview_m`.
 :func:`load_policy` accepts the shipped ``"default"`` ONNX policy, a path to an ``.onnx`` file
 (onnxruntime) or a stable-baselines3 ``.zip`` (torch, loaded on first use), a callable, or the
 non-learned ``"feedback"`` controller, or ``"preview"`` [ours]: that controller looking
-:data:`PREVIEW_M` ahead at the CAD surface, its pitch by :func:`~inspectsdk.env.lever_pitch`.
+:data:`PREVIEW_M` ahead at the CAD surface, its pitch by :func:`~inspectsdk.env.lever_pitch`,
+holding the profile's median depth at W_d (:data:`PREVIEW_CONFIG`).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,9 @@ POLICY_DIR = Path(__file__).parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "default.onnx"
 PREVIEW_LAWS = ("lever", "weighted")  # FeedbackPolicy.preview_law
 PREVIEW_M = 0.005  # [ours] the look ahead of the "preview" planner [m]
+#: [ours] the state of the "preview" planner: the CAD surface PREVIEW_M ahead, and D the
+#: profile's median depth (EnvConfig.depth_statistic)
+PREVIEW_CONFIG = EnvConfig(preview_m=PREVIEW_M, depth_statistic="median")
 
 
 class PolicyError(InspectError, ValueError):
@@ -246,7 +250,7 @@ def load_policy(
                 "looks ahead, so it needs a config with preview_m > 0 (leave config out "
                 f"for {PREVIEW_M * 1e3:g} mm)",
             )
-        cfg = config or replace(EnvConfig(), preview_m=PREVIEW_M)
+        cfg = config or PREVIEW_CONFIG
         return FeedbackPolicy(sensor or SensorSpec(), cfg)
     if text == "default":
         if not DEFAULT_POLICY.is_file():

@@ -103,7 +103,9 @@ class TrainConfig:
     zero_at_rest: bool = True
     selection: str = "metrics"
     env: EnvConfig = field(
-        default_factory=lambda: EnvConfig(observe_position=False, preview_m=0.005)
+        default_factory=lambda: EnvConfig(
+            observe_position=False, preview_m=0.005, depth_statistic="median"
+        )
     )
 
     def __post_init__(self) -> None:

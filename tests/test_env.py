@@ -368,3 +368,47 @@ def test_lever_pitch_does_not_chatter_on_a_convex_arc():
     assert jitter["lever"] < 0.5 * jitter["weighted"]
     assert jitter["lever"] < jitter["plain"]
     assert ori["lever"] < min(ori["plain"], ori["weighted"])
+
+
+def test_depth_statistic_mean_or_median_on_hand_set_profiles():
+    """[ours] EnvConfig.depth_statistic: D is the mean or the median of the valid points'
+    depths; α is the mean normal's angle either way; a profile without points gives NaN."""
+    from inspectsdk.env import profile_d_alpha
+
+    depth = np.array([[0.10, 0.10, 0.10, 0.07, 9.0], [0.2, 0.2, 0.2, 0.2, 0.2]])
+    valid = np.array([[True, True, True, True, False], [False] * 5])
+    tilt = math.radians(10.0)  # every normal tilted 10° towards +y in the pitch plane
+    normals = np.tile([0.0, math.sin(tilt), -math.cos(tilt)], (2, 5, 1))
+    R = np.tile(np.eye(3), (2, 1, 1))
+    D_mean, a_mean = profile_d_alpha(depth, normals, valid, R, "mean")
+    D_med, a_med = profile_d_alpha(depth, normals, valid, R, "median")
+    assert D_mean[0] == pytest.approx(0.0925) and D_med[0] == pytest.approx(0.10)
+    np.testing.assert_array_equal(a_mean, a_med)
+    assert a_mean[0] == pytest.approx(tilt)
+    assert np.isnan(D_mean[1]) and np.isnan(D_med[1]) and np.isnan(a_mean[1])
+    with pytest.raises(ValueError, match="depth_statistic"):
+        EnvConfig(depth_statistic="mode")
+    d = EnvConfig(depth_statistic="median").to_dict()
+    assert EnvConfig.from_dict(d).depth_statistic == "median"
+    del d["depth_statistic"]  # a run saved before the field existed: the paper's mean
+    assert EnvConfig.from_dict(d).depth_statistic == "mean"
+
+
+def test_the_median_depth_holds_the_pen_holder_nearer_its_distance_floor():
+    """[ours] On the pen holder (a profile across its barrel is curved, so its depths are
+    skewed) the feedback controller that holds the median depth at W_d scans with a signed
+    distance median near 0 and a smaller distance MAE than the one holding the mean, which
+    leaves the skew in every point (-1.5 mm)."""
+    from inspectsdk.policy import FeedbackPolicy
+
+    part = isk.parts.pen_holder()
+    passes = isk.default_passes(part, S)
+    scores = {}
+    for stat in ("mean", "median"):
+        cfg = EnvConfig(depth_statistic=stat)
+        plan = isk.plan_passes(part, passes, S, policy=FeedbackPolicy(S, cfg), config=cfg)
+        assert plan[0].status == "complete"
+        scores[stat] = isk.evaluate(part, plan, S, seed=0)
+    assert scores["mean"].distance_median_mm < -1.0
+    assert abs(scores["median"].distance_median_mm) < 0.3
+    assert scores["median"].distance_mae_mm < 0.97 * scores["mean"].distance_mae_mm

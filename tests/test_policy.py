@@ -99,16 +99,19 @@ def test_feedback_is_the_loaded_feedback():
 
 
 def test_preview_is_the_feedback_controller_looking_ahead(small_part):
-    """[ours] policy="preview": FeedbackPolicy with the lever pitch under a 5 mm preview;
-    plan_passes takes its environment from it, as from a policy file's JSON."""
-    from inspectsdk.policy import PREVIEW_M
+    """[ours] policy="preview": FeedbackPolicy with the lever pitch under a 5 mm preview and
+    the median depth; plan_passes takes its environment from it, as from a policy file's
+    JSON."""
+    from inspectsdk.policy import PREVIEW_CONFIG, PREVIEW_M
 
     pol = load_policy("preview")
     assert isinstance(pol, FeedbackPolicy) and pol.preview_law == "lever"
-    assert pol.env_config.preview_m == PREVIEW_M == 0.005
+    assert pol.env_config == PREVIEW_CONFIG
+    assert PREVIEW_CONFIG.preview_m == PREVIEW_M == 0.005
+    assert PREVIEW_CONFIG.depth_statistic == "median"
     passes = [isk.centre_pass(small_part)]
     plan = isk.plan_passes(small_part, passes, policy="preview")
-    cfg = EnvConfig(preview_m=0.005)
+    cfg = EnvConfig(preview_m=0.005, depth_statistic="median")
     again = isk.plan_passes(small_part, passes, policy=FeedbackPolicy(config=cfg), config=cfg)
     assert plan[0].status == "complete"
     np.testing.assert_array_equal(plan[0].T_part_sensor, again[0].T_part_sensor)
