@@ -58,7 +58,8 @@ class TrainConfig:
     ("metrics"), by the mean reward ("reward"), or the final model ("none"); and the state
     without the sensor position (``EnvConfig(observe_position=False)``, see there: a run
     with it learned corrections that drift with the distance along the pass) but with the
-    CAD surface 5 mm ahead (``preview_m=0.005``) [ours].
+    CAD surface 5 mm ahead (``preview_m=0.005``) and D the profile's median depth
+    (``depth_statistic="median"``) [ours].
 
     ``residual_base`` is (g_d, g_alpha, g_s, w_ahead) of the controller a residual agent
     corrects (:func:`~inspectsdk.env.feedback_law`); ``residual_lever`` [ours] None, or the
@@ -66,21 +67,22 @@ class TrainConfig:
     which needs the preview. ``zero_at_rest`` [ours]: the agent's output bias is shifted so
     that it corrects neither Δz nor Δθ at the controller's set point
     (:func:`~inspectsdk.policy.zero_at_rest`), in the selection's candidates and in the
-    export; the PPO run itself is unchanged. The shipped run (v16) corrects the tuned
-    controller (g_d 1.0) with the lever pitch and its 5 mm preview: the "preview" planner.
-    Its PPO weights are bit for bit those of run v14s1, this config without
-    ``zero_at_rest`` (shipped before it; it rested pitched +0.03°, which cost the door 0.02°
-    of orientation MAE), and the selection picked the same final model. It took 5.7 + 1.9
-    min of training and selection (v14s1's bit-identical rerun v15: 4.0 + 1.3 min on an idle
-    machine). Seed 1: of seeds 0 and 1 of this config,
-    its pick scored better on the held-out surfaces (worst ratio to the plain controller
-    0.94 against 0.97). Runs measured before it (README, "Measured results"): a residual on
-    the controller of before (0.5 on D - W_d and α, no preview: v12, shipped until this one)
-    was worse than the tuned controller on 3 of the 8 part figures, by up to 26 %; one on
-    the weighted preview controller (w_ahead 0.3, v11) pitched with 3.5× the jitter (the
-    UR3e took 12.6 s over the pen holder against 4.7 s); one on the lever controller with
-    log_std_init -2 and 600k steps (v13) scored no checkpoint better than its base on the
-    held-out surfaces and learned a +0.3° pitch bias."""
+    export; the PPO run itself is unchanged.
+
+    The shipped run (v17, 6.7 + 2.4 min of training and selection in a slow stretch of the
+    machine) corrects the tuned controller (g_d 1.0) with the lever pitch, its 5 mm preview
+    and the median depth: the "preview" planner. Seed 1: of seeds 0 and 1 of the config
+    before the median and the zero at rest (v14, v14s1), seed 1's pick scored better on the
+    held-out surfaces (worst ratio to the plain controller 0.94 against 0.97). Runs measured
+    before it (README, "Measured results"): v16 (the paper's mean depth) was worse than the
+    plain controller on two distances by up to 0.12 %; v14s1 (v16's PPO weights without the
+    zero at rest) rested pitched +0.03°, 2.2 % worse on the door's orientation; a residual
+    on the controller of before (0.5 on D - W_d and α, no preview: v12) was worse on 3 of
+    the 8 part figures, by up to 26 %; one on the weighted preview controller (w_ahead 0.3,
+    v11) pitched with 3.5× the jitter (the UR3e took 12.6 s over the pen holder against
+    4.7 s); one on the lever controller with log_std_init -2 and 600k steps (v13) scored no
+    checkpoint better than its base on the held-out surfaces and learned a +0.3° pitch
+    bias."""
 
     total_timesteps: int = 300_000
     n_envs: int = 8
