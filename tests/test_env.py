@@ -386,6 +386,14 @@ def test_depth_statistic_mean_or_median_on_hand_set_profiles():
     np.testing.assert_array_equal(a_mean, a_med)
     assert a_mean[0] == pytest.approx(tilt)
     assert np.isnan(D_mean[1]) and np.isnan(D_med[1]) and np.isnan(a_mean[1])
+    # random profiles, any number of valid points: each row's numpy median
+    rng = np.random.default_rng(0)
+    depth = rng.normal(0.1, 0.01, (40, 17))
+    valid = rng.random((40, 17)) < rng.random((40, 1))
+    R40, n40 = np.tile(np.eye(3), (40, 1, 1)), np.tile(normals[:1, :1], (40, 17, 1))
+    D, _ = profile_d_alpha(depth, n40, valid, R40, "median")
+    want = [np.median(d[v]) if v.any() else np.nan for d, v in zip(depth, valid, strict=True)]
+    np.testing.assert_array_equal(D, want)
     with pytest.raises(ValueError, match="depth_statistic"):
         EnvConfig(depth_statistic="mode")
     d = EnvConfig(depth_statistic="median").to_dict()
