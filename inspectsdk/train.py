@@ -70,8 +70,9 @@ class TrainConfig:
     export; the PPO run itself is unchanged.
 
     The shipped run (v17, 6.7 + 2.4 min of training and selection in a slow stretch of the
-    machine) corrects the tuned controller (g_d 1.0) with the lever pitch, its 5 mm preview
-    and the median depth: the "preview" planner. Seed 1: of seeds 0 and 1 of the config
+    machine; its rerun v18 gave the same ONNX file bit for bit in 5.5 + 1.8 min) corrects
+    the tuned controller (g_d 1.0) with the lever pitch, its 5 mm preview and the median
+    depth: the "preview" planner. Seed 1: of seeds 0 and 1 of the config
     before the median and the zero at rest (v14, v14s1), seed 1's pick scored better on the
     held-out surfaces (worst ratio to the plain controller 0.94 against 0.97). Runs measured
     before it (README, "Measured results"): v16 (the paper's mean depth) was worse than the
