@@ -134,7 +134,8 @@ def zero_at_rest(model: Any, cfg: EnvConfig) -> np.ndarray:
     action range, so the sensor rested pitched 0.03° off the normal, and on the door, whose
     orientation errors are mostly below 0.01°, that one offset cost 0.02° of MAE). The last
     layer is linear, so the shift is exact and carries into the ONNX export. Returns the
-    shift (3,) in action units (0 for Δy, whose rest step the reward sets)."""
+    shift (3,) in action units (0 for Δy: zeroing its rest step too scored worse on the
+    held-out surfaces, README)."""
     import torch
 
     policy = model.policy
@@ -199,8 +200,8 @@ class SB3Policy:
         except Exception as exc:
             raise PolicyError(str(path), f"is not a stable-baselines3 model: {exc}") from exc
         # the run's policy.json says whether the agent corrects the feedback controller
-        # (residual) and which state entries it saw
-        # and whether its export zeroes the correction at rest (zero_at_rest)
+        # (residual), which state entries it saw, and whether its correction is zeroed at
+        # rest (zero_at_rest)
         self.residual_on: ControllerLaw | None = None
         self.env_config = config
         run: dict[str, Any] = {}
