@@ -251,8 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--policy",
         default="default",
-        help="default (shipped RL policy), feedback, preview (feedback looking 5 mm ahead), "
-        "straight, or a .onnx/.zip",
+        help="default (shipped RL policy), feedback, preview (feedback looking 5 mm ahead, "
+        "on the median depth), straight, or a .onnx/.zip",
     )
     plan.add_argument("--robot", default="ur3e", help="robot name, or none (default ur3e)")
     plan.add_argument("--kinematics", default="pinocchio", help="kinematics plugin")
