@@ -25,7 +25,7 @@ from _common import machine, ur3e_motion_s
 import inspectsdk as isk
 from inspectsdk.env import EnvConfig
 from inspectsdk.metrics import pitch_jitter_deg
-from inspectsdk.policy import PREVIEW_CONFIG, FeedbackPolicy
+from inspectsdk.policy import FeedbackPolicy
 
 # (distance MAE mm, distance median mm, orientation MAE deg, orientation median deg)
 PAPER = {
@@ -44,9 +44,7 @@ def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     """plan_passes' policy and config for a row of the table."""
     if planner == "feedback+median":
         return {"policy": FeedbackPolicy(sensor, MEDIAN), "config": MEDIAN}
-    if planner == "feedback+preview":  # the "preview" planner
-        return {"policy": FeedbackPolicy(sensor, PREVIEW_CONFIG), "config": PREVIEW_CONFIG}
-    return {"policy": planner}
+    return {"policy": "preview" if planner == "feedback+preview" else planner}
 
 
 def fmt(x: float | None) -> str:

@@ -140,9 +140,8 @@ def plan_passes(
         policy: "default" (the shipped ONNX policy), "feedback" (a proportional controller),
             "preview" [ours] (that controller looking 5 mm ahead at the mesh, with the
             pitch of :func:`~inspectsdk.env.lever_pitch`, holding the median depth at W_d),
-            "straight" (fixed height and
-            pitch, the paper's baseline), a path to an ``.onnx`` or SB3 ``.zip`` policy, or
-            a callable (n, k) observations → (n, 3) actions.
+            "straight" (fixed height and pitch, the paper's baseline), a path to an ``.onnx``
+            or SB3 ``.zip`` policy, or a callable (n, k) observations → (n, 3) actions.
         backend: Ray caster used in the loop.
         config: The environment settings the policy runs under; by default those a policy
             file was trained with (its JSON; for a callable, its ``env_config`` attribute if

@@ -72,10 +72,10 @@ class TrainConfig:
     The shipped run (v17, 6.7 + 2.4 min of training and selection in a slow stretch of the
     machine; its rerun v18 gave the same ONNX file bit for bit in 5.5 + 1.8 min) corrects
     the tuned controller (g_d 1.0) with the lever pitch, its 5 mm preview and the median
-    depth: the "preview" planner. Seed 1: of seeds 0 and 1 of the config
-    before the median and the zero at rest (v14, v14s1), seed 1's pick scored better on the
-    held-out surfaces (worst ratio to the plain controller 0.94 against 0.97). Runs measured
-    before it (README, "Measured results"): v16 (the paper's mean depth) was worse than the
+    depth: the "preview" planner. Seed 1: of seeds 0 and 1 of the config before the median
+    and the zero at rest (v14, v14s1), seed 1's pick scored better on the held-out surfaces
+    (worst ratio to the plain controller 0.94 against 0.97). Runs measured before it
+    (README, "Measured results"): v16 (the paper's mean depth) was worse than the
     plain controller on two distances by up to 0.12 %; v14s1 (v16's PPO weights without the
     zero at rest) rested pitched +0.03°, 2.2 % worse on the door's orientation; a residual
     on the controller of before (0.5 on D - W_d and α, no preview: v12) was worse on 3 of
@@ -181,8 +181,7 @@ def export_onnx(
     """Write the deterministic actor of an SB3 PPO MlpPolicy (Tanh) as ONNX: obs → action,
     clipped to [-1, 1] as SB3's predict does. ``residual_on``: the base controller the
     actor corrects (a :class:`~inspectsdk.env.ControllerLaw`): the graph then outputs
-    clip(base(obs) +
-    clip(actor(obs))), as the training env executes, with the lever pitch
+    clip(base(obs) + clip(actor(obs))), as the training env executes, with the lever pitch
     (:func:`~inspectsdk.env.lever_pitch`) in the graph where the law has one.
     ``obs_mask`` (k,) (:func:`~inspectsdk.env.observation_mask`) multiplies the observation
     first, so the file gives the trained actions when fed the full state of METHOD.md §5
@@ -217,10 +216,9 @@ def export_onnx(
     if residual_on is None:
         nodes.append(helper.make_node("Clip", [x, "lo", "hi"], ["action"]))
     else:
-        law = residual_on
         inits += [
-            numpy_helper.from_array(np.asarray(law.W, np.float32), "W_fb"),
-            numpy_helper.from_array(np.asarray(law.b, np.float32), "b_fb"),
+            numpy_helper.from_array(np.asarray(residual_on.W, np.float32), "W_fb"),
+            numpy_helper.from_array(np.asarray(residual_on.b, np.float32), "b_fb"),
         ]
         nodes += [
             helper.make_node("Clip", [x, "lo", "hi"], ["residual"]),
@@ -228,8 +226,8 @@ def export_onnx(
             helper.make_node("Clip", ["fb_raw", "lo", "hi"], ["feedback"]),
         ]
         fb = "feedback"
-        if law.uses_lever:
-            lever_nodes, lever_inits = _lever_pitch_graph(law, obs_in, fb, size)
+        if residual_on.uses_lever:
+            lever_nodes, lever_inits = _lever_pitch_graph(residual_on, obs_in, fb, size)
             nodes += lever_nodes
             inits += lever_inits
             fb = "feedback_lever"
