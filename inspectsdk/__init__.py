@@ -5,6 +5,7 @@ on first use.
 """
 
 from . import parts
+from ._version import __version__
 from .env import EnvConfig, ProfilometerEnv, register
 from .errors import InspectError
 from .metrics import Metrics, evaluate
@@ -13,8 +14,6 @@ from .passes import Pass, boustrophedon, centre_pass, default_passes, raster_dir
 from .planner import Plan, SensorTrajectory, plan_passes
 from .sensor import SensorSpec
 from .simulate import Profiles, simulate_profiles
-
-__version__ = "0.1.0"
 
 register()
 
@@ -29,6 +28,7 @@ __all__ = [
     "ProfilometerEnv",
     "SensorSpec",
     "SensorTrajectory",
+    "__version__",
     "boustrophedon",
     "centre_pass",
     "default_passes",

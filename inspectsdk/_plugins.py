@@ -21,6 +21,14 @@ def available(group: str) -> list[str]:
     return sorted({ep.name for ep in entry_points(group=group)})
 
 
+def require(group: str, name: str, what: str = "") -> None:
+    """Raise :class:`PluginNotFoundError` (with close matches) unless ``name`` is registered
+    in ``group``; imports nothing."""
+    if name not in available(group):
+        hint = _INSTALL_HINTS.get((group, name), "")
+        raise PluginNotFoundError(group, name, available(group), hint, what)
+
+
 def load(group: str, name: str) -> Any:
     """Load the object that plugin ``name`` registers in ``group`` (imports it on first use)."""
     for ep in entry_points(group=group):

@@ -25,6 +25,18 @@ class NotWatertightWarning(InspectWarning):
     """A part mesh is not closed; inside/outside and camera occlusion may be unreliable."""
 
 
+class DegenerateFacesWarning(InspectWarning):
+    """Zero-area or repeated faces were dropped from a part mesh."""
+
+
+class MultipleBodiesWarning(InspectWarning):
+    """A part mesh holds several separate bodies, scanned as one part."""
+
+
+class PolicyRangeWarning(InspectWarning):
+    """A policy returned actions outside [-1, 1]; they were clipped."""
+
+
 class MeshError(InspectError, ValueError):
     """A mesh could not be used: the source and what is wrong with it."""
 

@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
 from .errors import InspectError
+from .outputs import atomic_write as _atomic
 from .timing import JointTrajectory
 
 FORMATS = ("csv", "json", "urscript", "yaml", "ply")
@@ -28,21 +27,6 @@ class ExportError(InspectError, ValueError):
         super().__init__(f"Export {path!r}: {problem}")
 
 
-def _atomic(path: Path, write: Callable[[IO[Any]], None], binary: bool = False) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb" if binary else "w") as f:
-            write(f)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) -> Path:
     """Write a :class:`JointTrajectory` (csv, json, urscript, yaml) or a scan's
     :class:`~inspectsdk.metrics.Metrics` (ply). ``format`` defaults to the file suffix."""
@@ -53,7 +37,7 @@ def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) ->
     if fmt == "ply":
         if not hasattr(obj, "cloud_points"):
             raise ExportError(str(p), "ply needs the Metrics of a scan (evaluate's result)")
-        _atomic(p, lambda f: _ply(f, obj.cloud_points, obj.cloud_distance_errors_m), True)
+        _atomic(p, lambda f: _ply(f, obj), True)
         return p
     if not isinstance(obj, JointTrajectory):
         raise ExportError(str(p), f"{fmt} needs a JointTrajectory, got {type(obj).__name__}")
@@ -65,7 +49,7 @@ def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) ->
 
 
 def _csv(f: IO[str], tr: JointTrajectory) -> None:
-    f.write(",".join(["t", *tr.joint_names, "pass"]) + "\n")
+    f.write(",".join(["t_s", *(f"{n}_rad" for n in tr.joint_names), "pass"]) + "\n")
     for t, q, k in zip(tr.t, tr.q, tr.pass_index, strict=True):
         f.write(f"{float(t)!r}," + ",".join(repr(float(x)) for x in q) + f",{int(k)}\n")
 
@@ -75,6 +59,16 @@ def _json(f: IO[str], tr: JointTrajectory) -> None:
         "format": "inspectsdk.JointTrajectory/1",
         "joint_names": list(tr.joint_names),
         "rate_hz": tr.rate_hz,
+        "units": {
+            "t": "s",
+            "q": "rad",
+            "qd": "rad/s",
+            "qdd": "rad/s^2",
+            "profile_t": "s",
+            "profile_q": "rad",
+            "pass_index": "index, -1 between passes",
+            "profile_pass": "index",
+        },
         **{
             k: getattr(tr, k).tolist()
             for k in ("t", "q", "qd", "qdd", "pass_index", "profile_t", "profile_q", "profile_pass")
@@ -135,14 +129,45 @@ def _yaml(f: IO[str], tr: JointTrajectory) -> None:
         f.write(f"    time_from_start: {{sec: {sec}, nanosec: {nsec}}}\n")
 
 
-def _ply(f: IO[bytes], points: np.ndarray, values: np.ndarray) -> None:
-    header = (
-        "ply\nformat binary_little_endian 1.0\n"
-        f"element vertex {len(points)}\n"
-        "property float x\nproperty float y\nproperty float z\n"
-        "property float distance_error\nend_header\n"
+#: The PLY's vertex properties: (name, PLY type, numpy type, Metrics attribute, column).
+PLY_PROPERTIES = (
+    ("x", "float", "<f4", "cloud_points", 0),
+    ("y", "float", "<f4", "cloud_points", 1),
+    ("z", "float", "<f4", "cloud_points", 2),
+    ("nx", "float", "<f4", "cloud_normals", 0),
+    ("ny", "float", "<f4", "cloud_normals", 1),
+    ("nz", "float", "<f4", "cloud_normals", 2),
+    ("pass", "ushort", "<u2", "cloud_pass", None),
+    ("profile", "uint", "<u4", "cloud_profile", None),
+    ("distance_error", "float", "<f4", "cloud_distance_errors_m", None),
+    ("orientation_error", "float", "<f4", "cloud_orientation_errors_rad", None),
+)
+
+
+def _ply(f: IO[bytes], m: Any) -> None:
+    """Binary PLY of a scan's cloud: one vertex per point with :data:`PLY_PROPERTIES`; the
+    header's comments give the units, the frame and the cloud's stride."""
+    n = len(m.cloud_points)
+    stride = int(getattr(m, "cloud_stride", 1))
+    which = (
+        "every valid point of the scan"
+        if stride == 1
+        else f"the valid points of every {stride}th ray of each profile (thinned)"
     )
-    data = np.empty(len(points), dtype=[("p", "<f4", 3), ("e", "<f4")])
-    data["p"], data["e"] = points, values
-    f.write(header.encode())
+    header = [
+        "ply",
+        "format binary_little_endian 1.0",
+        "comment inspectsdk simulated scan, part frame",
+        "comment units: x y z distance_error in m, orientation_error in rad",
+        "comment nx ny nz: unit surface normal; pass, profile: indices from 0",
+        f"comment stride {stride}: {which}",
+        f"element vertex {n}",
+        *(f"property {ply} {name}" for name, ply, _, _, _ in PLY_PROPERTIES),
+        "end_header",
+    ]
+    data = np.empty(n, dtype=[(name, typ) for name, _, typ, _, _ in PLY_PROPERTIES])
+    for name, _, _, attr, col in PLY_PROPERTIES:
+        values = getattr(m, attr)
+        data[name] = values if col is None else values[:, col]
+    f.write(("\n".join(header) + "\n").encode())
     f.write(data.tobytes())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -40,8 +41,14 @@ class Metrics:
         density_per_mm2: valid points per mm² over the covered cells.
         n_points, n_profiles: valid points and profiles scored.
         distance_errors_m, orientation_errors_rad: (n_points,) float32 per-point errors.
-        cloud_points: (k, 3) float32 every ``cloud_stride``-th valid point, part frame [m].
-        cloud_distance_errors_m: (k,) float32 their distance errors.
+        cloud_stride: The cloud holds the valid points of every ``cloud_stride``-th ray of
+            each profile (1: every valid point).
+        cloud_points: (k, 3) float32 the cloud's points, part frame [m].
+        cloud_normals: (k, 3) float32 their unit surface normals, part frame.
+        cloud_pass: (k,) uint16 the pass of each point.
+        cloud_profile: (k,) uint32 the profile of each point within its pass.
+        cloud_distance_errors_m: (k,) float32 their distance errors [m].
+        cloud_orientation_errors_rad: (k,) float32 their orientation errors [rad].
         density_maps: per pass, (n_u, n_w) int counts of points per cell (NaN-free), with -1
             marking target cells that hold no part.
     """
@@ -60,8 +67,13 @@ class Metrics:
     cell_mm: float
     distance_errors_m: np.ndarray = field(repr=False)
     orientation_errors_rad: np.ndarray = field(repr=False)
+    cloud_stride: int
     cloud_points: np.ndarray = field(repr=False)
+    cloud_normals: np.ndarray = field(repr=False)
+    cloud_pass: np.ndarray = field(repr=False)
+    cloud_profile: np.ndarray = field(repr=False)
     cloud_distance_errors_m: np.ndarray = field(repr=False)
+    cloud_orientation_errors_rad: np.ndarray = field(repr=False)
     density_maps: tuple[np.ndarray, ...] = field(repr=False)
 
     def summary(self) -> dict[str, float]:
@@ -133,16 +145,23 @@ def evaluate(
         seed: Noise seed.
         passes: The passes of a plan given as bare pose arrays.
         cell_mm: Grid cell of the coverage and density maps [mm].
-        cloud_stride: Keep every k-th valid point in ``cloud_points``.
+        cloud_stride: Keep the valid points of every k-th ray of each profile in the cloud
+            (``cloud_points`` and the arrays beside it; 1: every valid point).
         progress: Show a progress bar (tqdm) over the profiles.
     """
     from tqdm import tqdm
 
+    if isinstance(cloud_stride, bool) or not isinstance(cloud_stride, numbers.Integral):
+        raise ValueError(f"cloud_stride must be an int >= 1, got {cloud_stride!r}")
+    if cloud_stride < 1:
+        raise ValueError(f"cloud_stride must be an int >= 1, got {cloud_stride!r}")
+    cloud_stride = int(cloud_stride)
     if sensor is None:
         sensor = plan.sensor if isinstance(plan, Plan) else SensorSpec()
     items = _as_trajectories(plan, passes)
     cell = cell_mm * 1e-3
-    e_d, e_a, cloud, cloud_e, maps, spacing = [], [], [], [], [], []
+    e_d, e_a, maps, spacing = [], [], [], []
+    cloud: dict[str, list[np.ndarray]] = {k: [] for k in ("p", "n", "pass", "profile", "d", "a")}
     covered = target = 0
     n_profiles = 0
     bar = tqdm(
@@ -167,10 +186,12 @@ def evaluate(
                 part, Tb, sensor, backend=backend, noise=noise, seed=seed + 1_000_003 * k + b0
             )
             v = prof.valid
-            e_d.append((prof.depth[v] - sensor.working_distance_m).astype(np.float32))
+            ed_b = (prof.depth[v] - sensor.working_distance_m).astype(np.float32)
             R = Tb[:, :3, :3]
             n_s = np.einsum("bji,bkj->bki", R, prof.normals)
-            e_a.append(np.arctan2(n_s[..., 1], -n_s[..., 2])[v].astype(np.float32))
+            ea_b = np.arctan2(n_s[..., 1], -n_s[..., 2])[v].astype(np.float32)
+            e_d.append(ed_b)
+            e_a.append(ea_b)
             rel = prof.points - start
             u, w = rel @ d, rel @ x
             cnt = v.sum(axis=1)
@@ -180,10 +201,20 @@ def evaluate(
             iw = np.floor((w[v] + half) / cell).astype(np.int64)
             inside = (iu >= 0) & (iu < nu) & (iw >= 0) & (iw < nw)
             counts += np.bincount(iu[inside] * nw + iw[inside], minlength=nu * nw)
-            sub = v.copy()
-            sub[:, np.arange(sensor.n_points) % cloud_stride != 0] = False
-            cloud.append(prof.points[sub].astype(np.float32))
-            cloud_e.append((prof.depth[sub] - sensor.working_distance_m).astype(np.float32))
+            if cloud_stride == 1:  # the cloud is every valid point: share the error arrays
+                sub = v
+                cloud["d"].append(ed_b)
+                cloud["a"].append(ea_b)
+            else:
+                sub = v.copy()
+                sub[:, np.arange(sensor.n_points) % cloud_stride != 0] = False
+                cloud["d"].append((prof.depth[sub] - sensor.working_distance_m).astype(np.float32))
+                cloud["a"].append(np.arctan2(n_s[..., 1], -n_s[..., 2])[sub].astype(np.float32))
+            cloud["p"].append(prof.points[sub].astype(np.float32))
+            cloud["n"].append(prof.normals[sub].astype(np.float32))
+            rows = np.broadcast_to(np.arange(b0, b0 + len(Tb))[:, None], sub.shape)[sub]
+            cloud["profile"].append(rows.astype(np.uint32))
+            cloud["pass"].append(np.full(len(rows), k, dtype=np.uint16))
             bar.update(len(Tb))
         n_profiles += len(T)
         cu = centroid_u[np.isfinite(centroid_u)]
@@ -227,7 +258,17 @@ def evaluate(
         cell_mm=cell_mm,
         distance_errors_m=ed,
         orientation_errors_rad=ea,
-        cloud_points=np.concatenate(cloud) if cloud else np.zeros((0, 3), np.float32),
-        cloud_distance_errors_m=np.concatenate(cloud_e) if cloud_e else np.zeros(0, np.float32),
+        cloud_stride=cloud_stride,
+        cloud_points=_join(cloud["p"], np.float32, (3,)),
+        cloud_normals=_join(cloud["n"], np.float32, (3,)),
+        cloud_pass=_join(cloud["pass"], np.uint16),
+        cloud_profile=_join(cloud["profile"], np.uint32),
+        cloud_distance_errors_m=ed if cloud_stride == 1 else _join(cloud["d"], np.float32),
+        cloud_orientation_errors_rad=ea if cloud_stride == 1 else _join(cloud["a"], np.float32),
         density_maps=tuple(maps),
     )
+
+
+def _join(parts: list[np.ndarray], dtype: type, shape: tuple[int, ...] = ()) -> np.ndarray:
+    """The blocks concatenated, or an empty (0, *shape) array of ``dtype``."""
+    return np.concatenate(parts) if parts else np.zeros((0, *shape), dtype)

@@ -6,6 +6,7 @@ A :class:`Part` is a :class:`trimesh.Trimesh` in metres that passed :func:`valid
 from __future__ import annotations
 
 import logging
+import math
 import os
 import warnings
 from pathlib import Path
@@ -14,9 +15,11 @@ import numpy as np
 import trimesh
 
 from .errors import (
+    DegenerateFacesWarning,
     DegenerateMeshError,
     EmptyMeshError,
     MeshError,
+    MultipleBodiesWarning,
     NonFiniteMeshError,
     NotWatertightWarning,
     UnitsWarning,
@@ -31,6 +34,8 @@ UNITS_M = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254, "ft": 0.3
 FORMATS = ("stl", "obj", "ply")
 #: Largest and smallest plausible part extents [m]; outside, a UnitsWarning names likely units.
 PLAUSIBLE_EXTENT_M = (1e-3, 10.0)
+#: The extents the CLI accepts without ``--force-size`` [m] (:func:`size_problem`).
+SANE_EXTENT_M = (5e-3, 5.0)
 
 
 class Part(trimesh.Trimesh):
@@ -43,24 +48,40 @@ class Part(trimesh.Trimesh):
     name: str = "part"
 
 
-def from_arrays(vertices: np.ndarray, faces: np.ndarray, name: str = "part") -> Part:
-    """A :class:`Part` from vertex (n, 3) [m] and face (m, 3) int arrays, validated."""
+#: What :func:`load_part` and :func:`from_arrays` do with zero-area and repeated faces.
+ON_DEGENERATE = ("drop", "raise")
+
+
+def from_arrays(
+    vertices: np.ndarray, faces: np.ndarray, name: str = "part", on_degenerate: str = "drop"
+) -> Part:
+    """A :class:`Part` from vertex (n, 3) [m] and face (m, 3) int arrays, validated.
+
+    ``on_degenerate``: "drop" (the default) removes zero-area and repeated faces with a
+    :class:`~inspectsdk.errors.DegenerateFacesWarning` that says how many; "raise" refuses
+    the mesh with a :class:`~inspectsdk.errors.DegenerateMeshError`."""
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces)
-    validate_mesh(vertices, faces, name)
-    part = Part(vertices=vertices, faces=faces.astype(np.int64), process=True, validate=False)
-    part.name = name
-    _warn_on_shape(part, name, None)
-    return part
+    return _build(vertices, faces, name, name, None, on_degenerate)
 
 
-def load_part(path: str | os.PathLike[str], units: str = "mm", name: str | None = None) -> Part:
+def load_part(
+    path: str | os.PathLike[str],
+    units: str = "mm",
+    name: str | None = None,
+    on_degenerate: str = "drop",
+) -> Part:
     """Load an STL, OBJ or PLY file as a :class:`Part` in metres.
+
+    A file of several bodies is loaded as one part (with a
+    :class:`~inspectsdk.errors.MultipleBodiesWarning`).
 
     Args:
         path: The mesh file.
         units: Length unit of the file's coordinates, one of :data:`UNITS_M`.
         name: The part's name; the file stem by default.
+        on_degenerate: "drop" removes zero-area and repeated faces, which CAD and scanner
+            exports often carry, with a warning that says how many; "raise" refuses them.
 
     Raises:
         UnsupportedFormatError, EmptyMeshError, NonFiniteMeshError, DegenerateMeshError,
@@ -87,20 +108,44 @@ def load_part(path: str | os.PathLike[str], units: str = "mm", name: str | None 
         raise EmptyMeshError(source, "holds no faces")
     vertices = np.asarray(loaded.vertices, dtype=np.float64) * UNITS_M[units]
     faces = np.asarray(loaded.faces)
-    validate_mesh(vertices, faces, source)
-    part = Part(vertices=vertices, faces=faces, process=True, validate=False)
-    part.name = name or path.stem
-    _warn_on_shape(part, source, units)
+    part = _build(vertices, faces, name or path.stem, source, units, on_degenerate)
     log.info("loaded %s: %d faces, extent %s m", source, len(part.faces), part.extents)
     return part
 
 
+def _build(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    name: str,
+    source: str,
+    units: str | None,
+    on_degenerate: str,
+) -> Part:
+    if on_degenerate not in ON_DEGENERATE:
+        raise ValueError(f"on_degenerate={on_degenerate!r}: use one of {ON_DEGENERATE}")
+    validate_mesh(vertices, faces, source)
+    faces = faces.astype(np.int64)
+    # merging coincident vertices keeps the faces in order: the mask applies to ``faces``
+    merged = trimesh.Trimesh(vertices=vertices, faces=faces, process=True, validate=False)
+    keep = _usable_faces(merged, source, on_degenerate)
+    part = Part(vertices=vertices, faces=faces[keep], process=True, validate=False)
+    if not keep.all():
+        part.remove_unreferenced_vertices()
+    part.name = name
+    _warn_on_shape(part, source, units)
+    return part
+
+
 def validate_mesh(vertices: np.ndarray, faces: np.ndarray, source: str) -> None:
-    """Raise a :class:`MeshError` subclass if the arrays cannot make a usable mesh."""
+    """Raise a :class:`MeshError` subclass if the arrays cannot make a usable mesh: bad
+    shapes, NaN or infinite vertices, face indices out of range, or no face of non-zero
+    area. (Some zero-area faces are dropped or refused by :func:`load_part`.)"""
     if vertices.ndim != 2 or vertices.shape[1] != 3:
         raise MeshError(source, f"vertices must be (n, 3), got {vertices.shape}")
     if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0:
         raise EmptyMeshError(source, f"holds no triangle faces (faces shape {faces.shape})")
+    if not np.issubdtype(faces.dtype, np.integer):
+        raise MeshError(source, f"face indices must be integers, got dtype {faces.dtype}")
     bad = ~np.isfinite(vertices).all(axis=1)
     if bad.any():
         idx = np.flatnonzero(bad)
@@ -113,28 +158,75 @@ def validate_mesh(vertices: np.ndarray, faces: np.ndarray, source: str) -> None:
             source,
             f"face indices outside [0, {len(vertices) - 1}] (min {faces.min()}, max {faces.max()})",
         )
+    if _zero_area(vertices, faces).all():
+        raise DegenerateMeshError(source, "all faces have zero area")
+
+
+def _zero_area(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m,) bool: faces whose area is zero relative to the mesh's size."""
     tri = vertices[faces]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    scale = float(np.ptp(vertices, axis=0).max())
-    degenerate = area2 <= (1e-10 * scale) ** 2
-    if scale == 0 or degenerate.all():
-        raise DegenerateMeshError(source, "all faces have zero area")
-    if degenerate.any():
-        idx = np.flatnonzero(degenerate)
+    scale = float(np.ptp(vertices, axis=0).max()) if len(vertices) else 0.0
+    return area2 <= (1e-10 * scale) ** 2 if scale > 0 else np.ones(len(faces), bool)
+
+
+def _usable_faces(mesh: trimesh.Trimesh, source: str, on_degenerate: str) -> np.ndarray:
+    """(m,) bool: the faces to keep; drops (with a warning) or refuses zero-area faces and
+    faces that repeat another's three vertices (after merging coincident vertices)."""
+    faces = np.asarray(mesh.faces)
+    zero = _zero_area(np.asarray(mesh.vertices), faces)
+    _, first = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)
+    repeated = np.ones(len(faces), bool)
+    repeated[first] = False
+    repeated &= ~zero
+    if not (zero.any() or repeated.any()):
+        return np.ones(len(faces), bool)
+    what = []
+    if zero.any():
+        what.append(f"{int(zero.sum())} of {len(faces)} faces have zero area")
+    if repeated.any():
+        what.append(f"{int(repeated.sum())} repeat another face's vertices")
+    first_bad = np.flatnonzero(zero | repeated)[:5].tolist()
+    problem = f"{' and '.join(what)} (first: {first_bad})"
+    if on_degenerate == "raise":
         raise DegenerateMeshError(
             source,
-            f"{len(idx)} of {len(faces)} faces have zero area (first: {idx[:5].tolist()}); "
-            "repair the mesh (e.g. trimesh's remove_degenerate_faces) and save it again",
+            f"{problem}; repair the mesh (e.g. trimesh's remove_degenerate_faces) or load it "
+            "with on_degenerate='drop'",
         )
+    warnings.warn(f"Part {source!r}: {problem}; dropped them", DegenerateFacesWarning, stacklevel=4)
+    return ~(zero | repeated)
+
+
+def likely_units(extent_m: float, units: str) -> list[str]:
+    """The file units, other than ``units``, that would make a part whose largest extent read
+    in ``units`` is ``extent_m`` between 1 cm and 3 m across, the likeliest first (the size
+    nearest 30 cm, in log scale)."""
+    raw = extent_m / UNITS_M[units]
+    fits = [u for u, s in UNITS_M.items() if 0.01 <= raw * s <= 3.0 and u != units]
+    return sorted(fits, key=lambda u: abs(math.log10(raw * UNITS_M[u] / 0.3)))
+
+
+def size_problem(part: Part, units: str) -> str | None:
+    """Why a part loaded in ``units`` looks mis-scaled (its largest extent outside
+    :data:`SANE_EXTENT_M`, with the likely units), or None."""
+    extent = float(part.extents.max())
+    lo, hi = SANE_EXTENT_M
+    if lo <= extent <= hi:
+        return None
+    likely = likely_units(extent, units)
+    hint = f"; in {' or '.join(likely)} it would be plausible (--units {likely[0]})"
+    return (
+        f"the part is {extent:.6g} m across when read in {units}, outside "
+        f"{lo * 1e3:g} mm .. {hi:g} m{hint if likely else ''}"
+    )
 
 
 def _warn_on_shape(part: Part, source: str, units: str | None) -> None:
     extent = float(part.extents.max())
     lo, hi = PLAUSIBLE_EXTENT_M
     if not lo <= extent <= hi and units is not None:
-        # the file unit that would make this part between 10 cm and 2 m across
-        raw = extent / UNITS_M[units]
-        likely = [u for u, s in UNITS_M.items() if 0.01 <= raw * s <= 3.0 and u != units]
+        likely = likely_units(extent, units)
         warnings.warn(
             f"Part {source!r} is {extent:.6g} m across when read as units={units!r}; "
             f"that looks wrong. If the file is in {' or '.join(likely) or 'other units'}, "
@@ -146,6 +238,13 @@ def _warn_on_shape(part: Part, source: str, units: str | None) -> None:
         warnings.warn(
             f"Part {source!r} is {extent:.6g} m across; check that its vertices are in metres.",
             UnitsWarning,
+            stacklevel=3,
+        )
+    if part.body_count > 1:
+        warnings.warn(
+            f"Part {source!r} holds {part.body_count} separate bodies; they are scanned as one "
+            "part (passes run over the gaps between them).",
+            MultipleBodiesWarning,
             stacklevel=3,
         )
     if not part.is_watertight:

@@ -15,7 +15,10 @@ Vec3 = tuple[float, float, float]
 
 
 def _vec3(value: object, what: str) -> Vec3:
-    arr = np.asarray(value, dtype=np.float64)
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        arr = np.zeros(0)
     if arr.shape != (3,) or not np.isfinite(arr).all():
         raise PassError(None, f"{what} must be 3 finite numbers [m], got {value!r}")
     return (float(arr[0]), float(arr[1]), float(arr[2]))
@@ -216,6 +219,7 @@ def boustrophedon(
     overlap: float = 0.2,
     margin_m: float = 0.01,
     approach: Vec3 = (0.0, 0.0, -1.0),
+    max_passes: int = 1000,
 ) -> list[Pass]:
     """Parallel passes over the part's top surface, alternating in direction.
 
@@ -227,6 +231,8 @@ def boustrophedon(
         direction: Scan direction of the first pass, in the part frame; by default
             :func:`raster_direction`, the one that puts the part's slopes along the passes.
         overlap: Fraction of the line width shared by neighbouring strips, in [0, 1).
+        max_passes: A raster that needs more passes raises :class:`PassError` before any
+            is laid (a part in millimetres read as metres needs thousands).
     """
     sensor = sensor or SensorSpec()
     if not 0.0 <= overlap < 1.0 or not math.isfinite(overlap):
@@ -240,6 +246,12 @@ def boustrophedon(
     spacing = width * (1.0 - overlap)
     span = float(v.max() - v.min())
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)  # µm slack
+    if n > max_passes:
+        raise PassError(
+            None,
+            f"{part.name!r} is {span:.3g} m across the passes: the raster would need {n} "
+            f"passes, above max_passes={max_passes}; check the part's units",
+        )
     v0 = 0.5 * (v.min() + v.max()) - 0.5 * spacing * (n - 1)
     passes = []
     for i in range(n):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .env import EnvConfig, obs_dim, obs_names, recovery_action, rot_x
-from .errors import PassError
+from .errors import PassError, PolicyRangeWarning
 from .part import Part
 from .passes import Pass, surface_heights
 from .sensor import SensorSpec
@@ -163,6 +164,7 @@ def plan_passes(
     noise: bool = False,
     blind_fallback: bool = True,
     pitch_smoothing: float = PITCH_SMOOTHING,
+    progress: bool = False,
 ) -> Plan:
     """Plan sensor trajectories along each pass.
 
@@ -197,6 +199,7 @@ def plan_passes(
         pitch_smoothing: [ours] σ, in profiles, of the Gaussian that smooths each closed-loop
             pass's pitch once it is planned (:func:`smooth_pitch`; 0: the policy's own
             pitch). :data:`PITCH_SMOOTHING` by default.
+        progress: Show a progress bar (tqdm) over the profiles planned.
 
     The closed-loop planners run all passes together, one simulator call per step.
 
@@ -212,21 +215,21 @@ def plan_passes(
         trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
         name = "straight"
     else:
-        from .policy import PolicyError, load_policy
+        from .policy import PolicyError, load_policy, policy_name
 
         fn = load_policy(policy, sensor, config)
         trained = getattr(fn, "env_config", None)  # a policy file's environment
         if config is not None and trained is not None and obs_dim(config) != obs_dim(trained):
             raise PolicyError(
-                str(policy),
+                policy_name(policy),
                 f"was trained with {obs_dim(trained)} state entries "
                 f"({', '.join(obs_names(trained))}); config gives {obs_dim(config)}",
             )
         cfg = replace(config or trained or EnvConfig(), noise=noise)
         fallback = partial(recovery_action, sensor=sensor, cfg=cfg) if blind_fallback else None
-        trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed, fallback)
+        trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed, fallback, progress)
         trajs = tuple(smooth_pitch(t, pitch_smoothing) for t in trajs)
-        name = policy if isinstance(policy, str) else str(getattr(policy, "__name__", policy))
+        name = policy_name(policy)
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
     return Plan(trajs, sensor, str(name))
 
@@ -240,10 +243,14 @@ def _closed_loop(
     config: EnvConfig,
     seed: int,
     fallback: Callable[[np.ndarray], np.ndarray] | None = None,
+    progress: bool = False,
 ) -> tuple[SensorTrajectory, ...]:
-    from .env import BatchScan
-    from .policy import PolicyError
+    from tqdm import tqdm
 
+    from .env import BatchScan
+    from .policy import PolicyError, policy_name
+
+    name = policy_name(policy)
     scan = BatchScan(part, passes, sensor, config, backend=backend, seed=seed)
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
     # per step: which passes moved, their new poses and pitches (assembled per pass at the end)
@@ -252,19 +259,35 @@ def _closed_loop(
     fallback_steps = np.zeros(len(passes), dtype=np.int64)
     active = np.arange(len(passes))
     step = 0
+    warned_range = False
+    # profiles along each pass at the nominal spacing: the bar's total, an estimate
+    expected = sum(int(p.length_m / sensor.profile_spacing_m) + 1 for p in passes)
+    bar = tqdm(total=expected, unit="profile", desc="plan", disable=not progress, leave=False)
     while active.size:
-        action = np.array(policy(obs[active]), dtype=np.float64)
+        raw = policy(obs[active])
+        try:
+            action = np.array(raw, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise PolicyError(name, f"returned something that is not an array: {exc}") from exc
         if action.shape != (active.size, 3):
             raise PolicyError(
-                str(policy),
+                name,
                 f"returned shape {action.shape} for "
                 f"{active.size} observations; expected ({active.size}, 3)",
             )
         bad = ~np.isfinite(action).all(axis=1)
         if bad.any():
             raise PolicyError(
-                str(policy), f"returned NaN or inf on pass {int(active[bad][0])} at step {step}"
+                name, f"returned NaN or inf on pass {int(active[bad][0])} at step {step}"
             )
+        if not warned_range and np.abs(action).max() > 1.0 + 1e-6:
+            warnings.warn(
+                f"Policy {name!r} returned actions outside [-1, 1] (largest |a| "
+                f"{np.abs(action).max():.3g}, at step {step}); they are clipped to [-1, 1]",
+                PolicyRangeWarning,
+                stacklevel=3,
+            )
+            warned_range = True
         if fallback is not None:
             blind = ~scan.seen[active]
             if blind.any():
@@ -285,8 +308,10 @@ def _closed_loop(
                 if info["blind"][j]
                 else "step_cap"
             )
+        bar.update(min(active.size, max(0, expected - bar.n)))
         active = active[~done]
         step += 1
+    bar.close()
     idx, T_all, th_all = np.concatenate(log_idx), np.concatenate(log_T), np.concatenate(log_theta)
     order = np.argsort(idx, kind="stable")  # by pass, in step order within each
     bounds = np.searchsorted(idx[order], np.arange(len(passes) + 1))

@@ -88,6 +88,9 @@ class FeedbackPolicy:
                 f"FeedbackPolicy.preview_law={self.preview_law!r}: use one of {PREVIEW_LAWS}"
             )
 
+    def __str__(self) -> str:
+        return "preview" if self.config.preview_m > 0 else "feedback"
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.law(obs)  # built once: the planner calls this every step
 
@@ -188,12 +191,41 @@ class OnnxPolicy:
         except json.JSONDecodeError as exc:
             raise PolicyError(str(meta), f"is not valid JSON: {exc}") from exc
         self.env_config = _trained_env(str(meta), self.metadata) or config
-        inp = self.session.get_inputs()[0]
+        inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
+        if len(inputs) != 1:
+            names = ", ".join(f"{i.name!r}" for i in inputs)
+            raise PolicyError(str(path), f"has {len(inputs)} inputs ({names}); a policy has one")
+        inp = inputs[0]
+        if inp.type != "tensor(float)":
+            raise PolicyError(
+                str(path),
+                f"input {inp.name!r} is {inp.type}; a policy takes tensor(float) (float32)",
+            )
+        if len(inp.shape) != 2:
+            raise PolicyError(
+                str(path),
+                f"input {inp.name!r} has shape {inp.shape}; a policy takes (batch, observation)",
+            )
         _check_size(str(path), inp.shape[-1], self.env_config or EnvConfig())
+        if (
+            not outputs
+            or len(outputs[0].shape) != 2
+            or (isinstance(outputs[0].shape[-1], int) and outputs[0].shape[-1] != 3)
+        ):
+            shape = outputs[0].shape if outputs else None
+            raise PolicyError(
+                str(path), f"output shape {shape}; a policy returns (batch, 3) actions"
+            )
         self._input = inp.name
 
+    def __str__(self) -> str:
+        return str(self.path)
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        out = self.session.run(None, {self._input: np.asarray(obs, dtype=np.float32)})[0]
+        try:
+            out = self.session.run(None, {self._input: np.asarray(obs, dtype=np.float32)})[0]
+        except Exception as exc:  # onnxruntime's own error types
+            raise PolicyError(str(self.path), f"failed to run: {exc}") from exc
         return np.asarray(out, dtype=np.float64)
 
 
@@ -243,12 +275,24 @@ class SB3Policy:
         #: the shift zero_at_rest gave the actor's output (zeros where the run did not)
         self.rest_shift = zero_at_rest(self.model, cfg) if run.get("zero_at_rest") else np.zeros(3)
 
+    def __str__(self) -> str:
+        return str(self.path)
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32) * self.obs_mask
         action, _ = self.model.predict(obs, deterministic=True)
         if self.residual_on is not None:
             return residual_action(obs, action, self.residual_on)
         return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+
+
+def policy_name(policy: object) -> str:
+    """How errors and plans name a policy: its file, its name, or its function's name."""
+    if isinstance(policy, str | Path):
+        return str(policy)
+    if type(policy).__str__ is not object.__str__:
+        return str(policy)
+    return str(getattr(policy, "__name__", type(policy).__name__))
 
 
 def load_policy(

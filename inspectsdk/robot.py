@@ -22,10 +22,22 @@ import numpy as np
 
 from . import _plugins
 from .errors import InspectError
+from .part import Part
+from .passes import Pass
 from .planner import Plan
+from .sensor import SensorSpec
 from .simulate import check_poses
 
 log = logging.getLogger(__name__)
+
+
+class ReachError(InspectError, ValueError):
+    """A plan's passes lie beyond a robot's reach."""
+
+    def __init__(self, robot: str, problem: str):
+        self.robot = robot
+        self.problem = problem
+        super().__init__(f"Robot {robot!r}: {problem}")
 
 
 class RobotDescriptionError(InspectError, ValueError):
@@ -230,7 +242,7 @@ class JointPaths:
             for r, idx in reasons.items():
                 lines.append(
                     f"pass {p.pass_index}: {len(idx)} of {len(p.q)} poses failed "
-                    f"({r}), indices {idx[0]}..{idx[-1]}"
+                    f"({r}): poses {_ranges(idx)}"
                 )
         return "\n".join(lines)
 
@@ -372,6 +384,54 @@ def _reach(kin: Kinematics, d: RobotDescription, samples: int = 200) -> float:
         max(float(np.linalg.norm(kin.forward(rng.uniform(lo, hi))[:3, 3])) for _ in range(samples))
         * 1.02
     )
+
+
+def check_reach(
+    robot: Robot,
+    part: Part,
+    passes: Sequence[Pass],
+    T_base_part: np.ndarray,
+    sensor: SensorSpec,
+) -> None:
+    """Raise :class:`ReachError` if the start or end of a pass is certainly beyond the
+    robot's reach: a check before planning, cheap and conservative (it refuses only what no
+    plan could reach).
+
+    Where a pass starts or ends, the sensor's laser-line centre lies on the part under the
+    pass's end point, so the sensor's origin lies within ``depth_max + line_width/2`` of
+    the segment through the part's height there, and the flange within the mount's offset
+    more. A pass end whose segment lies farther from the base than that plus the arm's reach
+    (:attr:`Robot.reach_m`) cannot be reached by any plan.
+    """
+    T_bp = check_poses(T_base_part, "T_base_part")[0]
+    mount = float(np.linalg.norm(robot.description.T_flange_sensor[:3, 3]))
+    slack = sensor.depth_max_m + sensor.line_width_m / 2 + mount
+    far = []
+    for k, p in enumerate(passes):
+        up = -p.approach_unit
+        h = part.vertices @ up
+        for end, name in ((p.start, "start"), (p.end, "end")):
+            e = np.asarray(end)
+            a = T_bp[:3, :3] @ (e - up * (e @ up) + h.min() * up) + T_bp[:3, 3]
+            b = T_bp[:3, :3] @ (e - up * (e @ up) + h.max() * up) + T_bp[:3, 3]
+            dist = _distance_to_segment(np.zeros(3), a, b)
+            if dist - slack > robot.reach_m:
+                far.append((k, name, dist))
+    if far:
+        shown = ", ".join(f"pass {k} {name} {d:.2f} m" for k, name, d in far[:4])
+        more = f" and {len(far) - 4} more" if len(far) > 4 else ""
+        raise ReachError(
+            robot.description.name,
+            f"{len(far)} pass ends lie beyond its reach ({shown}{more} from the base; the "
+            f"flange reaches {robot.reach_m:.2f} m, the sensor {slack:.2f} m more); move "
+            "the part closer (--part-pose) or choose a larger robot",
+        )
+
+
+def _distance_to_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = float(np.clip((x - a) @ ab / max(float(ab @ ab), 1e-18), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * ab - x))
 
 
 def load_robot(name: str, kinematics: str = "pinocchio") -> Robot:

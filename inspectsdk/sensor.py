@@ -7,7 +7,8 @@ Defaults are the AT-C5-2040-CS-14-100 of METHOD.md §2. Sensor frame: origin at 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, fields
 from functools import cached_property
 
 import numpy as np
@@ -54,6 +55,15 @@ class SensorSpec:
     profile_spacing_m: float = 0.5e-3
 
     def __post_init__(self) -> None:
+        # numbers of any numeric type (numpy's included) become Python ints and floats
+        for f in fields(self):
+            value = getattr(self, f.name)
+            integral = f.type in ("int", int)
+            kind = numbers.Integral if integral else numbers.Real
+            if isinstance(value, bool) or not isinstance(value, kind):
+                raise SensorSpecError(f.name, value, "an int" if integral else "a number")
+            object.__setattr__(self, f.name, int(value) if integral else float(value))  # type: ignore[call-overload]
+
         def need(field: str, ok: bool, requirement: str) -> None:
             value = getattr(self, field)
             if isinstance(value, float) and not math.isfinite(value):
@@ -61,7 +71,7 @@ class SensorSpec:
             if not ok:
                 raise SensorSpecError(field, value, requirement)
 
-        need("n_points", isinstance(self.n_points, int) and self.n_points >= 2, "an int >= 2")
+        need("n_points", self.n_points >= 2, "an int >= 2")
         need("working_distance_m", self.working_distance_m > 0, "must be > 0")
         need("measuring_range_m", self.measuring_range_m > 0, "must be > 0")
         need(
@@ -87,7 +97,7 @@ class SensorSpec:
         need("speckle_correlation_m", self.speckle_correlation_m > 0, "must be > 0")
         need(
             "speckle_octaves",
-            isinstance(self.speckle_octaves, int) and self.speckle_octaves >= 1,
+            self.speckle_octaves >= 1,
             "an int >= 1",
         )
         need("speckle_persistence", 0 < self.speckle_persistence <= 1, "must lie in (0, 1]")

@@ -88,7 +88,14 @@ def test_unknown_robot(tmp_path, capsys):
     assert no_outputs(tmp_path)
 
 
-def test_unreachable_plan(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("pose", "message"),
+    [
+        ("2.0,0,0", "2 pass ends lie beyond its reach"),  # refused before planning
+        ("0.8,0,0", "not reachable by the ur3e"),  # within the bound, but IK fails
+    ],
+)
+def test_unreachable_plan(tmp_path, capsys, pose, message):
     code = main(
         [
             "plan",
@@ -98,7 +105,7 @@ def test_unreachable_plan(tmp_path, capsys):
             "--n-points",
             "64",
             "--part-pose",
-            "2.0,0,0",
+            pose,
             "--no-report",
             "--out",
             str(tmp_path / "out"),
@@ -106,7 +113,7 @@ def test_unreachable_plan(tmp_path, capsys):
     )
     assert code == 2
     err = capsys.readouterr().err
-    assert "not reachable by the ur3e" in err and "out of reach" in err
+    assert message in err
     assert no_outputs(tmp_path)
 
 

@@ -6,9 +6,11 @@ import trimesh
 
 from inspectsdk import load_part
 from inspectsdk.errors import (
+    DegenerateFacesWarning,
     DegenerateMeshError,
     EmptyMeshError,
     MeshError,
+    MultipleBodiesWarning,
     NonFiniteMeshError,
     NotWatertightWarning,
     UnitsWarning,
@@ -67,11 +69,38 @@ def test_nan_vertices(tmp_path):
         load_part(path)
 
 
-def test_degenerate_faces(tmp_path):
+def test_degenerate_faces_are_refused_on_request(tmp_path):
     path = tmp_path / "degen.obj"
     path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\n")
     with pytest.raises(DegenerateMeshError, match=r"degen\.obj.*1 of 2 faces have zero area"):
-        load_part(path)
+        load_part(path, on_degenerate="raise")
+    with pytest.raises(ValueError, match="on_degenerate='keep'"):
+        load_part(path, on_degenerate="keep")
+
+
+def test_zero_area_and_repeated_faces_are_dropped_with_a_count(tmp_path):
+    """A real export: a sphere with zero-area slivers and repeated faces, as CAD and scanner
+    meshes often carry."""
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=40.0)
+    f = sphere.faces
+    slivers = np.stack([f[:40:2, 0], f[:40:2, 1], f[:40:2, 1]], axis=1)  # 20 of zero area
+    faces = np.vstack([f, slivers, f[:7]])  # and 7 repeated
+    path = write(tmp_path, trimesh.Trimesh(sphere.vertices, faces, process=False), "real.stl")
+    with pytest.warns(DegenerateFacesWarning, match=r"20 of 1307 faces have zero area and 7 "):
+        part = load_part(path)
+    assert len(part.faces) == len(f)
+    assert part.is_watertight  # what is left is the closed sphere
+    np.testing.assert_allclose(part.area, sphere.area * 1e-6, rtol=1e-6)  # STL is float32
+
+
+def test_several_bodies_load_as_one_part_with_a_warning(tmp_path):
+    a = trimesh.creation.box(extents=(60.0, 60.0, 30.0))
+    b = a.copy()
+    b.apply_translation([100.0, 0.0, 0.0])
+    path = write(tmp_path, trimesh.util.concatenate([a, b]), "two.obj")
+    with pytest.warns(MultipleBodiesWarning, match="2 separate bodies; they are scanned as one"):
+        part = load_part(path)
+    assert len(part.faces) == 24
 
 
 def test_garbage_file(tmp_path):

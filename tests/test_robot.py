@@ -161,3 +161,13 @@ def test_car_door_on_a_fixture_is_reached_by_the_ur10():
     joints = load_robot("ur10", "pinocchio").solve(plan, T_bp)
     assert joints.ok, joints.report()
     assert all(len(p.q) > 2000 for p in joints)
+
+
+def test_the_reach_report_gives_runs_of_failed_poses():
+    from inspectsdk.robot import JointPath, JointPaths, _ranges
+
+    assert _ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8"
+    failures = tuple((i, "out of reach") for i in (0, 1, 2, 40, 41))
+    path = JointPath(np.full((50, 6), np.nan), np.zeros(50, bool), failures, 0, np.arange(50))
+    report = JointPaths((path,), "ur3e", np.eye(4), np.eye(4)).report()
+    assert report == "pass 0: 5 of 50 poses failed (out of reach): poses 0-2, 40-41"

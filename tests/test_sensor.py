@@ -51,3 +51,17 @@ def test_invalid_spec_names_field(kwargs, field, words):
         SensorSpec(**kwargs)
     assert info.value.field == field
     assert field in str(info.value) and words in str(info.value)
+
+
+def test_numpy_numbers_are_accepted_and_other_types_refused():
+    s = SensorSpec(n_points=np.int64(512), working_distance_m=np.float32(0.1))
+    assert s.n_points == 512 and type(s.n_points) is int
+    assert type(s.working_distance_m) is float
+    for field, value, need in [
+        ("n_points", 512.0, "an int"),
+        ("n_points", True, "an int"),
+        ("working_distance_m", "0.1", "a number"),
+        ("line_width_m", None, "a number"),
+    ]:
+        with pytest.raises(SensorSpecError, match=f"SensorSpec.{field} = .* is invalid: {need}"):
+            SensorSpec(**{field: value})

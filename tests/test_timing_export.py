@@ -83,12 +83,16 @@ def test_exports_read_back(timed, tmp_path, fmt):
         data = np.loadtxt(path, delimiter=",", skiprows=1)
         np.testing.assert_array_equal(data[:, 0], tr.t)
         np.testing.assert_array_equal(data[:, 1:7], tr.q)
-        assert path.read_text().splitlines()[0].split(",")[1:7] == list(tr.joint_names)
+        header = path.read_text().splitlines()[0].split(",")
+        assert header[0] == "t_s" and header[-1] == "pass"
+        assert header[1:7] == [f"{n}_rad" for n in tr.joint_names]  # units in the names
     elif fmt == "json":
         back = load_trajectory(path)
         for k in ("t", "q", "qd", "qdd", "profile_t", "profile_q", "pass_index"):
             np.testing.assert_array_equal(getattr(back, k), getattr(tr, k))
         assert back.joint_names == tr.joint_names
+        units = json.loads(path.read_text())["units"]
+        assert units["t"] == "s" and units["q"] == "rad" and units["qd"] == "rad/s"
     elif fmt == "yaml":
         doc = yaml.safe_load(path.read_text())
         assert doc["joint_names"] == list(tr.joint_names)
