@@ -22,15 +22,14 @@ def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> 
 
 
 def ur3e_motion_s(plan) -> float:
-    """Seconds of UR3e motion for a plan (pinocchio IK from the CLI's default part pose,
-    toppra at the robot's limits): what a plan costs the robot, which a jittery pitch
-    lengthens."""
-    from inspectsdk.cli import _part_pose
+    """Seconds of UR3e motion for a plan (pinocchio IK with the part at the robot's default
+    pose for parts, toppra at the robot's limits): what a plan costs the robot, which a
+    jittery pitch lengthens."""
     from inspectsdk.robot import load_robot
     from inspectsdk.timing import time_parameterize
 
     robot = load_robot("ur3e", "pinocchio")
-    joints = robot.solve(plan, _part_pose(None, "ur3e"), workers=1)
+    joints = robot.solve(plan, robot.description.T_base_part, workers=1)
     return time_parameterize(joints, robot, plan.sensor, workers=1).duration_s
 
 

@@ -1,9 +1,8 @@
-"""Is the feedback controller tuned? Its gains on D - W_d and α, and [ours] its look at the
-surface ahead (``EnvConfig.preview_m``) with either pitch law: ``weighted`` (α and α_ahead
-weighed by w_ahead) or ``lever`` (the surface's turn fed forward by ``feedforward`` and
-divided by the lever of a pitch step, ``env.lever_pitch``), and the share of each pitch
-step's shift of the laser line that the advance makes up for (``spacing_feedforward``,
-``env.hold_advance``; the "preview" planner's 0.3 is chosen here). Scored on the held-out
+"""Is the controller tuned? Its gains on D - W_d and α, its look at the surface ahead
+(``EnvConfig.preview_m``) with the lever pitch (``control.lever_pitch``: the surface's turn fed
+forward by ``lever`` and divided by the lever of a pitch step), and the share of each pitch
+step's shift of the laser line that the advance makes up for (``hold``,
+``control.hold_advance``; the "preview" planner's 0.3 is chosen here). Scored on the held-out
 procedural surfaces (the selection set of ``inspectsdk train``: scan metrics at 256 rays,
 points pooled) and on the three single-pass parts (full N, noise, seed 0), each with the
 pitch jitter of its plans (mean |Δ²θ| between profiles, deg); all with each controller's own
@@ -12,9 +11,9 @@ pitch (``pitch_smoothing=0``: ``benchmarks/smoothing.py`` measures the smoothing
 Every row runs on the shipped policy's state (``TrainConfig().env``: the position hidden, D
 the profile's median depth) with its preview set by the row. Tuning belongs on the held-out
 surfaces (extrusions, whose profiles' median and mean depths agree); the parts' columns
-show what it changes there.
-``env.feedback_law``'s defaults are the tuned gains (g_d 1.0, g_alpha 0.5); before this
-table they were 0.5 and 0.5 (first row).
+show what it changes there. ``Controller``'s defaults are the tuned gains (g_d 1.0,
+g_alpha 0.5). The superseded "weighted" preview law (α and α_ahead weighed) and its rows are
+in docs/experiments.md.
 
     python benchmarks/controller_gains.py
 """
@@ -26,22 +25,18 @@ from dataclasses import replace
 from _common import machine
 
 import inspectsdk as isk
+from inspectsdk.control import Controller
 from inspectsdk.metrics import pitch_jitter_deg
-from inspectsdk.policy import FeedbackPolicy
-from inspectsdk.train import TrainConfig, validation_metrics, validation_surfaces
+from inspectsdk.rl import TrainConfig
+from inspectsdk.rl.selection import validation_metrics, validation_surfaces
 
-# (g_d, g_alpha, preview_m, preview law, w_ahead or feedforward, spacing_feedforward)
+# (g_d, g_alpha, preview_m, pitch law, lever feedforward, hold)
 ROWS = (
     (0.5, 0.5, 0.0, "", 0.0, 0.0),
     (1.0, 0.5, 0.0, "", 0.0, 0.0),
     (0.5, 1.0, 0.0, "", 0.0, 0.0),
     (1.0, 1.0, 0.0, "", 0.0, 0.0),
     (0.75, 0.75, 0.0, "", 0.0, 0.0),
-    (1.0, 0.5, 0.003, "weighted", 0.5, 0.0),
-    (1.0, 0.5, 0.005, "weighted", 0.5, 0.0),
-    (1.0, 0.5, 0.008, "weighted", 0.5, 0.0),
-    (1.0, 0.5, 0.005, "weighted", 0.3, 0.0),
-    (1.0, 0.5, 0.005, "weighted", 0.2, 0.0),
     (1.0, 0.5, 0.005, "lever", 1.0, 0.0),
     (1.0, 0.5, 0.005, "lever", 0.7, 0.0),
     (1.0, 0.5, 0.005, "lever", 0.5, 0.0),
@@ -66,16 +61,7 @@ def main() -> None:
     )
     for g_d, g_alpha, preview, law, w, hold in ROWS:
         cfg = replace(base, preview_m=preview)
-        gains = {"w_ahead": w} if law == "weighted" else {"feedforward": w}
-        policy = FeedbackPolicy(
-            sensor,
-            cfg,
-            g_d=g_d,
-            g_alpha=g_alpha,
-            preview_law=law or "lever",
-            spacing_feedforward=hold,
-            **gains,
-        )
+        policy = Controller(sensor, cfg, g_d=g_d, g_alpha=g_alpha, lever=w or None, hold=hold)
         h = validation_metrics(policy, surfaces, sensor, cfg, n_points=256)
         label = f"preview {preview * 1e3:3.0f} mm {law:<8} {w:3.1f}" if preview else " " * 25
         row = [

@@ -1,15 +1,15 @@
-"""The paper's results table (METHOD.md §7) next to ours, on the built-in parts.
+"""The paper's results table (docs/method.md §7) next to ours, on the built-in parts.
 
 Every row is a full-resolution (N = 2048), noisy simulated scan of a plan, scored by
 ``inspectsdk.evaluate``. Planners: the straight baseline (fixed height and pitch, W_d above the
 highest point under each pass), the feedback controller (proportional on D - W_d and α, on the
 paper's state; its gains tuned on held-out surfaces), the same controller holding the
-profile's median depth at W_d instead of its mean ("feedback+median" [ours],
+profile's median depth at W_d instead of its mean ("feedback+median",
 ``EnvConfig(depth_statistic="median")``), that controller also looking 5 mm ahead at the CAD
-surface ("feedback+preview" [ours], the "preview" planner, ``policy.PREVIEW_CONFIG``, its pitch
-by ``env.lever_pitch``) and the shipped default RL policy (PPO, ONNX), a residual on the last.
+surface ("feedback+preview", the "preview" planner, ``control.PREVIEW_CONFIG``, its pitch
+by ``control.lever_pitch``) and the shipped default RL policy (PPO, ONNX), a residual on the last.
 Each closed-loop plan's pitch is smoothed along its pass, as ``plan_passes`` does by default
-(``pitch_smoothing``, σ = 1 profile) [ours]; "default σ0" is the shipped policy's own pitch.
+(``pitch_smoothing``, σ = 1 profile); "default σ0" is the shipped policy's own pitch.
 The car door is scanned with a boustrophedon raster along ``raster_direction`` (Y, its height:
 18 passes; the paper does not say which way it rastered), the other parts with one centre pass
 along X.
@@ -25,9 +25,9 @@ import time
 from _common import machine, ur3e_motion_s
 
 import inspectsdk as isk
-from inspectsdk.env import EnvConfig
+from inspectsdk.control import Controller
 from inspectsdk.metrics import pitch_jitter_deg
-from inspectsdk.policy import FeedbackPolicy
+from inspectsdk.scan import EnvConfig
 
 # (distance MAE mm, distance median mm, orientation MAE deg, orientation median deg)
 PAPER = {
@@ -39,15 +39,15 @@ PAPER = {
     ("drone_body", "straight"): (22.205, 17.426, None, 8.977),
 }
 # every closed-loop row with plan_passes' pitch smoothing (planner.PITCH_SMOOTHING) but the
-# last: the shipped policy's own pitch, unsmoothed [ours]
+# last: the shipped policy's own pitch, unsmoothed
 PLANNERS = ["straight", "feedback", "feedback+median", "feedback+preview", "default", "default σ0"]
-MEDIAN = EnvConfig(depth_statistic="median")  # [ours] the state of feedback+median
+MEDIAN = EnvConfig(depth_statistic="median")  # the state of feedback+median
 
 
 def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     """plan_passes' policy and config for a row of the table."""
     if planner == "feedback+median":
-        return {"policy": FeedbackPolicy(sensor, MEDIAN), "config": MEDIAN}
+        return {"policy": Controller(sensor, MEDIAN), "config": MEDIAN}
     if planner == "default σ0":
         return {"policy": "default", "pitch_smoothing": 0.0}
     return {"policy": "preview" if planner == "feedback+preview" else planner}
@@ -99,7 +99,7 @@ def main() -> None:
                 print(f"{'':<15}{'paper RL':<17}" + "".join(f"{fmt(v):>9}" for v in ref))
     print(
         "units: distance mm, orientation degrees (signed median; ours: pitch-plane angle, "
-        "METHOD.md §7); spacing mm on the surface; jitter: mean |Δ²θ| between profiles, deg"
+        "docs/method.md §7); spacing mm on the surface; jitter: mean |Δ²θ| between profiles, deg"
     )
     if pen_plans:
         motion_cost(pen_plans)

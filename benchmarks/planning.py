@@ -14,7 +14,7 @@ from dataclasses import replace
 from _common import machine, median_time
 
 import inspectsdk as isk
-from inspectsdk.env import EnvConfig
+from inspectsdk.scan import EnvConfig
 
 
 def main() -> None:

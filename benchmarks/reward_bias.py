@@ -15,11 +15,12 @@ from __future__ import annotations
 import numpy as np
 from _common import machine
 
-from inspectsdk.env import BatchScan, EnvConfig
+from inspectsdk.control import Controller
 from inspectsdk.passes import centre_pass
-from inspectsdk.policy import FeedbackPolicy
+from inspectsdk.rl import TrainConfig
+from inspectsdk.rl.selection import validation_surfaces
+from inspectsdk.scan import BatchScan, EnvConfig
 from inspectsdk.sensor import SensorSpec
-from inspectsdk.train import TrainConfig, validation_surfaces
 
 
 def score(
@@ -27,7 +28,7 @@ def score(
 ) -> tuple[np.ndarray, int]:
     """Per step over all surfaces (failing steps left out): R, R_d, R_θ, R_Δs, |D - W_d|;
     and how many surfaces' scans failed."""
-    fb = FeedbackPolicy(sensor, cfg)
+    fb = Controller(sensor, cfg)
     rows, failed = [], 0
     for k, part in enumerate(surfaces):
         scan = BatchScan(part, [centre_pass(part)], sensor, cfg, seed=k)

@@ -1,4 +1,4 @@
-"""What smoothing the planned pitch along each pass buys and costs [ours].
+"""What smoothing the planned pitch along each pass buys and costs.
 
 A closed-loop planner's pitch zig-zags about the path it follows (each step answers one
 profile's view of the surface), and the robot pays for every zig-zag: toppra is held by the
@@ -23,7 +23,7 @@ import inspectsdk as isk
 from inspectsdk.metrics import pitch_jitter_deg
 from inspectsdk.planner import PITCH_SMOOTHING
 from inspectsdk.policy import load_policy
-from inspectsdk.train import SELECTION_RAYS, validation_metrics, validation_surfaces
+from inspectsdk.rl.selection import SELECTION_RAYS, validation_metrics, validation_surfaces
 
 PLANNERS = ("feedback", "preview", "default")
 PARTS = ("pen_holder", "drone_body", "training_piece")

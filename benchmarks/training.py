@@ -22,17 +22,16 @@ from pathlib import Path
 
 from _common import machine, ur3e_motion_s
 
-from inspectsdk.env import EnvConfig
-from inspectsdk.sensor import SensorSpec
-from inspectsdk.train import (
+from inspectsdk.rl import TrainConfig, train
+from inspectsdk.rl.selection import (
     SELECTION_RAYS,
-    TrainConfig,
     select_checkpoint,
     selection_reference,
-    train,
     validation_metrics,
     validation_surfaces,
 )
+from inspectsdk.scan import EnvConfig
+from inspectsdk.sensor import SensorSpec
 
 
 def main() -> None:
@@ -167,8 +166,8 @@ def position_probe(path: Path) -> None:
     D = W_d, Δy = Δs_opt; a policy that reads only the surface prints the same in every row."""
     import numpy as np
 
-    from inspectsdk.env import obs_dim
     from inspectsdk.policy import OnnxPolicy
+    from inspectsdk.scan import obs_dim
 
     policy, s = OnnxPolicy(path), SensorSpec()
     k_obs = obs_dim(policy.env_config or EnvConfig())

@@ -39,7 +39,6 @@ from .part import FORMATS, UNITS_M, Part, load_part, size_problem
 from .passes import Pass, boustrophedon, centre_pass, default_passes
 from .planner import PITCH_SMOOTHING, Plan, check_pitch_smoothing, plan_passes
 from .sensor import SensorSpec
-from .train import SELECTIONS
 
 log = logging.getLogger("inspectsdk.cli")
 
@@ -47,8 +46,6 @@ EXIT_OK, EXIT_INTERNAL, EXIT_ERROR, EXIT_INCOMPLETE = 0, 1, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
 #: Planning refuses passes that add up to more profiles than this (``--max-profiles``).
 MAX_PROFILES = 1_000_000
-#: The default part placement in a UR arm's base frame [m] (x, y, z): under its home pose.
-UR_PART_POSITION_M = (-0.30, -0.13, 0.0)
 #: Why a pass stops early, for the summary.
 STOP_REASONS = {
     "blind": "the sensor saw no surface for several profiles (a gap in the part, or the "
@@ -104,9 +101,11 @@ def _floats(text: str) -> list[float] | None:
     return vals if all(math.isfinite(v) for v in vals) else None
 
 
-def _part_pose(text: str | None, robot_name: str) -> np.ndarray:
-    T = np.eye(4)
+def _part_pose(text: str | None, default: np.ndarray) -> np.ndarray:
+    """--part-pose, or the robot description's default pose of a part."""
+    T = np.array(default, dtype=float)
     if text:
+        T = np.eye(4)
         vals = _floats(text)
         if vals is None or len(vals) not in (3, 6):
             raise PoseError(
@@ -117,8 +116,6 @@ def _part_pose(text: str | None, robot_name: str) -> np.ndarray:
             from scipy.spatial.transform import Rotation
 
             T[:3, :3] = Rotation.from_euler("xyz", vals[3:], degrees=True).as_matrix()
-    elif robot_name in ("ur3e", "ur5", "ur10"):
-        T[:3, 3] = UR_PART_POSITION_M
     return T
 
 
@@ -181,13 +178,13 @@ def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     if args.robot != "none":
         _plugins.require("inspectsdk.robots", args.robot, "robot")
         _plugins.require("inspectsdk.kinematics", args.kinematics, "kinematics plugin")
-        T = _part_pose(args.part_pose, args.robot)
-    elif args.part_pose:
-        raise InspectError("--part-pose places the part for a robot; --robot none has none")
-    if T is not None:
+        _part_pose(args.part_pose, np.eye(4))  # a bad pose fails before the robot loads
         from .robot import load_robot
 
         robot = load_robot(args.robot, args.kinematics)
+        T = _part_pose(args.part_pose, robot.description.T_base_part)
+    elif args.part_pose:
+        raise InspectError("--part-pose places the part for a robot; --robot none has none")
     return _PlanJob(sensor, out, robot, T)
 
 
@@ -403,18 +400,26 @@ def cmd_robots(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from .train import TrainConfig, train
-
+    try:
+        from .rl import TrainConfig, train
+    except ImportError as exc:
+        raise InspectError(
+            f"training needs the train extra: pip install 'inspectsdk[train]' ({exc})"
+        ) from exc
+    check_writable_file(Path(args.out) / "policy.json", "run folder")
     cfg = TrainConfig()
-    if args.timesteps:
-        cfg = replace(cfg, total_timesteps=args.timesteps)
-    if args.seed is not None:
-        cfg = replace(cfg, seed=args.seed)
-    if args.selection is not None:
-        cfg = replace(cfg, selection=args.selection)
+    try:
+        if args.timesteps:
+            cfg = replace(cfg, total_timesteps=args.timesteps)
+        if args.seed is not None:
+            cfg = replace(cfg, seed=args.seed)
+        if args.selection is not None:
+            cfg = replace(cfg, selection=args.selection)
+    except ValueError as exc:
+        raise InspectError(str(exc)) from exc
     path = train(cfg, args.out, progress=True, evaluate_parts=not args.no_eval)
     print(f"wrote {path} and {path.with_suffix('.json')}")
-    return 0
+    return EXIT_OK
 
 
 def cmd_parts(args: argparse.Namespace) -> int:
@@ -567,9 +572,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=None, help="override the seed")
     tr.add_argument(
         "--selection",
-        choices=SELECTIONS,
-        default=None,
-        help="override how the exported checkpoint is chosen on held-out surfaces",
+        help="override how the exported checkpoint is chosen on held-out surfaces: metrics, "
+        "reward or none",
     )
     tr.add_argument("--no-eval", action="store_true", help="skip measuring the built-in parts")
     tr.set_defaults(func=cmd_train)

@@ -37,13 +37,25 @@ class PolicyRangeWarning(InspectWarning):
     """A policy returned actions outside [-1, 1]; they were clipped."""
 
 
-class MeshError(InspectError, ValueError):
+class SubjectError(InspectError):
+    """An error about one named input: keeps ``subject`` (also under the subclass's
+    ``subject_attr``: ``source``, ``path``, ``robot``) and ``problem``, and says
+    ``<label> 'subject': problem``."""
+
+    label = "Input"
+    subject_attr = "subject"
+
+    def __init__(self, subject: str, problem: str):
+        self.subject = subject
+        self.problem = problem
+        setattr(self, self.subject_attr, subject)
+        super().__init__(f"{self.label} {subject!r}: {problem}")
+
+
+class MeshError(SubjectError, ValueError):
     """A mesh could not be used: the source and what is wrong with it."""
 
-    def __init__(self, source: str, problem: str):
-        self.source = source
-        self.problem = problem
-        super().__init__(f"Mesh {source!r}: {problem}")
+    label, subject_attr = "Mesh", "source"
 
 
 class UnsupportedFormatError(MeshError):

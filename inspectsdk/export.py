@@ -13,18 +13,17 @@ from typing import IO, Any
 
 import numpy as np
 
-from .errors import InspectError
+from .errors import SubjectError
 from .outputs import atomic_write as _atomic
 from .timing import JointTrajectory
 
 FORMATS = ("csv", "json", "urscript", "yaml", "ply")
 
 
-class ExportError(InspectError, ValueError):
-    def __init__(self, path: str, problem: str):
-        self.path = path
-        self.problem = problem
-        super().__init__(f"Export {path!r}: {problem}")
+class ExportError(SubjectError, ValueError):
+    """A trajectory or scan cannot be written in a format."""
+
+    label, subject_attr = "Export", "path"
 
 
 def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) -> Path:
@@ -49,7 +48,8 @@ def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) ->
 
 
 def _csv(f: IO[str], tr: JointTrajectory) -> None:
-    f.write(",".join(["t_s", *(f"{n}_rad" for n in tr.joint_names), "pass"]) + "\n")
+    names = (f"{n}_{u}" for n, u in zip(tr.joint_names, tr.units(), strict=True))
+    f.write(",".join(["t_s", *names, "pass"]) + "\n")
     for t, q, k in zip(tr.t, tr.q, tr.pass_index, strict=True):
         f.write(f"{float(t)!r}," + ",".join(repr(float(x)) for x in q) + f",{int(k)}\n")
 
@@ -61,11 +61,12 @@ def _json(f: IO[str], tr: JointTrajectory) -> None:
         "rate_hz": tr.rate_hz,
         "units": {
             "t": "s",
-            "q": "rad",
-            "qd": "rad/s",
-            "qdd": "rad/s^2",
+            "joints": list(tr.units()),
+            "q": "joint units",
+            "qd": "joint units/s",
+            "qdd": "joint units/s^2",
             "profile_t": "s",
-            "profile_q": "rad",
+            "profile_q": "joint units",
             "pass_index": "index, -1 between passes",
             "profile_pass": "index",
         },
@@ -86,8 +87,12 @@ def load_trajectory(path: str | os.PathLike[str]) -> JointTrajectory:
         k: np.asarray(data[k])
         for k in ("t", "q", "qd", "qdd", "pass_index", "profile_t", "profile_q", "profile_pass")
     }
+    units = tuple(data.get("units", {}).get("joints", ()))
     return JointTrajectory(
-        **arr, joint_names=tuple(data["joint_names"]), rate_hz=float(data["rate_hz"])
+        **arr,
+        joint_names=tuple(data["joint_names"]),
+        rate_hz=float(data["rate_hz"]),
+        joint_units=units,
     )
 
 

@@ -1,4 +1,4 @@
-"""Scan quality of a plan (METHOD.md §7): a full-resolution, noisy simulated scan, scored."""
+"""Scan quality of a plan (docs/method.md §7): a full-resolution, noisy simulated scan, scored."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 
 from .part import Part
 from .passes import Pass, surface_heights
-from .planner import Plan, SensorTrajectory
+from .plan import Plan, SensorTrajectory
 from .sensor import SensorSpec
 from .simulate import RayCaster, simulate_profiles
 

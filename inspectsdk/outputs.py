@@ -25,20 +25,17 @@ from pathlib import Path
 from typing import IO, Any
 
 from ._version import __version__
-from .errors import InspectError
+from .errors import SubjectError
 
 #: The marker file an inspectsdk output folder carries (JSON: ``{"files": [...]}``).
 MARKER = ".inspectsdk-output.json"
 _STAGING_PREFIX = ".inspectsdk-staging-"
 
 
-class OutputError(InspectError, OSError):
+class OutputError(SubjectError, OSError):
     """An output path cannot be used: the path and what is wrong with it."""
 
-    def __init__(self, path: str, problem: str):
-        self.path = path
-        self.problem = problem
-        super().__init__(f"Output {path!r}: {problem}")
+    label, subject_attr = "Output", "path"
 
 
 def strict_json(value: Any) -> Any:

@@ -1,4 +1,4 @@
-"""Built-in parametric parts of METHOD.md §6, at the paper's dimensions, in metres.
+"""Built-in parametric parts of docs/method.md §6, at the paper's dimensions, in metres.
 
 Each builder is deterministic and returns a validated :class:`~inspectsdk.part.Part` in its own
 frame: Z up, resting on z = 0, centred on x = y = 0, the long side along X (the pass direction).
@@ -216,6 +216,42 @@ def drone_body(step_m: float = 1 * MM) -> Part:
 
 
 #: The built-in parts by name.
+def random_surface(rng: np.random.Generator, length_m: float = 0.4) -> Part:
+    """A procedural training surface: an extrusion of random flats, ramps (up to ±35°) and
+    convex/concave arcs, 150 mm wide — never one of the evaluation parts."""
+    segs: list[tuple[str, float, float]] = [("flat", 40.0, 0.0)]
+    z, x = 60.0, 40.0
+    while x < length_m / MM - 60:
+        kind = rng.choice(["flat", "ramp", "arc"], p=[0.3, 0.45, 0.25])
+        if kind == "flat":
+            segs.append(("flat", float(rng.uniform(10, 60)), 0.0))
+            x += segs[-1][1]
+        elif kind == "ramp":
+            ang = float(rng.uniform(5, 35))
+            rise = float(rng.uniform(5, 25)) * (1 if rng.random() < 0.5 else -1)
+            if not 25 < z + rise < 110:
+                rise = -rise
+            segs.append(("ramp", ang, rise))
+            z += rise
+            x += abs(rise) / math.tan(math.radians(ang))
+        else:
+            r = float(rng.uniform(60, 250))
+            sag = float(rng.uniform(3, min(20, r / 4)))
+            sign = 1 if rng.random() < 0.5 else -1
+            if z - sag < 25:
+                sign = 1
+            segs.append(("arc", r, sign * sag))
+            x += 2 * math.sqrt(r * r - (r - sag) ** 2)
+    segs.append(("flat", 40.0, 0.0))
+    kx, kz = _polyline_profile(segs, z0=60.0, step=0.5)
+    xs = _dense(kx, 0.5)
+    zz = np.interp(xs, kx, kz)
+    v, f = heightfield_solid(
+        (xs - xs.mean()) * MM, np.array([-75.0, 75.0]) * MM, np.repeat(zz[:, None], 2, 1) * MM
+    )
+    return from_arrays(v, f, name="random_surface")
+
+
 BUILDERS: dict[str, Callable[[], Part]] = {
     "car_door": car_door,
     "drone_body": drone_body,

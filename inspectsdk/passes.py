@@ -10,6 +10,7 @@ import numpy as np
 from .errors import PassError
 from .part import Part
 from .sensor import SensorSpec
+from .simulate import get_raycaster
 
 Vec3 = tuple[float, float, float]
 
@@ -92,13 +93,32 @@ def surface_heights(part: Part, origins_xy: np.ndarray, approach: np.ndarray) ->
     Args:
         origins_xy: (m, 3) points [m]; only their components across ``approach`` matter.
     """
-    from .simulate import get_raycaster
-
     up = -approach
     top = _top_height(part, approach) + 1.0
     o = origins_xy - np.outer(origins_xy @ up, up) + top * up
     t, _, _ = get_raycaster(part, "embree").first_hit(o, np.broadcast_to(approach, o.shape))
     return np.where(np.isfinite(t), top - t, np.nan)
+
+
+def strip_heights(
+    part: Part, scan_pass: Pass, sensor: SensorSpec, step_m: float = 1e-3, lanes: int = 21
+) -> tuple[np.ndarray, np.ndarray]:
+    """Surface heights (along -approach) over the pass's strip (line width × length).
+
+    Returns:
+        s: (k,) arc length along the pass [m]; h: (k, lanes) heights [m], NaN off the part.
+    """
+    d, a = scan_pass.direction, scan_pass.approach_unit
+    x = np.cross(d, a)
+    s = np.linspace(0.0, scan_pass.length_m, max(2, round(scan_pass.length_m / step_m) + 1))
+    w = (
+        np.linspace(-sensor.line_width_m / 2, sensor.line_width_m / 2, lanes)
+        if lanes > 1
+        else np.zeros(1)
+    )
+    pts = np.asarray(scan_pass.start) + s[:, None, None] * d + w[None, :, None] * x
+    h = surface_heights(part, pts.reshape(-1, 3), a).reshape(len(s), lanes)
+    return s, h
 
 
 def raster_direction(
@@ -107,7 +127,7 @@ def raster_direction(
     sensor: SensorSpec | None = None,
     step_deg: float = 15.0,
 ) -> Vec3:
-    """[ours] The scan direction of a raster that puts the part's slopes along its passes.
+    """The scan direction of a raster that puts the part's slopes along its passes.
 
     The sensor follows slopes along the pass with its pitch, but its roll is fixed: a slope
     across the pass tilts the whole laser line, its points spread in depth by about

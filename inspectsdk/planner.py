@@ -1,80 +1,31 @@
-"""Sensor trajectories along scan passes: the Plan type and the planners.
-
-This module holds the straight baseline of the paper's comparison (fixed height and pitch per
-pass, W_d above the highest point under the pass). The learned planner plugs in here too.
-"""
+"""Sensor trajectories along scan passes: :func:`plan_passes`, the straight baseline, the
+closed loop of a policy with the batched scan, and the pitch smoothing."""
 
 from __future__ import annotations
 
 import logging
 import math
 import warnings
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from .env import EnvConfig, obs_dim, obs_names, recovery_action, rot_x
+from .control import recovery_action
 from .errors import PassError, PolicyRangeWarning
 from .part import Part
-from .passes import Pass, surface_heights
+from .passes import Pass, strip_heights
+from .plan import Plan, SensorTrajectory
+from .policy import PolicyError, load_policy, policy_name
+from .scan import BatchScan, EnvConfig, obs_dim, obs_names, rot_x
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class SensorTrajectory:
-    """The planned sensor poses of one pass, one per profile.
-
-    Attributes:
-        T_part_sensor: (n, 4, 4) sensor poses in the part frame [m].
-        pitch_rad: (n,) pitch about x_s relative to the pass's nominal orientation [rad].
-        profile_index: (n,) int index of each profile along the pass.
-        scan_pass: The pass this trajectory scans.
-        status: "complete", or why the planner stopped early: "blind" (no points for
-            several profiles), "out_of_workspace", "step_cap".
-        fallback_steps: Steps at which the planner acted with its blind recovery
-            because the profile before them had no points (``plan_passes(blind_fallback=)``).
-    """
-
-    T_part_sensor: np.ndarray
-    pitch_rad: np.ndarray
-    profile_index: np.ndarray
-    scan_pass: Pass
-    status: str = "complete"
-    fallback_steps: int = 0
-
-    def __len__(self) -> int:
-        return len(self.T_part_sensor)
-
-
-@dataclass(frozen=True)
-class Plan:
-    """One :class:`SensorTrajectory` per pass, and how they were made."""
-
-    trajectories: tuple[SensorTrajectory, ...]
-    sensor: SensorSpec
-    planner: str
-
-    def __iter__(self) -> Iterator[SensorTrajectory]:
-        return iter(self.trajectories)
-
-    def __len__(self) -> int:
-        return len(self.trajectories)
-
-    def __getitem__(self, i: int) -> SensorTrajectory:
-        return self.trajectories[i]
-
-    @property
-    def n_profiles(self) -> int:
-        """Profiles over all passes."""
-        return sum(len(t) for t in self.trajectories)
-
-
-#: [ours] plan_passes' default pitch smoothing, σ in profiles (chosen on the held-out
+#: plan_passes' default pitch smoothing, σ in profiles (chosen on the held-out
 #: procedural surfaces, ``benchmarks/smoothing.py``).
 PITCH_SMOOTHING = 1.0
 
@@ -93,12 +44,10 @@ def check_pitch_smoothing(sigma: float) -> None:
 
 
 def smooth_pitch(traj: SensorTrajectory, sigma: float) -> SensorTrajectory:
-    """[ours] ``traj`` with its pitch smoothed along the pass: a Gaussian over ``sigma``
+    """``traj`` with its pitch smoothed along the pass: a Gaussian over ``sigma``
     profiles (edges held), each pose turned about its own x_s so the sensor's origin stays
     where the policy put it. A closed-loop pitch chases each profile's view of the surface
-    and zig-zags about the path it follows; the robot's motion pays for every zig-zag (toppra
-    is held by the joints' accelerations), and smoothing them out lowered the scans' distance
-    and orientation MAE on the held-out surfaces as well (``benchmarks/smoothing.py``).
+    and zig-zags about the path it follows, and the robot's motion pays for every zig-zag.
     ``sigma`` 0 returns ``traj`` itself."""
     check_pitch_smoothing(sigma)
     if sigma == 0 or len(traj) < 3:
@@ -110,27 +59,6 @@ def smooth_pitch(traj: SensorTrajectory, sigma: float) -> SensorTrajectory:
     # poses are R_pass·Rx(θ), and Rx(θ)·Rx(Δ) = Rx(θ + Δ)
     T[:, :3, :3] = T[:, :3, :3] @ rot_x(pitch - traj.pitch_rad)
     return replace(traj, T_part_sensor=T, pitch_rad=pitch)
-
-
-def strip_heights(
-    part: Part, scan_pass: Pass, sensor: SensorSpec, step_m: float = 1e-3, lanes: int = 21
-) -> tuple[np.ndarray, np.ndarray]:
-    """Surface heights (along -approach) over the pass's strip (line width × length).
-
-    Returns:
-        s: (k,) arc length along the pass [m]; h: (k, lanes) heights [m], NaN off the part.
-    """
-    d, a = scan_pass.direction, scan_pass.approach_unit
-    x = np.cross(d, a)
-    s = np.linspace(0.0, scan_pass.length_m, max(2, round(scan_pass.length_m / step_m) + 1))
-    w = (
-        np.linspace(-sensor.line_width_m / 2, sensor.line_width_m / 2, lanes)
-        if lanes > 1
-        else np.zeros(1)
-    )
-    pts = np.asarray(scan_pass.start) + s[:, None, None] * d + w[None, :, None] * x
-    h = surface_heights(part, pts.reshape(-1, 3), a).reshape(len(s), lanes)
-    return s, h
 
 
 def straight_trajectory(
@@ -172,31 +100,25 @@ def plan_passes(
         part: The part.
         passes: The scan passes, in the part frame.
         sensor: The sensor; ``SensorSpec()`` by default.
-        policy: "default" (the shipped ONNX policy), "feedback" (a proportional controller),
-            "preview" [ours] (that controller looking 5 mm ahead at the mesh, with the
-            pitch of :func:`~inspectsdk.env.lever_pitch`, holding the median depth at W_d,
-            its advance making up for its pitch steps, :func:`~inspectsdk.env.hold_advance`),
-            "straight" (fixed height and pitch, the paper's baseline), a path to an ``.onnx``
-            or SB3 ``.zip`` policy, or a callable (n, k) observations → (n, 3) actions.
+        policy: "default" (the shipped ONNX policy), "feedback" (the proportional
+            controller), "preview" (that controller looking 5 mm ahead at the mesh, holding
+            the median depth, :func:`~inspectsdk.control.preview`), "straight" (fixed height
+            and pitch, the paper's baseline), a path to an ``.onnx`` or SB3 ``.zip`` policy,
+            or a callable (n, k) observations → (n, 3) actions.
         backend: Ray caster used in the loop.
         config: The environment settings the policy runs under; by default those a policy
             file was trained with (its JSON; for a callable, its ``env_config`` attribute if
             it has one), else ``EnvConfig()``.
         seed: Seed of the observation noise.
-        noise: Simulate sensor noise in the observations while planning. Off by default:
-            the policies act on the mean depth, normal and centroid of a profile, which
-            10 µm of noise moves by nothing that matters (``benchmarks/planning.py``: the
-            default policy's distance MAE with and without it agrees within 0.004 mm on the
-            pen holder, drone and door), while the Perlin speckle was a third of the
-            planning time.
-        blind_fallback: [ours] While the last profile saw no points, act with
-            :func:`~inspectsdk.env.recovery_action` instead of the policy: advance and
-            approach as the feedback controller does, and pitch back towards the nominal
-            orientation. A blind state says nothing about the surface, and a learned policy
-            can pitch on until the pass fails (the shipped one did on a held-out 1.2 m
-            surface, past a ridge it had pitched -21° towards). Applies to every closed-loop
-            policy, "feedback" included; each trajectory counts its ``fallback_steps``.
-        pitch_smoothing: [ours] σ, in profiles, of the Gaussian that smooths each closed-loop
+        noise: Simulate sensor noise in the observations while planning (off: the policies
+            act on a profile's mean depth, normal and centroid, which 10 µm of noise barely
+            moves; ``benchmarks/planning.py`` measures it).
+        blind_fallback: While the last profile saw no points, act with
+            :func:`~inspectsdk.control.recovery_action` instead of the policy: advance and
+            approach as the controller does, and pitch back towards the nominal orientation
+            (a blind state says nothing about the surface). Applies to every closed-loop
+            policy; each trajectory counts its ``fallback_steps``.
+        pitch_smoothing: σ, in profiles, of the Gaussian that smooths each closed-loop
             pass's pitch once it is planned (:func:`smooth_pitch`; 0: the policy's own
             pitch). :data:`PITCH_SMOOTHING` by default.
         progress: Show a progress bar (tqdm) over the profiles planned.
@@ -215,8 +137,6 @@ def plan_passes(
         trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
         name = "straight"
     else:
-        from .policy import PolicyError, load_policy, policy_name
-
         fn = load_policy(policy, sensor, config)
         trained = getattr(fn, "env_config", None)  # a policy file's environment
         if config is not None and trained is not None and obs_dim(config) != obs_dim(trained):
@@ -246,9 +166,6 @@ def _closed_loop(
     progress: bool = False,
 ) -> tuple[SensorTrajectory, ...]:
     from tqdm import tqdm
-
-    from .env import BatchScan
-    from .policy import PolicyError, policy_name
 
     name = policy_name(policy)
     scan = BatchScan(part, passes, sensor, config, backend=backend, seed=seed)

@@ -19,7 +19,7 @@ import numpy as np
 
 from .metrics import Metrics
 from .part import Part
-from .planner import Plan
+from .plan import Plan
 
 log = logging.getLogger(__name__)
 

@@ -21,32 +21,26 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from . import _plugins
-from .errors import InspectError
+from .errors import SubjectError
 from .part import Part
 from .passes import Pass
-from .planner import Plan
+from .plan import Plan
 from .sensor import SensorSpec
 from .simulate import check_poses
 
 log = logging.getLogger(__name__)
 
 
-class ReachError(InspectError, ValueError):
+class ReachError(SubjectError, ValueError):
     """A plan's passes lie beyond a robot's reach."""
 
-    def __init__(self, robot: str, problem: str):
-        self.robot = robot
-        self.problem = problem
-        super().__init__(f"Robot {robot!r}: {problem}")
+    label, subject_attr = "Robot", "robot"
 
 
-class RobotDescriptionError(InspectError, ValueError):
+class RobotDescriptionError(SubjectError, ValueError):
     """A robot description (URDF, frames, limits) is unusable."""
 
-    def __init__(self, robot: str, problem: str):
-        self.robot = robot
-        self.problem = problem
-        super().__init__(f"Robot {robot!r}: {problem}")
+    label, subject_attr = "Robot", "robot"
 
 
 def axial_mount(offset_m: float = 0.05) -> np.ndarray:
@@ -79,7 +73,8 @@ class RobotDescription:
 
     Attributes:
         name: The robot's name.
-        urdf_path: The URDF file.
+        urdf_path: The URDF file (None for an arm described in code, such as
+            :func:`inspectsdk.testing.toy_robot`).
         base_frame, flange_frame: Frames of the URDF between which the arm acts.
         joint_names: Movable joints from base to flange, in order.
         lower, upper: (dof,) position limits [rad].
@@ -87,10 +82,13 @@ class RobotDescription:
         acceleration: (dof,) acceleration limits [rad/s²].
         T_flange_sensor: (4, 4) the default sensor mount on the flange.
         home: (dof,) a configuration to seed IK from.
+        T_base_part: (4, 4) where a part goes by default in the base frame (under the home
+            pose's sensor, for the shipped arms); the identity if the description gives none.
+        joint_units: Each joint's position unit: "m" for a prismatic joint, else "rad".
     """
 
     name: str
-    urdf_path: Path
+    urdf_path: Path | None
     base_frame: str
     flange_frame: str
     joint_names: tuple[str, ...]
@@ -100,6 +98,8 @@ class RobotDescription:
     acceleration: np.ndarray
     T_flange_sensor: np.ndarray = field(default_factory=lambda: np.eye(4))
     home: np.ndarray | None = None
+    T_base_part: np.ndarray = field(default_factory=lambda: np.eye(4))
+    joint_units: tuple[str, ...] = ()
 
     @property
     def dof(self) -> int:
@@ -115,8 +115,10 @@ class RobotDescription:
         acceleration: Sequence[float] | float,
         T_flange_sensor: np.ndarray | None = None,
         home: Sequence[float] | None = None,
+        part_position_m: Sequence[float] | None = None,
     ) -> RobotDescription:
-        """Read the chain base → flange and its joint limits from a URDF."""
+        """Read the chain base → flange and its joint limits from a URDF; a part goes at
+        ``part_position_m`` (x, y, z) in the base frame by default."""
         path = Path(urdf_path)
         if not path.is_file():
             raise RobotDescriptionError(name, f"URDF {path} does not exist")
@@ -144,7 +146,7 @@ class RobotDescription:
             chain.append(joint)
             link = str(joint.find("parent").get("link"))  # type: ignore[union-attr]
         chain.reverse()
-        joints, lo, hi, vel = [], [], [], []
+        joints, lo, hi, vel, units = [], [], [], [], []
         for j in chain:
             kind = j.get("type")
             if kind == "fixed":
@@ -160,6 +162,7 @@ class RobotDescription:
             if lim is None or lim.get("velocity") is None:
                 raise RobotDescriptionError(name, f"joint {jn!r} has no velocity limit")
             joints.append(jn)
+            units.append("m" if kind == "prismatic" else "rad")
             lo.append(a)
             hi.append(b)
             vel.append(float(lim.get("velocity")))  # type: ignore[arg-type]
@@ -167,6 +170,9 @@ class RobotDescription:
         if not (np.isfinite(acc).all() and (acc > 0).all()):
             raise RobotDescriptionError(name, f"acceleration limits must be > 0, got {acc}")
         q_home = None if home is None else np.asarray(home, dtype=float)
+        T_part = np.eye(4)
+        if part_position_m is not None:
+            T_part[:3, 3] = np.asarray(part_position_m, dtype=float)
         return cls(
             name,
             path,
@@ -179,6 +185,8 @@ class RobotDescription:
             acc,
             np.eye(4) if T_flange_sensor is None else np.asarray(T_flange_sensor),
             q_home,
+            T_part,
+            tuple(units),
         )
 
 

@@ -1,7 +1,8 @@
 """The laser line sensor (profilometer) specification.
 
-Defaults are the AT-C5-2040-CS-14-100 of METHOD.md §2. Sensor frame: origin at the laser emitter,
-+z along the optical axis towards the part, +x along the laser line, +y = z × x, the scan direction.
+Defaults are the AT-C5-2040-CS-14-100 of docs/method.md §2. Sensor frame: origin at the laser
+emitter, +z along the optical axis towards the part, +x along the laser line, +y = z × x, the
+scan direction.
 """
 
 from __future__ import annotations

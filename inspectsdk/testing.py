@@ -118,3 +118,71 @@ def check_kinematics(kinematics, description=None, samples: int = 30, seed: int 
     assert (
         kinematics.inverse(far, np.clip(np.zeros(len(d.joint_names)), d.lower, d.upper)) is None
     ), "an unreachable pose must return None"
+
+
+#: The toy arm's joints: a gantry (x, y, z) [m] and a wrist (yaw, pitch, roll) [rad].
+TOY_JOINTS = ("x", "y", "z", "yaw", "pitch", "roll")
+
+
+class ToyArmKinematics:
+    """Closed-form kinematics of the toy arm: T_base_flange = (x, y, z) and R = Rz(yaw) ·
+    Ry(pitch) · Rx(roll). Exact inverse (both Z-Y-X branches, the one nearer the seed),
+    None beyond the joint limits: a kinematics plugin for tests that need no Pinocchio."""
+
+    def __init__(self, description):
+        self.description = description
+        self.joint_names = tuple(description.joint_names)
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        from scipy.spatial.transform import Rotation
+
+        q = np.asarray(q, dtype=float)
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_euler("ZYX", q[3:]).as_matrix()
+        T[:3, 3] = q[:3]
+        return T
+
+    def inverse(self, T_base_flange: np.ndarray, q_seed: np.ndarray) -> np.ndarray | None:
+        d = self.description
+        T = np.asarray(T_base_flange, dtype=float)
+        R = T[:3, :3]
+        pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
+        if abs(np.cos(pitch)) < 1e-9:  # gimbal lock: yaw and roll share one axis
+            yaw, roll = float(np.arctan2(-R[0, 1], R[1, 1])), 0.0
+        else:
+            yaw, roll = float(np.arctan2(R[1, 0], R[0, 0])), float(np.arctan2(R[2, 1], R[2, 2]))
+        seed = np.asarray(q_seed, dtype=float)
+        best, best_cost = None, np.inf
+        for wrist in ((yaw, pitch, roll), (yaw + np.pi, np.pi - pitch, roll + np.pi)):
+            w = np.array(wrist)
+            w = seed[3:] + (w - seed[3:] + np.pi) % (2 * np.pi) - np.pi  # nearest turn
+            q = np.concatenate([T[:3, 3], w])
+            ok = np.all(q >= d.lower - 1e-12) and np.all(q <= d.upper + 1e-12)
+            if ok and (cost := float(np.abs(q - seed).sum())) < best_cost:
+                best, best_cost = q, cost
+        return best
+
+
+def toy_robot(reach_m: float = 1.0):
+    """A :class:`~inspectsdk.robot.Robot` with closed-form kinematics: an x-y-z gantry of
+    ±``reach_m`` with a yaw-pitch-roll wrist whose flange is at the gantry's point, the
+    sensor mounted 0.05 m out along the flange's z (``axial_mount``), home looking straight
+    down, parts at the origin. For tests of IK, timing and export without plugins."""
+    from .robot import Robot, RobotDescription, axial_mount
+
+    lower = np.array([-reach_m] * 3 + [-2 * np.pi, -np.pi, -2 * np.pi])
+    description = RobotDescription(
+        name="toy",
+        urdf_path=None,
+        base_frame="base",
+        flange_frame="flange",
+        joint_names=TOY_JOINTS,
+        lower=lower,
+        upper=-lower,
+        velocity=np.array([0.5] * 3 + [np.pi] * 3),
+        acceleration=np.array([2.0] * 3 + [4 * np.pi] * 3),
+        T_flange_sensor=axial_mount(),
+        home=np.array([0.0, 0.0, 0.3, 0.0, np.pi, 0.0]),
+        joint_units=("m", "m", "m", "rad", "rad", "rad"),
+    )
+    return Robot(description, ToyArmKinematics(description))

@@ -12,20 +12,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InspectError
+from .errors import SubjectError
 from .robot import JointPaths, Robot
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
 
 
-class TimingError(InspectError, RuntimeError):
-    """toppra could not time a segment; says which and why."""
+class TimingError(SubjectError, RuntimeError):
+    """A segment of a trajectory cannot be timed."""
 
-    def __init__(self, segment: str, problem: str):
-        self.segment = segment
-        self.problem = problem
-        super().__init__(f"Timing {segment}: {problem}")
+    label, subject_attr = "Timing", "segment"
 
 
 @dataclass(frozen=True)
@@ -39,6 +36,7 @@ class JointTrajectory:
             positions (the IK solution itself); profile_pass: (k,) its pass.
         joint_names: The joints.
         rate_hz: Sample rate of (t, q, qd, qdd).
+        joint_units: Each joint's position unit, "rad" or "m" (all "rad" if empty).
     """
 
     t: np.ndarray
@@ -51,6 +49,11 @@ class JointTrajectory:
     profile_pass: np.ndarray
     joint_names: tuple[str, ...]
     rate_hz: float
+    joint_units: tuple[str, ...] = ()
+
+    def units(self) -> tuple[str, ...]:
+        """Each joint's position unit: ``joint_units``, or "rad" for all."""
+        return self.joint_units or ("rad",) * len(self.joint_names)
 
     @property
     def duration_s(self) -> float:
@@ -257,6 +260,7 @@ def time_parameterize(
         np.concatenate(pp),
         d.joint_names,
         rate_hz,
+        d.joint_units,
     )
 
 

@@ -1,4 +1,5 @@
-"""The environment of METHOD.md §5: contract checks, reward formulas, clipping, termination."""
+"""The scan task of docs/method.md §5 (contract checks, reward formulas, clipping,
+termination) and the controller."""
 
 import math
 
@@ -8,7 +9,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import inspectsdk as isk
-from inspectsdk.env import BatchScan, EnvConfig, clip_action, random_surface, reward_terms
+from inspectsdk.control import Controller
+from inspectsdk.parts import random_surface
+from inspectsdk.rl import ProfilometerEnv
+from inspectsdk.scan import BatchScan, EnvConfig, clip_action, reward_terms
 from inspectsdk.testing import box_part
 
 S = isk.SensorSpec()
@@ -20,12 +24,12 @@ def test_gymnasium_and_sb3_check_env():
     check_env(env, skip_render_check=True)
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
-    sb3_check(isk.ProfilometerEnv(), warn=True)
+    sb3_check(ProfilometerEnv(), warn=True)
 
 
 def test_seeded_rollouts_reproduce():
     def rollout(seed):
-        env = isk.ProfilometerEnv()
+        env = ProfilometerEnv()
         obs, _ = env.reset(seed=seed)
         out = [obs]
         rng = np.random.default_rng(0)
@@ -172,7 +176,7 @@ def test_random_surfaces_are_valid_and_varied():
 
 
 def test_observe_position_false_hides_only_the_position():
-    """[ours] EnvConfig(observe_position=False): u, v, h read 0; the rest of the state, the
+    """EnvConfig(observe_position=False): u, v, h read 0; the rest of the state, the
     rewards and the motion are those of the paper's state."""
     part = box_part(size=(0.12, 0.3, 0.05))
     runs = []
@@ -187,7 +191,7 @@ def test_observe_position_false_hides_only_the_position():
     assert np.abs(paper[:, 0]).max() > 0 and np.abs(paper[:, 2]).max() > 0  # u, h move
     np.testing.assert_array_equal(hidden[:, :3], 0.0)
     np.testing.assert_array_equal(hidden[:, 3:], paper[:, 3:])
-    from inspectsdk.env import observation_mask
+    from inspectsdk.scan import observation_mask
 
     np.testing.assert_array_equal(observation_mask(EnvConfig()), np.ones(7))
     np.testing.assert_array_equal(
@@ -196,15 +200,14 @@ def test_observe_position_false_hides_only_the_position():
 
 
 def test_recovery_action_turns_the_pitch_back_to_nominal():
-    from inspectsdk.env import recovery_action
-    from inspectsdk.policy import FeedbackPolicy
+    from inspectsdk.control import recovery_action
 
     cfg, sensor = EnvConfig(), isk.SensorSpec()
     obs = np.zeros((3, 7))
     obs[:, 4], obs[:, 6] = 1.0, 0.0  # a blind profile: D at the far end, no spacing
     obs[:, 3] = np.radians([10.0, 0.5, -0.25]) / cfg.pitch_limit_rad
     a = recovery_action(obs, sensor, cfg)
-    fb = FeedbackPolicy(sensor, cfg)(obs)
+    fb = Controller(sensor, cfg)(obs)
     np.testing.assert_allclose(a[:, :2], fb[:, :2])  # the controller's advance and approach
     assert a[0, 1] == 1.0  # full approach
     step = cfg.step_limits[2]
@@ -226,9 +229,9 @@ def _ramp_part(angle_deg: float = 20.0):
 
 
 def test_preview_sees_the_surface_ahead():
-    """[ours] EnvConfig(preview_m=L): the state's last two entries are α and D - W_d of the
+    """EnvConfig(preview_m=L): the state's last two entries are α and D - W_d of the
     surface L ahead, at the present height and pitch, checked against the ramp's geometry."""
-    from inspectsdk.env import OBS_NAMES, PREVIEW_NAMES, obs_dim, obs_names
+    from inspectsdk.scan import OBS_NAMES, PREVIEW_NAMES, obs_dim, obs_names
 
     part = _ramp_part(20.0)
     L = 0.2
@@ -274,35 +277,29 @@ def test_preview_leaves_the_paper_state_and_the_motion_alone():
 def test_preview_env_passes_the_env_checkers_and_bad_lengths_are_refused():
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
-    env = isk.ProfilometerEnv(config=EnvConfig(preview_m=0.005), residual=True)
+    env = ProfilometerEnv(config=EnvConfig(preview_m=0.005), residual=True)
     check_env(env, skip_render_check=True)
     sb3_check(env, warn=True)
     assert env.observation_space.shape == (9,)
     for bad in (-0.01, math.nan, math.inf):
         with pytest.raises(ValueError, match="preview_m"):
             EnvConfig(preview_m=bad)
-    # a run saved before the field existed loads with the paper's state
-    d = EnvConfig().to_dict()
-    del d["preview_m"]
-    assert EnvConfig.from_dict(d) == EnvConfig()
+    assert EnvConfig.from_dict(EnvConfig(preview_m=0.005).to_dict()) == EnvConfig(preview_m=0.005)
 
 
-def test_feedback_law_with_the_preview_pitches_before_the_edge():
-    """[ours] The controller under EnvConfig(preview_m=L) weighs α ahead by w_ahead, and so
-    starts pitching before the laser line reaches a ramp; without the preview it waits."""
-    from inspectsdk.env import feedback_law
-    from inspectsdk.policy import FeedbackPolicy
-
+def test_the_controller_with_the_preview_pitches_before_the_edge():
+    """The controller under EnvConfig(preview_m=L) sees the surface turn ahead (its lever
+    pitch), and so starts pitching before the laser line reaches a ramp; without the preview
+    it waits."""
     cfg = EnvConfig(noise=False, preview_m=0.005)
-    W, _ = feedback_law(S, cfg, g_alpha=0.5, w_ahead=0.3)
-    paper, _ = feedback_law(S, EnvConfig(), g_alpha=0.5)
+    W, paper = Controller(S, cfg).W, Controller(S, EnvConfig()).W
     assert W.shape == (3, 9) and paper.shape == (3, 7)
-    np.testing.assert_allclose(W[2, [5, 7]], paper[2, 5] * np.array([0.7, 0.3]))
+    np.testing.assert_array_equal(W[:, :7], paper)
     part = _ramp_part(20.0)
     first_pitch = {}
     for name, c in (("paper", EnvConfig(noise=False)), ("preview", cfg)):
         scan = BatchScan(part, [isk.centre_pass(part)], S, c)
-        obs, policy = scan.reset(), FeedbackPolicy(S, c)
+        obs, policy = scan.reset(), Controller(S, c)
         while abs(scan.theta[0]) < math.radians(0.5):
             obs, *_ = scan.step(policy(obs))
         first_pitch[name] = scan.centroid[0] + scan.origin[0] @ scan.d[0]  # x of the line
@@ -310,9 +307,8 @@ def test_feedback_law_with_the_preview_pitches_before_the_edge():
 
 
 def test_lever_pitch_matches_its_formula_on_hand_set_states():
-    """[ours] Δθ = (g·α + ff·κ·Δy) / clip(1 + κ·D, LEVER_BOUNDS), κ = (α_ahead - α) / L."""
-    from inspectsdk.env import LEVER_BOUNDS, lever_pitch
-    from inspectsdk.policy import FeedbackPolicy
+    """Δθ = (g·α + ff·κ·Δy) / clip(1 + κ·D, LEVER_BOUNDS), κ = (α_ahead - α) / L."""
+    from inspectsdk.control import LEVER_BOUNDS, lever_pitch
 
     cfg = EnvConfig(preview_m=0.005)
     obs = np.zeros((3, 9))
@@ -329,25 +325,27 @@ def test_lever_pitch_matches_its_formula_on_hand_set_states():
     got = lever_pitch(obs, S, cfg, dy, g_alpha=0.5, feedforward=0.7)
     np.testing.assert_allclose(got, np.clip(want, -1, 1), rtol=1e-12)
     assert 0 < got[1] < 1 and got[2] == -1.0  # the concave row is clipped to the step limit
-    # FeedbackPolicy uses it under the preview, with its own advance; 1-D states too
-    pol = FeedbackPolicy(S, cfg)
+    # the controller uses it under the preview, with its own advance; 1-D states too
+    pol = Controller(S, cfg)
     a = pol(obs)
     np.testing.assert_allclose(a[:, 2], lever_pitch(obs, S, cfg, a[:, 0] * 1e-3))
     np.testing.assert_allclose(pol(obs[0]), a[0])
     with pytest.raises(ValueError, match="preview_m"):
         lever_pitch(obs[:, :7], S, EnvConfig(), dy)
-    with pytest.raises(ValueError, match="preview_law"):
-        FeedbackPolicy(S, cfg, preview_law="smooth")
+    with pytest.raises(ValueError, match="lever"):
+        Controller(S, cfg, lever=math.nan)
+    # without a lever, the linear law's pitch: g_alpha·α, the surface ahead unseen
+    blind_ahead = Controller(S, cfg, lever=None)
+    np.testing.assert_array_equal(blind_ahead(obs)[:, 2], blind_ahead.linear(obs)[:, 2])
 
 
 def test_lever_pitch_does_not_chatter_on_a_convex_arc():
-    """[ours] On an arc of radius 0.12 m (the pen holder's barrel, along the pass) the
-    controller that weighs α_ahead turns its pitch in stop-and-go pulses; the lever law
-    turns it as smoothly as the plain controller, and measures the orientation better."""
+    """On an arc of radius 0.12 m (the pen holder's barrel, along the pass) the lever pitch
+    turns the pitch more smoothly than the plain controller, and measures the orientation
+    better."""
     from inspectsdk.metrics import pitch_jitter_deg
     from inspectsdk.part import from_arrays
     from inspectsdk.parts import heightfield_solid
-    from inspectsdk.policy import FeedbackPolicy
 
     R, xs = 0.12, np.linspace(-0.09, 0.09, 181)
     z = 0.1 + np.sqrt(R**2 - xs**2) - R
@@ -355,9 +353,8 @@ def test_lever_pitch_does_not_chatter_on_a_convex_arc():
     part = from_arrays(v, f, name="arc")
     cfg = EnvConfig(preview_m=0.005)
     rows = {
-        "plain": (FeedbackPolicy(S), EnvConfig()),
-        "weighted": (FeedbackPolicy(S, cfg, preview_law="weighted"), cfg),
-        "lever": (FeedbackPolicy(S, cfg), cfg),
+        "plain": (Controller(S), EnvConfig()),
+        "lever": (Controller(S, cfg), cfg),
     }
     jitter, ori = {}, {}
     for name, (policy, c) in rows.items():
@@ -367,15 +364,14 @@ def test_lever_pitch_does_not_chatter_on_a_convex_arc():
         assert plan[0].status == "complete"
         jitter[name] = pitch_jitter_deg(plan)
         ori[name] = isk.evaluate(part, plan, isk.SensorSpec(n_points=256)).orientation_mae_deg
-    assert jitter["lever"] < 0.5 * jitter["weighted"]
     assert jitter["lever"] < jitter["plain"]
-    assert ori["lever"] < min(ori["plain"], ori["weighted"])
+    assert ori["lever"] < ori["plain"]
 
 
 def test_depth_statistic_mean_or_median_on_hand_set_profiles():
-    """[ours] EnvConfig.depth_statistic: D is the mean or the median of the valid points'
+    """EnvConfig.depth_statistic: D is the mean or the median of the valid points'
     depths; α is the mean normal's angle either way; a profile without points gives NaN."""
-    from inspectsdk.env import profile_d_alpha
+    from inspectsdk.scan import profile_d_alpha
 
     depth = np.array([[0.10, 0.10, 0.10, 0.07, 9.0], [0.2, 0.2, 0.2, 0.2, 0.2]])
     valid = np.array([[True, True, True, True, False], [False] * 5])
@@ -400,23 +396,19 @@ def test_depth_statistic_mean_or_median_on_hand_set_profiles():
         EnvConfig(depth_statistic="mode")
     d = EnvConfig(depth_statistic="median").to_dict()
     assert EnvConfig.from_dict(d).depth_statistic == "median"
-    del d["depth_statistic"]  # a run saved before the field existed: the paper's mean
-    assert EnvConfig.from_dict(d).depth_statistic == "mean"
 
 
 def test_the_median_depth_holds_the_pen_holder_nearer_its_distance_floor():
-    """[ours] On the pen holder (a profile across its barrel is curved, so its depths are
+    """On the pen holder (a profile across its barrel is curved, so its depths are
     skewed) the feedback controller that holds the median depth at W_d scans with a signed
     distance median near 0 and a smaller distance MAE than the one holding the mean, which
     leaves the skew in every point (-1.5 mm)."""
-    from inspectsdk.policy import FeedbackPolicy
-
     part = isk.parts.pen_holder()
     passes = isk.default_passes(part, S)
     scores = {}
     for stat in ("mean", "median"):
         cfg = EnvConfig(depth_statistic=stat)
-        plan = isk.plan_passes(part, passes, S, policy=FeedbackPolicy(S, cfg), config=cfg)
+        plan = isk.plan_passes(part, passes, S, policy=Controller(S, cfg), config=cfg)
         assert plan[0].status == "complete"
         scores[stat] = isk.evaluate(part, plan, S, seed=0)
     assert scores["mean"].distance_median_mm < -1.0
@@ -425,17 +417,17 @@ def test_the_median_depth_holds_the_pen_holder_nearer_its_distance_floor():
 
 
 def test_hold_advance_on_hand_set_states():
-    """[ours] ControllerLaw(spacing_feedforward=k): Δy = s + k·D·Δθ, s the linear law's Δy,
-    Δθ the step's pitch as the dynamic clipping lets it act; held to [0.2·s, the limit]."""
-    from inspectsdk.env import ADVANCE_FLOOR, ControllerLaw, controller_action
+    """Controller(hold=k): Δy = s + k·D·Δθ, s the linear law's Δy, Δθ the step's pitch as
+    the dynamic clipping lets it act; held to [0.2·s, the limit]."""
+    from inspectsdk.control import ADVANCE_FLOOR
 
     cfg = EnvConfig()  # the plain controller: its pitch does not depend on Δy
-    law = ControllerLaw(S, cfg, spacing_feedforward=0.3)
+    law = Controller(S, cfg, hold=0.3)
     obs = np.zeros((4, 7))
     obs[:, 4] = [0.0, 0.1, 0.0, 0.0]  # D = W_d, W_d + 3 mm
     obs[:, 5] = [0.02, -0.02, 0.0, -1.0]  # α = 0.9°, -0.9°, 0, -45° (a full pitch step)
     obs[:, 6] = [0.5, 0.5, 0.5, 0.0]  # Δs = Δs_opt, Δs_opt, Δs_opt, 0
-    linear = controller_action(obs, (law.W, law.b))
+    linear = law.linear(obs)
     got = law(obs)
     D = S.working_distance_m + obs[:, 4] * S.measuring_range_m / 2
     lim = cfg.step_limits
@@ -445,34 +437,34 @@ def test_hold_advance_on_hand_set_states():
     np.testing.assert_array_equal(got[:, 1:], linear[:, 1:])
     assert got[0, 0] > s[0] and got[1, 0] < s[1] and got[2, 0] == s[2]
     assert s[3] > got[3, 0] > ADVANCE_FLOOR * s[3]
-    full = ControllerLaw(S, cfg, spacing_feedforward=1.0)(obs)  # -1.7 mm of shift
+    full = Controller(S, cfg, hold=1.0)(obs)  # -1.7 mm of shift
     assert full[3, 0] == pytest.approx(ADVANCE_FLOOR * s[3])  # held at the floor
     # with the lever pitch: where the pitch turns against α the clipping will stop it,
     # so the advance makes up for nothing
     pcfg = EnvConfig(preview_m=0.005)
-    lever = ControllerLaw(S, pcfg, lever=0.7, spacing_feedforward=0.3)
+    lever = Controller(S, pcfg, lever=0.7, hold=0.3)
     o = np.zeros((1, 9))
     o[0, 5], o[0, 6], o[0, 7] = 0.001, 0.5, -0.05  # α > 0, the surface turning away
     a = lever(o)
-    base = ControllerLaw(S, pcfg, lever=0.7)(o)
+    base = Controller(S, pcfg, lever=0.7)(o)
     assert base[0, 2] < 0 and a[0, 0] == base[0, 0]
-    np.testing.assert_array_equal(ControllerLaw(S, pcfg, lever=0.7, spacing_feedforward=0)(o), base)
+    np.testing.assert_array_equal(Controller(S, pcfg, lever=0.7, hold=0)(o), base)
     for bad in (-0.1, 1.1, math.nan):
-        with pytest.raises(ValueError, match="spacing_feedforward"):
-            ControllerLaw(S, cfg, spacing_feedforward=bad)
+        with pytest.raises(ValueError, match="hold"):
+            Controller(S, cfg, hold=bad)
 
 
 def test_the_held_advance_scans_the_pen_holder_more_evenly():
-    """[ours] At the pen holder's concave ends the controller turns the sensor about the
+    """At the pen holder's concave ends the controller turns the sensor about the
     surface and its line sweeps ahead about 2 mm a profile (Δs_opt 0.5 mm); the "preview"
-    planner's held advance (spacing_feedforward 0.3) spaces its profiles more evenly and
+    planner's held advance (hold 0.3) spaces its profiles more evenly and
     covers more of the part than the same controller without it."""
-    from inspectsdk.policy import PREVIEW_CONFIG, FeedbackPolicy
+    from inspectsdk.control import PREVIEW_CONFIG
 
     part = isk.parts.pen_holder()
     passes = isk.default_passes(part, S)
     scores = {}
-    for name, pol in (("off", FeedbackPolicy(S, PREVIEW_CONFIG)), ("held", "preview")):
+    for name, pol in (("off", Controller(S, PREVIEW_CONFIG)), ("held", "preview")):
         plan = isk.plan_passes(part, passes, S, policy=pol, config=PREVIEW_CONFIG)
         assert plan[0].status == "complete"
         scores[name] = isk.evaluate(part, plan, S, seed=0)

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 import inspectsdk as isk
-from inspectsdk.env import EnvConfig
-from inspectsdk.policy import FeedbackPolicy, OnnxPolicy, PolicyError, load_policy
+from inspectsdk.control import Controller
+from inspectsdk.policy import OnnxPolicy, PolicyError, load_policy
+from inspectsdk.scan import EnvConfig
 from inspectsdk.testing import box_part
 
 
@@ -95,26 +96,26 @@ def test_unknown_policy_name():
 
 
 def test_feedback_is_the_loaded_feedback():
-    assert isinstance(load_policy("feedback"), FeedbackPolicy)
+    pol = load_policy("feedback")
+    assert isinstance(pol, Controller) and pol.hold == 0.0 and str(pol) == "feedback"
 
 
 def test_preview_is_the_feedback_controller_looking_ahead(small_part):
-    """[ours] policy="preview": FeedbackPolicy with the lever pitch under a 5 mm preview and
-    the median depth; plan_passes takes its environment from it, as from a policy file's
-    JSON."""
-    from inspectsdk.policy import PREVIEW_CONFIG, PREVIEW_M, PREVIEW_SPACING
+    """policy="preview": the controller with the lever pitch under a 5 mm preview, the
+    median depth and the held advance; plan_passes takes its environment from it, as from a
+    policy file's JSON."""
+    from inspectsdk.control import PREVIEW_CONFIG, PREVIEW_HOLD, PREVIEW_M
 
     pol = load_policy("preview")
-    assert isinstance(pol, FeedbackPolicy) and pol.preview_law == "lever"
+    assert isinstance(pol, Controller) and pol.uses_lever and str(pol) == "preview"
     assert pol.env_config == PREVIEW_CONFIG
     assert PREVIEW_CONFIG.preview_m == PREVIEW_M == 0.005
     assert PREVIEW_CONFIG.depth_statistic == "median"
-    assert pol.spacing_feedforward == PREVIEW_SPACING == 0.3
-    assert load_policy("feedback").spacing_feedforward == 0.0
+    assert pol.hold == PREVIEW_HOLD == 0.3
     passes = [isk.centre_pass(small_part)]
     plan = isk.plan_passes(small_part, passes, policy="preview")
     cfg = EnvConfig(preview_m=0.005, depth_statistic="median")
-    same = FeedbackPolicy(config=cfg, spacing_feedforward=0.3)
+    same = Controller(config=cfg, hold=0.3)
     again = isk.plan_passes(small_part, passes, policy=same, config=cfg)
     assert plan[0].status == "complete"
     np.testing.assert_array_equal(plan[0].T_part_sensor, again[0].T_part_sensor)
@@ -144,7 +145,7 @@ def _gap_part(gap_m: float = 0.004):
 
 def test_blind_fallback_recovers_a_policy_that_is_lost_when_blind():
     part, sensor = _gap_part(), isk.SensorSpec()
-    fb = FeedbackPolicy(sensor)
+    fb = Controller(sensor)
 
     def lost_when_blind(obs):  # the controller, but backs off from nothing when blind
         a = fb(obs)

@@ -92,7 +92,7 @@ def test_exports_read_back(timed, tmp_path, fmt):
             np.testing.assert_array_equal(getattr(back, k), getattr(tr, k))
         assert back.joint_names == tr.joint_names
         units = json.loads(path.read_text())["units"]
-        assert units["t"] == "s" and units["q"] == "rad" and units["qd"] == "rad/s"
+        assert units["t"] == "s" and units["joints"] == ["rad"] * 6
     elif fmt == "yaml":
         doc = yaml.safe_load(path.read_text())
         assert doc["joint_names"] == list(tr.joint_names)

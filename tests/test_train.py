@@ -1,23 +1,27 @@
-"""Training smoke runs: PPO improves on a flat surface; ONNX export matches torch."""
+"""Training smoke runs (marked slow): PPO improves on a flat surface; the ONNX export matches
+torch; the selection and the shipped policy's record."""
 
 import json
-import math
 
 import numpy as np
 import pytest
 
 import inspectsdk as isk
-from inspectsdk.env import EnvConfig, ProfilometerEnv
-from inspectsdk.policy import OnnxPolicy, SB3Policy
+from inspectsdk.control import Controller
+from inspectsdk.policy import OnnxPolicy
+from inspectsdk.rl import ProfilometerEnv
+from inspectsdk.rl.sb3 import SB3Policy
+from inspectsdk.scan import EnvConfig
 from inspectsdk.testing import box_part
 
 
+@pytest.mark.slow  # a PPO run
 def test_short_ppo_run_improves_and_exports(tmp_path):
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from inspectsdk.train import export_onnx
+    from inspectsdk.rl.export import export_onnx
 
     torch.manual_seed(0)
     part = box_part(size=(0.12, 0.3, 0.05))
@@ -51,14 +55,14 @@ def test_short_ppo_run_improves_and_exports(tmp_path):
 
 def test_shipped_default_policy_and_its_record():
 
-    meta = json.loads(isk.policy.DEFAULT_POLICY.with_suffix(".json").read_text())
-    # produced by the project's training command with the shipped config
     from dataclasses import asdict
 
-    from inspectsdk.train import TrainConfig
+    from inspectsdk.policy import DEFAULT_POLICY
+    from inspectsdk.rl import TrainConfig
 
-    # (a field added since reads as its default, which reproduces the run)
-    assert set(meta["train_config"]) <= set(asdict(TrainConfig()))
+    meta = json.loads(DEFAULT_POLICY.with_suffix(".json").read_text())
+    # produced by the project's training command with the shipped config
+    assert set(meta["train_config"]) == set(asdict(TrainConfig()))
     assert TrainConfig.from_dict(meta["train_config"]) == TrainConfig()
     assert meta["sensor"] == asdict(isk.SensorSpec())
     assert set(meta["metrics"]) == {"training_piece", "pen_holder", "drone_body", "car_door"}
@@ -74,16 +78,13 @@ def test_shipped_default_policy_and_its_record():
 
 def test_residual_agent_starts_as_the_feedback_controller():
     """A zero residual scans exactly like the feedback controller."""
-    from inspectsdk.env import feedback_law
-    from inspectsdk.policy import FeedbackPolicy
-
     part = box_part(size=(0.12, 0.2, 0.05))
     cfg = EnvConfig(noise=False, max_steps_factor=1.5)
     runs = []
     for residual in (True, False):
         env = ProfilometerEnv(config=cfg, part=part, residual=residual)
         obs, _ = env.reset(seed=1)
-        fb, rewards = FeedbackPolicy(config=cfg), []
+        fb, rewards = Controller(config=cfg), []
         for _ in range(60):
             a = np.zeros(3) if residual else fb(obs[None])[0]
             obs, r, term, trunc, info = env.step(a)
@@ -93,22 +94,18 @@ def test_residual_agent_starts_as_the_feedback_controller():
         runs.append((np.array(rewards), info["action"]))
     np.testing.assert_allclose(runs[0][0], runs[1][0], atol=1e-9)
     np.testing.assert_allclose(runs[0][1], runs[1][1], atol=1e-9)
-    W, b = feedback_law(isk.SensorSpec(), cfg)
+    W, b = fb.W, fb.b
     obs = np.random.default_rng(0).uniform(-1, 1, (50, 7))
-    np.testing.assert_allclose(FeedbackPolicy(config=cfg)(obs), np.clip(obs @ W.T + b, -1, 1))
+    np.testing.assert_allclose(Controller(config=cfg)(obs), np.clip(obs @ W.T + b, -1, 1))
 
 
+@pytest.mark.slow  # a PPO run
 def test_residual_training_exports_the_executed_action(tmp_path):
     """`train` with residual=True: the ONNX graph adds the feedback law exactly as the
     training env does, and the SB3 .zip (read with its policy.json) agrees with it."""
-    from inspectsdk.env import obs_dim
-    from inspectsdk.train import (
-        JITTER_TOLERANCE,
-        TrainConfig,
-        residual_law,
-        selection_rank,
-        train,
-    )
+    from inspectsdk.rl import TrainConfig, base_controller, train
+    from inspectsdk.rl.selection import JITTER_TOLERANCE, selection_rank
+    from inspectsdk.scan import obs_dim
 
     cfg = TrainConfig(
         total_timesteps=256, n_envs=1, n_steps=128, batch_size=64, n_epochs=1, checkpoint_every=256
@@ -127,7 +124,7 @@ def test_residual_training_exports_the_executed_action(tmp_path):
     moved[:, :3] = np.random.default_rng(1).uniform(-1, 1, (256, 3))
     np.testing.assert_array_equal(OnnxPolicy(onnx_path)(moved), onnx_a)
     np.testing.assert_allclose(SB3Policy(exported)(moved), zip_a, atol=1e-7)
-    fb = residual_law(cfg, isk.SensorSpec())(obs.astype(np.float64))
+    fb = base_controller(cfg, isk.SensorSpec())(obs.astype(np.float64))
     assert not np.allclose(onnx_a, fb, atol=1e-6)  # the agent's correction is in the graph
     assert np.abs(onnx_a - fb).max() < 0.2  # and still small after 256 steps
     sel = meta["selection"]  # scored on the held-out surfaces, the feedback law beside it
@@ -161,22 +158,25 @@ def test_residual_training_exports_the_executed_action(tmp_path):
 
 def _smoke_config(**overrides):
     """A one-update run (128 steps, one env, no selection) of TrainConfig with overrides."""
-    from inspectsdk.train import TrainConfig
+    from inspectsdk.rl import TrainConfig
 
     tiny = dict(total_timesteps=128, n_envs=1, n_steps=128, batch_size=64, n_epochs=1)
     return TrainConfig(**{**tiny, "selection": "none", **overrides})
 
 
+@pytest.mark.slow  # a PPO run
 def test_select_checkpoint_by_reward_and_bad_selection(tmp_path):
     import shutil
 
-    from inspectsdk.train import TrainConfig, select_checkpoint, train
+    from inspectsdk.rl import TrainConfig, train
+    from inspectsdk.rl.selection import select_checkpoint
 
     with pytest.raises(ValueError, match="selection='best'"):
         TrainConfig(selection="best")
-    for bad in ((1.0, 0.5, 0.5), (1.0, math.nan, 0.5, 0.3)):
-        with pytest.raises(ValueError, match="residual_base"):
-            TrainConfig(residual_base=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="base='weighted'"):
+        TrainConfig(base="weighted")
+    with pytest.raises(ValueError, match="needs env=EnvConfig"):
+        TrainConfig(base="preview", env=EnvConfig())
     cfg = _smoke_config()
     train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
@@ -191,14 +191,13 @@ def test_select_checkpoint_by_reward_and_bad_selection(tmp_path):
 
 
 def test_validation_reward_scores_a_policy_on_held_out_surfaces():
-    from inspectsdk.policy import FeedbackPolicy
-    from inspectsdk.train import validation_reward, validation_surfaces
+    from inspectsdk.rl.selection import validation_reward, validation_surfaces
 
     surfaces = validation_surfaces(n=1, lengths_m=(0.15,))
     again = validation_surfaces(n=1, lengths_m=(0.15,))
     np.testing.assert_array_equal(surfaces[0].vertices, again[0].vertices)  # reproducible
     cfg = EnvConfig(noise=False)
-    fb = validation_reward(FeedbackPolicy(config=cfg), surfaces, isk.SensorSpec(), cfg)
+    fb = validation_reward(Controller(config=cfg), surfaces, isk.SensorSpec(), cfg)
     assert -1.0 <= fb["reward_per_step"] <= 0.0 and fb["failed"] == 0.0
 
     def back(obs):  # walks backwards until the step cap: an episode that does not succeed
@@ -210,7 +209,7 @@ def test_validation_reward_scores_a_policy_on_held_out_surfaces():
 
 def test_validation_metrics_pool_the_scans_of_the_held_out_surfaces():
     from inspectsdk.metrics import evaluate
-    from inspectsdk.train import validation_metrics, validation_surfaces
+    from inspectsdk.rl.selection import validation_metrics, validation_surfaces
 
     surfaces = validation_surfaces(n=2, lengths_m=(0.15,))
     cfg = EnvConfig()
@@ -229,22 +228,16 @@ def test_validation_metrics_pool_the_scans_of_the_held_out_surfaces():
     assert straight["distance_mae_mm"] > m["distance_mae_mm"]
 
 
-def test_a_run_with_the_preview_exports_and_reads_its_base(tmp_path):
-    """A residual run on the state with the preview (9 entries) and the tuned controller with
-    its look ahead: the ONNX file and the SB3 .zip give the same actions, and both add that
-    controller. A policy.json without ``residual_base`` (runs before it existed) is read as a
-    residual on the controller of then: 0.5 on D - W_d and α, no look ahead."""
-    from inspectsdk.env import feedback_law
-    from inspectsdk.policy import LEGACY_RESIDUAL_BASE
-    from inspectsdk.train import train
+@pytest.mark.slow  # a PPO run
+def test_a_run_on_the_feedback_controller_with_the_preview(tmp_path):
+    """A residual run on the plain controller (``base="feedback"``) under the state with the
+    preview (9 entries): that controller pitches by the lever there; the ONNX file and the
+    SB3 .zip give the same actions and both add it. A record of another release's training
+    config is refused with an error naming its file."""
+    from inspectsdk.policy import PolicyError
+    from inspectsdk.rl import train
 
-    base = (1.0, 0.5, 0.5, 0.3)
-    cfg = _smoke_config(  # the linear (weighted) base: no lever, no held advance
-        residual_base=base,
-        residual_lever=None,
-        residual_spacing=0.0,
-        env=EnvConfig(observe_position=False, preview_m=0.005),
-    )
+    cfg = _smoke_config(base="feedback", env=EnvConfig(observe_position=False, preview_m=0.005))
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta_path = tmp_path / "run" / "policy.json"
     meta = json.loads(meta_path.read_text())
@@ -252,44 +245,33 @@ def test_a_run_with_the_preview_exports_and_reads_its_base(tmp_path):
     obs = np.random.default_rng(0).uniform(-1, 1, (64, 9)).astype(np.float32)
     new = SB3Policy(tmp_path / "run" / "model.zip")
     np.testing.assert_allclose(OnnxPolicy(onnx_path)(obs), new(obs), atol=1e-5)
-    W, b = feedback_law(isk.SensorSpec(), cfg.env, *base)
-    assert new.residual_on is not None and not new.residual_on.uses_lever
-    np.testing.assert_array_equal(new.residual_on.W, W)
-    assert W[2, 7] != 0  # the base looks ahead
-    fb = np.clip(obs.astype(np.float64) @ W.T + b, -1, 1)
-    assert np.abs(new(obs) - fb).max() < 0.2  # a small correction of that base
-    del meta["train_config"]["residual_base"]
+    base = new.residual_on
+    assert base is not None and base.uses_lever and base.hold == 0.0
+    np.testing.assert_array_equal(base.W, Controller(isk.SensorSpec(), cfg.env).W)
+    mask = np.array([0, 0, 0, 1, 1, 1, 1, 1, 1], np.float32)
+    assert np.abs(new(obs) - base(obs * mask)).max() < 0.2  # a small correction of that base
+    meta["train_config"]["residual_base"] = [0.5, 0.5, 0.5, 0.0]  # a field of before
     meta_path.write_text(json.dumps(meta))
-    old = SB3Policy(tmp_path / "run" / "model.zip")
-    W_old, _ = feedback_law(isk.SensorSpec(), cfg.env, *LEGACY_RESIDUAL_BASE)
-    assert old.residual_on is not None
-    np.testing.assert_array_equal(old.residual_on.W, W_old)
-    assert W_old[1, 4] == pytest.approx(W[1, 4] / 2) and W_old[2, 7] == 0
-    assert not np.allclose(old(obs), new(obs))
+    with pytest.raises(PolicyError, match=r"policy\.json.*training config of another release"):
+        SB3Policy(tmp_path / "run" / "model.zip")
 
 
+@pytest.mark.slow  # a PPO run
 def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
-    """[ours] TrainConfig(residual_lever=ff, residual_spacing=k) (the shipped settings):
-    the agent corrects the controller with the lever pitch (env.lever_pitch) and the held
-    advance (env.hold_advance). The ONNX graph computes that base (with the actor's output
-    zeroed it gives the controller's actions to 1e-5), the ONNX file and the SB3 .zip agree,
-    and the config round-trips through its JSON. Both zero the agent's Δz and Δθ at the set
-    point (TrainConfig.zero_at_rest)."""
+    """TrainConfig(base="preview") (the shipped settings): the agent corrects the controller
+    with the lever pitch (control.lever_pitch) and the held advance (control.hold_advance).
+    The ONNX graph computes that base (with the actor's output zeroed it gives the
+    controller's actions to 1e-5), the ONNX file and the SB3 .zip agree, and the config
+    round-trips through its JSON. Both zero the agent's Δz and Δθ at the set point
+    (TrainConfig.zero_at_rest)."""
     from stable_baselines3 import PPO
 
-    from inspectsdk.env import ControllerLaw, set_point_observation
-    from inspectsdk.train import TrainConfig, export_onnx, train
+    from inspectsdk.rl import TrainConfig, train
+    from inspectsdk.rl.export import export_onnx
+    from inspectsdk.scan import set_point_observation
 
     env = EnvConfig(observe_position=False, preview_m=0.005)
-    for bad, cfg_env in ((0.7, EnvConfig()), (math.inf, env)):
-        with pytest.raises(ValueError, match="residual_lever"):
-            TrainConfig(residual_lever=bad, env=cfg_env)
-    for bad in (-0.1, 1.5, math.nan):
-        with pytest.raises(ValueError, match="residual_spacing"):
-            TrainConfig(residual_spacing=bad)
-    cfg = _smoke_config(
-        residual_base=(1.0, 0.5, 0.5, 0.0), residual_lever=0.7, residual_spacing=0.3, env=env
-    )
+    cfg = _smoke_config(base="preview", env=env)
     onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
     assert TrainConfig.from_dict(meta["train_config"]) == cfg
@@ -298,10 +280,8 @@ def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
     zip_policy = SB3Policy(tmp_path / "run" / "model.zip")
     assert zip_policy.residual_on is not None and zip_policy.residual_on.uses_lever
     np.testing.assert_allclose(OnnxPolicy(onnx_path)(obs), zip_policy(obs), atol=1e-5)
-    law = ControllerLaw(
-        isk.SensorSpec(), env, 1.0, 0.5, 0.5, 0.0, lever=0.7, spacing_feedforward=0.3
-    )
-    assert zip_policy.residual_on.spacing_feedforward == 0.3
+    law = Controller(isk.SensorSpec(), env, 1.0, 0.5, 0.5, lever=0.7, hold=0.3)
+    assert zip_policy.residual_on.hold == 0.3
     model = PPO.load(str(tmp_path / "run" / "model.zip"), device="cpu")
     for p in model.policy.action_net.parameters():
         p.data.zero_()
@@ -321,14 +301,8 @@ def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
     assert meta["rest_shift"] == pytest.approx(list(shift), abs=1e-12)
     for p in (OnnxPolicy(onnx_path), zip_policy):
         np.testing.assert_allclose(p(rest)[:, 1:], law(rest * mask)[:, 1:], atol=1e-6)
-    # a record without the fields reads as the runs of then did: the linear base, the old
-    # gains, no shift at rest
-    d = cfg.to_dict()
-    del d["residual_lever"], d["residual_base"], d["zero_at_rest"], d["residual_spacing"]
-    old = TrainConfig.from_dict(d)
-    assert old.residual_lever is None and old.residual_base == (0.5, 0.5, 0.5, 0.0)
-    assert not old.zero_at_rest and old.residual_spacing == 0.0
-    del meta["train_config"]["zero_at_rest"]
+    # a run without the shift at rest
+    meta["train_config"]["zero_at_rest"] = False
     (tmp_path / "run" / "policy.json").write_text(json.dumps(meta))
     unshifted = SB3Policy(tmp_path / "run" / "model.zip")
     np.testing.assert_array_equal(unshifted.rest_shift, np.zeros(3))

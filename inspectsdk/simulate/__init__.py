@@ -1,4 +1,4 @@
-"""The laser line sensor simulator (METHOD.md §4)."""
+"""The laser line sensor simulator (docs/method.md §4)."""
 
 from .profiles import Profiles, check_poses, simulate_profiles
 from .raycaster import RayCaster, get_raycaster

@@ -1,4 +1,4 @@
-"""Profile assembly: METHOD.md §4, batched over many sensor poses."""
+"""Profile assembly: docs/method.md §4, batched over many sensor poses."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ class Profiles:
         points: (n, N, 3) float points in the part frame [m], NaN where the ray missed.
         normals: (n, N, 3) float unit surface normals in the part frame, NaN on misses.
         face_ids: (n, N) int face hit, -1 on a miss or where the backend cannot tell.
-        valid: (n, N) bool the sensor reports this point (METHOD.md §4.3).
+        valid: (n, N) bool the sensor reports this point (docs/method.md §4.3).
     """
 
     T_part_sensor: np.ndarray

@@ -17,6 +17,8 @@ from inspectsdk.robot import RobotDescription, RobotDescriptionError, axial_moun
 UR_ACCELERATION = (2 * math.pi,) * 3 + (4 * math.pi,) * 3
 PANDA_ACCELERATION = (7.5, 3.75, 5.0, 6.25, 7.5, 10.0, 10.0)
 UR_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+#: Where a part goes by default under a UR arm's home pose, in its base frame [m].
+UR_PART_POSITION_M = (-0.30, -0.13, 0.0)
 PANDA_HOME = (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, math.pi / 4)
 
 
@@ -42,6 +44,7 @@ def ur5(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription:
         acceleration,
         axial_mount() if T_flange_sensor is None else T_flange_sensor,
         UR_HOME,
+        UR_PART_POSITION_M,
     )
 
 
@@ -54,6 +57,7 @@ def ur10(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription
         acceleration,
         axial_mount() if T_flange_sensor is None else T_flange_sensor,
         UR_HOME,
+        UR_PART_POSITION_M,
     )
 
 

@@ -19,8 +19,9 @@ URDF = Path(__file__).with_name("ur3e.urdf")
 ACCELERATION = (2 * math.pi,) * 3 + (4 * math.pi,) * 3
 #: Elbow up, wrist down: the flange 0.30 m above the base plane at (-0.30, -0.13) m, its z
 #: axis straight down and its y axis along +X: a sensor mounted by axial_mount() then
-#: scans along +X of the base. Place parts around there.
+#: scans along +X of the base. Parts go there by default (PART_POSITION_M).
 HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+PART_POSITION_M = (-0.30, -0.13, 0.0)
 
 
 def description(acceleration=ACCELERATION, T_flange_sensor=None) -> RobotDescription:
@@ -32,4 +33,5 @@ def description(acceleration=ACCELERATION, T_flange_sensor=None) -> RobotDescrip
         acceleration,
         axial_mount() if T_flange_sensor is None else T_flange_sensor,
         HOME,
+        PART_POSITION_M,
     )

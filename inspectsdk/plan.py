@@ -1,0 +1,60 @@
+"""The result types of planning: one :class:`SensorTrajectory` per pass, in a :class:`Plan`."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from .passes import Pass
+from .sensor import SensorSpec
+
+
+@dataclass(frozen=True)
+class SensorTrajectory:
+    """The planned sensor poses of one pass, one per profile.
+
+    Attributes:
+        T_part_sensor: (n, 4, 4) sensor poses in the part frame [m].
+        pitch_rad: (n,) pitch about x_s relative to the pass's nominal orientation [rad].
+        profile_index: (n,) int index of each profile along the pass.
+        scan_pass: The pass this trajectory scans.
+        status: "complete", or why the planner stopped early: "blind" (no points for
+            several profiles), "out_of_workspace", "step_cap".
+        fallback_steps: Steps at which the planner acted with its blind recovery
+            because the profile before them had no points (``plan_passes(blind_fallback=)``).
+    """
+
+    T_part_sensor: np.ndarray
+    pitch_rad: np.ndarray
+    profile_index: np.ndarray
+    scan_pass: Pass
+    status: str = "complete"
+    fallback_steps: int = 0
+
+    def __len__(self) -> int:
+        return len(self.T_part_sensor)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One :class:`SensorTrajectory` per pass, and how they were made."""
+
+    trajectories: tuple[SensorTrajectory, ...]
+    sensor: SensorSpec
+    planner: str
+
+    def __iter__(self) -> Iterator[SensorTrajectory]:
+        return iter(self.trajectories)
+
+    def __len__(self) -> int:
+        return len(self.trajectories)
+
+    def __getitem__(self, i: int) -> SensorTrajectory:
+        return self.trajectories[i]
+
+    @property
+    def n_profiles(self) -> int:
+        """Profiles over all passes."""
+        return sum(len(t) for t in self.trajectories)

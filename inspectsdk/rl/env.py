@@ -1,0 +1,94 @@
+"""The scan task as a Gymnasium environment, ``inspectsdk/Profilometer-v0``, registered when
+:mod:`inspectsdk.rl` is imported."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from ..control import Controller, feedback, residual_action
+from ..part import Part
+from ..parts import random_surface, training_piece
+from ..passes import centre_pass
+from ..scan import BatchScan, EnvConfig, obs_dim
+from ..sensor import SensorSpec
+
+ENV_ID = "inspectsdk/Profilometer-v0"
+
+
+class ProfilometerEnv(gym.Env):
+    """One scan pass as a Gymnasium episode (docs/method.md §5).
+
+    Each reset draws a surface: the training piece with probability ``p_training_piece``, else
+    a fresh :func:`~inspectsdk.parts.random_surface`, and scans it along X through its middle.
+
+    With ``residual=True`` the agent's action is added to the action of the controller
+    ``base`` (:func:`~inspectsdk.control.feedback` under ``config`` if None) before
+    execution, so an untrained agent (zero output) scans like the controller and training
+    learns corrections to it.
+    """
+
+    metadata = {"render_modes": []}  # noqa: RUF012 (Gymnasium's convention)
+
+    def __init__(
+        self,
+        sensor: SensorSpec | None = None,
+        config: EnvConfig | None = None,
+        p_training_piece: float = 0.3,
+        surface_length_m: float = 0.4,
+        part: Part | None = None,
+        residual: bool = False,
+        base: Controller | None = None,
+    ):
+        super().__init__()
+        self.sensor = sensor or SensorSpec()
+        self.config = config or EnvConfig()
+        self.p_training_piece = p_training_piece
+        self.surface_length_m = surface_length_m
+        self.fixed_part = part
+        self.residual = residual
+        self.base = base or feedback(self.sensor, self.config)
+        dim = obs_dim(self.config)
+        self._obs = np.zeros(dim, np.float32)
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+        self._scan: BatchScan | None = None
+        self._training_piece: Part | None = None
+
+    def _draw_part(self) -> Part:
+        if self.fixed_part is not None:
+            return self.fixed_part
+        if self.np_random.random() < self.p_training_piece:
+            if self._training_piece is None:
+                self._training_piece = training_piece()
+            return self._training_piece
+        return random_surface(self.np_random, self.surface_length_m)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        part = self._draw_part()
+        self._scan = BatchScan(
+            part,
+            [centre_pass(part)],
+            self.sensor,
+            self.config,
+            seed=int(self.np_random.integers(2**31)),
+        )
+        self._obs = self._scan.reset()[0]
+        return self._obs, {}
+
+    def step(self, action):
+        assert self._scan is not None, "call reset() first"
+        a = np.asarray(action, np.float64)
+        if self.residual:  # the agent corrects the controller's action
+            a = residual_action(self._obs, a, self.base)
+        obs, r, term, trunc, info = self._scan.step(a[None])
+        self._obs = obs[0]
+        out = {k: v[0] for k, v in info.items()}
+        return obs[0], float(r[0]), bool(term[0]), bool(trunc[0]), out
+
+
+def register() -> None:
+    """Register :data:`ENV_ID` with Gymnasium (done when :mod:`inspectsdk.rl` is imported)."""
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="inspectsdk.rl.env:ProfilometerEnv")

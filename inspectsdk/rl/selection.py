@@ -1,0 +1,209 @@
+"""Checkpoint selection on held-out procedural surfaces, and the figures a run records."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import control, parts
+from ..control import Controller
+from ..metrics import evaluate, pitch_jitter_deg
+from ..part import Part
+from ..passes import centre_pass, default_passes
+from ..planner import plan_passes
+from ..policy import load_policy
+from ..scan import BatchScan, EnvConfig
+from ..sensor import SensorSpec
+from .config import TrainConfig, base_controller
+from .sb3 import SB3Policy
+
+log = logging.getLogger(__name__)
+
+
+def measure(
+    policy_path: str | Path,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    parts_: tuple[str, ...] = ("training_piece", "pen_holder", "drone_body", "car_door"),
+) -> dict[str, dict[str, float]]:
+    """Plan and evaluate each built-in part with a policy file; the metrics by part."""
+    out = {}
+    for name in parts_:
+        part = parts.get(name)
+        t0 = time.perf_counter()
+        plan = plan_passes(  # the policy's own pitch: what training measures
+            part,
+            default_passes(part, sensor),
+            sensor,
+            policy=str(policy_path),
+            config=cfg,
+            pitch_smoothing=0.0,
+        )
+        m = evaluate(part, plan, sensor, seed=0)
+        out[name] = {
+            **m.summary(),
+            "complete_passes": sum(t.status == "complete" for t in plan),
+            "passes": len(plan),
+            "seconds": time.perf_counter() - t0,
+        }
+        log.info("%s: %s", name, out[name])
+    return out
+
+
+def validation_surfaces(
+    n: int = 8, seed: int = 20_251_212, lengths_m: tuple[float, ...] = (0.4, 1.2)
+) -> list[Part]:
+    """Held-out procedural surfaces for model selection: drawn from their own seed, never
+    the evaluation parts (door, pen holder, drone) nor the training piece. Their lengths
+    cycle through ``lengths_m``: the training surfaces' 0.4 m, and passes three times as
+    long, as long as the training piece's and the door's."""
+    rng = np.random.default_rng(seed)
+    return [parts.random_surface(rng, lengths_m[k % len(lengths_m)]) for k in range(n)]
+
+
+def validation_reward(
+    policy: Any, surfaces: list, sensor: SensorSpec, cfg: EnvConfig, seed: int = 0
+) -> dict[str, float]:
+    """Deterministic episodes of ``policy`` (obs → action) on each surface's centre pass:
+    the mean reward per step over all of them (failures at their penalty) and the share of
+    episodes that fail. Noise as in training."""
+    total, steps, failed = 0.0, 0, 0
+    for k, part in enumerate(surfaces):
+        scan = BatchScan(part, [centre_pass(part)], sensor, cfg, seed=seed + k)
+        obs = scan.reset()
+        while True:
+            obs, r, term, trunc, info = scan.step(np.asarray(policy(obs), np.float64))
+            total += float(r[0])
+            steps += 1
+            if term[0] or trunc[0]:
+                failed += int(not info["success"][0])
+                break
+    return {"reward_per_step": total / steps, "failed": failed / len(surfaces)}
+
+
+def validation_metrics(
+    policy: Any,
+    surfaces: list,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    n_points: int | None = None,
+    pitch_smoothing: float = 0.0,
+) -> dict[str, float]:
+    """The scan metrics of ``policy`` on :func:`validation_surfaces`: each surface's centre
+    pass planned (noise-free observations, as ``plan_passes`` plans, with its blind
+    fallback; the policy's own pitch unless ``pitch_smoothing``) and scored by
+    :func:`~inspectsdk.metrics.evaluate` (noise, seed k; all N rays, or ``n_points`` per
+    profile), errors pooled over all surfaces' points; the share of
+    passes planned to their end; the pitch jitter of the plans
+    (:func:`~inspectsdk.metrics.pitch_jitter_deg`, pooled over all profiles); and the
+    surfaces' mean coverage and share of profile spacings within ±50 % of Δs_opt."""
+    if policy != "straight":  # load a file once, not once per surface
+        policy = load_policy(policy, sensor, cfg)
+    scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
+    d_sum = a_sum = 0.0
+    n, complete = 0, 0
+    trajectories, coverage, within = [], [], []
+    for k, part in enumerate(surfaces):
+        plan = plan_passes(
+            part,
+            [centre_pass(part)],
+            sensor,
+            policy=policy,
+            config=cfg,
+            pitch_smoothing=pitch_smoothing,
+        )
+        trajectories.append(plan[0])
+        m = evaluate(part, plan, scan_sensor, seed=k)
+        d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
+        a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
+        n += m.n_points
+        complete += int(plan[0].status == "complete")
+        coverage.append(m.coverage)
+        within.append(m.spacing_within_50pct)
+    return {
+        "distance_mae_mm": d_sum / n * 1e3,
+        "orientation_mae_deg": float(np.degrees(a_sum / n)),
+        "complete": complete / len(surfaces),
+        "pitch_jitter_deg": pitch_jitter_deg(trajectories),
+        "coverage": float(np.mean(coverage)),
+        "spacing_within_50pct": float(np.mean(within)),
+    }
+
+
+SELECTION_RAYS = 256  # rays per profile of the scans that score checkpoints
+
+
+#: A checkpoint whose plans' pitch jitter on the held-out surfaces is more than this
+#: times the feedback controller's ranks after every one that is not (select_checkpoint).
+JITTER_TOLERANCE = 1.25
+
+
+def selection_rank(score: dict[str, Any]) -> tuple[float, bool, float]:
+    """The order of :func:`select_checkpoint` by metrics, smallest first: most passes
+    complete, then smooth, then the smallest worst ratio against the controller."""
+    return (-score["complete"], not score["smooth"], score["worst_ratio"])
+
+
+def selection_reference(cfg: TrainConfig, sensor: SensorSpec) -> Controller:
+    """The controller a run's candidates are scored against: for a residual run the one its
+    agent corrects (:func:`~inspectsdk.rl.base_controller`, what the agent does with a zero
+    output), else the feedback controller on the run's state."""
+    return base_controller(cfg, sensor) if cfg.residual else control.feedback(sensor, cfg.env)
+
+
+def select_checkpoint(
+    run_dir: str | Path,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    by: str = "metrics",
+    reference: Any = None,
+) -> dict[str, Any]:
+    """Score the run's checkpoints and final model on :func:`validation_surfaces` and pick
+    one; the controller ``reference`` (a policy; by default the feedback controller on
+    ``cfg``, :func:`selection_reference` gives a run's) is scored beside them, never selected.
+
+    ``by="metrics"``: :func:`validation_metrics` (256 rays per profile: the pooled
+    MAEs agree with all 2048 to 0.001 mm and 0.001° at a quarter of the time); the candidate
+    that completes the most passes, then one whose pitch jitter
+    (:func:`~inspectsdk.metrics.pitch_jitter_deg`) is at most :data:`JITTER_TOLERANCE` times
+    the controller's (``"smooth"``: the scan metrics do not see a pitch that chatters, the
+    robot's timing does), then the one with the smallest
+    ``max(distance MAE / feedback's, orientation MAE / feedback's)``: a policy no worse than
+    the controller on either (the paper's reward prices 1° of α like 30 mm of standoff).
+    ``by="reward"``: the best mean reward per step (:func:`validation_reward`, the
+    paper's objective)."""
+    if by not in ("metrics", "reward"):
+        raise ValueError(f"select_checkpoint(by={by!r}): use 'metrics' or 'reward'")
+    run = Path(run_dir)
+    surfaces = validation_surfaces()
+    candidates = sorted(
+        (run / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])
+    )
+    candidates.append(run / "model.zip")
+    feedback_policy = control.feedback(sensor, cfg) if reference is None else reference
+    if by == "reward":
+        scores = {
+            str(c.relative_to(run)): validation_reward(SB3Policy(c), surfaces, sensor, cfg)
+            for c in candidates
+        }
+        best = max(scores, key=lambda c: scores[c]["reward_per_step"])
+        feedback = validation_reward(feedback_policy, surfaces, sensor, cfg)
+        return {"by": by, "scores": scores, "selected": best, "feedback": feedback}
+    n = SELECTION_RAYS
+    feedback = validation_metrics(feedback_policy, surfaces, sensor, cfg, n_points=n)
+    scores = {}
+    for c in candidates:
+        m = validation_metrics(SB3Policy(c), surfaces, sensor, cfg, n_points=n)
+        m["worst_ratio"] = max(
+            m["distance_mae_mm"] / feedback["distance_mae_mm"],
+            m["orientation_mae_deg"] / feedback["orientation_mae_deg"],
+        )
+        m["smooth"] = m["pitch_jitter_deg"] <= JITTER_TOLERANCE * feedback["pitch_jitter_deg"]
+        scores[str(c.relative_to(run))] = m
+    best = min(scores, key=lambda c: selection_rank(scores[c]))
+    return {"by": by, "scores": scores, "selected": best, "feedback": feedback}

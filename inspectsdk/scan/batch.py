@@ -1,0 +1,222 @@
+"""Many scans advancing together along their passes: the closed loop's simulator side."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import PassError
+from ..part import Part
+from ..passes import Pass, strip_heights
+from ..sensor import SensorSpec
+from ..simulate import get_raycaster
+from ..simulate.profiles import _simulate
+from .config import PREVIEW_RAYS, EnvConfig, observation_mask
+from .rules import clip_action, profile_d_alpha, reward_terms, rot_x
+
+
+@dataclass
+class BatchScan:
+    """n scans advancing together along their passes, one profile per step each.
+
+    The sensor of scan i sits at ``start_i + u_i d_i + h_i up_i`` with orientation
+    ``R_pass_i Rx(θ_i)``: (u, h) in the pass's vertical plane, θ the pitch about x_s.
+    """
+
+    part: Part
+    passes: Sequence[Pass]
+    sensor: SensorSpec
+    config: EnvConfig = field(default_factory=EnvConfig)
+    backend: str = "embree"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
+        self._caster = get_raycaster(self.part, self.backend)
+        n = len(self.passes)
+        self.n = n
+        self.d = np.stack([p.direction for p in self.passes])
+        self.up = np.stack([-p.approach_unit for p in self.passes])
+        self.R0 = np.stack([p.R_part_sensor for p in self.passes])
+        self.origin = np.stack([np.asarray(p.start) for p in self.passes])
+        self.u0 = np.zeros(n)
+        self.u_end = np.zeros(n)
+        h_start = np.zeros(n)
+        for i, p in enumerate(self.passes):
+            s, h = strip_heights(self.part, p, self.sensor, lanes=1)
+            ok = np.isfinite(h[:, 0])
+            if not ok.any():
+                raise PassError(i, f"from {p.start} to {p.end} does not cross the part")
+            k = min(np.searchsorted(s, s[ok][0] + self.config.start_inset_m), len(s) - 1)
+            k = k if ok[k] else int(np.flatnonzero(ok)[0])
+            self.u0[i], self.u_end[i] = s[k], s[ok][-1]
+            h_start[i] = h[k, 0]
+            # measure heights from the start's ground level along up
+            self.origin[i] = self.origin[i] - self.up[i] * (self.origin[i] @ self.up[i])
+        self.u = self.u0.copy()
+        self.h0 = h_start + self.sensor.working_distance_m
+        self.h = self.h0.copy()
+        self.theta = np.zeros(n)
+        self.prev_c = np.full(n, np.nan)
+        self.blind = np.zeros(n, dtype=np.int64)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.max_steps = (
+            np.ceil(
+                self.config.max_steps_factor
+                * (self.u_end - self.u0)
+                / self.sensor.profile_spacing_m
+            ).astype(np.int64)
+            + 10
+        )
+        self._calls = 0
+        self.D = np.full(n, np.nan)
+        self.alpha = np.zeros(n)
+        self.ds = np.zeros(n)
+        self.seen = np.zeros(n, dtype=bool)
+        self.centroid = np.full(n, np.nan)
+        self.alpha_ahead = np.zeros(n)
+        self.D_ahead = np.full(n, np.nan)
+        self._preview_rays = replace(self.sensor, n_points=PREVIEW_RAYS).ray_directions_sensor
+
+    # -- geometry ---------------------------------------------------------------------------
+    def poses(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """(k, 4, 4) T_part_sensor of scans ``idx`` (all by default)."""
+        idx = np.arange(self.n) if idx is None else idx
+        T = np.zeros((len(idx), 4, 4))
+        T[:, :3, :3] = self.R0[idx] @ rot_x(self.theta[idx])
+        T[:, :3, 3] = (
+            self.origin[idx] + self.u[idx, None] * self.d[idx] + self.h[idx, None] * self.up[idx]
+        )
+        T[:, 3, 3] = 1
+        return T
+
+    def sense(self, idx: np.ndarray) -> None:
+        """Simulate the current profile of scans ``idx`` and update D, α, Δs, centroid."""
+        T = self.poses(idx)
+        self.last_poses = T  # the poses of the profiles just simulated, for idx
+        # rigid by construction: skip the pose checks and the per-call caster lookup
+        prof = _simulate(
+            self._caster, T, self.obs_sensor, self.config.noise, self.seed, 1, self._calls
+        )
+        self._calls += 1
+        v = prof.valid
+        cnt = v.sum(axis=1)
+        seen = cnt > 0
+        D, alpha = profile_d_alpha(
+            prof.depth, prof.normals, v, T[:, :3, :3], self.config.depth_statistic
+        )
+        with np.errstate(invalid="ignore", divide="ignore"):
+            pts = np.where(v[..., None], prof.points, 0.0).sum(axis=1) / cnt[:, None]
+        c = np.einsum("bi,bi->b", pts - self.origin[idx], self.d[idx])
+        self.seen[idx] = seen
+        self.D[idx] = np.where(seen, D, np.nan)
+        self.alpha[idx] = np.where(seen, alpha, 0.0)
+        prev = self.prev_c[idx]
+        self.ds[idx] = np.where(seen & np.isfinite(prev), c - prev, np.where(seen, 0.0, 0.0))
+        first = seen & ~np.isfinite(prev)
+        self.ds[idx[first]] = self.sensor.profile_spacing_m  # the first profile: no spacing yet
+        self.centroid[idx] = np.where(seen, c, self.centroid[idx])
+        self.prev_c[idx] = np.where(seen, c, prev)
+        self.blind[idx] = np.where(seen, 0, self.blind[idx] + 1)
+        if self.config.preview_m > 0:
+            self._preview(idx, T)
+
+    def _preview(self, idx: np.ndarray, T: np.ndarray) -> None:
+        """α and D ``preview_m`` ahead along each pass (EnvConfig.preview_m): D and α
+        (D by EnvConfig.depth_statistic) of the first hits, inside the measuring range, of
+        :data:`PREVIEW_RAYS` rays of the laser fan cast from the mesh at the present height
+        and pitch (geometry only: no noise, no camera test); the present α and D where
+        none hits."""
+        s = self.sensor
+        R, o = T[:, :3, :3], T[:, :3, 3] + self.config.preview_m * self.d[idx]
+        ds = self._preview_rays
+        m, k = len(idx), len(ds)
+        t, _, normal = self._caster.first_hit(
+            np.repeat(o, k, axis=0), (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
+        )
+        depth = (t.reshape(m, k) * ds[:, 2]).reshape(-1)
+        with np.errstate(invalid="ignore"):
+            v = (np.isfinite(t) & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)).reshape(m, k)
+        seen = v.any(axis=1)
+        D, alpha = profile_d_alpha(
+            depth.reshape(m, k), normal.reshape(m, k, 3), v, R, self.config.depth_statistic
+        )
+        self.alpha_ahead[idx] = np.where(seen, alpha, self.alpha[idx])
+        self.D_ahead[idx] = np.where(seen, D, self.D[idx])
+
+    def observation(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """(k, obs_dim) float32 normalised state (docs/method.md §5; the preview after it) of
+        scans ``idx``."""
+        idx = np.arange(self.n) if idx is None else idx
+        s, cfg = self.sensor, self.config
+        D = np.where(self.seen[idx], self.D[idx], s.depth_max_m)
+        half = s.measuring_range_m / 2
+        extra = []
+        if cfg.preview_m > 0:
+            D2 = np.where(np.isfinite(self.D_ahead[idx]), self.D_ahead[idx], s.depth_max_m)
+            extra = [self.alpha_ahead[idx] / cfg.alpha_norm_rad, (D2 - s.working_distance_m) / half]
+        obs = np.stack(
+            [
+                (self.u[idx] - self.u0[idx]) / cfg.workspace_u_m * 2 - 1,
+                np.zeros(len(idx)),
+                (self.h[idx] - self.h0[idx]) / cfg.workspace_h_m,
+                self.theta[idx] / cfg.pitch_limit_rad,
+                (D - s.working_distance_m) / (s.measuring_range_m / 2),
+                self.alpha[idx] / cfg.alpha_norm_rad,
+                self.ds[idx] / (2 * s.profile_spacing_m),
+                *extra,
+            ],
+            axis=1,
+        )
+        if not cfg.observe_position:
+            obs *= observation_mask(cfg)
+        return np.clip(obs, -1.0, 1.0).astype(np.float32)
+
+    def reset(self) -> np.ndarray:
+        idx = np.arange(self.n)
+        self.sense(idx)
+        return self.observation()
+
+    def step(self, action: np.ndarray, idx: np.ndarray | None = None):
+        """Apply (k, 3) actions in [-1, 1] to scans ``idx``; returns obs, reward, terminated,
+        truncated and info arrays (reward terms, clipped action, success)."""
+        idx = np.arange(self.n) if idx is None else idx
+        if not np.isfinite(action).all():
+            raise ValueError("action holds NaN or inf")
+        a = clip_action(
+            action, self.D[idx], self.alpha[idx], self.seen[idx], self.sensor.working_distance_m
+        )
+        lim = np.asarray(self.config.step_limits)
+        dy, dz, dth = (a * lim).T
+        th = self.theta[idx]
+        # y_s = cos θ d - sin θ up ; z_s = -sin θ d - cos θ up   (in the pass's (d, up) plane)
+        self.u[idx] += dy * np.cos(th) - dz * np.sin(th)
+        self.h[idx] += -dy * np.sin(th) - dz * np.cos(th)
+        lim_t = self.config.pitch_limit_rad
+        self.theta[idx] = np.clip(th + dth, -lim_t, lim_t)
+        self.steps[idx] += 1
+        self.sense(idx)
+        r_d, r_t, r_s = reward_terms(
+            self.D[idx], self.alpha[idx], self.ds[idx], self.seen[idx], self.sensor, self.config
+        )
+        w = self.config.reward_weights
+        reward = w[0] * r_d + w[1] * r_t + w[2] * r_s
+        out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
+        blind = self.blind[idx] >= self.config.max_blind_steps
+        success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
+        failed = (out_of_ws | blind) & ~success
+        reward = np.where(failed, -self.config.failure_penalty, reward)
+        terminated = success | failed
+        truncated = ~terminated & (self.steps[idx] >= self.max_steps[idx])
+        info = {
+            "r_d": r_d,
+            "r_theta": r_t,
+            "r_ds": r_s,
+            "action": a,
+            "success": success,
+            "out_of_workspace": out_of_ws,
+            "blind": blind,
+        }
+        return self.observation(idx), reward, terminated, truncated, info

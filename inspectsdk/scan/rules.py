@@ -1,0 +1,87 @@
+"""The task's rules: a profile's D and α, the reward, the dynamic clipping, the pitch rotation
+(docs/method.md §5)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..sensor import SensorSpec
+from .config import EnvConfig
+
+
+def profile_d_alpha(
+    depth: np.ndarray, normals: np.ndarray, valid: np.ndarray, R: np.ndarray, statistic: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """(D, α) of m profiles of k rays: D the mean or the median (``statistic``,
+    :attr:`EnvConfig.depth_statistic`) of the valid points' depths, α the angle of their
+    mean normal in the pitch plane. depth (m, k), normals (m, k, 3) in the part frame, valid
+    (m, k), R (m, 3, 3) the sensor's orientation in the part frame. NaN where a profile has
+    no valid point."""
+    cnt = valid.sum(axis=1)
+    seen = cnt > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        nrm = np.where(valid[..., None], normals, 0.0).sum(axis=1)
+        n_s = np.einsum("bji,bj->bi", R, nrm)
+        alpha = np.where(seen, np.arctan2(n_s[:, 1], -n_s[:, 2]), np.nan)
+        if statistic == "mean":
+            return np.where(seen, np.where(valid, depth, 0.0).sum(axis=1) / cnt, np.nan), alpha
+    # the median of each row's valid depths: sorted with the invalid ones last (np.nanmedian
+    # costs 20× as much on these small arrays)
+    x = np.sort(np.where(valid, depth, np.inf), axis=1)
+    c = np.maximum(cnt, 1)[:, None]
+    lo = np.take_along_axis(x, (c - 1) // 2, axis=1)[:, 0]
+    hi = np.take_along_axis(x, c // 2, axis=1)[:, 0]
+    return np.where(seen, 0.5 * (lo + hi), np.nan), alpha
+
+
+def reward_terms(
+    D: np.ndarray,
+    alpha: np.ndarray,
+    ds: np.ndarray,
+    seen: np.ndarray,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R_d, R_θ, R_Δs of docs/method.md §5, each in [-1, 0]; -1 where no point was seen."""
+    half = sensor.measuring_range_m / 2
+    ed = (D - sensor.working_distance_m) / half
+    r_d = np.where(seen & (np.abs(ed) <= 1), -(ed**2), -1.0)
+    a = np.abs(alpha)
+    r_t = np.where(seen & (a <= cfg.alpha_max_rad), -a / cfg.alpha_max_rad, -1.0)
+    opt = sensor.profile_spacing_m
+    in_band = (ds >= 0) & (ds <= 2 * opt)
+    r_s = np.where(seen & in_band, -(((ds - opt) / opt) ** 2), -1.0)
+    return r_d, r_t, r_s
+
+
+def clip_action(
+    action: np.ndarray, D: np.ndarray, alpha: np.ndarray, seen: np.ndarray, W_d: float
+) -> np.ndarray:
+    """Dynamic clipping (docs/method.md §5) of (n, 3) actions in [-1, 1].
+
+    Too far (D > W_d): Δz (along +z_s, towards the part) may only approach, Δz >= 0; too
+    close: Δz <= 0. Pitching by +Δθ changes α by -Δθ, so α > 0 allows only Δθ >= 0 and
+    α < 0 only Δθ <= 0. Nothing is clipped on a profile without points.
+    """
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0).copy()
+    far, near = seen & (D > W_d), seen & (D < W_d)
+    a[far, 1] = np.maximum(a[far, 1], 0.0)
+    a[near, 1] = np.minimum(a[near, 1], 0.0)
+    a[seen, 2] = clip_pitch(a[seen, 2], alpha[seen])
+    return a
+
+
+def clip_pitch(pitch: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """The pitch part of :func:`clip_action`: α > 0 allows only Δθ >= 0, α < 0 only
+    Δθ <= 0 (α in any units: only its sign counts)."""
+    pitch = np.where(alpha > 0, np.maximum(pitch, 0.0), pitch)
+    return np.where(alpha < 0, np.minimum(pitch, 0.0), pitch)
+
+
+def rot_x(theta: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotations about x by angles ``theta`` (n,) [rad]."""
+    c, s = np.cos(theta), np.sin(theta)
+    R = np.zeros((len(c), 3, 3))
+    R[:, 0, 0] = 1.0
+    R[:, 1, 1], R[:, 1, 2], R[:, 2, 1], R[:, 2, 2] = c, -s, s, c
+    return R

@@ -1,0 +1,20 @@
+"""The README's Python quickstart runs as written."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+README = Path(__file__).parents[1] / "README.md"
+
+
+def test_the_readme_snippet_runs(tmp_path):
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert blocks, "the README has a Python snippet"
+    r = subprocess.run(
+        [sys.executable, "-c", blocks[0]], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
+    assert r.returncode == 0, r.stderr
+    assert re.search(r"\d+\.\d{3} mm, \d+\.\d{3}°", r.stdout)
+    assert "pass 0: all" in r.stdout and "poses reached" in r.stdout
+    assert "servoj(" in (tmp_path / "pen_holder.script").read_text()

@@ -1,0 +1,30 @@
+"""IK, timing and export through the core alone, on the toy arm of inspectsdk.testing."""
+
+import numpy as np
+
+import inspectsdk as isk
+from inspectsdk.testing import ToyArmKinematics, check_kinematics, toy_robot
+
+
+def test_the_toy_arm_keeps_the_kinematics_contract():
+    robot = toy_robot()
+    check_kinematics(robot.kinematics, robot.description)
+    assert isinstance(robot.kinematics, ToyArmKinematics)
+
+
+def test_plan_solve_time_and_export_without_plugins(tmp_path):
+    part = isk.parts.pen_holder()
+    sensor = isk.SensorSpec(n_points=64)
+    plan = isk.plan_passes(part, [isk.centre_pass(part)], sensor, policy="feedback")
+    robot = toy_robot()
+    joints = robot.solve(plan, robot.description.T_base_part)
+    assert joints.ok, joints.report()
+    # the gantry's joints are the flange's position: the sensor origin less the mount offset
+    T = plan[0].T_part_sensor
+    flange = T[:, :3, 3] - 0.05 * T[:, :3, 2]
+    np.testing.assert_allclose(joints[0].q[:, :3], flange, atol=1e-9)
+    traj = isk.time_parameterize(joints, robot, sensor)
+    assert traj.duration_s >= (len(plan[0]) - 1) / sensor.max_profile_rate_hz
+    assert np.all(np.abs(traj.qd) <= robot.description.velocity * (1 + 1e-6))
+    path = isk.export(traj, tmp_path / "scan.csv")
+    assert path.read_text().splitlines()[0] == "t_s,x_m,y_m,z_m,yaw_rad,pitch_rad,roll_rad,pass"
