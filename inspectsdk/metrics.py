@@ -156,6 +156,8 @@ def evaluate(
     if cloud_stride < 1:
         raise ValueError(f"cloud_stride must be an int >= 1, got {cloud_stride!r}")
     cloud_stride = int(cloud_stride)
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
     if sensor is None:
         sensor = plan.sensor if isinstance(plan, Plan) else SensorSpec()
     items = _as_trajectories(plan, passes)

@@ -21,7 +21,10 @@ from inspectsdk.errors import InspectError
 from inspectsdk.outputs import MARKER
 from inspectsdk.part import Part
 
-FUZZ = settings(deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: CI runs the same examples every time (turn it off to explore new ones)
+FUZZ = settings(
+    deadline=None, max_examples=60, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 
 anything = st.one_of(
     st.none(),
@@ -140,7 +143,7 @@ def _files(root):
     return {str(p.relative_to(root)): p.read_bytes() for p in Path(root).rglob("*") if p.is_file()}
 
 
-@settings(deadline=None, max_examples=40, suppress_health_check=list(HealthCheck))
+@settings(deadline=None, max_examples=40, derandomize=True, suppress_health_check=list(HealthCheck))
 @given(command_line())
 def test_the_cli_never_shows_a_traceback_nor_touches_other_files(argv):
     with tempfile.TemporaryDirectory() as d:

@@ -86,7 +86,7 @@ def test_the_core_never_imports_the_learning_wing():
         m: sorted(d for d in deps if d.startswith("inspectsdk.rl")) for m, deps in core.items()
     }
     # the top layer, the CLI, imports it for its `train` command
-    offenders.pop("inspectsdk.cli", None)
+    offenders.pop("inspectsdk.cli.commands", None)
     assert not any(offenders.values()), offenders
 
 

@@ -1,0 +1,224 @@
+"""The ``inspectsdk`` command line: ``inspectsdk plan pen_holder``, ``inspectsdk parts list``.
+
+Every argument is checked before any heavy work. Exit codes:
+
+- 0: done.
+- 1: an internal error (a bug: please report it; ``-v`` prints the traceback).
+- 2: bad input, or a failure the message explains; nothing is written.
+- 3: the plan is incomplete (a pass stopped early) or its scan has no valid point: the
+  metrics, the scan and the report are written for inspection, no robot program.
+- 130: interrupted (Ctrl-C); 143: terminated (SIGTERM). Temporary files are removed and no
+  output is changed.
+
+``plan --out DIR`` writes into DIR file by file and never deletes or overwrites a file that
+inspectsdk did not write there (:class:`~inspectsdk.outputs.OutputFolder`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import traceback
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from ..errors import InspectError
+from ..part import FORMATS, UNITS_M
+from ..planner import PITCH_SMOOTHING
+from .commands import cmd_evaluate, cmd_parts, cmd_robots, cmd_train
+from .common import (
+    EXIT_ERROR,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
+    MAX_PROFILES,
+    count,
+    sigma,
+)
+from .plan import cmd_plan
+
+log = logging.getLogger("inspectsdk.cli")
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` runs."""
+
+
+def _part_arguments(p: argparse.ArgumentParser) -> None:
+    """The part and scan-sampling arguments that plan and evaluate share."""
+    p.add_argument("part", help="a mesh file (STL, OBJ, PLY) or a built-in part name")
+    p.add_argument(
+        "--units",
+        choices=list(UNITS_M),
+        help="units of a mesh file (default mm); a part outside 5 mm..5 m is refused unless "
+        "--units is given with --force-size",
+    )
+    p.add_argument(
+        "--force-size", action="store_true", help="accept a part outside 5 mm..5 m (with --units)"
+    )
+    p.add_argument("--n-points", type=count(2), help="rays per profile (default 2048)")
+    p.add_argument("--seed", type=count(0), default=0, help="noise seed (an integer >= 0)")
+    p.add_argument(
+        "--pitch-smoothing",
+        type=sigma,
+        default=PITCH_SMOOTHING,
+        help="sigma in profiles of the Gaussian that smooths each closed-loop pass's pitch "
+        f"(default {PITCH_SMOOTHING:g}; 0: the policy's own pitch)",
+    )
+    p.add_argument(
+        "--max-profiles",
+        type=count(1),
+        default=MAX_PROFILES,
+        help=f"refuse passes that add up to more profiles (default {MAX_PROFILES:,})",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="inspectsdk", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = p.add_subparsers(dest="command", required=True)
+    plan = sub.add_parser("plan", help="plan and evaluate a scan of a part")
+    _part_arguments(plan)
+    plan.add_argument(
+        "--policy",
+        default="default",
+        help="default (shipped RL policy), feedback, preview (feedback looking 5 mm ahead, "
+        "on the median depth, its advance making up for pitch steps), straight, or a "
+        ".onnx/.zip",
+    )
+    plan.add_argument("--robot", default="ur3e", help="robot name, or none (default ur3e)")
+    plan.add_argument("--kinematics", default="pinocchio", help="kinematics plugin")
+    plan.add_argument("--part-pose", help="part in the robot base frame: x,y,z[,r,p,y] m, deg")
+    plan.add_argument(
+        "--passes",
+        choices=["default", "boustrophedon", "centre"],
+        default="default",
+        help="how to lay the scan passes",
+    )
+    plan.add_argument(
+        "--direction",
+        help="scan direction of a boustrophedon or centre pass: x, y or dx,dy,dz (part frame;"
+        " default: the raster's raster_direction, X for a centre pass)",
+    )
+    plan.add_argument("--overlap", type=float, default=0.2, help="raster overlap, 0..1")
+    plan.add_argument(
+        "--out",
+        help="output folder (default out/PART): new, empty, or an earlier inspectsdk output; "
+        "files inspectsdk did not write are never deleted or overwritten",
+    )
+    plan.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a folder that holds other files (still never replacing them)",
+    )
+    plan.add_argument(
+        "--ply-stride",
+        type=count(1),
+        default=1,
+        help="keep the points of every k-th ray in scan.ply (default 1: every valid point)",
+    )
+    plan.add_argument("--no-report", action="store_true", help="skip the figures and HTML")
+    plan.add_argument(
+        "--no-compare",
+        action="store_true",
+        help="report the chosen policy only (no feedback/straight baselines)",
+    )
+    plan.set_defaults(func=cmd_plan)
+    ev = sub.add_parser("evaluate", help="score planners on a part (full-resolution noisy scan)")
+    _part_arguments(ev)
+    ev.add_argument(
+        "--policy",
+        action="append",
+        help="planner to score; repeat for several (default: default, feedback, preview, straight)",
+    )
+    ev.add_argument("--json", help="also write the figures to this JSON file (strict JSON)")
+    ev.set_defaults(func=cmd_evaluate)
+    rb = sub.add_parser("robots", help="list installed robots, kinematics and simulators")
+    rb.set_defaults(func=cmd_robots)
+    tr = sub.add_parser("train", help="train a PPO policy with the shipped config")
+    tr.add_argument("--out", default="runs/default", help="run folder (default runs/default)")
+    tr.add_argument("--timesteps", type=count(1), help="override total timesteps")
+    tr.add_argument("--seed", type=count(0), default=None, help="override the seed (>= 0)")
+    tr.add_argument(
+        "--selection",
+        help="override how the exported checkpoint is chosen on held-out surfaces: metrics, "
+        "reward or none",
+    )
+    tr.add_argument("--no-eval", action="store_true", help="skip measuring the built-in parts")
+    tr.set_defaults(func=cmd_train)
+    pp = sub.add_parser("parts", help="list or export the built-in parts")
+    pp.add_argument("action", choices=["list", "export"])
+    pp.add_argument("name", nargs="?")
+    pp.add_argument("file", nargs="?", help=f"a {', '.join(FORMATS)} file (millimetres)")
+    pp.set_defaults(func=cmd_parts)
+    return p
+
+
+@contextmanager
+def _cli_signals_and_warnings(verbose: bool) -> Iterator[None]:
+    """SIGTERM raised as :class:`_Terminated` (so every cleanup runs), and warnings printed
+    as one ``inspectsdk: warning:`` line each; both restored on exit."""
+
+    def on_term(signum: int, frame: object) -> None:
+        raise _Terminated
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        where = f" ({category.__name__}, {filename}:{lineno})" if verbose else ""
+        print(f"inspectsdk: warning: {message}{where}", file=sys.stderr)
+
+    in_main = _is_main_thread()
+    old_term = signal.signal(signal.SIGTERM, on_term) if in_main else None
+    old_show = warnings.showwarning
+    warnings.showwarning = show
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.filterwarnings("ignore", category=DeprecationWarning, module="hppfcl")
+            yield
+    finally:
+        warnings.showwarning = old_show
+        if in_main:
+            signal.signal(signal.SIGTERM, old_term)
+
+
+def _is_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        with _cli_signals_and_warnings(args.verbose):
+            return int(args.func(args))
+    except InspectError as exc:
+        print(f"inspectsdk: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as exc:  # a disk that fills up, a folder removed under us
+        print(f"inspectsdk: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("inspectsdk: interrupted; no output was changed", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _Terminated:
+        print("inspectsdk: terminated; no output was changed", file=sys.stderr)
+        return EXIT_TERMINATED
+    except Exception as exc:
+        if args.verbose:
+            traceback.print_exc()
+        print(
+            f"inspectsdk: internal error: {type(exc).__name__}: {exc} (a bug: please report "
+            "it, with the output of -v)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL

@@ -1,0 +1,233 @@
+"""``inspectsdk plan``, in its stages: check the arguments, load the part, lay the passes,
+check the reach, plan, score, solve and time, write."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import _plugins
+from ..errors import InspectError
+from ..export import export
+from ..metrics import Metrics, evaluate
+from ..outputs import OutputFolder, dumps
+from ..part import UNITS_M, Part
+from ..passes import Pass, boustrophedon, centre_pass, default_passes
+from ..planner import Plan, plan_passes
+from ..policy import load_policy
+from ..report import write_report
+from ..robot import check_reach, load_robot
+from ..sensor import SensorSpec
+from ..timing import time_parameterize
+from .common import (
+    EXIT_INCOMPLETE,
+    EXIT_OK,
+    check_profiles,
+    direction,
+    load_part_argument,
+    part_pose,
+    policy_label,
+    sensor_argument,
+)
+
+#: Why a pass stops early, for the summary.
+STOP_REASONS = {
+    "blind": "the sensor saw no surface for several profiles (a gap in the part, or the "
+    "pass leaves it)",
+    "out_of_workspace": "the sensor left the planner's workspace (too far from the pass start "
+    "in height or advance)",
+    "step_cap": "the planner reached its step cap before the end of the pass",
+}
+
+
+@dataclass
+class _PlanJob:
+    """What ``plan`` was asked to do, every argument checked."""
+
+    sensor: SensorSpec
+    out: OutputFolder
+    robot: Any  # inspectsdk.robot.Robot, or None
+    T_base_part: np.ndarray | None
+
+
+def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> list[Pass]:
+    along = direction(args.direction)
+    if args.passes == "boustrophedon":
+        passes = boustrophedon(part, sensor, direction=along, overlap=args.overlap)
+    elif args.passes == "centre":
+        passes = [centre_pass(part, direction=along or (1.0, 0.0, 0.0))]
+    elif along is not None:
+        raise InspectError("--direction sets --passes boustrophedon or centre, not default")
+    else:
+        passes = default_passes(part, sensor)
+    check_profiles(passes, sensor, args.max_profiles)
+    return passes
+
+
+def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
+    """Every cheap check of ``plan``, before the part is loaded."""
+    sensor = sensor_argument(args.n_points)
+    if args.units is not None and args.units not in UNITS_M:
+        raise InspectError(f"--units {args.units!r}: use one of {', '.join(UNITS_M)}")
+    if args.policy != "straight":
+        load_policy(args.policy, sensor)  # a bad name or file fails here, not after planning
+    direction(args.direction)
+    name = Path(args.part).stem if Path(args.part).suffix else args.part
+    out = OutputFolder(args.out or f"out/{name}", force=args.force)
+    robot = T = None
+    if args.robot != "none":
+        _plugins.require("inspectsdk.robots", args.robot, "robot")
+        _plugins.require("inspectsdk.kinematics", args.kinematics, "kinematics plugin")
+        part_pose(args.part_pose, np.eye(4))  # a bad pose fails before the robot loads
+        robot = load_robot(args.robot, args.kinematics)
+        T = part_pose(args.part_pose, robot.description.T_base_part)
+    elif args.part_pose:
+        raise InspectError("--part-pose places the part for a robot; --robot none has none")
+    return _PlanJob(sensor, out, robot, T)
+
+
+def _stop_summary(plan: Plan) -> list[str]:
+    """One line per pass that stopped early: where along it, and why."""
+    lines = []
+    for k, tr in enumerate(plan):
+        if tr.status == "complete":
+            continue
+        p = tr.scan_pass
+        u = float((tr.T_part_sensor[-1, :3, 3] - np.asarray(p.start)) @ p.direction)
+        lines.append(
+            f"pass {k} stopped after {len(tr)} profiles, {1e3 * u:.0f} of "
+            f"{1e3 * p.length_m:.0f} mm along it: {STOP_REASONS.get(tr.status, tr.status)}"
+        )
+    return lines
+
+
+def _print_metrics(plan: Plan, metrics: Metrics) -> None:
+    rows = [
+        ("distance MAE", f"{metrics.distance_mae_mm:.3f} mm"),
+        ("distance median", f"{metrics.distance_median_mm:.3f} mm"),
+        ("orientation MAE", f"{metrics.orientation_mae_deg:.3f}°"),
+        ("orientation median", f"{metrics.orientation_median_deg:.3f}°"),
+        ("profile spacing", f"{metrics.spacing_mean_mm:.3f} ± {metrics.spacing_std_mm:.3f} mm"),
+        ("coverage", f"{100 * metrics.coverage:.1f} %"),
+        ("points", f"{metrics.n_points:,}"),
+        ("blind recovery", f"{sum(t.fallback_steps for t in plan)} steps"),
+        ("passes complete", f"{sum(t.status == 'complete' for t in plan)} of {len(plan)}"),
+    ]
+    for k, v in rows:
+        print(f"  {k:<20}{v}")
+
+
+def _solve_and_time(job: _PlanJob, plan: Plan, args: argparse.Namespace) -> Any:
+    """IK along the plan and toppra timing; raises if any pose is unreachable."""
+    joints = job.robot.solve(plan, job.T_base_part, workers=None)
+    if not joints.ok:
+        raise InspectError(
+            f"the plan is not reachable by the {args.robot} with the part "
+            f"at --part-pose:\n{joints.report()}"
+        )
+    traj = time_parameterize(joints, job.robot, job.sensor, workers=None)
+    print(
+        f"  {args.robot} motion: {traj.duration_s:.1f} s, {len(traj.t)} samples at "
+        f"{traj.rate_hz:g} Hz"
+    )
+    return traj
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    job = _check_plan_arguments(args)
+    part = load_part_argument(args.part, args.units, args.force_size)
+    passes = _passes(args, part, job.sensor)
+    if job.robot is not None and job.T_base_part is not None:
+        check_reach(job.robot, part, passes, job.T_base_part, job.sensor)
+    smooth = args.pitch_smoothing
+    plan = plan_passes(
+        part, passes, job.sensor, policy=args.policy, pitch_smoothing=smooth, progress=True
+    )
+    along = ", ".join(f"{v:g}" for v in np.round(passes[0].direction, 3) + 0.0)
+    print(
+        f"{part.name}: {len(plan)} passes along ({along}), {plan.n_profiles} profiles "
+        f"({args.policy})"
+    )
+    metrics = evaluate(
+        part, plan, job.sensor, seed=args.seed, progress=True, cloud_stride=args.ply_stride
+    )
+    _print_metrics(plan, metrics)
+    stops = _stop_summary(plan)
+    for line in stops:
+        print(f"  {line}")
+    incomplete = bool(stops) or metrics.n_points == 0
+    if metrics.n_points == 0:
+        print("  the scan has no valid point: check the part's --units and the passes")
+    traj = None
+    if job.robot is not None and not incomplete:
+        traj = _solve_and_time(job, plan, args)
+    label = policy_label(args.policy)
+    results = {label: (plan, metrics)}
+    if not args.no_report and not args.no_compare:
+        for other in ("feedback", "straight"):
+            if other != args.policy:
+                p_other = plan_passes(
+                    part, passes, job.sensor, policy=other, pitch_smoothing=smooth
+                )
+                results[other] = (
+                    p_other,
+                    evaluate(part, p_other, job.sensor, seed=args.seed, progress=True),
+                )
+    _write_plan_outputs(job, args, part, plan, metrics, results, traj, stops)
+    if incomplete:
+        what = "robot program" if job.robot is not None else "result"
+        print(
+            f"inspectsdk: the plan is incomplete; no {what} is ready (exit {EXIT_INCOMPLETE})",
+            file=sys.stderr,
+        )
+        return EXIT_INCOMPLETE
+    return EXIT_OK
+
+
+def _write_plan_outputs(
+    job: _PlanJob,
+    args: argparse.Namespace,
+    part: Part,
+    plan: Plan,
+    metrics: Metrics,
+    results: dict[str, tuple[Plan, Metrics]],
+    traj: Any,
+    stops: list[str],
+) -> None:
+    summary: dict[str, Any] = {
+        "part": part.name,
+        "planner": args.policy,
+        "passes": len(plan),
+        "status": "complete" if not stops and metrics.n_points else "incomplete",
+        "pass_status": [t.status for t in plan],
+        "stopped": stops,
+    }
+    summary.update(metrics.summary())
+    if traj is not None:
+        summary["robot"] = args.robot
+        summary["motion_s"] = traj.duration_s
+    with job.out.staging() as stage:
+        (stage / "metrics.json").write_text(dumps(summary))
+        export(metrics, stage / "scan.ply")
+        if not args.no_report:
+            extra = {"passes": str(len(plan)), "profiles": str(plan.n_profiles)}
+            if traj is not None:
+                extra["robot motion"] = f"{args.robot}, {traj.duration_s:.1f} s"
+            for i, line in enumerate(stops):
+                extra[f"stopped ({i + 1})"] = line
+            write_report(stage, part, results, main=policy_label(args.policy), extra=extra)
+        if traj is not None:
+            export(traj, stage / "program.script")
+            export(traj, stage / "trajectory.csv")
+            export(traj, stage / "trajectory.json")
+        names = sorted(p.name for p in stage.iterdir())
+    thinned = "" if args.ply_stride == 1 else f"; scan.ply thinned to every {args.ply_stride}th ray"
+    print(
+        f"wrote {', '.join(names)} to {job.out.path}/ ({len(metrics.cloud_points):,} points in "
+        f"scan.ply{thinned})"
+    )
