@@ -134,7 +134,8 @@ class OutputFolder:
                 shown = ", ".join(theirs[:5]) + (", …" if len(theirs) > 5 else "")
                 raise OutputError(
                     str(p),
-                    f"the folder holds {len(theirs)} entries that inspectsdk did not write "
+                    f"the folder holds {len(theirs)} "
+                    f"{'entry' if len(theirs) == 1 else 'entries'} that inspectsdk did not write "
                     f"({shown}); choose a new or empty folder, or pass --force to write "
                     "beside them (inspectsdk never deletes or overwrites files it did not write)",
                 )
