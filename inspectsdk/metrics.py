@@ -31,8 +31,8 @@ class Metrics:
     direction).
 
     Attributes:
-        distance_mae_mm, distance_median_mm: mean |e_d| and signed median of e_d [mm].
-        orientation_mae_deg, orientation_median_deg: mean |e_α| and signed median [deg].
+        distance_mae_mm, distance_median_mm: mean absolute and signed median e_d [mm].
+        orientation_mae_deg, orientation_median_deg: mean absolute and signed median e_α [deg].
         spacing_mean_mm, spacing_std_mm: profile spacing on the surface: advance of each
             profile's centroid along the pass since the previous profile [mm].
         spacing_within_50pct: share of spacings within ±50% of Δs_opt.
@@ -95,7 +95,7 @@ class Metrics:
 
 
 def pitch_jitter_deg(plan: Plan | Sequence[SensorTrajectory]) -> float:
-    """Mean |Δ²θ| of the pitch between consecutive profiles, over every pass of ``plan``
+    """Mean absolute second difference (Δ²θ) of the pitch between consecutive profiles, over every pass of ``plan``
     [deg]: 0 for a pitch that is constant or turns at a steady rate. What a jittery pitch
     costs the robot (toppra slows down for it), which the scan metrics do not show; passes
     with fewer than three profiles add nothing."""

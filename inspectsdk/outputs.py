@@ -1,4 +1,4 @@
-"""Output folders that never lose a user's files.
+"""Output folders that never lose a user's files. In use::
 
     folder = OutputFolder("out/pen_holder")          # checked now: before any heavy work
     with folder.staging() as stage:                  # a hidden folder inside it

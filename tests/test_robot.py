@@ -1,4 +1,5 @@
-"""Robots, kinematics plugins, IK along plans (issue 4)."""
+"""Robots and IK along plans on the shipped arms and plugins (each plugin's contract test lives
+beside it, in plugins/*/tests)."""
 
 import math
 
@@ -9,7 +10,6 @@ import inspectsdk as isk
 from inspectsdk import _plugins
 from inspectsdk.errors import PluginNotFoundError
 from inspectsdk.robot import RobotDescription, RobotDescriptionError, load_robot
-from inspectsdk.testing import check_kinematics
 
 ROBOTS = ["ur3e", "ur5", "ur10", "panda"]
 PLUGINS = ["pinocchio", "placo"]
@@ -48,13 +48,6 @@ def test_ur3e_limits_from_the_data_sheet():
     d = load_robot("ur3e").description
     np.testing.assert_allclose(d.upper, 2 * math.pi)
     np.testing.assert_allclose(np.degrees(d.velocity), [180, 180, 180, 360, 360, 360])
-
-
-@pytest.mark.parametrize("robot", ROBOTS)
-@pytest.mark.parametrize("plugin", PLUGINS)
-def test_contract_every_plugin_and_robot(robot, plugin):
-    r = load_robot(robot, plugin)
-    check_kinematics(r.kinematics, r.description)
 
 
 def test_example_robot_data_is_read_in_place():

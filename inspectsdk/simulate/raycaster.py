@@ -34,11 +34,10 @@ class RayCaster(Protocol):
             directions: (m, 3) float unit directions.
 
         Returns:
-            t: (m,) float distance to the hit, inf where the ray misses.
-            face: (m,) int index of the face hit, -1 where the ray misses or the backend
-                cannot tell.
-            normal: (m, 3) float unit normal of the surface hit (the mesh's outward face
-                normal where known), NaN where the ray misses.
+            (t, face, normal): t (m,) float, the distance to the hit, inf where the ray
+            misses; face (m,) int, the index of the face hit, -1 where the ray misses or
+            the backend cannot tell; normal (m, 3) float, the unit normal of the surface
+            hit (the mesh's outward face normal where known), NaN where the ray misses.
         """
         ...
 
