@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from ._array import NUMPY, ArrayOps
 from .scan import EnvConfig, clip_pitch, obs_dim, obs_distance
 from .sensor import SensorSpec
 
@@ -100,26 +102,34 @@ class Controller:
         """clip(W @ obs + b, -1, 1): the linear law's actions; obs (n, k) or (k,)."""
         return np.clip(np.asarray(obs, np.float64) @ self.W.T + self.b, -1.0, 1.0)
 
-    def pitch(self, obs: np.ndarray, linear: np.ndarray, advance: np.ndarray) -> np.ndarray:
+    def pitch(self, obs: Any, linear: Any, advance: Any, xp: ArrayOps = NUMPY) -> Any:
         """(n,) pitch actions for obs (n, k) and a step's Δy ``advance`` (n,) in action
         units: the lever pitch where the controller has one, else the linear law's
         (``linear`` (n, 3), which does not depend on Δy)."""
         if not self.uses_lever or self.lever is None:
             return linear[:, 2]
         dy = advance * self.config.step_limits[0]
-        return lever_pitch(obs, self.sensor, self.config, dy, self.g_alpha, self.lever)
+        return _lever_pitch(obs, self.sensor, self.config, dy, self.g_alpha, self.lever, xp)
+
+    def act(self, obs: Any, linear: Any, xp: ArrayOps = NUMPY) -> Any:
+        """(n, 3) actions for obs (n, k) and the linear law's actions ``linear`` (n, 3):
+        the controller itself, on arrays of ``xp``'s library (numpy here; torch in the
+        learning wing's ONNX export, which runs this same code)."""
+        if not (self.uses_lever or self.hold > 0):
+            return linear
+        if self.hold > 0:
+            dy, pitch = hold_advance(obs, linear, self, xp)
+        else:
+            dy, pitch = linear[:, 0], self.pitch(obs, linear, linear[:, 0], xp)
+        return xp.columns(dy, linear[:, 1], pitch)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """(n, 3) actions for obs (n, k), or (3,) for (k,)."""
         a = self.linear(obs)
-        if self.uses_lever or self.hold > 0:
-            a2 = np.atleast_2d(a)  # a view: writes reach ``a``
-            obs2 = np.atleast_2d(np.asarray(obs, np.float64))
-            if self.hold > 0:
-                a2[:, 0], a2[:, 2] = hold_advance(obs2, a2, self)
-            else:
-                a2[:, 2] = self.pitch(obs2, a2, a2[:, 0])
-        return a
+        if not (self.uses_lever or self.hold > 0):
+            return a
+        out = self.act(np.atleast_2d(np.asarray(obs, np.float64)), np.atleast_2d(a))
+        return out if a.ndim == 2 else out[0]
 
 
 def feedback(sensor: SensorSpec | None = None, config: EnvConfig | None = None) -> Controller:
@@ -169,18 +179,31 @@ def lever_pitch(
     """
     if cfg.preview_m <= 0:
         raise ValueError("lever_pitch needs the preview: EnvConfig.preview_m > 0")
-    obs = np.asarray(obs, np.float64)
+    obs, advance_m = np.asarray(obs, np.float64), np.asarray(advance_m, np.float64)
+    return _lever_pitch(obs, sensor, cfg, advance_m, g_alpha, feedforward, NUMPY)
+
+
+def _lever_pitch(
+    obs: Any,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    advance_m: Any,
+    g_alpha: float,
+    feedforward: float,
+    xp: ArrayOps,
+) -> Any:
+    """:func:`lever_pitch` on arrays of ``xp``'s library."""
     alpha = obs[:, 5] * cfg.alpha_norm_rad
     kappa = (obs[:, 7] * cfg.alpha_norm_rad - alpha) / cfg.preview_m
     D = obs_distance(obs, sensor)
-    lever = np.clip(1.0 + kappa * D, *LEVER_BOUNDS)
-    dth = (g_alpha * alpha + feedforward * kappa * np.asarray(advance_m, np.float64)) / lever
-    return np.clip(dth / cfg.step_limits[2], -1.0, 1.0)
+    lever = xp.clip(1.0 + kappa * D, *LEVER_BOUNDS)
+    dth = (g_alpha * alpha + feedforward * kappa * advance_m) / lever
+    return xp.clip(dth / cfg.step_limits[2], -1.0, 1.0)
 
 
 def hold_advance(
-    obs: np.ndarray, linear: np.ndarray, controller: Controller
-) -> tuple[np.ndarray, np.ndarray]:
+    obs: Any, linear: Any, controller: Controller, xp: ArrayOps = NUMPY
+) -> tuple[Any, Any]:
     """(Δy, Δθ), (n,) each in action units, of ``controller`` with its ``hold`` share k:
     Δy = s + k·D·Δθ, where s is the linear law's Δy (``linear`` (n, 3)), read as the laser
     line's wanted advance, D the profile's distance and Δθ the step's pitch (the lever pitch
@@ -188,17 +211,17 @@ def hold_advance(
     act; Δy is held to [:data:`ADVANCE_FLOOR`·s, the step limit]. Near the centre of
     curvature of a concave stretch the lever pitch turns the sensor about the surface and its
     line sweeps ahead several times as fast as the sensor moves; the held advance keeps the
-    profiles Δs_opt apart there."""
+    profiles Δs_opt apart there. Arrays of ``xp``'s library."""
     lim = controller.config.step_limits
     want = linear[:, 0]
     gain = controller.hold * obs_distance(obs, controller.sensor) * lim[2] / lim[0]
     alpha = obs[:, 5]
-    pitch = controller.pitch(obs, linear, want)
+    pitch = controller.pitch(obs, linear, want, xp)
     dy = want
     for _ in range(HOLD_ITERATIONS):
-        acts = clip_pitch(pitch, alpha)
-        dy = np.minimum(np.maximum(want + gain * acts, ADVANCE_FLOOR * want), 1.0)
-        pitch = controller.pitch(obs, linear, dy)
+        acts = clip_pitch(pitch, alpha, xp)
+        dy = xp.minimum(xp.maximum(want + gain * acts, ADVANCE_FLOOR * want), 1.0)
+        pitch = controller.pitch(obs, linear, dy, xp)
     return dy, pitch
 
 

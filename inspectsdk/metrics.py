@@ -95,10 +95,10 @@ class Metrics:
 
 
 def pitch_jitter_deg(plan: Plan | Sequence[SensorTrajectory]) -> float:
-    """Mean absolute second difference (Δ²θ) of the pitch between consecutive profiles, over every pass of ``plan``
-    [deg]: 0 for a pitch that is constant or turns at a steady rate. What a jittery pitch
-    costs the robot (toppra slows down for it), which the scan metrics do not show; passes
-    with fewer than three profiles add nothing."""
+    """Mean absolute second difference (Δ²θ) of the pitch between consecutive profiles,
+    over every pass of ``plan`` [deg]: 0 for a pitch that is constant or turns at a steady
+    rate. What a jittery pitch costs the robot (toppra slows down for it), which the scan
+    metrics do not show; passes with fewer than three profiles add nothing."""
     d2 = [np.abs(np.diff(np.asarray(t.pitch_rad, np.float64), 2)) for t in plan if len(t) > 2]
     if not d2:
         return 0.0

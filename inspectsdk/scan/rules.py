@@ -3,8 +3,11 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from .._array import NUMPY, ArrayOps
 from ..sensor import SensorSpec
 from .config import EnvConfig
 
@@ -71,11 +74,11 @@ def clip_action(
     return a
 
 
-def clip_pitch(pitch: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+def clip_pitch(pitch: Any, alpha: Any, xp: ArrayOps = NUMPY) -> Any:
     """The pitch part of :func:`clip_action`: α > 0 allows only Δθ >= 0, α < 0 only
-    Δθ <= 0 (α in any units: only its sign counts)."""
-    pitch = np.where(alpha > 0, np.maximum(pitch, 0.0), pitch)
-    return np.where(alpha < 0, np.minimum(pitch, 0.0), pitch)
+    Δθ <= 0 (α in any units: only its sign counts); arrays of ``xp``'s library."""
+    pitch = xp.where(alpha > 0, xp.maximum(pitch, 0.0), pitch)
+    return xp.where(alpha < 0, xp.minimum(pitch, 0.0), pitch)
 
 
 def rot_x(theta: np.ndarray) -> np.ndarray:
