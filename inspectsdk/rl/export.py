@@ -64,17 +64,19 @@ def _policy_module(model: Any, base: Controller | None, obs_mask: np.ndarray | N
             size = int(model.observation_space.shape[0])
             mask = np.ones(size) if obs_mask is None else np.asarray(obs_mask)
             self.register_buffer("mask", torch.as_tensor(mask, dtype=torch.float32))
-            if base is not None:
-                self.register_buffer("W", torch.as_tensor(base.W, dtype=torch.float32))
-                self.register_buffer("b", torch.as_tensor(base.b, dtype=torch.float32))
+            if base is not None:  # the controller runs in float64, as it does in numpy
+                self.register_buffer("W", torch.as_tensor(base.W, dtype=torch.float64))
+                self.register_buffer("b", torch.as_tensor(base.b, dtype=torch.float64))
 
         def forward(self, obs: Any) -> Any:
             x = obs * self.mask
             action = torch.clamp(self.action_net(self.policy_net(x)), -1.0, 1.0)
             if base is None:
                 return action
-            linear = torch.clamp(x @ self.W.T + self.b, -1.0, 1.0)
-            return torch.clamp(base.act(x, linear, TorchOps()) + action, -1.0, 1.0)
+            x64 = x.double()
+            linear = torch.clamp(x64 @ self.W.T + self.b, -1.0, 1.0)
+            executed = base.act(x64, linear, TorchOps()) + action.double()
+            return torch.clamp(executed, -1.0, 1.0).float()
 
     return Exported().eval()
 
