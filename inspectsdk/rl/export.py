@@ -8,6 +8,7 @@ numpy and for the exported file.
 
 from __future__ import annotations
 
+import copy
 import logging
 from pathlib import Path
 from typing import Any
@@ -58,25 +59,23 @@ def _policy_module(model: Any, base: Controller | None, obs_mask: np.ndarray | N
     class Exported(torch.nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            policy = model.policy
-            self.policy_net = policy.mlp_extractor.policy_net
-            self.action_net = policy.action_net
+            policy = model.policy  # the graph computes in float64 (a copy of the actor)
+            self.policy_net = copy.deepcopy(policy.mlp_extractor.policy_net).double()
+            self.action_net = copy.deepcopy(policy.action_net).double()
             size = int(model.observation_space.shape[0])
             mask = np.ones(size) if obs_mask is None else np.asarray(obs_mask)
-            self.register_buffer("mask", torch.as_tensor(mask, dtype=torch.float32))
-            if base is not None:  # the controller runs in float64, as it does in numpy
+            self.register_buffer("mask", torch.as_tensor(mask, dtype=torch.float64))
+            if base is not None:
                 self.register_buffer("W", torch.as_tensor(base.W, dtype=torch.float64))
                 self.register_buffer("b", torch.as_tensor(base.b, dtype=torch.float64))
 
         def forward(self, obs: Any) -> Any:
-            x = obs * self.mask
+            x = obs.double() * self.mask
             action = torch.clamp(self.action_net(self.policy_net(x)), -1.0, 1.0)
-            if base is None:
-                return action
-            x64 = x.double()
-            linear = torch.clamp(x64 @ self.W.T + self.b, -1.0, 1.0)
-            executed = base.act(x64, linear, TorchOps()) + action.double()
-            return torch.clamp(executed, -1.0, 1.0).float()
+            if base is not None:
+                linear = torch.clamp(x @ self.W.T + self.b, -1.0, 1.0)
+                action = torch.clamp(base.act(x, linear, TorchOps()) + action, -1.0, 1.0)
+            return action.float()
 
     return Exported().eval()
 
@@ -88,7 +87,8 @@ def export_onnx(
     obs_mask: np.ndarray | None = None,
 ) -> None:
     """Write the deterministic actor of an SB3 PPO MlpPolicy as ONNX: obs (batch, k) float32
-    → action (batch, 3), clipped to [-1, 1] as SB3's predict does. ``residual_on``: the
+    → action (batch, 3), clipped to [-1, 1] as SB3's predict does, computed in float64 inside
+    (the controller runs in float64 in numpy too). ``residual_on``: the
     controller the actor corrects; the graph then outputs clip(controller(obs) +
     clip(actor(obs))), as the training environment executes. ``obs_mask`` (k,)
     (:func:`~inspectsdk.scan.observation_mask`) multiplies the observation first, so the
