@@ -1,6 +1,8 @@
 """The restructured controller and the shipped policy act as the release before it did:
 actions on a fixed set of states, recorded with that release (tests/data/policy_actions.npz:
-256 random states, half of them with a gently curved preview)."""
+256 random states, half of them with a gently curved preview; ``default`` is what the ONNX
+file of that release returned, ``default_float64`` that release's policy, the same PPO
+weights and controller, evaluated in float64)."""
 
 from pathlib import Path
 
@@ -16,10 +18,18 @@ DATA = np.load(Path(__file__).parent / "data" / "policy_actions.npz")
 S = isk.SensorSpec()
 
 
+def test_the_shipped_policy_acts_as_before():
+    """ONNX Runtime's kernels are accurate to about 1e-6 of the action range: the file of the
+    release before was 8.3e-7 from its float64 evaluation; the file shipped now, traced from
+    the same weights and controller code, is within 2e-6 of both."""
+    got = load_policy("default")(DATA["obs9"])
+    np.testing.assert_allclose(got, DATA["default_float64"], rtol=0, atol=2e-6)
+    np.testing.assert_allclose(got, DATA["default"], rtol=0, atol=2e-6)
+
+
 @pytest.mark.parametrize(
     ("name", "act"),
     [
-        ("default", lambda: load_policy("default")(DATA["obs9"])),
         ("preview", lambda: load_policy("preview")(DATA["obs9"].astype(np.float64))),
         ("feedback", lambda: load_policy("feedback")(DATA["obs7"].astype(np.float64))),
         (
@@ -31,5 +41,5 @@ S = isk.SensorSpec()
         ("recovery", lambda: recovery_action(DATA["obs7"].astype(np.float64), S, EnvConfig())),
     ],
 )
-def test_actions_are_those_of_the_release_before(name, act):
-    np.testing.assert_allclose(act(), DATA[name], rtol=0, atol=1e-6)
+def test_the_controllers_act_exactly_as_before(name, act):
+    np.testing.assert_array_equal(act(), DATA[name])
