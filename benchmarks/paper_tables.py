@@ -70,6 +70,7 @@ def main() -> None:
     head = (
         f"{'part':<15}{'planner':<17}{'dist MAE':>9}{'dist med':>9}{'ori MAE':>9}"
         f"{'ori med':>9}{'coverage':>9}{'spacing':>9}{'jitter':>8}{'points':>12}{'time':>7}"
+        f"{'inc MAE':>9}{'across':>9}"
     )
     print(head)
     print("-" * len(head))
@@ -89,6 +90,7 @@ def main() -> None:
                 f"{fmt(m.distance_median_mm):>9}{fmt(m.orientation_mae_deg):>9}"
                 f"{fmt(m.orientation_median_deg):>9}{100 * m.coverage:8.1f}%"
                 f"{m.spacing_mean_mm:9.3f}{pitch_jitter_deg(plan):8.3f}{m.n_points:12,d}{dt:6.0f}s"
+                f"{fmt(m.incidence_mae_deg):>9}{fmt(m.across_tilt_mae_deg):>9}"
             )
             ref = PAPER.get((name, planner))
             if ref:
@@ -99,7 +101,8 @@ def main() -> None:
                 print(f"{'':<15}{'paper RL':<17}" + "".join(f"{fmt(v):>9}" for v in ref))
     print(
         "units: distance mm, orientation degrees (signed median; ours: pitch-plane angle, "
-        "docs/method.md §7); spacing mm on the surface; jitter: mean |Δ²θ| between profiles, deg"
+        "docs/method.md §7); spacing mm on the surface; jitter: mean |Δ²θ| between profiles, deg;"
+        " inc MAE: mean 3-D angle of normal and optical axis, across: its across-line part, deg"
     )
     if pen_plans:
         motion_cost(pen_plans)

@@ -33,6 +33,12 @@ class Metrics:
     Attributes:
         distance_mae_mm, distance_median_mm: mean absolute and signed median e_d [mm].
         orientation_mae_deg, orientation_median_deg: mean absolute and signed median e_α [deg].
+        incidence_mae_deg, incidence_median_deg: mean and median of each point's incidence,
+            the full 3-D angle between its surface normal and the optical axis (-z_s) [deg]:
+            what the pitch-plane e_α does not see, a surface tilted across the laser line.
+        across_tilt_mae_deg, across_tilt_median_deg: the across-line component of the
+            incidence: mean absolute and signed median of the angle, in the x_s–z_s plane,
+            from -z_s to the normal, positive when the normal leans towards +x_s [deg].
         spacing_mean_mm, spacing_std_mm: profile spacing on the surface: advance of each
             profile's centroid along the pass since the previous profile [mm].
         spacing_within_50pct: share of spacings within ±50% of Δs_opt.
@@ -41,6 +47,7 @@ class Metrics:
         density_per_mm2: valid points per mm² over the covered cells.
         n_points, n_profiles: valid points and profiles scored.
         distance_errors_m, orientation_errors_rad: (n_points,) float32 per-point errors.
+        incidence_rad: (n_points,) float32 per-point incidence.
         cloud_stride: The cloud holds the valid points of every ``cloud_stride``-th ray of
             each profile (1: every valid point).
         cloud_points: (k, 3) float32 the cloud's points, part frame [m].
@@ -57,6 +64,10 @@ class Metrics:
     distance_median_mm: float
     orientation_mae_deg: float
     orientation_median_deg: float
+    incidence_mae_deg: float
+    incidence_median_deg: float
+    across_tilt_mae_deg: float
+    across_tilt_median_deg: float
     spacing_mean_mm: float
     spacing_std_mm: float
     spacing_within_50pct: float
@@ -67,6 +78,7 @@ class Metrics:
     cell_mm: float
     distance_errors_m: np.ndarray = field(repr=False)
     orientation_errors_rad: np.ndarray = field(repr=False)
+    incidence_rad: np.ndarray = field(repr=False)
     cloud_stride: int
     cloud_points: np.ndarray = field(repr=False)
     cloud_normals: np.ndarray = field(repr=False)
@@ -83,6 +95,10 @@ class Metrics:
             "distance_median_mm",
             "orientation_mae_deg",
             "orientation_median_deg",
+            "incidence_mae_deg",
+            "incidence_median_deg",
+            "across_tilt_mae_deg",
+            "across_tilt_median_deg",
             "spacing_mean_mm",
             "spacing_std_mm",
             "spacing_within_50pct",
@@ -162,7 +178,7 @@ def evaluate(
         sensor = plan.sensor if isinstance(plan, Plan) else SensorSpec()
     items = _as_trajectories(plan, passes)
     cell = cell_mm * 1e-3
-    e_d, e_a, maps, spacing = [], [], [], []
+    e_d, e_a, e_i, e_x, maps, spacing = [], [], [], [], [], []
     cloud: dict[str, list[np.ndarray]] = {k: [] for k in ("p", "n", "pass", "profile", "d", "a")}
     covered = target = 0
     n_profiles = 0
@@ -194,6 +210,8 @@ def evaluate(
             ea_b = np.arctan2(n_s[..., 1], -n_s[..., 2])[v].astype(np.float32)
             e_d.append(ed_b)
             e_a.append(ea_b)
+            e_i.append(np.arccos(np.clip(-n_s[..., 2], -1.0, 1.0))[v].astype(np.float32))
+            e_x.append(np.arctan2(n_s[..., 0], -n_s[..., 2])[v].astype(np.float32))
             rel = prof.points - start
             u, w = rel @ d, rel @ x
             cnt = v.sum(axis=1)
@@ -235,6 +253,8 @@ def evaluate(
     bar.close()
     ed = np.concatenate(e_d) if e_d else np.zeros(0, np.float32)
     ea = np.concatenate(e_a) if e_a else np.zeros(0, np.float32)
+    inc = _join(e_i, np.float32)
+    ex = _join(e_x, np.float32)
     sp = np.concatenate(spacing) if spacing else np.zeros(0)
     opt = sensor.profile_spacing_m
     n_pts = len(ed)
@@ -250,6 +270,10 @@ def evaluate(
         distance_median_mm=stat(np.median, ed, 1e3),
         orientation_mae_deg=stat(lambda e: np.abs(e).mean(), ea, 180 / np.pi),
         orientation_median_deg=stat(np.median, ea, 180 / np.pi),
+        incidence_mae_deg=stat(np.mean, inc, 180 / np.pi),
+        incidence_median_deg=stat(np.median, inc, 180 / np.pi),
+        across_tilt_mae_deg=stat(lambda e: np.abs(e).mean(), ex, 180 / np.pi),
+        across_tilt_median_deg=stat(np.median, ex, 180 / np.pi),
         spacing_mean_mm=stat(np.mean, sp, 1e3),
         spacing_std_mm=stat(np.std, sp, 1e3),
         spacing_within_50pct=stat(lambda s: np.mean(np.abs(s - opt) <= 0.5 * opt), sp, 1.0),
@@ -260,6 +284,7 @@ def evaluate(
         cell_mm=cell_mm,
         distance_errors_m=ed,
         orientation_errors_rad=ea,
+        incidence_rad=inc,
         cloud_stride=cloud_stride,
         cloud_points=_join(cloud["p"], np.float32, (3,)),
         cloud_normals=_join(cloud["n"], np.float32, (3,)),

@@ -79,3 +79,32 @@ def test_keeps_cloud_and_maps():
     assert len(m.cloud_distance_errors_m) == len(m.cloud_points)
     assert len(m.density_maps) == 1 and m.density_maps[0].max() > 0
     assert np.isfinite(list(m.summary().values())).all()
+
+
+def test_incidence_sees_a_surface_tilted_across_the_line():
+    """A plane tilted 12° across the laser line, scanned straight (pitch 0): the pitch-plane
+    orientation error is 0, the incidence and its across-line part are 12°."""
+    tilt = np.radians(12.0)
+    box = trimesh.creation.box(extents=(0.3, 0.3, 0.02))
+    box.apply_transform(trimesh.transformations.rotation_matrix(tilt, [1, 0, 0]))
+    box.apply_translation([0, 0, 0.05])
+    part = from_arrays(box.vertices, box.faces, name="tilted")
+    sensor = isk.SensorSpec(n_points=128)
+    plan = isk.plan_passes(part, [isk.centre_pass(part)], sensor, policy="straight")
+    m = isk.evaluate(part, plan, sensor, noise=False)
+    assert m.n_points > 1000
+    assert m.orientation_mae_deg == pytest.approx(0.0, abs=1e-3)
+    assert m.incidence_mae_deg == pytest.approx(12.0, abs=1e-3)
+    assert m.incidence_median_deg == pytest.approx(12.0, abs=1e-3)
+    assert abs(m.across_tilt_mae_deg) == pytest.approx(12.0, abs=1e-3)
+    assert abs(m.across_tilt_median_deg) == pytest.approx(12.0, abs=1e-3)
+    assert len(m.incidence_rad) == m.n_points
+    # on the flat top of a box every angle is 0
+    flat = box_part()
+    m0 = isk.evaluate(
+        flat,
+        isk.plan_passes(flat, [isk.centre_pass(flat)], sensor, policy="straight"),
+        sensor,
+        noise=False,
+    )
+    assert m0.incidence_mae_deg == pytest.approx(0.0, abs=1e-4)

@@ -112,6 +112,11 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
         ("distance median", f"{metrics.distance_median_mm:.3f} mm"),
         ("orientation MAE", f"{metrics.orientation_mae_deg:.3f}°"),
         ("orientation median", f"{metrics.orientation_median_deg:.3f}°"),
+        (
+            "incidence MAE",
+            f"{metrics.incidence_mae_deg:.3f}° (across the line "
+            f"{metrics.across_tilt_mae_deg:.3f}°)",
+        ),
         ("profile spacing", f"{metrics.spacing_mean_mm:.3f} ± {metrics.spacing_std_mm:.3f} mm"),
         ("coverage", f"{100 * metrics.coverage:.1f} %"),
         ("points", f"{metrics.n_points:,}"),
