@@ -207,11 +207,12 @@ def evaluate(
             ed_b = (prof.depth[v] - sensor.working_distance_m).astype(np.float32)
             R = Tb[:, :3, :3]
             n_s = np.einsum("bji,bkj->bki", R, prof.normals)
-            ea_b = np.arctan2(n_s[..., 1], -n_s[..., 2])[v].astype(np.float32)
+            nv = n_s[v]  # the valid points' normals in the sensor frame: the angles of those
+            ea_b = np.arctan2(nv[:, 1], -nv[:, 2]).astype(np.float32)
             e_d.append(ed_b)
             e_a.append(ea_b)
-            e_i.append(np.arccos(np.clip(-n_s[..., 2], -1.0, 1.0))[v].astype(np.float32))
-            e_x.append(np.arctan2(n_s[..., 0], -n_s[..., 2])[v].astype(np.float32))
+            e_i.append(np.arccos(np.clip(-nv[:, 2], -1.0, 1.0)).astype(np.float32))
+            e_x.append(np.arctan2(nv[:, 0], -nv[:, 2]).astype(np.float32))
             rel = prof.points - start
             u, w = rel @ d, rel @ x
             cnt = v.sum(axis=1)

@@ -16,7 +16,7 @@ from ..errors import InspectError
 from ..export import export
 from ..metrics import Metrics, evaluate
 from ..outputs import OutputFolder, dumps
-from ..part import UNITS_M, Part
+from ..part import Part
 from ..passes import Pass, boustrophedon, centre_pass, default_passes
 from ..planner import Plan, plan_passes
 from ..policy import load_policy
@@ -72,8 +72,6 @@ def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> list[Pa
 def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     """Every cheap check of ``plan``, before the part is loaded."""
     sensor = sensor_argument(args.n_points)
-    if args.units is not None and args.units not in UNITS_M:
-        raise InspectError(f"--units {args.units!r}: use one of {', '.join(UNITS_M)}")
     if args.policy != "straight":
         load_policy(args.policy, sensor)  # a bad name or file fails here, not after planning
     direction(args.direction)
