@@ -157,7 +157,7 @@ def test_car_door_on_a_fixture_is_reached_by_the_ur10():
 
 
 def test_the_reach_report_gives_runs_of_failed_poses():
-    from inspectsdk.robot import JointPath, JointPaths, _ranges
+    from inspectsdk.robot.ik import JointPath, JointPaths, _ranges
 
     assert _ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8"
     failures = tuple((i, "out of reach") for i in (0, 1, 2, 40, 41))

@@ -1,0 +1,228 @@
+"""IK along a plan: a robot description with its kinematics plugin, solved pass by pass."""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _plugins
+from .._parallel import parallel_map, workers_for
+from ..plan import Plan
+from ..simulate import check_poses
+from .description import Kinematics, RobotDescription
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """Joint positions along one pass, and what could not be reached.
+
+    Attributes:
+        q: (n, dof) joint positions; NaN rows where IK failed.
+        reachable: (n,) bool.
+        failures: (index, reason) for every failed pose: "out of reach" (beyond the arm's
+            reach), "no IK solution within the joint limits", "jump" (a joint step above the
+            bound from the previous pose).
+        pass_index: The pass.
+        profile_index: (n,) the profile of each pose.
+    """
+
+    q: np.ndarray
+    reachable: np.ndarray
+    failures: tuple[tuple[int, str], ...]
+    pass_index: int
+    profile_index: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+@dataclass(frozen=True)
+class JointPaths:
+    """One :class:`JointPath` per pass, and the report over all of them."""
+
+    paths: tuple[JointPath, ...]
+    robot: str
+    T_base_part: np.ndarray
+    T_flange_sensor: np.ndarray
+
+    def __iter__(self):
+        return iter(self.paths)
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def __getitem__(self, i: int) -> JointPath:
+        return self.paths[i]
+
+    @property
+    def ok(self) -> bool:
+        return all(p.ok for p in self.paths)
+
+    def report(self) -> str:
+        """Human-readable reachability: per pass, how many poses failed and why."""
+        lines = []
+        for p in self.paths:
+            if p.ok:
+                lines.append(f"pass {p.pass_index}: all {len(p.q)} poses reached")
+                continue
+            reasons: dict[str, list[int]] = {}
+            for i, r in p.failures:
+                reasons.setdefault(r, []).append(i)
+            for r, idx in reasons.items():
+                lines.append(
+                    f"pass {p.pass_index}: {len(idx)} of {len(p.q)} poses failed "
+                    f"({r}): poses {_ranges(idx)}"
+                )
+        return "\n".join(lines)
+
+
+class Robot:
+    """A :class:`RobotDescription` with a kinematics plugin."""
+
+    def __init__(self, description: RobotDescription, kinematics: Kinematics):
+        self.description = description
+        self.kinematics = kinematics
+        self.reach_m = _reach(kinematics, description)
+
+    def solve(
+        self,
+        plan: Plan,
+        T_base_part: np.ndarray,
+        T_flange_sensor: np.ndarray | None = None,
+        q_seed: np.ndarray | None = None,
+        max_joint_step_rad: float = 0.2,
+        workers: int | None = 1,
+    ) -> JointPaths:
+        """IK for every pose of every pass, seeded from the previous solution.
+
+        Each pass starts from a multi-start search for the solution closest to ``q_seed``'s
+        branch (the home pose by default), then follows its poses in order, each seeded by
+        extrapolating the last two solutions. The passes are independent, so ``workers``
+        processes can share them (``None``: every core); the result does not depend on it.
+
+        Args:
+            plan: The sensor trajectories (part frame).
+            T_base_part: (4, 4) the part's pose in the robot base frame.
+            T_flange_sensor: The sensor mount; the description's default if None.
+            q_seed: Seed of each pass's first pose; the description's home by default.
+            max_joint_step_rad: A step above this on any joint between consecutive poses is
+                reported as a configuration jump.
+            workers: Processes to solve passes in (forked; 1: this process only).
+        """
+        d = self.description
+        T_bp = check_poses(T_base_part, "T_base_part")[0]
+        T_fs = d.T_flange_sensor if T_flange_sensor is None else np.asarray(T_flange_sensor)
+        T_sf = np.linalg.inv(check_poses(T_fs, "T_flange_sensor")[0])
+        seed = _seed(d) if q_seed is None else np.asarray(q_seed, dtype=float)
+        jobs = [
+            (T_bp @ check_poses(traj.T_part_sensor, f"plan pass {k}") @ T_sf, seed, k)
+            for k, traj in enumerate(plan)
+        ]
+        results = parallel_map(
+            lambda T, s, k: self._solve_pass(T, s, k, max_joint_step_rad),
+            jobs,
+            workers_for(workers, len(jobs)),
+        )
+        paths = []
+        for (q, failures), traj, (_, _, k) in zip(results, plan, jobs, strict=True):
+            if failures:
+                log.warning("pass %d: %d of %d poses failed IK", k, len(failures), len(q))
+            paths.append(
+                JointPath(
+                    q, np.isfinite(q).all(axis=1), failures, k, np.asarray(traj.profile_index)
+                )
+            )
+        return JointPaths(tuple(paths), d.name, T_bp, T_fs)
+
+    def _solve_pass(
+        self, targets: np.ndarray, seed: np.ndarray, k: int, max_joint_step_rad: float
+    ) -> tuple[np.ndarray, tuple[tuple[int, str], ...]]:
+        """(q (n, dof), failures) of one pass's T_base_flange targets."""
+        d = self.description
+        kin, lo, hi = self.kinematics, d.lower, d.upper
+        far = np.linalg.norm(targets[:, :3, 3], axis=1) > self.reach_m
+        q = np.full((len(targets), d.dof), np.nan)
+        failures: list[tuple[int, str]] = []
+        prev, prev_ok, prev2_ok = seed, False, False
+        for i, T in enumerate(targets):
+            if far[i]:
+                failures.append((i, "out of reach"))
+                prev_ok, prev2_ok = False, prev_ok
+                continue
+            if i == 0:
+                sol = self._first(T, prev)
+            elif not prev_ok:  # after a failure: two cheap tries
+                sol = self._first(T, prev, restarts=0)
+            elif prev2_ok:  # along a smooth path: extrapolate the last two solutions
+                sol = kin.inverse(T, np.minimum(np.maximum(2 * prev - q[i - 2], lo), hi))
+            else:
+                sol = kin.inverse(T, prev)
+            if sol is None:
+                failures.append((i, "no IK solution within the joint limits"))
+                prev_ok, prev2_ok = False, prev_ok
+                continue
+            q[i] = sol
+            prev, prev_ok, prev2_ok = sol, True, prev_ok
+        # a joint step above the bound between two solved neighbours is a branch change
+        steps = np.abs(np.diff(q, axis=0)).max(axis=1, initial=0.0)
+        jumps = np.flatnonzero(steps > max_joint_step_rad) + 1  # NaN compares False
+        return q, tuple(sorted([*failures, *((int(i), "jump") for i in jumps)]))
+
+    def _first(self, T: np.ndarray, seed: np.ndarray, restarts: int = 12) -> np.ndarray | None:
+        """IK without a close seed: from the seed, the home pose and random restarts, the
+        solution closest to the home pose."""
+        d = self.description
+        home = _seed(d)
+        rng = np.random.default_rng(0)
+        lo, hi = np.maximum(d.lower, -math.pi), np.minimum(d.upper, math.pi)
+        first = [seed] if np.array_equal(seed, home) else [seed, home]  # home: the default seed
+        seeds = [*first, *(rng.uniform(lo, hi) for _ in range(restarts))]
+        best, best_cost = None, np.inf
+        for s in seeds:
+            sol = self.kinematics.inverse(T, s)
+            if sol is not None and (cost := float(np.abs(sol - home).sum())) < best_cost:
+                best, best_cost = sol, cost
+        return best
+
+
+def _ranges(idx: list[int], most: int = 6) -> str:
+    """'0-532, 2388-2918' for sorted indices."""
+    runs: list[list[int]] = []
+    for i in idx:
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    text = [f"{a}" if a == b else f"{a}-{b}" for a, b in runs[:most]]
+    return ", ".join(text) + (f", … ({len(runs) - most} more runs)" if len(runs) > most else "")
+
+
+def _seed(d: RobotDescription) -> np.ndarray:
+    if d.home is not None:
+        return d.home.copy()
+    return np.clip(np.zeros(d.dof), d.lower, d.upper)
+
+
+def _reach(kin: Kinematics, d: RobotDescription, samples: int = 200) -> float:
+    """The largest flange distance from the base over random configurations (a bound)."""
+    rng = np.random.default_rng(0)
+    lo, hi = np.maximum(d.lower, -math.pi), np.minimum(d.upper, math.pi)
+    return (
+        max(float(np.linalg.norm(kin.forward(rng.uniform(lo, hi))[:3, 3])) for _ in range(samples))
+        * 1.02
+    )
+
+
+def load_robot(name: str, kinematics: str = "pinocchio") -> Robot:
+    """A robot by name (``inspectsdk.robots``) with a kinematics plugin
+    (``inspectsdk.kinematics``); unknown names list what is installed."""
+    describe = _plugins.load("inspectsdk.robots", name)
+    description = describe()
+    plugin = _plugins.load("inspectsdk.kinematics", kinematics)
+    return Robot(description, plugin(description))
