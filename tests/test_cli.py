@@ -12,6 +12,11 @@ import trimesh
 import inspectsdk as isk
 from inspectsdk.cli import main
 
+# the shipped tool end to end, with its default robot and plugins
+pytestmark = pytest.mark.needs(
+    "inspectsdk_ur3e", "inspectsdk_pinocchio", "inspectsdk_placo", "inspectsdk_pybullet"
+)
+
 
 def run(*args):
     return subprocess.run(

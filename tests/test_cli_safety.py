@@ -14,6 +14,9 @@ import trimesh
 from inspectsdk.cli import EXIT_ERROR, EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_TERMINATED, main
 from inspectsdk.outputs import MARKER
 
+# the shipped tool end to end, with its default robot and plugins
+pytestmark = pytest.mark.needs("inspectsdk_ur3e", "inspectsdk_pinocchio")
+
 FAST = ["--policy", "feedback", "--n-points", "64", "--no-report"]
 
 

@@ -7,6 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# the shipped tool end to end, with its default robot and plugins
+pytestmark = pytest.mark.needs(
+    "inspectsdk_ur3e", "inspectsdk_example_robots", "inspectsdk_pinocchio"
+)
+
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
 

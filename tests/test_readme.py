@@ -5,6 +5,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+# the shipped tool end to end, with its default robot and plugins
+pytestmark = pytest.mark.needs("inspectsdk_ur3e", "inspectsdk_pinocchio")
+
 README = Path(__file__).parents[1] / "README.md"
 
 

@@ -193,6 +193,7 @@ def test_face_ids_and_misses(box):
     assert not prof.valid[0][miss].any()
 
 
+@pytest.mark.needs("inspectsdk_pybullet")
 def test_backends_agree_on_a_real_part():
     part = isk.parts.pen_holder()
     sensor = isk.SensorSpec(n_points=512)

@@ -1,4 +1,5 @@
-"""toppra timing and the exports (issue 4)."""
+"""toppra timing and the exports, on the toy arm of inspectsdk.testing (the UR3e's real path:
+robots/inspectsdk-ur3e/tests)."""
 
 import json
 
@@ -8,7 +9,7 @@ import yaml
 
 import inspectsdk as isk
 from inspectsdk.export import ExportError, export, load_trajectory
-from inspectsdk.robot import load_robot
+from inspectsdk.testing import toy_robot
 from inspectsdk.timing import TimingError, time_parameterize
 
 
@@ -18,10 +19,8 @@ def timed():
     sensor = isk.SensorSpec()
     there = isk.centre_pass(part)
     plan = isk.plan_passes(part, [there, there.reversed()], sensor, policy="feedback")
-    T_bp = np.eye(4)
-    T_bp[:3, 3] = [-0.30, -0.13, 0.0]
-    robot = load_robot("ur3e", "pinocchio")
-    joints = robot.solve(plan, T_bp)
+    robot = toy_robot()
+    joints = robot.solve(plan, robot.description.T_base_part)
     assert joints.ok, joints.report()
     return robot, joints, time_parameterize(joints, robot, sensor, rate_hz=2000), sensor
 
@@ -63,9 +62,9 @@ def test_profile_rate_binds_on_a_slow_sensor(timed):
 def test_unreachable_plan_is_refused_with_the_report():
     part = isk.parts.pen_holder()
     plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="straight")
-    robot = load_robot("ur3e")
+    robot = toy_robot()
     T_far = np.eye(4)
-    T_far[0, 3] = 2.0  # 2 m away: beyond the UR3e's reach
+    T_far[0, 3] = 5.0  # 5 m away: beyond the gantry's travel
     joints = robot.solve(plan, T_far)
     with pytest.raises(
         TimingError, match=r"(?s)unreachable poses.*pass 0: \d+ of \d+ poses failed"
@@ -85,14 +84,15 @@ def test_exports_read_back(timed, tmp_path, fmt):
         np.testing.assert_array_equal(data[:, 1:7], tr.q)
         header = path.read_text().splitlines()[0].split(",")
         assert header[0] == "t_s" and header[-1] == "pass"
-        assert header[1:7] == [f"{n}_rad" for n in tr.joint_names]  # units in the names
+        # units in the names: the gantry's in m, the wrist's in rad
+        assert header[1:7] == ["x_m", "y_m", "z_m", "yaw_rad", "pitch_rad", "roll_rad"]
     elif fmt == "json":
         back = load_trajectory(path)
         for k in ("t", "q", "qd", "qdd", "profile_t", "profile_q", "pass_index"):
             np.testing.assert_array_equal(getattr(back, k), getattr(tr, k))
         assert back.joint_names == tr.joint_names
         units = json.loads(path.read_text())["units"]
-        assert units["t"] == "s" and units["joints"] == ["rad"] * 6
+        assert units["t"] == "s" and units["joints"] == ["m"] * 3 + ["rad"] * 3
     elif fmt == "yaml":
         doc = yaml.safe_load(path.read_text())
         assert doc["joint_names"] == list(tr.joint_names)
