@@ -5,7 +5,8 @@ and the base that the learned residual policy corrects.
     actions = controller(observations)  # (n, k) states -> (n, 3) actions in [-1, 1]
 
 Per step, in the task's units: Δz = g_d·(D − W_d), Δθ = g_alpha·α, Δy = Δs_opt + g_s·(Δs_opt −
-Δs), each scaled to action units and clipped to [-1, 1]. Two refinements need the surface
+Δs), and under :attr:`~inspectsdk.scan.EnvConfig.roll` Δφ = -g_roll·β (a fourth action), each
+scaled to action units and clipped to [-1, 1]. Two refinements need the surface
 preview (:attr:`~inspectsdk.scan.EnvConfig.preview_m`): the **lever pitch** (``lever``),
 which models what a pitch step does to the next profile (:func:`lever_pitch`), and the **held
 advance** (``hold``), which makes up for the laser line's shift by each pitch step
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ._array import NUMPY, ArrayOps
-from .scan import EnvConfig, clip_pitch, obs_dim, obs_distance
+from .scan import EnvConfig, action_dim, clip_pitch, obs_dim, obs_distance, obs_names
 from .sensor import SensorSpec
 
 #: Bounds of the lever factor 1 + κ·D in :func:`lever_pitch`.
@@ -40,6 +41,8 @@ PREVIEW_CONFIG = EnvConfig(preview_m=PREVIEW_M, depth_statistic="median")
 #: the held advance (:func:`hold_advance`); both chosen on the held-out surfaces.
 LEVER = 0.7
 PREVIEW_HOLD = 0.3
+#: The gain on the across-line tilt under EnvConfig.roll.
+ROLL_GAIN = 0.8
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,7 +58,11 @@ class Controller:
             has the preview (:data:`LEVER`); None: the linear law's pitch, g_alpha·α.
         hold: Share k in [0, 1] of each pitch step's line shift that the advance makes up
             for (:func:`hold_advance`; 0: off).
-        W, b: (3, k) and (3,): the linear law, action = clip(W @ obs + b, -1, 1).
+        g_roll: Gain on the across-line tilt β under :attr:`~inspectsdk.scan.EnvConfig.roll`
+            (Δφ = -g_roll·β; rolling turns the line about its centre, so it does not move the
+            line along the pass; ``benchmarks/roll.py`` measures it).
+        W, b: (m, k) and (m,): the linear law, action = clip(W @ obs + b, -1, 1); m = 3, or
+            4 with the roll.
     """
 
     sensor: SensorSpec = field(default_factory=SensorSpec)
@@ -65,6 +72,7 @@ class Controller:
     g_s: float = 0.5
     lever: float | None = LEVER
     hold: float = 0.0
+    g_roll: float = ROLL_GAIN
     W: np.ndarray = field(init=False, repr=False)
     b: np.ndarray = field(init=False, repr=False)
 
@@ -76,11 +84,14 @@ class Controller:
         cfg, sensor = self.config, self.sensor
         lim = np.asarray(cfg.step_limits, dtype=np.float64)
         opt = sensor.profile_spacing_m
-        W, b = np.zeros((3, obs_dim(cfg))), np.zeros(3)
+        W, b = np.zeros((action_dim(cfg), obs_dim(cfg))), np.zeros(action_dim(cfg))
         W[0, 6] = -self.g_s * 2 * opt / lim[0]  # obs[6] = Δs / (2 Δs_opt)
         b[0] = (1 + self.g_s) * opt / lim[0]
         W[1, 4] = self.g_d * (sensor.measuring_range_m / 2) / lim[1]  # (D − W_d) / (W_r / 2)
         W[2, 5] = self.g_alpha * cfg.alpha_norm_rad / lim[2]  # obs[5] = α / α_norm
+        if cfg.roll:  # obs["tilt"] = β / α_norm
+            tilt = obs_names(cfg).index("tilt")
+            W[3, tilt] = -self.g_roll * cfg.alpha_norm_rad / cfg.roll_step_rad
         object.__setattr__(self, "W", W)
         object.__setattr__(self, "b", b)
 
@@ -99,7 +110,8 @@ class Controller:
         return self.lever is not None and self.config.preview_m > 0
 
     def linear(self, obs: np.ndarray) -> np.ndarray:
-        """clip(W @ obs + b, -1, 1): the linear law's actions; obs (n, k) or (k,)."""
+        """clip(W @ obs + b, -1, 1): the linear law's actions (n, 3) or (n, 4); obs (n, k)
+        or (k,)."""
         return np.clip(np.asarray(obs, np.float64) @ self.W.T + self.b, -1.0, 1.0)
 
     def pitch(self, obs: Any, linear: Any, advance: Any, xp: ArrayOps = NUMPY) -> Any:
@@ -112,19 +124,21 @@ class Controller:
         return _lever_pitch(obs, self.sensor, self.config, dy, self.g_alpha, self.lever, xp)
 
     def act(self, obs: Any, linear: Any, xp: ArrayOps = NUMPY) -> Any:
-        """(n, 3) actions for obs (n, k) and the linear law's actions ``linear`` (n, 3):
+        """(n, m) actions for obs (n, k) and the linear law's actions ``linear`` (n, m):
         the controller itself, on arrays of ``xp``'s library (numpy here; torch in the
-        learning wing's ONNX export, which runs this same code)."""
+        learning wing's ONNX export, which runs this same code). The roll, where there is
+        one, is the linear law's."""
         if not (self.uses_lever or self.hold > 0):
             return linear
         if self.hold > 0:
             dy, pitch = hold_advance(obs, linear, self, xp)
         else:
             dy, pitch = linear[:, 0], self.pitch(obs, linear, linear[:, 0], xp)
-        return xp.columns(dy, linear[:, 1], pitch)
+        roll = (linear[:, 3],) if self.config.roll else ()
+        return xp.columns(dy, linear[:, 1], pitch, *roll)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """(n, 3) actions for obs (n, k), or (3,) for (k,)."""
+        """(n, m) actions for obs (n, k), or (m,) for (k,); m = 3, or 4 with the roll."""
         a = self.linear(obs)
         if not (self.uses_lever or self.hold > 0):
             return a
@@ -226,14 +240,17 @@ def hold_advance(
 
 
 def recovery_action(obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig) -> np.ndarray:
-    """(n, 3) actions for scans whose last profile saw nothing (the planner's blind
-    fallback): the controller's advance and approach, and the pitch turned back towards the
-    pass's nominal orientation at up to the full rate — with no points, the nominal
-    orientation is the best guess of the surface normal."""
+    """(n, m) actions for scans whose last profile saw nothing (the planner's blind
+    fallback): the controller's advance and approach, and the pitch (and roll) turned back
+    towards the pass's nominal orientation at up to the full rate — with no points, the
+    nominal orientation is the best guess of the surface normal."""
     obs = np.asarray(obs, np.float64)
     a = Controller(sensor, cfg).linear(obs)
     theta = obs[:, 3] * cfg.pitch_limit_rad
     a[:, 2] = np.clip(-theta / cfg.step_limits[2], -1.0, 1.0)
+    if cfg.roll:
+        phi = obs[:, obs_names(cfg).index("roll")] * cfg.roll_limit_rad
+        a[:, 3] = np.clip(-phi / cfg.roll_step_rad, -1.0, 1.0)
     return a
 
 

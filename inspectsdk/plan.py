@@ -24,6 +24,8 @@ class SensorTrajectory:
             several profiles), "out_of_workspace", "step_cap".
         fallback_steps: Steps at which the planner acted with its blind recovery
             because the profile before them had no points (``plan_passes(blind_fallback=)``).
+        roll_rad: (n,) roll about y_s, about the laser line's centre, relative to the pitched
+            pose [rad] (``plan_passes(roll=True)``); zeros by default.
     """
 
     T_part_sensor: np.ndarray
@@ -32,6 +34,11 @@ class SensorTrajectory:
     scan_pass: Pass
     status: str = "complete"
     fallback_steps: int = 0
+    roll_rad: np.ndarray = None  # type: ignore[assignment]  # zeros, set in __post_init__
+
+    def __post_init__(self) -> None:
+        if self.roll_rad is None:
+            object.__setattr__(self, "roll_rad", np.zeros(len(self.T_part_sensor)))
 
     def __len__(self) -> int:
         return len(self.T_part_sensor)

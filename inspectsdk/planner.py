@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .control import recovery_action
+from .control import Controller, recovery_action
 from .errors import PassError, PolicyRangeWarning
 from .part import Part
 from .passes import Pass, strip_heights
 from .plan import Plan, SensorTrajectory
-from .policy import PolicyError, load_policy, policy_name
-from .scan import BatchScan, EnvConfig, obs_dim, obs_names, rot_x
+from .policy import PolicyError, RolledPolicy, load_policy, policy_name, with_roll
+from .scan import BatchScan, EnvConfig, action_dim, obs_dim, obs_names, roll_about_line, rot_x
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -43,10 +43,14 @@ def check_pitch_smoothing(sigma: float) -> None:
         raise ValueError(f"pitch_smoothing={sigma!r}: use a number of profiles >= 0")
 
 
-def smooth_pitch(traj: SensorTrajectory, sigma: float) -> SensorTrajectory:
-    """``traj`` with its pitch smoothed along the pass: a Gaussian over ``sigma``
+def smooth_pitch(
+    traj: SensorTrajectory, sigma: float, working_distance_m: float | None = None
+) -> SensorTrajectory:
+    """``traj`` with its pitch (and roll) smoothed along the pass: a Gaussian over ``sigma``
     profiles (edges held), each pose turned about its own x_s so the sensor's origin stays
-    where the policy put it. A closed-loop pitch chases each profile's view of the surface
+    where the policy put it, and the roll about the laser line's centre
+    (:func:`~inspectsdk.scan.roll_about_line`; a rolled trajectory needs the sensor's
+    ``working_distance_m``). A closed-loop pitch chases each profile's view of the surface
     and zig-zags about the path it follows, and the robot's motion pays for every zig-zag.
     ``sigma`` 0 returns ``traj`` itself."""
     check_pitch_smoothing(sigma)
@@ -56,9 +60,18 @@ def smooth_pitch(traj: SensorTrajectory, sigma: float) -> SensorTrajectory:
 
     pitch = gaussian_filter1d(traj.pitch_rad, sigma, mode="nearest")
     T = traj.T_part_sensor.copy()
-    # poses are R_pass·Rx(θ), and Rx(θ)·Rx(Δ) = Rx(θ + Δ)
+    rolled = bool(np.any(traj.roll_rad != 0))
+    if rolled:
+        if working_distance_m is None:
+            raise ValueError("smooth_pitch: a rolled trajectory needs working_distance_m")
+        T = T @ np.linalg.inv(roll_about_line(traj.roll_rad, working_distance_m))
+    # poses are R_pass·Rx(θ) (then rolled), and Rx(θ)·Rx(Δ) = Rx(θ + Δ)
     T[:, :3, :3] = T[:, :3, :3] @ rot_x(pitch - traj.pitch_rad)
-    return replace(traj, T_part_sensor=T, pitch_rad=pitch)
+    if not rolled:
+        return replace(traj, T_part_sensor=T, pitch_rad=pitch)
+    roll = gaussian_filter1d(traj.roll_rad, sigma, mode="nearest")
+    T = T @ roll_about_line(roll, working_distance_m)  # type: ignore[arg-type]
+    return replace(traj, T_part_sensor=T, pitch_rad=pitch, roll_rad=roll)
 
 
 def straight_trajectory(
@@ -93,6 +106,7 @@ def plan_passes(
     blind_fallback: bool = True,
     pitch_smoothing: float = PITCH_SMOOTHING,
     progress: bool = False,
+    roll: bool | None = None,
 ) -> Plan:
     """Plan sensor trajectories along each pass.
 
@@ -122,6 +136,12 @@ def plan_passes(
             pass's pitch once it is planned (:func:`smooth_pitch`; 0: the policy's own
             pitch). :data:`PITCH_SMOOTHING` by default.
         progress: Show a progress bar (tqdm) over the profiles planned.
+        roll: Roll the sensor about its scan direction too (:attr:`EnvConfig.roll`): a
+            controller gains its roll law, a policy of the two-DOF task keeps its actions
+            and rolls by the controller's law (:class:`~inspectsdk.policy.RolledPolicy`),
+            a policy trained with the roll rolls itself. None: as ``config`` (or the
+            policy's own config) says; False: the paper's two-DOF task. "straight" never
+            rolls.
 
     The closed-loop planners run all passes together, one simulator call per step.
 
@@ -137,21 +157,58 @@ def plan_passes(
         trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
         name = "straight"
     else:
-        fn = load_policy(policy, sensor, config)
-        trained = getattr(fn, "env_config", None)  # a policy file's environment
-        if config is not None and trained is not None and obs_dim(config) != obs_dim(trained):
-            raise PolicyError(
-                policy_name(policy),
-                f"was trained with {obs_dim(trained)} state entries "
-                f"({', '.join(obs_names(trained))}); config gives {obs_dim(config)}",
-            )
-        cfg = replace(config or trained or EnvConfig(), noise=noise)
+        fn, cfg = _policy_and_config(policy, sensor, config, roll)
+        cfg = replace(cfg, noise=noise)
         fallback = partial(recovery_action, sensor=sensor, cfg=cfg) if blind_fallback else None
         trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed, fallback, progress)
-        trajs = tuple(smooth_pitch(t, pitch_smoothing) for t in trajs)
-        name = policy_name(policy)
+        W_d = sensor.working_distance_m
+        trajs = tuple(smooth_pitch(t, pitch_smoothing, W_d) for t in trajs)
+        # "+roll": a controller's or a two-DOF policy's roll law (a policy trained with the
+        # roll keeps its own name)
+        name = policy_name(policy) + ("+roll" if cfg.roll and _rolls_by_law(fn) else "")
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
     return Plan(trajs, sensor, str(name))
+
+
+def _rolls_by_law(fn: object) -> bool:
+    """Whether a policy's roll is the controller's law (not learnt)."""
+    return isinstance(fn, RolledPolicy | Controller)
+
+
+def _policy_and_config(
+    policy: str | Path | Callable[[np.ndarray], np.ndarray],
+    sensor: SensorSpec,
+    config: EnvConfig | None,
+    roll: bool | None,
+) -> tuple[Callable[[np.ndarray], np.ndarray], EnvConfig]:
+    """The policy to run and the task settings to run it in (see :func:`plan_passes`)."""
+    want_roll = bool(config is not None and config.roll) if roll is None else roll
+    base = replace(config, roll=False) if config is not None and config.roll else config
+    fn = load_policy(policy, sensor, base)
+    trained = getattr(fn, "env_config", None)  # a policy file's environment
+    name = policy_name(policy)
+    if trained is not None and trained.roll:  # trained with the roll: it rolls itself
+        if roll is False:
+            raise PolicyError(name, "was trained with the roll; it cannot plan with roll=False")
+        cfg = trained if base is None else replace(base, roll=True)
+        if obs_dim(cfg) != obs_dim(trained):
+            raise PolicyError(
+                name,
+                f"was trained with {obs_dim(trained)} state entries "
+                f"({', '.join(obs_names(trained))}); config gives {obs_dim(cfg)}",
+            )
+        return fn, cfg
+    if base is not None and trained is not None and obs_dim(base) != obs_dim(trained):
+        raise PolicyError(
+            name,
+            f"was trained with {obs_dim(trained)} state entries "
+            f"({', '.join(obs_names(trained))}); config gives {obs_dim(base)}",
+        )
+    cfg = base or trained or EnvConfig()
+    if not want_roll:
+        return fn, cfg
+    rolled = with_roll(fn, sensor, cfg)
+    return rolled, rolled.env_config
 
 
 def _closed_loop(
@@ -171,7 +228,9 @@ def _closed_loop(
     scan = BatchScan(part, passes, sensor, config, backend=backend, seed=seed)
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
     # per step: which passes moved, their new poses and pitches (assembled per pass at the end)
-    log_idx, log_T, log_theta = [np.arange(len(passes))], [scan.poses()], [np.zeros(len(passes))]
+    log_idx, log_T = [np.arange(len(passes))], [scan.poses()]
+    log_theta, log_phi = [np.zeros(len(passes))], [scan.phi.copy()]
+    m = action_dim(config)
     status = ["step_cap"] * len(passes)
     fallback_steps = np.zeros(len(passes), dtype=np.int64)
     active = np.arange(len(passes))
@@ -186,11 +245,11 @@ def _closed_loop(
             action = np.array(raw, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise PolicyError(name, f"returned something that is not an array: {exc}") from exc
-        if action.shape != (active.size, 3):
+        if action.shape != (active.size, m):
             raise PolicyError(
                 name,
                 f"returned shape {action.shape} for "
-                f"{active.size} observations; expected ({active.size}, 3)",
+                f"{active.size} observations; expected ({active.size}, {m})",
             )
         bad = ~np.isfinite(action).all(axis=1)
         if bad.any():
@@ -214,6 +273,7 @@ def _closed_loop(
         log_idx.append(active)
         log_T.append(scan.last_poses)  # step() simulated exactly these poses
         log_theta.append(scan.theta[active])
+        log_phi.append(scan.phi[active])
         done = term | trunc
         for j in np.flatnonzero(done):
             status[active[j]] = (
@@ -230,6 +290,7 @@ def _closed_loop(
         step += 1
     bar.close()
     idx, T_all, th_all = np.concatenate(log_idx), np.concatenate(log_T), np.concatenate(log_theta)
+    phi_all = np.concatenate(log_phi)
     order = np.argsort(idx, kind="stable")  # by pass, in step order within each
     bounds = np.searchsorted(idx[order], np.arange(len(passes) + 1))
     out = []
@@ -250,6 +311,7 @@ def _closed_loop(
                 p,
                 status[k],
                 int(fallback_steps[k]),
+                phi_all[rows],
             )
         )
     return tuple(out)

@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from . import _plugins
-from .control import PRESETS
+from .control import PRESETS, Controller
 from .errors import SubjectError
 from .scan import EnvConfig, obs_dim, obs_names
 from .sensor import SensorSpec
@@ -166,3 +167,32 @@ def load_policy(
         f"a file of a registered loader ({', '.join('.' + n for n in loaders) or 'none'}), "
         "or a callable obs -> action",
     )
+
+
+class RolledPolicy:
+    """A policy of the two-DOF task run under :attr:`~inspectsdk.scan.EnvConfig.roll`: it
+    sees the state without the roll entries and gives (Δy, Δz, Δθ); the roll Δφ is the
+    controller's, -g_roll·β. ``env_config`` is its task with the roll."""
+
+    def __init__(self, policy: Any, sensor: SensorSpec, config: EnvConfig):
+        self.policy = policy
+        self.env_config = replace(config, roll=True)
+        self.roll = Controller(sensor, self.env_config)
+        self._k = obs_dim(replace(config, roll=False))
+
+    def __str__(self) -> str:
+        return f"{policy_name(self.policy)}+roll"
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.atleast_2d(np.asarray(obs, np.float64))
+        a = np.asarray(self.policy(obs[:, : self._k]), np.float64)
+        return np.concatenate([a, self.roll.linear(obs)[:, 3:]], axis=1)
+
+
+def with_roll(policy: Any, sensor: SensorSpec, config: EnvConfig) -> Any:
+    """``policy`` (of the two-DOF task under ``config``) planning with the roll: a
+    :class:`Controller` gains its roll law; any other policy becomes a
+    :class:`RolledPolicy`."""
+    if isinstance(policy, Controller):
+        return replace(policy, config=replace(policy.config, roll=True))
+    return RolledPolicy(policy, sensor, config)

@@ -14,7 +14,15 @@ from ..sensor import SensorSpec
 from ..simulate import get_raycaster
 from ..simulate.profiles import _simulate
 from .config import PREVIEW_RAYS, EnvConfig, observation_mask
-from .rules import clip_action, profile_d_alpha, reward_terms, rot_x
+from .rules import (
+    clip_action,
+    profile_d_alpha,
+    profile_tilt,
+    reward_roll,
+    reward_terms,
+    roll_about_line,
+    rot_x,
+)
 
 
 @dataclass
@@ -22,7 +30,11 @@ class BatchScan:
     """n scans advancing together along their passes, one profile per step each.
 
     The sensor of scan i sits at ``start_i + u_i d_i + h_i up_i`` with orientation
-    ``R_pass_i Rx(θ_i)``: (u, h) in the pass's vertical plane, θ the pitch about x_s.
+    ``R_pass_i Rx(θ_i)``: (u, h) in the pass's vertical plane, θ the pitch about x_s. Under
+    :attr:`EnvConfig.roll` that pose is then rolled by φ_i about the axis along y_s through
+    the laser line's centre (:func:`~inspectsdk.scan.roll_about_line`), and the first profile
+    of each pass is taken at the roll that levels the line on the surface the nominal pose
+    sees (the robot turns the sensor before the pass starts).
     """
 
     part: Part
@@ -59,6 +71,8 @@ class BatchScan:
         self.h0 = h_start + self.sensor.working_distance_m
         self.h = self.h0.copy()
         self.theta = np.zeros(n)
+        self.phi = np.zeros(n)
+        self.beta = np.zeros(n)
         self.prev_c = np.full(n, np.nan)
         self.blind = np.zeros(n, dtype=np.int64)
         self.steps = np.zeros(n, dtype=np.int64)
@@ -90,6 +104,8 @@ class BatchScan:
             self.origin[idx] + self.u[idx, None] * self.d[idx] + self.h[idx, None] * self.up[idx]
         )
         T[:, 3, 3] = 1
+        if self.config.roll:
+            T = T @ roll_about_line(self.phi[idx], self.sensor.working_distance_m)
         return T
 
     def sense(self, idx: np.ndarray) -> None:
@@ -111,6 +127,9 @@ class BatchScan:
             pts = np.where(v[..., None], prof.points, 0.0).sum(axis=1) / cnt[:, None]
         c = np.einsum("bi,bi->b", pts - self.origin[idx], self.d[idx])
         self.seen[idx] = seen
+        if self.config.roll:
+            beta = profile_tilt(prof.normals, v, T[:, :3, :3])
+            self.beta[idx] = np.where(seen, beta, 0.0)
         self.D[idx] = np.where(seen, D, np.nan)
         self.alpha[idx] = np.where(seen, alpha, 0.0)
         prev = self.prev_c[idx]
@@ -157,6 +176,8 @@ class BatchScan:
         if cfg.preview_m > 0:
             D2 = np.where(np.isfinite(self.D_ahead[idx]), self.D_ahead[idx], s.depth_max_m)
             extra = [self.alpha_ahead[idx] / cfg.alpha_norm_rad, (D2 - s.working_distance_m) / half]
+        if cfg.roll:
+            extra += [self.phi[idx] / cfg.roll_limit_rad, self.beta[idx] / cfg.alpha_norm_rad]
         obs = np.stack(
             [
                 (self.u[idx] - self.u0[idx]) / cfg.workspace_u_m * 2 - 1,
@@ -177,19 +198,39 @@ class BatchScan:
     def reset(self) -> np.ndarray:
         idx = np.arange(self.n)
         self.sense(idx)
+        if self.config.roll:  # level the line on the first profile's surface
+            lim = self.config.roll_limit_rad
+            self.phi = np.clip(-self.beta, -lim, lim)
+            self.prev_c[:] = np.nan
+            self.blind[:] = 0
+            self.sense(idx)
         return self.observation()
 
     def step(self, action: np.ndarray, idx: np.ndarray | None = None):
-        """Apply (k, 3) actions in [-1, 1] to scans ``idx``; returns obs, reward, terminated,
-        truncated and info arrays (reward terms, clipped action, success)."""
+        """Apply (k, 3) actions in [-1, 1] to scans ``idx``, (k, 4) under
+        :attr:`EnvConfig.roll`; returns obs, reward, terminated, truncated and info arrays
+        (reward terms, clipped action, success)."""
         idx = np.arange(self.n) if idx is None else idx
+        cfg = self.config
         if not np.isfinite(action).all():
             raise ValueError("action holds NaN or inf")
+        want = (len(idx), 4 if cfg.roll else 3)
+        if np.shape(action) != want:
+            raise ValueError(f"actions of shape {np.shape(action)}; expected {want}")
         a = clip_action(
-            action, self.D[idx], self.alpha[idx], self.seen[idx], self.sensor.working_distance_m
+            action,
+            self.D[idx],
+            self.alpha[idx],
+            self.seen[idx],
+            self.sensor.working_distance_m,
+            self.beta[idx] if cfg.roll else None,
         )
-        lim = np.asarray(self.config.step_limits)
-        dy, dz, dth = (a * lim).T
+        lim = np.asarray(cfg.step_limits)
+        dy, dz, dth = (a[:, :3] * lim).T
+        if cfg.roll:
+            self.phi[idx] = np.clip(
+                self.phi[idx] + a[:, 3] * cfg.roll_step_rad, -cfg.roll_limit_rad, cfg.roll_limit_rad
+            )
         th = self.theta[idx]
         # y_s = cos θ d - sin θ up ; z_s = -sin θ d - cos θ up   (in the pass's (d, up) plane)
         self.u[idx] += dy * np.cos(th) - dz * np.sin(th)
@@ -203,6 +244,10 @@ class BatchScan:
         )
         w = self.config.reward_weights
         reward = w[0] * r_d + w[1] * r_t + w[2] * r_s
+        r_phi = np.zeros(len(idx))
+        if cfg.roll:
+            r_phi = reward_roll(self.beta[idx], self.seen[idx], cfg)
+            reward = reward + cfg.roll_weight * r_phi
         out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
         blind = self.blind[idx] >= self.config.max_blind_steps
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
@@ -214,6 +259,7 @@ class BatchScan:
             "r_d": r_d,
             "r_theta": r_t,
             "r_ds": r_s,
+            "r_phi": r_phi,
             "action": a,
             "success": success,
             "out_of_workspace": out_of_ws,

@@ -1,8 +1,8 @@
 """The scanning task's settings and its state: what a policy observes, and how.
 
 The state S = (P, θ, D, α, Δs) of the paper, each entry normalised to [-1, 1]
-(docs/method.md §5), and with :attr:`EnvConfig.preview_m` two more: α and D of the CAD surface
-ahead.
+(docs/method.md §5); with :attr:`EnvConfig.preview_m` two more: α and D of the CAD surface
+ahead; with :attr:`EnvConfig.roll` two more: the roll φ and the profile's across-line tilt β.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ OBS_NAMES = ("u", "v", "h", "pitch", "distance", "alpha", "spacing")
 OBS_DIM = len(OBS_NAMES)  # the paper's state
 PREVIEW_NAMES = ("alpha_ahead", "distance_ahead")  # EnvConfig.preview_m > 0
 PREVIEW_RAYS = 16  # rays of the preview profile
+ROLL_NAMES = ("roll", "tilt")  # EnvConfig.roll
 DEPTH_STATISTICS = ("mean", "median")  # EnvConfig.depth_statistic
 
 
@@ -34,6 +35,15 @@ class EnvConfig:
         alpha_norm_rad: Normalisation of the direction angle α.
         alpha_max_rad: α at which R_θ reaches -1.
         step_limits: Largest action (Δy [m], Δz [m], Δθ [rad]) for an action of ±1.
+        roll: False: the paper's task (height and pitch; actions (Δy, Δz, Δθ)). True: the
+            sensor also rolls about its scan direction y_s, turning about the laser line's
+            centre W_d ahead of it; actions (Δy, Δz, Δθ, Δφ), the state ends with
+            :data:`ROLL_NAMES` (φ / :attr:`roll_limit_rad`, β / :attr:`alpha_norm_rad`, β the
+            angle of the profile's mean normal in the x_s–z_s plane) and the reward gains
+            ``roll_weight`` · R_φ.
+        roll_limit_rad: Mechanical roll limit φ_max, also the roll normalisation.
+        roll_step_rad: Largest roll step Δφ for an action of ±1.
+        roll_weight: Weight of R_φ = -|β| / α_max (-1 beyond) in the reward.
         workspace_u_m: Normalisation of the advance along the pass.
         workspace_h_m: Largest height change from the start height, and its normalisation.
         reward_weights: (w_d, w_θ, w_Δs) of R = w_d R_d + w_θ R_θ + w_Δs R_Δs.
@@ -64,6 +74,10 @@ class EnvConfig:
     alpha_norm_rad: float = math.radians(45.0)
     alpha_max_rad: float = math.radians(30.0)
     step_limits: tuple[float, float, float] = (1e-3, 1e-3, math.radians(1.0))
+    roll: bool = False
+    roll_limit_rad: float = math.radians(45.0)
+    roll_step_rad: float = math.radians(1.0)
+    roll_weight: float = 0.4
     workspace_u_m: float = 1.5
     workspace_h_m: float = 0.2
     reward_weights: tuple[float, float, float] = (0.4, 0.4, 0.2)
@@ -83,6 +97,10 @@ class EnvConfig:
             )
         if not (math.isfinite(self.preview_m) and self.preview_m >= 0):
             raise ValueError(f"EnvConfig.preview_m={self.preview_m!r}: use 0 or a length > 0 [m]")
+        for name in ("roll_limit_rad", "roll_step_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 < value < math.pi / 2):
+                raise ValueError(f"EnvConfig.{name}={value!r}: use an angle in (0, π/2) [rad]")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -100,13 +118,22 @@ class EnvConfig:
 
 def obs_names(cfg: EnvConfig) -> tuple[str, ...]:
     """The names of the state entries under ``cfg``: :data:`OBS_NAMES`, then
-    :data:`PREVIEW_NAMES` where :attr:`EnvConfig.preview_m` > 0."""
-    return OBS_NAMES + (PREVIEW_NAMES if cfg.preview_m > 0 else ())
+    :data:`PREVIEW_NAMES` where :attr:`EnvConfig.preview_m` > 0, then :data:`ROLL_NAMES`
+    where :attr:`EnvConfig.roll`."""
+    return (
+        OBS_NAMES + (PREVIEW_NAMES if cfg.preview_m > 0 else ()) + (ROLL_NAMES if cfg.roll else ())
+    )
 
 
 def obs_dim(cfg: EnvConfig) -> int:
-    """Size of the state under ``cfg`` (7, the paper's, or 9 with the preview)."""
+    """Size of the state under ``cfg`` (7, the paper's; 9 with the preview; 2 more with
+    roll)."""
     return len(obs_names(cfg))
+
+
+def action_dim(cfg: EnvConfig) -> int:
+    """Size of an action under ``cfg``: 3 (Δy, Δz, Δθ), or 4 with :attr:`EnvConfig.roll`."""
+    return 4 if cfg.roll else 3
 
 
 def observation_mask(cfg: EnvConfig) -> np.ndarray:
