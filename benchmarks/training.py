@@ -39,6 +39,7 @@ def main() -> None:
     ap.add_argument("--out", default="runs/benchmark")
     ap.add_argument("--timesteps", type=int, default=0)
     ap.add_argument("--report", help="print the figures of an earlier run folder instead")
+    ap.add_argument("--roll", action="store_true", help="the shipped config with the roll")
     args = ap.parse_args()
     run = Path(args.report or args.out)
     if args.report:
@@ -46,6 +47,8 @@ def main() -> None:
         print(f"run: {args.report} (figures measured by that run)")
     else:
         cfg = TrainConfig()
+        if args.roll:
+            cfg = replace(cfg, env=replace(cfg.env, roll=True))
         if args.timesteps:
             cfg = replace(cfg, total_timesteps=args.timesteps)
         print(f"machine: {machine()}")
@@ -84,7 +87,7 @@ def main() -> None:
     if sel is None:
         sel = select_checkpoint(run, SensorSpec(), cfg, "metrics", reference)
     by = sel.get("by", "reward")
-    surfaces = validation_surfaces()
+    surfaces = validation_surfaces(across=cfg.roll)
     n = len(surfaces)
     if by == "metrics":
         print(
@@ -120,7 +123,7 @@ def main() -> None:
     print(f"  {fb_label:<36} {fb['reward_per_step']:8.4f}  failed {fb['failed']:.0%}")
     print(f"selected by {by}: {sel['selected']}; by reward: {reward['selected']}")
     if "rest_shift" in meta:  # TrainConfig.zero_at_rest (policy.zero_at_rest)
-        _, dz, dth = meta["rest_shift"]
+        dz, dth = meta["rest_shift"][1:3]
         print(
             f"zero at rest: the exported actor's Δz and Δθ shifted by {dz:+.4f} and {dth:+.4f}"
             " of the action range (0 at the set point)"

@@ -216,9 +216,23 @@ def drone_body(step_m: float = 1 * MM) -> Part:
 
 
 #: The built-in parts by name.
-def random_surface(rng: np.random.Generator, length_m: float = 0.4) -> Part:
+#: The shapes across the pass of :func:`random_surface` (``across=``).
+ACROSS_SHAPES = ("none", "tilt", "twist", "saddle")
+
+
+def random_surface(
+    rng: np.random.Generator, length_m: float = 0.4, across: str | None = None
+) -> Part:
     """A procedural training surface: an extrusion of random flats, ramps (up to ±35°) and
-    convex/concave arcs, 150 mm wide — never one of the evaluation parts."""
+    convex/concave arcs, 150 mm wide — never one of the evaluation parts.
+
+    ``across`` shapes it across the pass (y) too, after the same draws of the profile:
+    "tilt" (a constant tilt of 20–35° either way), "twist" (a tilt turning linearly along
+    the pass between two draws in ±35°), "saddle" (curved across, radius 80–300 mm
+    either way, with a 10 mm bow along the pass the other way), "none", or "any" (one of those
+    four at random). None: the extrusion, as without the argument."""
+    if across is not None and across not in (*ACROSS_SHAPES, "any"):
+        raise ValueError(f"random_surface(across={across!r}): use one of {ACROSS_SHAPES} or 'any'")
     segs: list[tuple[str, float, float]] = [("flat", 40.0, 0.0)]
     z, x = 60.0, 40.0
     while x < length_m / MM - 60:
@@ -246,10 +260,31 @@ def random_surface(rng: np.random.Generator, length_m: float = 0.4) -> Part:
     kx, kz = _polyline_profile(segs, z0=60.0, step=0.5)
     xs = _dense(kx, 0.5)
     zz = np.interp(xs, kx, kz)
-    v, f = heightfield_solid(
-        (xs - xs.mean()) * MM, np.array([-75.0, 75.0]) * MM, np.repeat(zz[:, None], 2, 1) * MM
-    )
-    return from_arrays(v, f, name="random_surface")
+    if across is None:
+        v, f = heightfield_solid(
+            (xs - xs.mean()) * MM, np.array([-75.0, 75.0]) * MM, np.repeat(zz[:, None], 2, 1) * MM
+        )
+        return from_arrays(v, f, name="random_surface")
+    if across == "any":
+        across = str(rng.choice(ACROSS_SHAPES))
+    ys = np.linspace(-75.0, 75.0, 31)
+    if across == "tilt":
+        tilt = np.full_like(xs, math.radians(rng.uniform(20, 35)) * rng.choice([-1, 1]))
+        extra = np.tan(tilt)[:, None] * ys[None, :]
+    elif across == "twist":
+        a, b = np.radians(rng.uniform(-35, 35, 2))
+        t = (xs - xs.min()) / max(float(np.ptp(xs)), 1e-9)  # 0..1 along the pass
+        extra = np.tan(a + (b - a) * t)[:, None] * ys[None, :]
+    elif across == "saddle":
+        r = float(rng.uniform(80, 300)) * float(rng.choice([-1, 1]))  # across, either way
+        bow = 10.0 * (2 * (xs - xs.mean()) / max(float(np.ptp(xs)), 1e-9)) ** 2 * np.sign(r)
+        extra = bow[:, None] - (ys**2)[None, :] / (2 * r)  # along: a 10 mm bow the other way
+    else:
+        extra = np.zeros((len(xs), len(ys)))
+    z = zz[:, None] + extra
+    z = z - z.min() + 25.0  # the bottom stays 25 mm below the lowest point
+    v, f = heightfield_solid((xs - xs.mean()) * MM, ys * MM, z * MM)
+    return from_arrays(v, f, name=f"random_surface_{across}")
 
 
 BUILDERS: dict[str, Callable[[], Part]] = {

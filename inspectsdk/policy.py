@@ -1,5 +1,6 @@
 """Policies: observation (n, k) → action (n, 3) in [-1, 1]; k = 7, the paper's state, or 9
-with :attr:`~inspectsdk.scan.EnvConfig.preview_m`.
+with :attr:`~inspectsdk.scan.EnvConfig.preview_m`; under :attr:`~inspectsdk.scan.EnvConfig.roll`
+two entries more and actions (n, 4).
 
 :func:`load_policy` accepts the shipped ``"default"`` ONNX policy, a path to an ``.onnx`` file
 (onnxruntime), a file of a loader registered in the ``inspectsdk.policy_loaders`` entry-point
@@ -21,7 +22,7 @@ import numpy as np
 from . import _plugins
 from .control import PRESETS, Controller
 from .errors import SubjectError
-from .scan import EnvConfig, obs_dim, obs_names
+from .scan import EnvConfig, action_dim, obs_dim, obs_names
 from .sensor import SensorSpec
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -97,14 +98,15 @@ class OnnxPolicy:
                 f"input {inp.name!r} has shape {inp.shape}; a policy takes (batch, observation)",
             )
         check_size(str(path), inp.shape[-1], self.env_config or EnvConfig())
+        m = action_dim(self.env_config or EnvConfig())
         if (
             not outputs
             or len(outputs[0].shape) != 2
-            or (isinstance(outputs[0].shape[-1], int) and outputs[0].shape[-1] != 3)
+            or (isinstance(outputs[0].shape[-1], int) and outputs[0].shape[-1] != m)
         ):
             shape = outputs[0].shape if outputs else None
             raise PolicyError(
-                str(path), f"output shape {shape}; a policy returns (batch, 3) actions"
+                str(path), f"output shape {shape}; a policy returns (batch, {m}) actions"
             )
         self._input = inp.name
 

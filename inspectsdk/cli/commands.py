@@ -90,6 +90,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             cfg = replace(cfg, seed=args.seed)
         if args.selection is not None:
             cfg = replace(cfg, selection=args.selection)
+        if args.roll:
+            cfg = replace(cfg, env=replace(cfg.env, roll=True))
     except ValueError as exc:
         raise InspectError(str(exc)) from exc
     path = train(cfg, args.out, progress=True, evaluate_parts=not args.no_eval)

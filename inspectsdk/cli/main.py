@@ -149,6 +149,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="override how the exported checkpoint is chosen on held-out surfaces: metrics, "
         "reward or none",
     )
+    tr.add_argument(
+        "--roll",
+        action="store_true",
+        help="train with the roll: actions (dy, dz, dtheta, dphi), surfaces shaped across too",
+    )
     tr.add_argument("--no-eval", action="store_true", help="skip measuring the built-in parts")
     tr.set_defaults(func=cmd_train)
     pp = sub.add_parser("parts", help="list or export the built-in parts")

@@ -10,7 +10,7 @@ from ..control import Controller, feedback, residual_action
 from ..part import Part
 from ..parts import random_surface, training_piece
 from ..passes import centre_pass
-from ..scan import BatchScan, EnvConfig, obs_dim
+from ..scan import BatchScan, EnvConfig, action_dim, obs_dim
 from ..sensor import SensorSpec
 
 ENV_ID = "inspectsdk/Profilometer-v0"
@@ -20,7 +20,8 @@ class ProfilometerEnv(gym.Env):
     """One scan pass as a Gymnasium episode (docs/method.md §5).
 
     Each reset draws a surface: the training piece with probability ``p_training_piece``, else
-    a fresh :func:`~inspectsdk.parts.random_surface`, and scans it along X through its middle.
+    a fresh :func:`~inspectsdk.parts.random_surface` (under :attr:`EnvConfig.roll` one of any
+    shape across the pass, ``across="any"``), and scans it along X through its middle.
 
     With ``residual=True`` the agent's action is added to the action of the controller
     ``base`` (:func:`~inspectsdk.control.feedback` under ``config`` if None) before
@@ -51,7 +52,7 @@ class ProfilometerEnv(gym.Env):
         dim = obs_dim(self.config)
         self._obs = np.zeros(dim, np.float32)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (action_dim(self.config),), np.float32)
         self._scan: BatchScan | None = None
         self._training_piece: Part | None = None
 
@@ -62,7 +63,8 @@ class ProfilometerEnv(gym.Env):
             if self._training_piece is None:
                 self._training_piece = training_piece()
             return self._training_piece
-        return random_surface(self.np_random, self.surface_length_m)
+        across = "any" if self.config.roll else None
+        return random_surface(self.np_random, self.surface_length_m, across=across)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -10,21 +10,21 @@ import numpy as np
 
 from ..control import Controller, residual_action
 from ..policy import PolicyError, check_size, trained_env
-from ..scan import EnvConfig, observation_mask, set_point_observation
+from ..scan import EnvConfig, action_dim, observation_mask, set_point_observation
 from ..sensor import SensorSpec
 from .config import TrainConfig, base_controller
 
-REST_AXES = (1, 2)  # the action entries zero_at_rest zeroes: Δz, Δθ (not Δy)
+REST_AXES = (1, 2)  # the action entries zero_at_rest zeroes: Δz, Δθ (not Δy); and Δφ (3)
 
 
 def zero_at_rest(model: Any, cfg: EnvConfig) -> np.ndarray:
     """Shift the output bias of an SB3 PPO actor, in place, so that its mean action's
-    Δz and Δθ (:data:`REST_AXES`) are 0 at the controller's set point
+    Δz and Δθ (:data:`REST_AXES`; and Δφ under the roll) are 0 at the controller's set point
     (:func:`~inspectsdk.scan.set_point_observation`, masked as the policy sees it): a
     residual agent then leaves the controller alone on a flat surface at W_d, where PPO's
     noisy gradient leaves a small constant correction. The last layer is linear, so the shift
-    is exact and carries into the ONNX export. Returns the shift (3,) in action units (0 for
-    Δy, which is not shifted)."""
+    is exact and carries into the ONNX export. Returns the shift (3,) or (4,) in action units
+    (0 for Δy, which is not shifted)."""
     import torch
 
     policy = model.policy
@@ -33,8 +33,9 @@ def zero_at_rest(model: Any, cfg: EnvConfig) -> np.ndarray:
         x = torch.as_tensor(obs[None], dtype=torch.float32)
         latent = policy.mlp_extractor.forward_actor(policy.extract_features(x))
         mean = policy.action_net(latent)[0].double().numpy()
-        shift = np.zeros(3)
-        shift[list(REST_AXES)] = -mean[list(REST_AXES)]
+        shift = np.zeros(action_dim(cfg))
+        axes = [*REST_AXES, 3] if cfg.roll else list(REST_AXES)
+        shift[axes] = -mean[axes]
         policy.action_net.bias += torch.as_tensor(shift, dtype=policy.action_net.bias.dtype)
     return shift
 
@@ -76,7 +77,9 @@ class SB3Policy:
         self.obs_mask = observation_mask(cfg).astype(np.float32)
         #: the shift zero_at_rest gave the actor's output (zeros where the run did not)
         self.rest_shift = (
-            zero_at_rest(self.model, cfg) if run is not None and run.zero_at_rest else np.zeros(3)
+            zero_at_rest(self.model, cfg)
+            if run is not None and run.zero_at_rest
+            else np.zeros(action_dim(cfg))
         )
 
     def __str__(self) -> str:

@@ -56,14 +56,25 @@ def measure(
 
 
 def validation_surfaces(
-    n: int = 8, seed: int = 20_251_212, lengths_m: tuple[float, ...] = (0.4, 1.2)
+    n: int = 8,
+    seed: int = 20_251_212,
+    lengths_m: tuple[float, ...] = (0.4, 1.2),
+    across: bool = False,
 ) -> list[Part]:
     """Held-out procedural surfaces for model selection: drawn from their own seed, never
     the evaluation parts (door, pen holder, drone) nor the training piece. Their lengths
     cycle through ``lengths_m``: the training surfaces' 0.4 m, and passes three times as
-    long, as long as the training piece's and the door's."""
+    long, as long as the training piece's and the door's. ``across``: their shapes across
+    the pass cycle through :data:`~inspectsdk.parts.ACROSS_SHAPES` (for a run with the
+    roll)."""
     rng = np.random.default_rng(seed)
-    return [parts.random_surface(rng, lengths_m[k % len(lengths_m)]) for k in range(n)]
+    shapes = parts.ACROSS_SHAPES
+    return [
+        parts.random_surface(
+            rng, lengths_m[k % len(lengths_m)], shapes[k % len(shapes)] if across else None
+        )
+        for k in range(n)
+    ]
 
 
 def validation_reward(
@@ -105,7 +116,7 @@ def validation_metrics(
     if policy != "straight":  # load a file once, not once per surface
         policy = load_policy(policy, sensor, cfg)
     scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
-    d_sum = a_sum = 0.0
+    d_sum = a_sum = i_sum = 0.0
     n, complete = 0, 0
     trajectories, coverage, within = [], [], []
     for k, part in enumerate(surfaces):
@@ -121,13 +132,16 @@ def validation_metrics(
         m = evaluate(part, plan, scan_sensor, seed=k)
         d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
         a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
+        i_sum += float(np.abs(m.incidence_rad.astype(np.float64)).sum())
         n += m.n_points
         complete += int(plan[0].status == "complete")
         coverage.append(m.coverage)
         within.append(m.spacing_within_50pct)
+    roll = {"incidence_mae_deg": float(np.degrees(i_sum / n))} if cfg.roll else {}
     return {
         "distance_mae_mm": d_sum / n * 1e3,
         "orientation_mae_deg": float(np.degrees(a_sum / n)),
+        **roll,
         "complete": complete / len(surfaces),
         "pitch_jitter_deg": pitch_jitter_deg(trajectories),
         "coverage": float(np.mean(coverage)),
@@ -174,13 +188,16 @@ def select_checkpoint(
     the controller's (``"smooth"``: the scan metrics do not see a pitch that chatters, the
     robot's timing does), then the one with the smallest
     ``max(distance MAE / feedback's, orientation MAE / feedback's)``: a policy no worse than
-    the controller on either (the paper's reward prices 1° of α like 30 mm of standoff).
+    the controller on either (the paper's reward prices 1° of α like 30 mm of standoff);
+    under the roll the incidence MAE stands for the orientation's, and the surfaces have
+    shapes across the pass.
     ``by="reward"``: the best mean reward per step (:func:`validation_reward`, the
     paper's objective)."""
     if by not in ("metrics", "reward"):
         raise ValueError(f"select_checkpoint(by={by!r}): use 'metrics' or 'reward'")
     run = Path(run_dir)
-    surfaces = validation_surfaces()
+    surfaces = validation_surfaces(across=cfg.roll)
+    angle = "incidence_mae_deg" if cfg.roll else "orientation_mae_deg"
     candidates = sorted(
         (run / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])
     )
@@ -201,7 +218,7 @@ def select_checkpoint(
         m = validation_metrics(SB3Policy(c), surfaces, sensor, cfg, n_points=n)
         m["worst_ratio"] = max(
             m["distance_mae_mm"] / feedback["distance_mae_mm"],
-            m["orientation_mae_deg"] / feedback["orientation_mae_deg"],
+            m[angle] / feedback[angle],
         )
         m["smooth"] = m["pitch_jitter_deg"] <= JITTER_TOLERANCE * feedback["pitch_jitter_deg"]
         scores[str(c.relative_to(run))] = m
