@@ -267,6 +267,8 @@ def random_surface(
         return from_arrays(v, f, name="random_surface")
     if across == "any":
         across = str(rng.choice(ACROSS_SHAPES))
+    xs = np.unique(np.round(xs, 9))  # no repeated knots: no zero-area faces on the grid
+    zz = np.interp(xs, kx, kz)
     ys = np.linspace(-75.0, 75.0, 31)
     if across == "tilt":
         tilt = np.full_like(xs, math.radians(rng.uniform(20, 35)) * rng.choice([-1, 1]))

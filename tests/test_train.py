@@ -307,3 +307,42 @@ def test_a_run_on_the_lever_controller_exports_its_base(tmp_path):
     unshifted = SB3Policy(tmp_path / "run" / "model.zip")
     np.testing.assert_array_equal(unshifted.rest_shift, np.zeros(3))
     np.testing.assert_allclose(unshifted(rest)[0] - zip_policy(rest)[0], -shift, atol=1e-6)
+
+
+@pytest.mark.slow  # a PPO run
+def test_a_run_with_the_roll_exports_four_actions(tmp_path):
+    """TrainConfig with EnvConfig(roll=True): the agent corrects the preview controller's four
+    actions; the ONNX graph (with the actor zeroed) gives the controller's roll law, the ONNX
+    file and the SB3 .zip agree, the correction of Δφ is zeroed at rest too, and the policy
+    plans a tilted surface with its own roll."""
+    from stable_baselines3 import PPO
+
+    from inspectsdk.rl import train
+    from inspectsdk.rl.export import export_onnx
+    from inspectsdk.scan import obs_dim, set_point_observation
+
+    env = EnvConfig(observe_position=False, preview_m=0.005, depth_statistic="median", roll=True)
+    cfg = _smoke_config(env=env)
+    onnx_path = train(cfg, tmp_path / "run", progress=False, evaluate_parts=False)
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert meta["observation"][-2:] == ["roll", "tilt"]
+    k = obs_dim(env)
+    obs = np.random.default_rng(0).uniform(-1, 1, (128, k)).astype(np.float32)
+    obs[:, 7] = obs[:, 5]
+    zip_policy = SB3Policy(tmp_path / "run" / "model.zip")
+    onnx_policy = OnnxPolicy(onnx_path)
+    assert onnx_policy.env_config.roll
+    np.testing.assert_allclose(onnx_policy(obs), zip_policy(obs), atol=1e-5)
+    assert onnx_policy(obs).shape == (128, 4)
+    rest = set_point_observation(env)[None].astype(np.float32)
+    base = zip_policy.residual_on
+    np.testing.assert_allclose(zip_policy(rest)[:, 1:], base(rest)[:, 1:], atol=1e-6)
+    model = PPO.load(str(tmp_path / "run" / "model.zip"), device="cpu")
+    for p in model.policy.action_net.parameters():
+        p.data.zero_()
+    export_onnx(model, tmp_path / "base.onnx", base)
+    law = OnnxPolicy(tmp_path / "base.onnx", env)(obs)
+    np.testing.assert_allclose(law, base(obs.astype(np.float64)), atol=1e-5)
+    part = isk.parts.random_surface(np.random.default_rng(0), 0.2, across="tilt")
+    plan = isk.plan_passes(part, [isk.centre_pass(part)], policy=str(onnx_path))
+    assert plan.planner == str(onnx_path) and np.abs(plan[0].roll_rad).max() > np.radians(15)

@@ -38,7 +38,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     incomplete = False
     for policy in policies:
         plan = plan_passes(
-            part, passes, sensor, policy=policy, pitch_smoothing=args.pitch_smoothing
+            part,
+            passes,
+            sensor,
+            policy=policy,
+            pitch_smoothing=args.pitch_smoothing,
+            roll=True if args.roll else None,
         )
         m = evaluate(part, plan, sensor, seed=args.seed, progress=True, cloud_stride=64)
         done = sum(t.status == "complete" for t in plan)

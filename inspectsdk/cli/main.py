@@ -69,6 +69,12 @@ def _part_arguments(p: argparse.ArgumentParser) -> None:
         f"(default {PITCH_SMOOTHING:g}; 0: the policy's own pitch)",
     )
     p.add_argument(
+        "--roll",
+        action="store_true",
+        help="roll the sensor about its scan direction too, levelling the laser line on "
+        "surfaces tilted across it (the policy's own choice without it)",
+    )
+    p.add_argument(
         "--max-profiles",
         type=count(1),
         default=MAX_PROFILES,

@@ -147,14 +147,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
     passes = _passes(args, part, job.sensor)
     if job.robot is not None and job.T_base_part is not None:
         check_reach(job.robot, part, passes, job.T_base_part, job.sensor)
-    smooth = args.pitch_smoothing
+    smooth, roll = args.pitch_smoothing, (True if args.roll else None)
     plan = plan_passes(
-        part, passes, job.sensor, policy=args.policy, pitch_smoothing=smooth, progress=True
+        part,
+        passes,
+        job.sensor,
+        policy=args.policy,
+        pitch_smoothing=smooth,
+        progress=True,
+        roll=roll,
     )
     along = ", ".join(f"{v:g}" for v in np.round(passes[0].direction, 3) + 0.0)
     print(
         f"{part.name}: {len(plan)} passes along ({along}), {plan.n_profiles} profiles "
-        f"({args.policy})"
+        f"({plan.planner})"
     )
     metrics = evaluate(
         part, plan, job.sensor, seed=args.seed, progress=True, cloud_stride=args.ply_stride
@@ -175,7 +181,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         for other in ("feedback", "straight"):
             if other != args.policy:
                 p_other = plan_passes(
-                    part, passes, job.sensor, policy=other, pitch_smoothing=smooth
+                    part, passes, job.sensor, policy=other, pitch_smoothing=smooth, roll=roll
                 )
                 results[other] = (
                     p_other,
@@ -204,7 +210,7 @@ def _write_plan_outputs(
 ) -> None:
     summary: dict[str, Any] = {
         "part": part.name,
-        "planner": args.policy,
+        "planner": plan.planner,
         "passes": len(plan),
         "status": "complete" if not stops and metrics.n_points else "incomplete",
         "pass_status": [t.status for t in plan],

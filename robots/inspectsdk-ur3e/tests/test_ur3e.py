@@ -136,3 +136,23 @@ def test_car_door_is_out_of_reach_with_indices():
     assert any(r == "out of reach" for _, r in fails)
     report = joints.report()
     assert "pass 0" in report and "out of reach" in report
+
+
+def test_a_rolled_pass_through_ik_and_timing():
+    """A pass planned with the roll on a surface tilted across it: every rolled pose is
+    reached (FK equals the plan's pose) and timed within the limits."""
+    part = isk.parts.random_surface(np.random.default_rng(2), 0.25, across="tilt")
+    sensor = isk.SensorSpec()
+    plan = isk.plan_passes(part, [isk.centre_pass(part)], sensor, policy="feedback", roll=True)
+    assert np.abs(plan[0].roll_rad).max() > np.radians(15)
+    robot = load_robot("ur3e", kinematics("pinocchio"))
+    T_bp = robot.description.T_base_part
+    joints = robot.solve(plan, T_bp)
+    assert joints.ok, joints.report()
+    T_fs = robot.description.T_flange_sensor
+    for i in range(0, len(plan[0]), 11):
+        got = robot.kinematics.forward(joints[0].q[i]) @ T_fs
+        np.testing.assert_allclose(got, T_bp @ plan[0].T_part_sensor[i], atol=1e-5)
+    tr = isk.time_parameterize(joints, robot, sensor)
+    assert np.all(np.abs(tr.qd) <= robot.description.velocity * 1.001)
+    assert np.all(np.abs(tr.qdd) <= robot.description.acceleration * 1.001)
