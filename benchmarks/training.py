@@ -71,7 +71,8 @@ def main() -> None:
         print(
             f"  {name:<15} distance MAE {m['distance_mae_mm']:7.3f} mm  median "
             f"{m['distance_median_mm']:7.3f} mm  orientation MAE {m['orientation_mae_deg']:6.3f}°"
-            f"  median {m['orientation_median_deg']:6.3f}°  coverage {100 * m['coverage']:.1f}%"
+            f"  median {m['orientation_median_deg']:6.3f}°  incidence MAE "
+            f"{m['incidence_mae_deg']:6.3f}°  coverage {100 * m['coverage']:.1f}%"
             f"  complete passes {m['complete_passes']}/{m['passes']}"
         )
     cfg = EnvConfig.from_dict(meta["train_config"]["env"])
@@ -131,9 +132,10 @@ def main() -> None:
     print("held-out procedural surfaces, scan metrics (full N, noise; points pooled):")
     for name, pol in (("exported policy.onnx", str(run / "policy.onnx")), (fb_label, reference)):
         m = validation_metrics(pol, surfaces, SensorSpec(), cfg)
+        inc = f"  incidence MAE {m['incidence_mae_deg']:6.3f}°" if cfg.roll else ""
         print(
             f"  {name:<36} distance MAE {m['distance_mae_mm']:6.3f} mm  orientation MAE "
-            f"{m['orientation_mae_deg']:6.3f}°  passes complete {m['complete']:.0%}"
+            f"{m['orientation_mae_deg']:6.3f}°{inc}  passes complete {m['complete']:.0%}"
         )
     position_probe(run / "policy.onnx")
     motion_cost(run / "policy.onnx")

@@ -267,7 +267,8 @@ def random_surface(
         return from_arrays(v, f, name="random_surface")
     if across == "any":
         across = str(rng.choice(ACROSS_SHAPES))
-    xs = np.unique(np.round(xs, 9))  # no repeated knots: no zero-area faces on the grid
+    # no knots closer than 1 µm: vertex merging would leave zero-area faces on the grid
+    xs = xs[np.concatenate([[True], np.diff(xs) > 1e-3])]
     zz = np.interp(xs, kx, kz)
     ys = np.linspace(-75.0, 75.0, 31)
     if across == "tilt":
