@@ -7,9 +7,11 @@ paper's state; its gains tuned on held-out surfaces), the same controller holdin
 profile's median depth at W_d instead of its mean ("feedback+median",
 ``EnvConfig(depth_statistic="median")``), that controller also looking 5 mm ahead at the CAD
 surface ("feedback+preview", the "preview" planner, ``control.PREVIEW_CONFIG``, its pitch
-by ``control.lever_pitch``) and the shipped default RL policy (PPO, ONNX), a residual on the last.
-Each closed-loop plan's pitch is smoothed along its pass, as ``plan_passes`` does by default
-(``pitch_smoothing``, σ = 1 profile); "default σ0" is the shipped policy's own pitch.
+by ``control.lever_pitch``), the shipped "paper" RL policy (PPO, ONNX), a residual on the last,
+in the paper's two-DOF task (height and pitch), and the shipped "default" RL policy, the same
+run with the roll (docs/method.md §5). Each closed-loop plan's pitch is smoothed along its
+pass, as ``plan_passes`` does by default (``pitch_smoothing``, σ = 1 profile); the "σ0" rows
+are a policy's own pitch (and roll).
 The car door is scanned with a boustrophedon raster along ``raster_direction`` (Y, its height:
 18 passes; the paper does not say which way it rastered), the other parts with one centre pass
 along X.
@@ -39,8 +41,17 @@ PAPER = {
     ("drone_body", "straight"): (22.205, 17.426, None, 8.977),
 }
 # every closed-loop row with plan_passes' pitch smoothing (planner.PITCH_SMOOTHING) but the
-# last: the shipped policy's own pitch, unsmoothed
-PLANNERS = ["straight", "feedback", "feedback+median", "feedback+preview", "default", "default σ0"]
+# σ0 rows: a shipped policy's own pitch, unsmoothed
+PLANNERS = [
+    "straight",
+    "feedback",
+    "feedback+median",
+    "feedback+preview",
+    "paper",
+    "paper σ0",
+    "default",
+    "default σ0",
+]
 MEDIAN = EnvConfig(depth_statistic="median")  # the state of feedback+median
 
 
@@ -48,8 +59,8 @@ def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     """plan_passes' policy and config for a row of the table."""
     if planner == "feedback+median":
         return {"policy": Controller(sensor, MEDIAN), "config": MEDIAN}
-    if planner == "default σ0":
-        return {"policy": "default", "pitch_smoothing": 0.0}
+    if planner.endswith(" σ0"):
+        return {"policy": planner.split()[0], "pitch_smoothing": 0.0}
     return {"policy": "preview" if planner == "feedback+preview" else planner}
 
 

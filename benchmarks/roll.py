@@ -1,16 +1,16 @@
 """Roll against the paper's two-DOF task: on held-out procedural surfaces shaped across the
 pass (tilted 20–35°, twisted, saddles) and on the four built-in parts, the distance MAE, the
 incidence MAE (the full 3-D angle between normal and optical axis), the pitch-plane
-orientation MAE and the coverage of straight / feedback and default (two-DOF) / feedback+roll
-and default+roll (the same with the controller's roll law) / a policy trained with the roll,
-where one is given.
+orientation MAE and the coverage of straight / feedback and paper (the shipped policy in the
+paper's two-DOF task) / feedback+roll and default (the same with the controller's roll law) /
+a policy trained with the roll (its 4 actions its own), where one is given.
 
 Full-resolution noisy scans (N = 2048 unless --n-points, noise on, seed k per surface); the
 held-out surfaces are drawn from their own seed (neither the training's nor the checkpoint
 selection's) and their points are pooled per shape. Targets (issue 17): with roll, distance
 and incidence MAE each <= 0.5x the two-DOF planner's on the tilted surfaces; no worse than the
 two-DOF planner on the built-in parts (ratio <= 1.01: 1 % for the noise of a re-planned
-scan). A trained roll policy is compared with the two-DOF default.
+scan). A trained roll policy is compared with the paper mode too.
 
     python benchmarks/roll.py [--policy runs/roll/policy.onnx] [--parts car_door,...]
         [--surfaces 4] [--n-points 2048]
@@ -40,8 +40,8 @@ def planners(policy: str | None) -> list[tuple[str, str, bool | None]]:
         ("straight", "straight", None),
         ("feedback", "feedback", False),
         ("feedback+roll", "feedback", True),
-        ("default", "default", False),
-        ("default+roll", "default", True),
+        ("paper", "default", False),
+        ("default", "default", True),
     ]
     if policy:
         rows.append(("trained roll", policy, None))
@@ -118,10 +118,11 @@ def main() -> None:
             results[name, label] = score([(part, plan)], sensor)
             print(line(name, label, results[name, label], time.perf_counter() - t0), flush=True)
     print("units: distance mm, incidence and pitch-plane orientation degrees (MAE, pooled)")
-    rolled = ["feedback+roll", "default+roll"] + (["trained roll"] if args.policy else [])
-    print("ratios to the two-DOF planner (distance / incidence; feedback's for feedback+roll):")
+    rolled = ["feedback+roll", "default"] + (["trained roll"] if args.policy else [])
+    print("ratios to the two-DOF planner (distance / incidence; feedback's for feedback+roll,")
+    print("else the paper mode's, the shipped policy without the roll):")
     for label in rolled:
-        two = "feedback" if label == "feedback+roll" else "default"
+        two = "feedback" if label == "feedback+roll" else "paper"
         tilt = results["tilt", label]
         base = results["tilt", two]
         rd, ri = tilt["distance"] / base["distance"], tilt["incidence"] / base["incidence"]

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .control import Controller, recovery_action
+from .control import recovery_action
 from .errors import PassError, PolicyRangeWarning
 from .part import Part
 from .passes import Pass, strip_heights
 from .plan import Plan, SensorTrajectory
-from .policy import PolicyError, RolledPolicy, load_policy, policy_name, with_roll
+from .policy import PolicyError, load_policy, policy_name, with_roll
 from .scan import BatchScan, EnvConfig, action_dim, obs_dim, obs_names, roll_about_line, rot_x
 from .sensor import SensorSpec
 
@@ -116,9 +116,11 @@ def plan_passes(
         sensor: The sensor; ``SensorSpec()`` by default.
         policy: "default" (the shipped ONNX policy), "feedback" (the proportional
             controller), "preview" (that controller looking 5 mm ahead at the mesh, holding
-            the median depth, :func:`~inspectsdk.control.preview`), "straight" (fixed height
+            the median depth, :func:`~inspectsdk.control.preview`), "paper" (the shipped policy
+            in the paper's two-DOF task: height and pitch, no roll), "straight" (fixed height
             and pitch, the paper's baseline), a path to an ``.onnx`` or SB3 ``.zip`` policy,
-            or a callable (n, k) observations → (n, 3) actions.
+            or a callable (n, k) observations → (n, 3) actions ((n, 4) for a policy trained
+            with the roll).
         backend: Ray caster used in the loop.
         config: The environment settings the policy runs under; by default those a policy
             file was trained with (its JSON; for a callable, its ``env_config`` attribute if
@@ -136,11 +138,12 @@ def plan_passes(
             pass's pitch once it is planned (:func:`smooth_pitch`; 0: the policy's own
             pitch). :data:`PITCH_SMOOTHING` by default.
         progress: Show a progress bar (tqdm) over the profiles planned.
-        roll: Roll the sensor about its scan direction too (:attr:`EnvConfig.roll`): a
-            controller gains its roll law, a policy of the two-DOF task keeps its actions
-            and rolls by the controller's law (:class:`~inspectsdk.policy.RolledPolicy`),
-            a policy trained with the roll rolls itself. None: as ``config`` (or the
-            policy's own config) says; False: the paper's two-DOF task. "straight" never
+        roll: Roll the sensor about its scan direction too (:attr:`EnvConfig.roll`; it
+            decides the config's ``roll``): a controller gains its roll law, a policy of the
+            two-DOF task keeps its actions and rolls by the controller's law
+            (:class:`~inspectsdk.policy.RolledPolicy`), a policy trained with the roll rolls
+            itself. None (the default): every closed-loop planner rolls but ``"paper"``, the
+            shipped policy in the paper's two-DOF task; False: none rolls. "straight" never
             rolls.
 
     The closed-loop planners run all passes together, one simulator call per step.
@@ -163,16 +166,12 @@ def plan_passes(
         trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed, fallback, progress)
         W_d = sensor.working_distance_m
         trajs = tuple(smooth_pitch(t, pitch_smoothing, W_d) for t in trajs)
-        # "+roll": a controller's or a two-DOF policy's roll law (a policy trained with the
-        # roll keeps its own name)
-        name = policy_name(policy) + ("+roll" if cfg.roll and _rolls_by_law(fn) else "")
+        # the default, rolling, unmarked; a planner that would roll, told not to, marked
+        name = policy_name(policy)
+        if not cfg.roll and name != "paper":
+            name += " (no roll)"
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
     return Plan(trajs, sensor, str(name))
-
-
-def _rolls_by_law(fn: object) -> bool:
-    """Whether a policy's roll is the controller's law (not learnt)."""
-    return isinstance(fn, RolledPolicy | Controller)
 
 
 def _policy_and_config(
@@ -182,7 +181,10 @@ def _policy_and_config(
     roll: bool | None,
 ) -> tuple[Callable[[np.ndarray], np.ndarray], EnvConfig]:
     """The policy to run and the task settings to run it in (see :func:`plan_passes`)."""
-    want_roll = bool(config is not None and config.roll) if roll is None else roll
+    paper = isinstance(policy, str) and policy == "paper"
+    if paper and roll:
+        raise PolicyError("paper", "is the paper's two-DOF task: it has no roll (use 'default')")
+    want_roll = not paper if roll is None else roll
     base = replace(config, roll=False) if config is not None and config.roll else config
     fn = load_policy(policy, sensor, base)
     trained = getattr(fn, "env_config", None)  # a policy file's environment

@@ -2,7 +2,9 @@
 with :attr:`~inspectsdk.scan.EnvConfig.preview_m`; under :attr:`~inspectsdk.scan.EnvConfig.roll`
 two entries more and actions (n, 4).
 
-:func:`load_policy` accepts the shipped ``"default"`` ONNX policy, a path to an ``.onnx`` file
+:func:`load_policy` accepts the shipped ONNX policy by name, ``"default"`` or ``"paper"`` (the
+same file: :func:`~inspectsdk.plan_passes` plans ``"paper"`` in the paper's two-DOF task and
+``"default"`` with the roll), a path to an ``.onnx`` file
 (onnxruntime), a file of a loader registered in the ``inspectsdk.policy_loaders`` entry-point
 group by its suffix (the learning wing registers stable-baselines3's ``.zip``, which needs the
 ``train`` extra), a callable, or a controller by name, ``"feedback"`` or ``"preview"``
@@ -28,6 +30,9 @@ from .sensor import SensorSpec
 Policy = Callable[[np.ndarray], np.ndarray]
 POLICY_DIR = Path(__file__).parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "default.onnx"
+#: The shipped policy by name (its training record is the JSON beside it): "paper" plans in the
+#: paper's two-DOF task, "default" with the roll (plan_passes).
+SHIPPED = {"default": DEFAULT_POLICY, "paper": DEFAULT_POLICY}
 #: The entry-point group of policy file loaders, by file suffix: ``Loader(path, config)``
 #: returns a policy. The learning wing registers "zip" (stable-baselines3 models).
 LOADERS = "inspectsdk.policy_loaders"
@@ -142,14 +147,13 @@ def load_policy(
             return PRESETS[text](sensor, config)
         except ValueError as exc:
             raise PolicyError(text, str(exc)) from exc
-    if text == "default":
-        if not DEFAULT_POLICY.is_file():
+    if text in SHIPPED:
+        if not SHIPPED[text].is_file():
             raise PolicyError(
                 text,
-                f"the shipped policy {DEFAULT_POLICY} is missing; train "
-                "one with `inspectsdk train`",
+                f"the shipped policy {SHIPPED[text]} is missing; train one with `inspectsdk train`",
             )
-        return OnnxPolicy(DEFAULT_POLICY, config)
+        return OnnxPolicy(SHIPPED[text], config)
     suffix = Path(text).suffix.lower()
     if suffix == ".onnx":
         return OnnxPolicy(text, config)
@@ -165,7 +169,7 @@ def load_policy(
         return loader(text, config)
     raise PolicyError(
         text,
-        "unknown policy: use 'default', 'feedback', 'preview', 'straight', a .onnx file, "
+        "unknown policy: use 'default', 'paper', 'feedback', 'preview', 'straight', a .onnx file, "
         f"a file of a registered loader ({', '.join('.' + n for n in loaders) or 'none'}), "
         "or a callable obs -> action",
     )
@@ -183,11 +187,19 @@ class RolledPolicy:
         self._k = obs_dim(replace(config, roll=False))
 
     def __str__(self) -> str:
-        return f"{policy_name(self.policy)}+roll"
+        return policy_name(self.policy)  # errors name the policy the user gave
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.atleast_2d(np.asarray(obs, np.float64))
-        a = np.asarray(self.policy(obs[:, : self._k]), np.float64)
+        try:
+            a = np.array(self.policy(obs[:, : self._k]), dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise PolicyError(str(self), f"returned something that is not an array: {exc}") from exc
+        if a.shape != (len(obs), 3):
+            raise PolicyError(
+                str(self),
+                f"returned shape {a.shape} for {len(obs)} observations; expected ({len(obs)}, 3)",
+            )
         return np.concatenate([a, self.roll.linear(obs)[:, 3:]], axis=1)
 
 

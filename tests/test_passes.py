@@ -109,16 +109,19 @@ def test_raster_direction_puts_the_slope_along_the_passes():
 
 
 def test_raster_direction_lowers_the_distance_error():
-    """Why: on a roof sloping 20° along Y, the line of an X pass is tilted 20° and its points
-    spread in depth (about 100 mm · tan 20° = 36 mm); a Y pass pitches with the slope."""
+    """Why: on a roof sloping 20° along Y, the line of an X pass is tilted 20° and, without the
+    roll, its points spread in depth (about 100 mm · tan 20° = 36 mm); a Y pass pitches with
+    the slope. With the roll both directions level the line."""
     roof = _roof(20.0, along_y=True)
     sensor = isk.SensorSpec(n_points=256)
     mae = {}
-    for d in [(1.0, 0.0, 0.0), isk.raster_direction(roof)]:
-        passes = [isk.centre_pass(roof, direction=d)]
-        plan = isk.plan_passes(roof, passes, sensor, policy="feedback")
-        mae[d] = isk.evaluate(roof, plan, sensor, noise=False).distance_mae_mm
-    assert mae[(0.0, 1.0, 0.0)] < 1.0 < 5.0 < mae[(1.0, 0.0, 0.0)]
+    for roll in (False, True):
+        for d in [(1.0, 0.0, 0.0), isk.raster_direction(roof)]:
+            passes = [isk.centre_pass(roof, direction=d)]
+            plan = isk.plan_passes(roof, passes, sensor, policy="feedback", roll=roll)
+            mae[d, roll] = isk.evaluate(roof, plan, sensor, noise=False).distance_mae_mm
+    assert mae[(0.0, 1.0, 0.0), False] < 1.0 < 5.0 < mae[(1.0, 0.0, 0.0), False]
+    assert mae[(1.0, 0.0, 0.0), True] < 0.1 and mae[(0.0, 1.0, 0.0), True] < 1.0
 
 
 def test_raster_direction_bad_input():

@@ -63,7 +63,7 @@ def test_plan_passes_smooths_the_closed_loop_pitch_only():
     raw = isk.plan_passes(part, passes, policy="feedback", pitch_smoothing=0.0)
     smooth = isk.plan_passes(part, passes, policy="feedback")
     assert PITCH_SMOOTHING > 0
-    expect = smooth_pitch(raw[0], PITCH_SMOOTHING)
+    expect = smooth_pitch(raw[0], PITCH_SMOOTHING, isk.SensorSpec().working_distance_m)
     np.testing.assert_allclose(smooth[0].pitch_rad, expect.pitch_rad, atol=1e-12)
     np.testing.assert_allclose(smooth[0].T_part_sensor, expect.T_part_sensor, atol=1e-12)
     assert not np.allclose(smooth[0].pitch_rad, raw[0].pitch_rad)

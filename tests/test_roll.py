@@ -130,9 +130,9 @@ def test_plan_with_roll_levels_the_line_on_a_tilted_plane():
     part = tilted_plane(20.0)
     sensor = isk.SensorSpec(n_points=256)
     passes = [isk.centre_pass(part)]
-    two = isk.plan_passes(part, passes, sensor, policy="feedback")
+    two = isk.plan_passes(part, passes, sensor, policy="feedback", roll=False)
     rolled = isk.plan_passes(part, passes, sensor, policy="feedback", roll=True)
-    assert rolled.planner == "feedback+roll" and two.planner == "feedback"
+    assert rolled.planner == "feedback" and two.planner == "feedback (no roll)"
     m2, mr = isk.evaluate(part, two, sensor), isk.evaluate(part, rolled, sensor)
     assert m2.incidence_mae_deg == pytest.approx(20.0, abs=0.05)
     assert mr.incidence_mae_deg < 0.2 and mr.distance_mae_mm < 0.05 < m2.distance_mae_mm
@@ -140,7 +140,7 @@ def test_plan_with_roll_levels_the_line_on_a_tilted_plane():
     assert not two[0].roll_rad.any()
     # the shipped two-DOF policy rolls by the controller's law; its other actions its own
     default = isk.plan_passes(part, passes, sensor, roll=True)
-    assert default.planner == "default+roll"
+    assert default.planner == "default"
     assert isk.evaluate(part, default, sensor).incidence_mae_deg < 0.2
 
 
@@ -154,7 +154,7 @@ def test_a_rolled_policy_and_its_config():
     a = rolled(obs)
     np.testing.assert_allclose(a[:, :3], inner(obs[:, :-2]))
     np.testing.assert_allclose(a[:, 3], Controller(sensor, cfg).linear(obs)[:, 3])
-    assert str(rolled) == f"{inner}+roll"
+    assert str(rolled) == str(inner)  # errors name the policy given
 
 
 def test_a_policy_giving_three_actions_under_the_roll_is_refused():

@@ -67,7 +67,8 @@ def test_shipped_default_policy_and_its_record():
     assert meta["sensor"] == asdict(isk.SensorSpec())
     assert set(meta["metrics"]) == {"training_piece", "pen_holder", "drone_body", "car_door"}
     part = isk.parts.pen_holder()
-    plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="default", pitch_smoothing=0.0)
+    # the record is of the paper's two-DOF task ("paper"; "default" plans it with the roll)
+    plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="paper", pitch_smoothing=0.0)
     assert plan[0].status == "complete"
     m = isk.evaluate(part, plan, seed=0)
     # the same figure the training run measured and recorded

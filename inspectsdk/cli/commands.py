@@ -21,7 +21,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     sensor = sensor_argument(args.n_points)
     if args.json:
         check_writable_file(args.json, "--json file")
-    policies = args.policy or ["default", "feedback", "preview", "straight"]
+    policies = args.policy or ["default", "paper", "feedback", "preview", "straight"]
     for policy in policies:
         if policy != "straight":
             load_policy(policy, sensor)
@@ -43,7 +43,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             sensor,
             policy=policy,
             pitch_smoothing=args.pitch_smoothing,
-            roll=True if args.roll else None,
+            roll=False if args.no_roll else None,
         )
         m = evaluate(part, plan, sensor, seed=args.seed, progress=True, cloud_stride=64)
         done = sum(t.status == "complete" for t in plan)

@@ -69,10 +69,10 @@ def _part_arguments(p: argparse.ArgumentParser) -> None:
         f"(default {PITCH_SMOOTHING:g}; 0: the policy's own pitch)",
     )
     p.add_argument(
-        "--roll",
+        "--no-roll",
         action="store_true",
-        help="roll the sensor about its scan direction too, levelling the laser line on "
-        "surfaces tilted across it (the policy's own choice without it)",
+        help="do not roll the sensor about its scan direction (the paper's two-DOF task: "
+        "height and pitch only; --policy paper is the shipped policy so)",
     )
     p.add_argument(
         "--max-profiles",
@@ -93,9 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--policy",
         default="default",
-        help="default (shipped RL policy), feedback, preview (feedback looking 5 mm ahead, "
-        "on the median depth, its advance making up for pitch steps), straight, or a "
-        ".onnx/.zip",
+        help="default (shipped RL policy, with the roll), paper (the same in the paper's "
+        "two-DOF task), feedback, preview (feedback looking 5 mm ahead, on the median depth, "
+        "its advance making up for pitch steps), straight, or a .onnx/.zip",
     )
     plan.add_argument("--robot", default="ur3e", help="robot name, or none (default ur3e)")
     plan.add_argument("--kinematics", default="pinocchio", help="kinematics plugin")

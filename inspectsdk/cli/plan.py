@@ -147,7 +147,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     passes = _passes(args, part, job.sensor)
     if job.robot is not None and job.T_base_part is not None:
         check_reach(job.robot, part, passes, job.T_base_part, job.sensor)
-    smooth, roll = args.pitch_smoothing, (True if args.roll else None)
+    smooth, roll = args.pitch_smoothing, (False if args.no_roll else None)
     plan = plan_passes(
         part,
         passes,

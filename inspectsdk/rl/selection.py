@@ -43,6 +43,7 @@ def measure(
             policy=str(policy_path),
             config=cfg,
             pitch_smoothing=0.0,
+            roll=cfg.roll,
         )
         m = evaluate(part, plan, sensor, seed=0)
         out[name] = {
@@ -127,6 +128,7 @@ def validation_metrics(
             policy=policy,
             config=cfg,
             pitch_smoothing=pitch_smoothing,
+            roll=cfg.roll,
         )
         trajectories.append(plan[0])
         m = evaluate(part, plan, scan_sensor, seed=k)
