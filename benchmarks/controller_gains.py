@@ -78,6 +78,7 @@ def main() -> None:
                 policy,
                 config=cfg,
                 pitch_smoothing=0,
+                roll=False,  # the paper's task, as the held-out scores
             )
             m = isk.evaluate(part, plan, sensor, seed=0)
             row.append(

@@ -80,7 +80,7 @@ def main() -> None:
 
 
 def report(label, part, passes, sensor, planner, paper) -> None:
-    plan = isk.plan_passes(part, passes, sensor, planner)
+    plan = isk.plan_passes(part, passes, sensor, planner, roll=False)  # the two-DOF floor
     f = floor(part, plan, sensor)
     print(
         f"{label:<15} {planner}: distance MAE {f['distance_mae_mm']:6.3f} mm, floor "

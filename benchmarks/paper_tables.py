@@ -58,10 +58,12 @@ MEDIAN = EnvConfig(depth_statistic="median")  # the state of feedback+median
 def planner_args(planner: str, sensor: isk.SensorSpec) -> dict:
     """plan_passes' policy and config for a row of the table."""
     if planner == "feedback+median":
-        return {"policy": Controller(sensor, MEDIAN), "config": MEDIAN}
+        return {"policy": Controller(sensor, MEDIAN), "config": MEDIAN, "roll": False}
     if planner.endswith(" σ0"):
         return {"policy": planner.split()[0], "pitch_smoothing": 0.0}
-    return {"policy": "preview" if planner == "feedback+preview" else planner}
+    if planner in ("feedback", "feedback+preview"):  # the paper's two-DOF task
+        return {"policy": "preview" if planner == "feedback+preview" else planner, "roll": False}
+    return {"policy": planner}
 
 
 def fmt(x: float | None) -> str:

@@ -63,7 +63,12 @@ def main() -> None:
             ]
             for name, part in parts.items():
                 plan = isk.plan_passes(
-                    part, isk.default_passes(part, sensor), sensor, policy, pitch_smoothing=sigma
+                    part,
+                    isk.default_passes(part, sensor),
+                    sensor,
+                    policy,
+                    pitch_smoothing=sigma,
+                    roll=False,  # the paper's task, as the held-out scores
                 )
                 m = isk.evaluate(part, plan, sensor, seed=0)
                 row.append(

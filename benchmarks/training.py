@@ -150,12 +150,17 @@ def motion_cost(path: Path) -> None:
     from inspectsdk.metrics import pitch_jitter_deg
     from inspectsdk.passes import default_passes
     from inspectsdk.planner import PITCH_SMOOTHING
+    from inspectsdk.policy import OnnxPolicy
 
     part, s = parts.pen_holder(), SensorSpec()
+    env = OnnxPolicy(path).env_config
+    roll = bool(env is not None and env.roll)  # the run's own task
     print("pen holder pass, what the robot pays (its own pitch, and smoothed as plan_passes does):")
     for name, pol in (("exported policy.onnx", str(path)), ("feedback", "feedback")):
         for sigma in (0.0, PITCH_SMOOTHING):
-            plan = plan_passes(part, default_passes(part, s), s, policy=pol, pitch_smoothing=sigma)
+            plan = plan_passes(
+                part, default_passes(part, s), s, policy=pol, pitch_smoothing=sigma, roll=roll
+            )
             print(
                 f"  {name:<28} σ {sigma:3.1f}  profiles {plan.n_profiles:5d}  mean |Δ²θ| "
                 f"{pitch_jitter_deg(plan):.3f}°  UR3e motion {ur3e_motion_s(plan):5.2f} s"
