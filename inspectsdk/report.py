@@ -50,13 +50,18 @@ def fig_height_pitch(results: Results, path: Path, max_passes: int = 3) -> None:
     n = min(max_passes, min(len(plan) for plan, _ in results.values()))
     fig, axes = plt.subplots(2, n, figsize=(5.5 * n, 6), squeeze=False, sharex="col")
     for k in range(n):
+        rolled = False
         for name, (plan, _) in results.items():
             u, h, pitch = _profile_along(plan, k)
             axes[0, k].plot(u, h, label=name, lw=1.2)
-            axes[1, k].plot(u, pitch, label=name, lw=1.2)
+            line = axes[1, k].plot(u, pitch, label=name, lw=1.2)[0]
+            roll = np.degrees(plan[k].roll_rad)
+            if roll.any():  # the roll beside the pitch, dashed, in the same colour
+                axes[1, k].plot(u, roll, ls="--", color=line.get_color(), lw=1.0)
+                rolled = True
         axes[0, k].set_title(f"pass {k}")
         axes[0, k].set_ylabel("sensor height above pass start [mm]")
-        axes[1, k].set_ylabel("pitch [deg]")
+        axes[1, k].set_ylabel("pitch, roll dashed [deg]" if rolled else "pitch [deg]")
         axes[1, k].set_xlabel("advance along the pass [mm]")
         for ax in axes[:, k]:
             ax.grid(alpha=0.3)

@@ -31,7 +31,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"{part.name}: {len(passes)} passes; N = {sensor.n_points}, noise on, seed {args.seed}")
     head = (
         f"{'planner':<22}{'dist MAE':>10}{'dist med':>10}{'ori MAE':>9}{'ori med':>9}"
-        f"{'coverage':>10}{'spacing':>9}{'complete':>10}"
+        f"{'inc MAE':>9}{'coverage':>10}{'spacing':>9}{'complete':>10}"
     )
     print(head + "\n" + "-" * len(head))
     summary = {}
@@ -52,9 +52,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(
             f"{policy:<22}{m.distance_mae_mm:10.3f}{m.distance_median_mm:10.3f}"
             f"{m.orientation_mae_deg:9.3f}{m.orientation_median_deg:9.3f}"
+            f"{m.incidence_mae_deg:9.3f}"
             f"{100 * m.coverage:9.1f}%{m.spacing_mean_mm:9.3f}{f'{done}/{len(plan)}':>10}"
         )
-    print("(distance mm, orientation degrees, spacing mm)")
+    print(
+        "(distance mm; orientation degrees in the pitch plane; inc: the 3-D angle of normal "
+        "and optical axis; spacing mm)"
+    )
     if args.json:
         atomic_write(Path(args.json), lambda f: f.write(dumps(summary)))
     if incomplete:
