@@ -97,7 +97,7 @@ PLAN_OPTIONS = {
     "--seed": ["0", "-1", "x"],
     "--pitch-smoothing": ["0", "1", "-1", "nan", "x"],
     "--max-profiles": ["10", "0", "100000", "x"],
-    "--policy": ["feedback", "straight", "preview", "bogus", "missing.onnx", "block.stl"],
+    "--policy": ["feedback", "straight", "preview", "paper", "bogus", "missing.onnx", "block.stl"],
     "--robot": ["none", "ur3e", "ur3x"],
     "--kinematics": ["pinocchio", "placo", "nope"],
     "--part-pose": ["0.3,abc,0", "-0.3,-0.13,0", "1,2", "nan,0,0", "5,0,0", "-0.3,-0.13,0,0,0,90"],
@@ -107,7 +107,7 @@ PLAN_OPTIONS = {
     "--out": ["out", ".", "block.stl", "sub/deep/out", "mine", "/proc/inspectsdk-fuzz"],
     "--ply-stride": ["1", "0", "8", "x"],
 }
-FLAGS = ["--force", "--force-size", "--no-report", "--no-compare", "-v"]
+FLAGS = ["--force", "--force-size", "--no-report", "--no-compare", "--no-roll", "-v"]
 PARTS = ["block.stl", "pen_holder", "no_such_part", "missing.stl", "notes.txt"]
 
 
