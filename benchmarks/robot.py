@@ -83,10 +83,12 @@ def main() -> None:
     sensor = isk.SensorSpec()
     direction = (1.0, 0.0, 0.0) if args.direction == "x" else isk.raster_direction(door)
     passes = isk.boustrophedon(door, sensor, direction=direction)
-    plan = isk.plan_passes(door, passes, sensor, policy="feedback")
+    # the paper's two-DOF plan: rolled ~25° on the door's outer passes, the UR10's damped
+    # least-squares IK flips its wrist on two of them at these placements
+    plan = isk.plan_passes(door, passes, sensor, policy="feedback", roll=False)
     print(
         f"car door raster along {direction}: {len(plan)} passes, {plan.n_profiles} poses "
-        "(feedback plan)"
+        "(feedback plan, no roll)"
     )
     # The door stands on a vertical fixture facing the robot (its long side horizontal, its
     # outer surface towards the base): a UR's inner singular cylinder around joint 1 then
@@ -128,8 +130,32 @@ def main() -> None:
                     f"{time2:.2f} s, total {total:.2f} s (median of 3; target <= 2 s: "
                     f"{'met' if total <= 2 else 'NOT met'})"
                 )
+                program_size(traj, robot)
                 return
             print(line)
+
+
+def program_size(traj, robot) -> None:
+    """The door's URScript: waypoints and size at the export's joint tolerances."""
+    import tempfile
+    from pathlib import Path
+
+    from inspectsdk.export import TOLERANCE, export
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for tol in sorted({2e-5, TOLERANCE, 1e-4}):
+            t0 = time.perf_counter()
+            path = export(traj, Path(tmp) / "door.script", tolerance=tol)
+            t_wp = time.perf_counter() - t0
+            lines = path.read_text().splitlines()
+            steps = sum(ln.startswith(("  tick(", "  step(")) for ln in lines)
+            size = path.stat().st_size / 1e6
+            print(
+                f"  URScript at tolerance {tol:g} rad: {steps + 1:,} waypoints of "
+                f"{len(traj.t):,} samples at {traj.rate_hz:g} Hz, {len(lines):,} lines, "
+                f"{size:.2f} MB, written in {t_wp:.2f} s (target <= 2 MB: "
+                f"{'met' if size <= 2 else 'NOT met'})"
+            )
 
 
 def door_on_fixture(distance: float, height: float) -> np.ndarray:

@@ -39,16 +39,19 @@ def main() -> None:
     T = np.eye(4)
     T[:3, 3] = [-0.45, -0.13, -0.1]
     print(robot.solve(scored["default"][0], T).report())
-    # the door standing up 0.8 m in front of a UR10, its outer surface towards the base
+    # the door standing up 0.8 m in front of a UR10, its outer surface towards the base. The
+    # program follows the paper's two-DOF plan: rolled about 25° on the door's outer passes,
+    # the damped least-squares IK flips the UR10's wrist on two of them here
     ur10 = load_robot("ur10")
     T = np.eye(4)
     T[:3, :3] = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
     T[:3, 3] = [0.8, 0.0, 0.2]
-    joints = ur10.solve(scored["default"][0], T, workers=None)
+    two_dof = isk.plan_passes(part, passes, s, policy="paper")
+    joints = ur10.solve(two_dof, T, workers=None)
     print(joints.report())
     if joints.ok:
         traj = time_parameterize(joints, ur10, s, workers=None)
-        export(traj, out / "ur10.script")
+        export(traj, out / "ur10.script", T_flange_sensor=ur10.description.T_flange_sensor)
         print(f"UR10 motion {traj.duration_s:.1f} s for {len(traj.profile_t)} profiles")
     print(f"wrote {out}")
 

@@ -1,13 +1,17 @@
 """Write timed trajectories (CSV, JSON, URScript, ROS JointTrajectory YAML) and scans (PLY).
 
-Every file is written to a temporary file beside the target and then renamed: a failure
-never leaves a half-written file.
+CSV and JSON hold every sample; the robot programs (URScript, ROS) hold the waypoints of
+:func:`waypoints`: the fewest samples whose linear interpolation stays within a stated joint
+tolerance of the sampled motion, each pass's first and last sample among them. Every file is
+written to a temporary file beside the target and then renamed: a failure never leaves a
+half-written file.
 """
 
 from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -17,7 +21,14 @@ from .errors import SubjectError
 from .outputs import atomic_write as _atomic
 from .timing import JointTrajectory
 
-FORMATS = ("csv", "json", "urscript", "yaml", "ply")
+FORMATS = ("csv", "json", "urscript", "yaml", "ros-goal", "ply")
+#: The robot programs' default joint tolerance [rad, or m for a prismatic joint]: 25 µm at a
+#: 0.5 m lever, 50 µm at 1 m, within a UR arm's repeatability (±0.03–0.1 mm).
+TOLERANCE = 5e-5
+#: URScript's joint positions are written to 5 decimals; its waypoints are chosen within
+#: the tolerance less that rounding, so that the program itself keeps the tolerance.
+URSCRIPT_DECIMALS = 5
+_ROUNDING = 0.5 * 10.0**-URSCRIPT_DECIMALS
 
 
 class ExportError(SubjectError, ValueError):
@@ -26,9 +37,39 @@ class ExportError(SubjectError, ValueError):
     label, subject_attr = "Export", "path"
 
 
-def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) -> Path:
-    """Write a :class:`JointTrajectory` (csv, json, urscript, yaml) or a scan's
-    :class:`~inspectsdk.metrics.Metrics` (ply). ``format`` defaults to the file suffix."""
+@dataclass(frozen=True)
+class Trigger:
+    """How a URScript program switches the sensor on at each pass's first profile and off
+    after its last: a standard digital output (``output``; None: none), and lines of your
+    own (``on``, ``off``; ``{k}`` is the pass index)."""
+
+    output: int | None = 0
+    on: str = ""
+    off: str = ""
+
+    def lines(self, k: int, state: bool) -> list[str]:
+        out = [] if self.output is None else [f"set_standard_digital_out({self.output}, {state})"]
+        user = self.on if state else self.off
+        return out + ([user.format(k=k)] if user else [])
+
+
+def export(
+    obj: Any,
+    path: str | os.PathLike[str],
+    format: str | None = None,
+    *,
+    tolerance: float = TOLERANCE,
+    trigger: Trigger | None = None,
+    T_flange_sensor: np.ndarray | None = None,
+) -> Path:
+    """Write a :class:`JointTrajectory` (csv, json, urscript, yaml, ros-goal) or a scan's
+    :class:`~inspectsdk.metrics.Metrics` (ply). ``format`` defaults to the file suffix.
+
+    The robot programs (urscript; yaml, a ``trajectory_msgs/JointTrajectory``; ros-goal, a
+    ``control_msgs/FollowJointTrajectory`` goal) hold the :func:`waypoints` within
+    ``tolerance`` of the sampled motion. URScript also switches the sensor at each pass
+    (``trigger``, :class:`Trigger` by default: digital output 0) and sets the TCP to the
+    sensor's mount ``T_flange_sensor`` where one is given."""
     p = Path(path)
     fmt = (format or {".script": "urscript", ".yml": "yaml"}.get(p.suffix, p.suffix[1:])).lower()
     if fmt not in FORMATS:
@@ -42,9 +83,60 @@ def export(obj: Any, path: str | os.PathLike[str], format: str | None = None) ->
         raise ExportError(str(p), f"{fmt} needs a JointTrajectory, got {type(obj).__name__}")
     if not (np.isfinite(obj.q).all() and np.isfinite(obj.t).all()):
         raise ExportError(str(p), "the trajectory holds NaN")
-    writer = {"csv": _csv, "json": _json, "urscript": _urscript, "yaml": _yaml}[fmt]
-    _atomic(p, lambda f: writer(f, obj))
+    if not (np.isfinite(tolerance) and tolerance >= 0):
+        raise ExportError(str(p), f"tolerance={tolerance!r}: use a joint tolerance >= 0")
+    if fmt in ("csv", "json"):
+        writer = {"csv": _csv, "json": _json}[fmt]
+        _atomic(p, lambda f: writer(f, obj))
+        return p
+    if fmt == "urscript":
+        keep = waypoints(obj, max(tolerance - _ROUNDING, 0.0))
+        trig = Trigger() if trigger is None else trigger
+        _atomic(p, lambda f: _urscript(f, obj, keep, trig, tolerance, T_flange_sensor))
+    else:
+        keep = waypoints(obj, tolerance)
+        _atomic(p, lambda f: _yaml(f, obj, keep, goal=fmt == "ros-goal"))
     return p
+
+
+def waypoints(tr: JointTrajectory, tolerance: float = TOLERANCE) -> np.ndarray:
+    """Indices of the samples a robot program replays: the fewest, found greedily, such that
+    linear interpolation in time between consecutive ones stays within ``tolerance`` of
+    every sample on every joint; the first and last sample of the trajectory and of each
+    segment (pass or move between passes) always among them."""
+    t, q, k = np.asarray(tr.t), np.asarray(tr.q), np.asarray(tr.pass_index)
+    n = len(t)
+    if n <= 2:
+        return np.arange(n)
+    change = np.flatnonzero(np.diff(k) != 0)
+    forced = np.unique(np.concatenate([[0, n - 1], change, change + 1]))
+
+    def fits(i: int, j: int) -> bool:
+        if j <= i + 1:
+            return True
+        s = (t[i + 1 : j] - t[i]) / (t[j] - t[i])
+        chord = q[i] + s[:, None] * (q[j] - q[i])
+        return bool(np.abs(chord - q[i + 1 : j]).max() <= tolerance)
+
+    keep = [0]
+    i = 0
+    for limit in forced[1:]:
+        while i < limit:
+            # the farthest j <= limit whose chord from i fits: doubling, then bisection
+            good, step = i + 1, 1
+            while good + step <= limit and fits(i, good + step):
+                good += step
+                step *= 2
+            bad = min(good + step, limit + 1)
+            while bad - good > 1:
+                mid = (good + bad) // 2
+                if fits(i, mid):
+                    good = mid
+                else:
+                    bad = mid
+            keep.append(good)
+            i = good
+    return np.asarray(keep)
 
 
 def _csv(f: IO[str], tr: JointTrajectory) -> None:
@@ -96,42 +188,92 @@ def load_trajectory(path: str | os.PathLike[str]) -> JointTrajectory:
     )
 
 
-def _urscript(f: IO[str], tr: JointTrajectory) -> None:
-    dt = 1.0 / tr.rate_hz
+def _urscript(
+    f: IO[str],
+    tr: JointTrajectory,
+    keep: np.ndarray,
+    trigger: Trigger,
+    tolerance: float,
+    T_flange_sensor: np.ndarray | None,
+) -> None:
+    """The waypoints replayed by servoj, each over the time to reach it (``tick(q)``: one
+    control period; ``step(q, t)``: t seconds), positions to :data:`URSCRIPT_DECIMALS`; the
+    trigger's lines at each pass's first and after its last sample."""
 
     def vec(q: np.ndarray) -> str:
-        return "[" + ", ".join(f"{x:.6f}" for x in q) + "]"
+        return "[" + ", ".join(f"{x:.{URSCRIPT_DECIMALS}f}" for x in q) + "]"
 
+    period = 1.0 / tr.rate_hz
+    t, q, k = tr.t[keep], tr.q[keep], tr.pass_index[keep]
     f.write("# inspectsdk scan program: move to the start, then the timed motion by servoj\n")
     f.write(
-        f"# {len(tr.t)} samples at {tr.rate_hz:g} Hz, {tr.duration_s:.3f} s, "
-        f"{len(tr.profile_t)} profiles\n"
+        f"# {len(keep)} waypoints of {len(tr.t)} samples at {tr.rate_hz:g} Hz (joint "
+        f"tolerance {tolerance:g}), {tr.duration_s:.3f} s, {len(tr.profile_t)} profiles\n"
     )
     f.write("def inspectsdk_scan():\n")
-    f.write(f"  movej({vec(tr.q[0])}, a=0.5, v=0.25)\n")
-    prev = -2
-    for q, k in zip(tr.q, tr.pass_index, strict=True):
-        if k != prev:
-            f.write(f"  # {'pass ' + str(int(k)) if k >= 0 else 'move between passes'}\n")
-            prev = int(k)
-        f.write(f"  servoj({vec(q)}, t={dt:.4f}, lookahead_time=0.1, gain=300)\n")
+    f.write("  def tick(q):\n")  # one waypoint, one control period away
+    f.write(f"    servoj(q, t={period:.4f}, lookahead_time=0.1, gain=300)\n")
+    f.write("  end\n")
+    f.write("  def step(q, t):\n")  # one waypoint, t seconds away
+    f.write("    servoj(q, t=t, lookahead_time=0.1, gain=300)\n")
+    f.write("  end\n")
+    if T_flange_sensor is not None:
+        f.write(f"  set_tcp({_pose(np.asarray(T_flange_sensor, float))})\n")
+    f.write(f"  movej({vec(q[0])}, a=0.5, v=0.25)\n")
+    current = -1
+    for i in range(len(keep)):
+        if k[i] != current:
+            if current >= 0:
+                for line in trigger.lines(int(current), False):
+                    f.write(f"  {line}\n")
+            current = int(k[i])
+            f.write(f"  # {'pass ' + str(current) if current >= 0 else 'move between passes'}\n")
+            if current >= 0:
+                for line in trigger.lines(current, True):
+                    f.write(f"  {line}\n")
+        if i > 0:
+            dt = max(float(t[i] - t[i - 1]), period)
+            if abs(dt - period) < 1e-9:
+                f.write(f"  tick({vec(q[i])})\n")
+            else:
+                f.write(f"  step({vec(q[i])}, {dt:.4f})\n")
+    if current >= 0:
+        for line in trigger.lines(current, False):
+            f.write(f"  {line}\n")
     f.write("  stopj(2.0)\nend\ninspectsdk_scan()\n")
 
 
-def _yaml(f: IO[str], tr: JointTrajectory) -> None:
-    f.write("# trajectory_msgs/JointTrajectory\njoint_names:\n")
+def _pose(T: np.ndarray) -> str:
+    """URScript's p[x, y, z, rx, ry, rz] (rotation vector) of a (4, 4) transform."""
+    from scipy.spatial.transform import Rotation
+
+    r = Rotation.from_matrix(T[:3, :3]).as_rotvec()
+    return "p[" + ", ".join(f"{x:.6f}" for x in (*T[:3, 3], *r)) + "]"
+
+
+def _yaml(f: IO[str], tr: JointTrajectory, keep: np.ndarray, goal: bool = False) -> None:
+    """``trajectory_msgs/JointTrajectory`` at the waypoints; ``goal``: wrapped as a
+    ``control_msgs/FollowJointTrajectory`` goal."""
+    pad = "  " if goal else ""
+    if goal:
+        f.write("# control_msgs/action/FollowJointTrajectory goal\ntrajectory:\n")
+    else:
+        f.write("# trajectory_msgs/JointTrajectory\n")
+    f.write(f"{pad}joint_names:\n")
     for n in tr.joint_names:
-        f.write(f"  - {n}\n")
-    f.write("points:\n")
-    for t, q, qd, qdd in zip(tr.t, tr.q, tr.qd, tr.qdd, strict=True):
+        f.write(f"{pad}  - {n}\n")
+    f.write(f"{pad}points:\n")
+    for t, q, qd, qdd in zip(tr.t[keep], tr.q[keep], tr.qd[keep], tr.qdd[keep], strict=True):
         sec = int(np.floor(t))
         nsec = round((t - sec) * 1e9)
         if nsec >= 1_000_000_000:
             sec, nsec = sec + 1, nsec - 1_000_000_000
-        f.write("  - positions: [" + ", ".join(repr(float(x)) for x in q) + "]\n")
-        f.write("    velocities: [" + ", ".join(repr(float(x)) for x in qd) + "]\n")
-        f.write("    accelerations: [" + ", ".join(repr(float(x)) for x in qdd) + "]\n")
-        f.write(f"    time_from_start: {{sec: {sec}, nanosec: {nsec}}}\n")
+        f.write(f"{pad}  - positions: [" + ", ".join(repr(float(x)) for x in q) + "]\n")
+        f.write(f"{pad}    velocities: [" + ", ".join(repr(float(x)) for x in qd) + "]\n")
+        f.write(f"{pad}    accelerations: [" + ", ".join(repr(float(x)) for x in qdd) + "]\n")
+        f.write(f"{pad}    time_from_start: {{sec: {sec}, nanosec: {nsec}}}\n")
+    if goal:
+        f.write("goal_time_tolerance: {sec: 0, nanosec: 100000000}\n")
 
 
 #: The PLY's vertex properties: (name, PLY type, numpy type, Metrics attribute, column).

@@ -187,7 +187,7 @@ def time_parameterize(
     joints: JointPaths,
     robot: Robot,
     sensor: SensorSpec | None = None,
-    rate_hz: float = 500.0,
+    rate_hz: float | None = None,
     limit_margin: float = 0.98,
     retract_m: float = 0.05,
     transition_points: int = 20,
@@ -199,7 +199,9 @@ def time_parameterize(
     1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
     axis, transfer, and approach, in joint space. Everything stops at rest between segments.
     Limits are used at ``limit_margin`` of their value so that sampling between toppra's
-    gridpoints stays inside them. Segments are independent: ``workers`` processes can share
+    gridpoints stays inside them. The motion is sampled at ``rate_hz``, by default the
+    robot's controller rate (:attr:`~inspectsdk.robot.RobotDescription.control_rate_hz`).
+    Segments are independent: ``workers`` processes can share
     them (``None``: every core); the result does not depend on it.
 
     Raises:
@@ -209,6 +211,9 @@ def time_parameterize(
 
     sensor = sensor or SensorSpec()
     d = robot.description
+    rate_hz = d.control_rate_hz if rate_hz is None else float(rate_hz)
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
+        raise TimingError("plan", f"rate_hz={rate_hz!r}: use a rate > 0 [Hz]")
     if not joints.ok:
         raise TimingError("plan", "the joint paths have unreachable poses:\n" + joints.report())
     vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin

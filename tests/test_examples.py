@@ -66,10 +66,10 @@ def test_car_door(run_example):
 def test_custom_robot(run_example):
     import yaml
 
-    from inspectsdk.export import load_trajectory
+    from inspectsdk.export import load_trajectory, waypoints
 
     out = run_example("custom_robot")
     tr = load_trajectory(out / "my_arm.json")
     doc = yaml.safe_load((out / "my_arm.yaml").read_text())
     assert doc["joint_names"] == list(tr.joint_names) == [f"j{i}" for i in range(1, 7)]
-    assert len(doc["points"]) == len(tr.t)
+    assert len(doc["points"]) == len(waypoints(tr)) < len(tr.t)  # the program's waypoints

@@ -8,13 +8,12 @@ import pytest
 import yaml
 
 import inspectsdk as isk
-from inspectsdk.export import ExportError, export, load_trajectory
+from inspectsdk.export import TOLERANCE, ExportError, Trigger, export, load_trajectory, waypoints
 from inspectsdk.testing import toy_robot
 from inspectsdk.timing import TimingError, time_parameterize
 
 
-@pytest.fixture(scope="module")
-def timed():
+def timed_fixture():
     part = isk.parts.pen_holder()
     sensor = isk.SensorSpec()
     there = isk.centre_pass(part)
@@ -23,6 +22,11 @@ def timed():
     joints = robot.solve(plan, robot.description.T_base_part)
     assert joints.ok, joints.report()
     return robot, joints, time_parameterize(joints, robot, sensor, rate_hz=2000), sensor
+
+
+@pytest.fixture(scope="module")
+def timed():
+    return timed_fixture()
 
 
 def test_limits_hold_on_a_fine_sampling(timed):
@@ -94,21 +98,99 @@ def test_exports_read_back(timed, tmp_path, fmt):
         units = json.loads(path.read_text())["units"]
         assert units["t"] == "s" and units["joints"] == ["m"] * 3 + ["rad"] * 3
     elif fmt == "yaml":
+        keep = waypoints(tr)
         doc = yaml.safe_load(path.read_text())
         assert doc["joint_names"] == list(tr.joint_names)
         pts = doc["points"]
-        assert len(pts) == len(tr.t)
-        np.testing.assert_array_equal([p["positions"] for p in pts], tr.q)
+        assert len(pts) == len(keep) < len(tr.t)  # waypoints, not every sample
+        np.testing.assert_array_equal([p["positions"] for p in pts], tr.q[keep])
         t = [p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in pts]
-        np.testing.assert_allclose(t, tr.t, atol=1e-9)
+        np.testing.assert_allclose(t, tr.t[keep], atol=1e-9)
     else:
-        text = path.read_text().splitlines()
-        servo = [ln for ln in text if ln.strip().startswith("servoj(")]
-        assert len(servo) == len(tr.t)
-        q = np.array([json.loads(ln.strip()[7:].split("]")[0] + "]") for ln in servo])
-        np.testing.assert_allclose(q, tr.q, atol=5e-7)
-        assert text[2] == "def inspectsdk_scan():" and text[-1] == "inspectsdk_scan()"
-        assert "t=0.0005" in servo[0]
+        check_urscript(path.read_text(), tr)
+
+
+def check_urscript(text: str, tr, tolerance: float = TOLERANCE, output: int = 0) -> None:
+    """What a UR controller requires of the program, and what it must do: the program's
+    def ... end, called, with its two helpers ``tick(q)`` and ``step(q, t)`` (servoj, with
+    lookahead 0.03-0.2 s and gain 100-2000, t at least one control period); the replayed
+    waypoints (as written, rounded) within ``tolerance`` of every sample; the trigger on at
+    each pass's first sample and off after its last."""
+    lines = text.splitlines()
+    body = [ln.strip() for ln in lines if ln and not ln.lstrip().startswith("#")]
+    period = 1 / tr.rate_hz
+    assert body[0] == "def inspectsdk_scan():" and body[-2:] == ["end", "inspectsdk_scan()"]
+    assert body[1:7] == [
+        "def tick(q):",
+        f"servoj(q, t={period:.4f}, lookahead_time=0.1, gain=300)",
+        "end",
+        "def step(q, t):",
+        "servoj(q, t=t, lookahead_time=0.1, gain=300)",
+        "end",
+    ]
+    assert sum(ln.startswith("def ") for ln in body) == 3 and body.count("end") == 3
+    for helper in (body[2], body[5]):
+        args = dict(a.split("=") for a in helper[len("servoj(q, ") : -1].split(", "))
+        assert 0.03 <= float(args["lookahead_time"]) <= 0.2 and 100 <= float(args["gain"]) <= 2000
+    servo = [ln for ln in body if ln.startswith(("tick(", "step("))]
+    assert len(lines) < len(servo) + 20 + 4 * len(set(tr.pass_index))
+    q = np.array([json.loads(ln[5:].split("]")[0] + "]") for ln in servo])
+    dt = np.array([float(ln.split("], ")[1][:-1]) if ln[0] == "s" else period for ln in servo])
+    assert dt.min() >= period - 1e-4
+    # the program's motion: linear between its waypoints, within the tolerance of every sample
+    keep = waypoints(tr, max(tolerance - 5e-6, 0.0))
+    assert len(keep) == len(servo) + 1
+    np.testing.assert_allclose(q, tr.q[keep[1:]], atol=5e-6 + 1e-12)
+    q_prog = np.vstack([tr.q[keep[0]], q])
+    t_kept = tr.t[keep]
+    replay = np.stack([np.interp(tr.t, t_kept, q_prog[:, j]) for j in range(tr.q.shape[1])], 1)
+    assert np.abs(replay - tr.q).max() <= tolerance + 1e-12
+    # the trigger: on before the first servoj of each pass, off after its last
+    on, off = (
+        f"set_standard_digital_out({output}, True)",
+        f"set_standard_digital_out({output}, False)",
+    )
+    passes = sorted(set(int(k) for k in tr.pass_index if k >= 0))
+    assert body.count(on) == body.count(off) == len(passes)
+    k_of_servo = tr.pass_index[keep[1:]]
+    servo_at = [i for i, ln in enumerate(body) if ln.startswith(("tick(", "step("))]
+    for k in passes:
+        mine = [servo_at[i] for i in np.flatnonzero(k_of_servo == k)]
+        assert body[mine[0] - 1] == on and body[mine[-1] + 1] == off
+
+
+def test_waypoints_keep_the_bound_and_the_segments():
+    _, _, tr, _ = timed_fixture()
+    for tol in (0.0, 1e-5, 1e-3):
+        keep = waypoints(tr, tol)
+        replay = np.stack(
+            [np.interp(tr.t, tr.t[keep], tr.q[keep][:, j]) for j in range(tr.q.shape[1])], 1
+        )
+        assert np.abs(replay - tr.q).max() <= tol + 1e-12
+        change = np.flatnonzero(np.diff(tr.pass_index) != 0)
+        assert set(change) | set(change + 1) | {0, len(tr.t) - 1} <= set(keep)
+    assert len(waypoints(tr, 1e-3)) < len(waypoints(tr, 1e-5)) < len(tr.t)
+    assert len(waypoints(tr, 0.0)) <= len(tr.t)
+
+
+def test_a_trigger_of_your_own_and_the_ros_goal(timed, tmp_path):
+    _, _, tr, _ = timed
+    trig = Trigger(output=None, on="laser_on({k})", off="laser_off({k})")
+    text = export(tr, tmp_path / "scan.script", trigger=trig).read_text()
+    assert "set_standard_digital_out" not in text
+    assert text.count("laser_on(0)") == text.count("laser_off(1)") == 1
+    goal = yaml.safe_load(export(tr, tmp_path / "goal.yaml", "ros-goal").read_text())
+    assert goal["trajectory"]["joint_names"] == list(tr.joint_names)
+    assert len(goal["trajectory"]["points"]) == len(waypoints(tr))
+    assert goal["goal_time_tolerance"] == {"sec": 0, "nanosec": 100_000_000}
+    T = np.eye(4)
+    T[2, 3] = 0.05
+    assert (
+        "set_tcp(p[0.000000, 0.000000, 0.050000, 0.000000, 0.000000, 0.000000])"
+        in export(tr, tmp_path / "tcp.script", T_flange_sensor=T).read_text()
+    )
+    with pytest.raises(ExportError, match="tolerance"):
+        export(tr, tmp_path / "bad.script", tolerance=-1.0)
 
 
 def test_export_errors_leave_nothing(timed, tmp_path):

@@ -231,9 +231,12 @@ def _write_plan_outputs(
                 extra[f"stopped ({i + 1})"] = line
             write_report(stage, part, results, main=policy_label(args.policy), extra=extra)
         if traj is not None:
-            export(traj, stage / "program.script")
+            mount = job.robot.description.T_flange_sensor
+            export(traj, stage / "program.script", T_flange_sensor=mount)
             export(traj, stage / "trajectory.csv")
             export(traj, stage / "trajectory.json")
+            export(traj, stage / "trajectory.yaml")  # ROS 2, at the program's waypoints
+            export(traj, stage / "trajectory_goal.yaml", "ros-goal")
         names = sorted(p.name for p in stage.iterdir())
     thinned = "" if args.ply_stride == 1 else f"; scan.ply thinned to every {args.ply_stride}th ray"
     print(

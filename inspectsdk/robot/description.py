@@ -63,6 +63,8 @@ class RobotDescription:
         T_base_part: (4, 4) where a part goes by default in the base frame (under the home
             pose's sensor, for the shipped arms); the identity if the description gives none.
         joint_units: Each joint's position unit: "m" for a prismatic joint, else "rad".
+        control_rate_hz: The rate of the robot controller's servo loop, at which its programs
+            are sampled (UR e-Series 500 Hz, CB-series 125 Hz).
     """
 
     name: str
@@ -78,6 +80,12 @@ class RobotDescription:
     home: np.ndarray | None = None
     T_base_part: np.ndarray = field(default_factory=lambda: np.eye(4))
     joint_units: tuple[str, ...] = ()
+    control_rate_hz: float = 500.0
+
+    def __post_init__(self) -> None:
+        rate = self.control_rate_hz
+        if not (np.isfinite(rate) and rate > 0):
+            raise RobotDescriptionError(self.name, f"control_rate_hz={rate!r}: use a rate > 0 [Hz]")
 
     @property
     def dof(self) -> int:
@@ -94,9 +102,11 @@ class RobotDescription:
         T_flange_sensor: np.ndarray | None = None,
         home: Sequence[float] | None = None,
         part_position_m: Sequence[float] | None = None,
+        control_rate_hz: float = 500.0,
     ) -> RobotDescription:
         """Read the chain base → flange and its joint limits from a URDF; a part goes at
-        ``part_position_m`` (x, y, z) in the base frame by default."""
+        ``part_position_m`` (x, y, z) in the base frame by default; the controller servos at
+        ``control_rate_hz``."""
         path = Path(urdf_path)
         if not path.is_file():
             raise RobotDescriptionError(name, f"URDF {path} does not exist")
@@ -165,4 +175,5 @@ class RobotDescription:
             q_home,
             T_part,
             tuple(units),
+            float(control_rate_hz),
         )

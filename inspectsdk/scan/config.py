@@ -43,7 +43,7 @@ class EnvConfig:
             ``roll_weight`` · R_φ.
         roll_limit_rad: Mechanical roll limit φ_max, also the roll normalisation.
         roll_step_rad: Largest roll step Δφ for an action of ±1.
-        roll_weight: Weight of R_φ = -|β| / α_max (-1 beyond) in the reward.
+        roll_weight: Weight of R_φ = −abs(β) / α_max (-1 beyond) in the reward.
         workspace_u_m: Normalisation of the advance along the pass.
         workspace_h_m: Largest height change from the start height, and its normalisation.
         reward_weights: (w_d, w_θ, w_Δs) of R = w_d R_d + w_θ R_θ + w_Δs R_Δs.

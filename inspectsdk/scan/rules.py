@@ -51,7 +51,7 @@ def profile_tilt(normals: np.ndarray, valid: np.ndarray, R: np.ndarray) -> np.nd
 
 
 def reward_roll(beta: np.ndarray, seen: np.ndarray, cfg: EnvConfig) -> np.ndarray:
-    """R_φ = -|β| / α_max, -1 beyond α_max or where no point was seen: the roll's term of
+    """R_φ = −abs(β) / α_max, -1 beyond α_max or where no point was seen: the roll's term of
     the reward under :attr:`EnvConfig.roll`, in [-1, 0]."""
     b = np.abs(beta)
     return np.where(seen & (b <= cfg.alpha_max_rad), -b / cfg.alpha_max_rad, -1.0)

@@ -19,6 +19,10 @@ PANDA_ACCELERATION = (7.5, 3.75, 5.0, 6.25, 7.5, 10.0, 10.0)
 UR_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 #: Where a part goes by default under a UR arm's home pose, in its base frame [m].
 UR_PART_POSITION_M = (-0.30, -0.13, 0.0)
+#: The controllers' servo rates: the CB-series UR5/UR10 that these URDFs describe run at 125 Hz,
+#: Franka's FCI at 1 kHz.
+UR_CB_RATE_HZ = 125.0
+PANDA_RATE_HZ = 1000.0
 PANDA_HOME = (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, math.pi / 4)
 
 
@@ -45,6 +49,7 @@ def ur5(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription:
         axial_mount() if T_flange_sensor is None else T_flange_sensor,
         UR_HOME,
         UR_PART_POSITION_M,
+        UR_CB_RATE_HZ,
     )
 
 
@@ -58,6 +63,7 @@ def ur10(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription
         axial_mount() if T_flange_sensor is None else T_flange_sensor,
         UR_HOME,
         UR_PART_POSITION_M,
+        UR_CB_RATE_HZ,
     )
 
 
@@ -70,4 +76,6 @@ def panda(acceleration=PANDA_ACCELERATION, T_flange_sensor=None) -> RobotDescrip
         acceleration,
         axial_mount() if T_flange_sensor is None else T_flange_sensor,
         PANDA_HOME,
+        None,
+        PANDA_RATE_HZ,
     )

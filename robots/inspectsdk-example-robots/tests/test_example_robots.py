@@ -33,3 +33,26 @@ def test_car_door_on_a_fixture_is_reached_by_the_ur10():
     joints = load_robot("ur10", "pinocchio").solve(plan, T_bp)
     assert joints.ok, joints.report()
     assert all(len(p.q) > 2000 for p in joints)
+
+
+def test_a_cb_series_program_runs_at_125_hz(tmp_path):
+    """The UR10 of example-robot-data is a CB-series arm: its trajectory is sampled at its
+    controller's 125 Hz, and so is the time of its program's waypoints."""
+    pytest.importorskip("inspectsdk_pinocchio", reason="the pinocchio kinematics plugin")
+    from inspectsdk.export import waypoints
+
+    part = isk.parts.pen_holder()
+    plan = isk.plan_passes(part, [isk.centre_pass(part)], policy="feedback")
+    robot = load_robot("ur10", "pinocchio")
+    assert robot.description.control_rate_hz == 125.0
+    joints = robot.solve(plan, robot.description.T_base_part)
+    assert joints.ok, joints.report()
+    tr = isk.time_parameterize(joints, robot)
+    assert tr.rate_hz == 125.0
+    dt = np.diff(tr.t)  # 8 ms apart; a segment's last sample at its end, sooner
+    assert np.median(dt) == pytest.approx(1 / 125) and dt.max() <= 1 / 125 + 1e-9
+    text = isk.export(tr, tmp_path / "ur10.script").read_text()
+    assert "servoj(q, t=0.0080, lookahead_time=0.1, gain=300)" in text  # tick(): one period
+    t = [float(ln.split("], ")[1][:-1]) for ln in text.splitlines() if ln.startswith("  step(")]
+    ticks = text.count("  tick(")
+    assert len(t) + ticks == len(waypoints(tr, 5e-5 - 5e-6)) - 1 and min(t) >= 1 / 125 - 1e-4

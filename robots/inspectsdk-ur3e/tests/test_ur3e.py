@@ -8,6 +8,7 @@ import pytest
 
 import inspectsdk as isk
 from inspectsdk import _plugins
+from inspectsdk.export import waypoints
 from inspectsdk.robot import RobotDescription, RobotDescriptionError, load_robot
 
 PLUGINS = ["pinocchio", "placo"]
@@ -117,8 +118,10 @@ def test_timed_and_exported_within_the_limits(tmp_path):
         t = tr.profile_t[tr.profile_pass == k]
         assert np.all(np.diff(t) >= 1 / sensor.max_profile_rate_hz - 1e-9)
         np.testing.assert_array_equal(tr.profile_q[tr.profile_pass == k], joints[k].q)
+    assert tr.rate_hz == 500.0  # the e-Series controller's rate
     script = isk.export(tr, tmp_path / "scan.script").read_text()
-    assert script.count("servoj(") == len(tr.t)
+    steps = script.count("  tick(") + script.count("  step(")
+    assert steps == len(waypoints(tr, 5e-5 - 5e-6)) - 1 < len(tr.t) / 2  # the default tolerance
 
 
 def test_car_door_is_out_of_reach_with_indices():
