@@ -67,7 +67,7 @@ def main() -> None:
     ap.add_argument("--direction", choices=["auto", "x"], default="auto", help="door raster")
     args = ap.parse_args()
     print(f"machine: {machine()}")
-    for plugin in ("pinocchio", "placo"):
+    for plugin in ("pinocchio", "placo", "ur-analytic"):
         us, us_whole = ik_per_pose(plugin)
         extra = (
             f"  target <= 50 µs: {'met' if us <= 50 else 'NOT met'}"
@@ -75,9 +75,10 @@ def main() -> None:
             else ""
         )
         print(
-            f"IK per pose, UR3e, {plugin:<9}: {us:6.1f} µs (median over a pen-holder pass, "
+            f"IK per pose, UR3e, {plugin:<11}: {us:6.1f} µs (median over a pen-holder pass, "
             f"median of 5; robot.solve in all {us_whole:6.1f} µs/pose){extra}"
         )
+    cold_ik()
 
     door = isk.parts.car_door()
     sensor = isk.SensorSpec()
@@ -133,6 +134,38 @@ def main() -> None:
                 program_size(traj, robot)
                 return
             print(line)
+
+
+def cold_ik(n: int = 200, seed: int = 0) -> None:
+    """IK per pose from a cold seed, the same poses for every plugin: n configurations drawn
+    within ±π on every UR3e joint, their FK poses solved from a seed 0.1 rad off on each
+    joint; a solve counts if its FK is within 1e-6 m and 1e-5 rad of the pose."""
+    rng = np.random.default_rng(seed)
+    robots = {p: load_robot("ur3e", p) for p in ("pinocchio", "placo", "ur-analytic")}
+    ref = robots["pinocchio"].kinematics
+    qs = rng.uniform(-np.pi, np.pi, (n, 6))
+    seeds = qs + rng.uniform(-0.1, 0.1, (n, 6))
+    poses = [ref.forward(q) for q in qs]
+    times = {}
+    for name, robot in robots.items():
+        kin, ok, dts = robot.kinematics, 0, []
+        for T, s in zip(poses, seeds, strict=True):
+            t0 = time.perf_counter()
+            q = kin.inverse(T, s)
+            dts.append(time.perf_counter() - t0)
+            if q is not None:
+                E = np.linalg.inv(T) @ ref.forward(q)
+                angle = np.arccos(np.clip((np.trace(E[:3, :3]) - 1) / 2, -1, 1))
+                ok += int(np.linalg.norm(E[:3, 3]) < 1e-6 and angle < 1e-5)
+        times[name] = statistics.median(dts) * 1e6
+        target = ""
+        if name == "ur-analytic":
+            met = "met" if times[name] <= 30 else "NOT met"
+            target = f"  target <= 30 µs: {met}; {times['pinocchio'] / times[name]:.1f}x pinocchio"
+        print(
+            f"cold IK per pose, UR3e, {name:<11}: {times[name]:7.1f} µs (median of {n}), "
+            f"{ok}/{n} solved{target}"
+        )
 
 
 def program_size(traj, robot) -> None:

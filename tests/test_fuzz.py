@@ -99,7 +99,7 @@ PLAN_OPTIONS = {
     "--max-profiles": ["10", "0", "100000", "x"],
     "--policy": ["feedback", "straight", "preview", "paper", "bogus", "missing.onnx", "block.stl"],
     "--robot": ["none", "ur3e", "ur3x"],
-    "--kinematics": ["pinocchio", "placo", "nope"],
+    "--kinematics": ["pinocchio", "placo", "ur-analytic", "nope"],
     "--part-pose": ["0.3,abc,0", "-0.3,-0.13,0", "1,2", "nan,0,0", "5,0,0", "-0.3,-0.13,0,0,0,90"],
     "--passes": ["default", "centre", "boustrophedon", "diagonal"],
     "--direction": ["x", "y", "0,0,1", "1,1,0", "a"],

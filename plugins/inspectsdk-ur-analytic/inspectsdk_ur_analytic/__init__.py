@@ -1,0 +1,81 @@
+"""Analytic kinematics of Universal Robots arms for inspectsdk:
+``load_robot("ur3e", kinematics="ur-analytic")``.
+
+Forward and inverse kinematics in closed form from each model's nominal DH parameters
+(the ``ur-analytic-ik`` package): the inverse gives all (up to eight) branches at once, and
+:meth:`URAnalyticKinematics.inverse` returns the one within the joint limits closest to the
+seed, each joint taken at the turn (±2π) nearest the seed. Seeded by the previous pose along
+a pass, that keeps the branch.
+
+The shipped descriptions' base frames: the UR3e's URDF is built from the DH table (the same
+frame); example-robot-data's UR5 and UR10 (ROS ``ur_description``) have ``base_link`` turned by
+π about z from the DH base. Their tool0 is the DH flange.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["MODELS", "URAnalyticKinematics"]
+
+_RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
+#: Description name → (ur-analytic-ik model, T_urdfbase_dhbase).
+MODELS = {"ur3e": ("ur3e", np.eye(4)), "ur5": ("ur5", _RZ_PI), "ur10": ("ur10", _RZ_PI)}
+
+
+class URAnalyticKinematics:
+    """:class:`inspectsdk.robot.Kinematics` in closed form for the arms of :data:`MODELS`."""
+
+    def __init__(self, description):
+        import ur_analytic_ik
+
+        if description.name not in MODELS:
+            raise ValueError(
+                f"{description.name}: the ur-analytic kinematics knows {', '.join(MODELS)}; "
+                "use the pinocchio or placo plugin for other arms"
+            )
+        name, T_base = MODELS[description.name]
+        self.description = description
+        self.joint_names = tuple(description.joint_names)
+        if len(self.joint_names) != 6:
+            raise ValueError(f"{description.name}: a UR arm has 6 joints, not {self.joint_names}")
+        self._model = getattr(ur_analytic_ik, name)
+        self._T_base = T_base
+        self._T_base_inv = np.linalg.inv(T_base)
+        self._turned = not np.array_equal(T_base, np.eye(4))
+        self._lo = np.asarray(description.lower, float)
+        self._hi = np.asarray(description.upper, float)
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """(4, 4) T_base_flange at joint positions q (6,) [rad]."""
+        T = np.array(self._model.forward_kinematics(*np.asarray(q, float)))
+        return self._T_base @ T if self._turned else T
+
+    def solutions(self, T_base_flange: np.ndarray) -> np.ndarray:
+        """(k, 6) every IK branch of a pose (k <= 8; 0 where it is out of reach), each joint in
+        (-π, π]."""
+        T = np.asarray(T_base_flange, float)
+        if self._turned:
+            T = self._T_base_inv @ T
+        sols = np.array(self._model.inverse_kinematics(T), float).reshape(-1, 6)
+        return sols[np.isfinite(sols).all(axis=1)]
+
+    def inverse(self, T_base_flange: np.ndarray, q_seed: np.ndarray) -> np.ndarray | None:
+        """The branch within the joint limits closest to ``q_seed`` (each joint at its turn
+        nearest the seed, or the next turn where that lies past a limit); None where no
+        branch is within them."""
+        sols = self.solutions(T_base_flange)
+        if not len(sols):
+            return None
+        seed = np.asarray(q_seed, float)
+        lo, hi = self._lo, self._hi
+        q = seed + (sols - seed + math.pi) % (2 * math.pi) - math.pi  # nearest turn
+        q = np.where(q > hi, q - 2 * math.pi, q)
+        q = np.where(q < lo, q + 2 * math.pi, q)
+        ok = ((q >= lo - 1e-12) & (q <= hi + 1e-12)).all(axis=1)
+        if not ok.any():
+            return None
+        cost = np.where(ok, np.abs(q - seed).sum(axis=1), math.inf)
+        return q[int(np.argmin(cost))]
