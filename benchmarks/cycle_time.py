@@ -1,0 +1,135 @@
+"""What limits a scan's cycle time: per part and robot, the motion time of each pass against the
+sensor's floor (its profiles at the sensor's rate), and what binds it.
+
+For each pass of the timed trajectory (``time_parameterize`` at the robot's limits): the peak
+joint velocity and acceleration as shares of their limits and the joints that reach them, the
+median share of the acceleration limit, where along the pass an acceleration limit binds
+(profiles with a joint at >= 90 % of it), how often the sensor's profile rate binds
+(consecutive profiles 1/rate apart); and the orientation's share of the motion: the same
+positions timed with the orientation held at the pass's nominal one (no pitch, no roll).
+
+Plans: the pen holder on the UR3e at its default part pose and the drone on the UR5 where
+examples/drone.py puts it (a UR3e loses poses of the drone wherever tried), with the default
+planner (rolling); the door on the UR10 (the paper's two-DOF plan, at the benchmark's fixture:
+rolled, it crosses wrist singularities there; docs/results.md).
+
+    python benchmarks/cycle_time.py
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from _common import machine
+
+import inspectsdk as isk
+from inspectsdk.plan import Plan
+from inspectsdk.robot import load_robot
+from inspectsdk.timing import time_parameterize
+
+NEAR_ACC = 0.9  # where an acceleration limit binds (time_parameterize uses 98 % of it)
+
+
+def _runs(idx: np.ndarray, most: int = 3) -> str:
+    if not len(idx):
+        return "—"
+    cuts = np.flatnonzero(np.diff(idx) > 1)
+    starts, ends = np.r_[idx[0], idx[cuts + 1]], np.r_[idx[cuts], idx[-1]]
+    order = np.argsort(ends - starts)[::-1][:most]
+    return ", ".join(f"{starts[i]}-{ends[i]}" for i in sorted(order))
+
+
+def translation_only(plan: Plan) -> Plan:
+    """The plan's positions with every pose at its pass's nominal orientation."""
+    from dataclasses import replace
+
+    trajs = []
+    for tr in plan:
+        T = tr.T_part_sensor.copy()
+        T[:, :3, :3] = tr.scan_pass.R_part_sensor
+        trajs.append(replace(tr, T_part_sensor=T, pitch_rad=0 * tr.pitch_rad, roll_rad=None))
+    return Plan(tuple(trajs), plan.sensor, plan.planner + " (translation only)")
+
+
+def report(name: str, plan: Plan, robot, T_base_part: np.ndarray) -> None:
+    sensor = plan.sensor
+    d = robot.description
+    joints = robot.solve(plan, T_base_part, workers=None)
+    if not joints.ok:
+        print(f"{name}: not reached on the {d.name}:\n{joints.report()}")
+        return
+    tr = time_parameterize(joints, robot, sensor, workers=None)
+    flat = robot.solve(translation_only(plan), T_base_part, workers=None)
+    t_flat = None
+    if flat.ok:
+        t_flat = time_parameterize(flat, robot, sensor, workers=None)
+    scan_t = floor_t = 0.0
+    for k in range(len(plan)):
+        m = tr.pass_index == k
+        t = tr.t[m]
+        vel = np.abs(tr.qd[m]) / d.velocity  # (samples, dof) shares of the limits
+        acc = np.abs(tr.qdd[m]) / d.acceleration
+        pt = tr.profile_t[tr.profile_pass == k]
+        rate = np.diff(pt) <= 1 / sensor.max_profile_rate_hz * 1.001
+        dur = float(t[-1] - t[0])
+        floor = (len(pt) - 1) / sensor.max_profile_rate_hz
+        scan_t += dur
+        floor_t += floor
+        jv, ja = int(np.argmax(vel.max(axis=0))), int(np.argmax(acc.max(axis=0)))
+        near = acc.max(axis=1) >= NEAR_ACC  # where an acceleration limit binds
+        prof = np.unique(np.searchsorted(pt, t[near]).clip(0, len(pt) - 1))
+        flat_s = ""
+        if t_flat is not None:
+            mf = t_flat.pass_index == k
+            flat_s = f"; translation only {float(t_flat.t[mf][-1] - t_flat.t[mf][0]):.2f} s"
+        if k < 3 or k == len(plan) - 1:
+            print(
+                f"  pass {k:2d}: {len(pt):5d} profiles, motion {dur:6.2f} s, floor {floor:5.2f} s "
+                f"(x{dur / floor:4.1f}); peak velocity {vel.max():.2f} of the limit "
+                f"({d.joint_names[jv]}), peak acceleration {acc.max():.2f} ({d.joint_names[ja]}), "
+                f"median {np.median(acc.max(axis=1)):.2f}; >= {NEAR_ACC:g} at profiles "
+                f"{_runs(prof)}; profile rate binds {rate.mean() if len(rate) else 0:.0%} of "
+                f"steps{flat_s}"
+            )
+        elif k == 3:
+            print("  ...")
+    total = f"{name} on the {d.name}: scan motion {scan_t:.2f} s over {len(plan)} passes, "
+    total += f"floor {floor_t:.2f} s, ratio {scan_t / floor_t:.2f} (target <= 2: "
+    total += f"{'met' if scan_t / floor_t <= 2 else 'NOT met'}); program {tr.duration_s:.1f} s"
+    if t_flat is not None:
+        share = 1 - sum(
+            float(t_flat.t[t_flat.pass_index == k][-1] - t_flat.t[t_flat.pass_index == k][0])
+            for k in range(len(plan))
+        ) / max(scan_t, 1e-9)
+        total += f"; the orientation's share of the scan motion {share:.0%}"
+    print(total)
+
+
+def main() -> None:
+    print(f"machine: {machine()}")
+    sensor = isk.SensorSpec()
+    ur3e = load_robot("ur3e")
+    drone_pose = np.eye(4)
+    drone_pose[:3, 3] = [-0.45, -0.11, 0.0]  # examples/drone.py's
+    arms = (
+        ("pen_holder", ur3e, ur3e.description.T_base_part),
+        ("drone_body", load_robot("ur5"), drone_pose),
+    )
+    for name, robot, T_bp in arms:
+        part = isk.parts.get(name)
+        plan = isk.plan_passes(part, isk.default_passes(part, sensor), sensor)
+        m = isk.evaluate(part, plan, sensor, seed=0)
+        print(
+            f"{name} (default planner): distance MAE {m.distance_mae_mm:.3f} mm, incidence MAE "
+            f"{m.incidence_mae_deg:.3f}°, orientation MAE {m.orientation_mae_deg:.3f}°"
+        )
+        report(name, plan, robot, T_bp)
+    from robot import door_on_fixture
+
+    door = isk.parts.car_door()
+    plan = isk.plan_passes(door, isk.default_passes(door, sensor), sensor, policy="paper")
+    print("car_door (paper, two-DOF):")
+    report("car_door", plan, load_robot("ur10"), door_on_fixture(0.8, 0.2))
+
+
+if __name__ == "__main__":
+    main()
