@@ -21,6 +21,7 @@ import numpy as np
 __all__ = ["MODELS", "URAnalyticKinematics"]
 
 _RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
+_TWO_PI = 2 * math.pi
 #: Description name → (ur-analytic-ik model, T_urdfbase_dhbase).
 MODELS = {"ur3e": ("ur3e", np.eye(4)), "ur5": ("ur5", _RZ_PI), "ur10": ("ur10", _RZ_PI)}
 
@@ -47,6 +48,7 @@ class URAnalyticKinematics:
         self._turned = not np.array_equal(T_base, np.eye(4))
         self._lo = np.asarray(description.lower, float)
         self._hi = np.asarray(description.upper, float)
+        self._lo_tol, self._hi_tol = self._lo - 1e-12, self._hi + 1e-12
 
     def forward(self, q: np.ndarray) -> np.ndarray:
         """(4, 4) T_base_flange at joint positions q (6,) [rad]."""
@@ -66,16 +68,16 @@ class URAnalyticKinematics:
         """The branch within the joint limits closest to ``q_seed`` (each joint at its turn
         nearest the seed, or the next turn where that lies past a limit); None where no
         branch is within them."""
-        sols = self.solutions(T_base_flange)
-        if not len(sols):
+        T = np.asarray(T_base_flange, float)
+        sols = np.array(self._model.inverse_kinematics(self._T_base_inv @ T if self._turned else T))
+        if sols.size == 0:
             return None
         seed = np.asarray(q_seed, float)
-        lo, hi = self._lo, self._hi
-        q = seed + (sols - seed + math.pi) % (2 * math.pi) - math.pi  # nearest turn
-        q = np.where(q > hi, q - 2 * math.pi, q)
-        q = np.where(q < lo, q + 2 * math.pi, q)
-        ok = ((q >= lo - 1e-12) & (q <= hi + 1e-12)).all(axis=1)
-        if not ok.any():
-            return None
+        q = np.remainder(sols - seed + math.pi, _TWO_PI)  # the nearest turn, as an offset
+        q += seed - math.pi
+        q[q > self._hi] -= _TWO_PI
+        q[q < self._lo] += _TWO_PI
+        ok = np.logical_and(q >= self._lo_tol, q <= self._hi_tol).all(axis=1)
         cost = np.where(ok, np.abs(q - seed).sum(axis=1), math.inf)
-        return q[int(np.argmin(cost))]
+        best = int(cost.argmin())
+        return q[best] if ok[best] else None
