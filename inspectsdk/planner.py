@@ -193,24 +193,25 @@ def _policy_and_config(
         if roll is False:
             raise PolicyError(name, "was trained with the roll; it cannot plan with roll=False")
         cfg = trained if base is None else replace(base, roll=True)
-        if obs_dim(cfg) != obs_dim(trained):
-            raise PolicyError(
-                name,
-                f"was trained with {obs_dim(trained)} state entries "
-                f"({', '.join(obs_names(trained))}); config gives {obs_dim(cfg)}",
-            )
+        _check_state(name, cfg, trained)
         return fn, cfg
-    if base is not None and trained is not None and obs_dim(base) != obs_dim(trained):
-        raise PolicyError(
-            name,
-            f"was trained with {obs_dim(trained)} state entries "
-            f"({', '.join(obs_names(trained))}); config gives {obs_dim(base)}",
-        )
+    if base is not None and trained is not None:
+        _check_state(name, base, trained)
     cfg = base or trained or EnvConfig()
     if not want_roll:
         return fn, cfg
     rolled = with_roll(fn, sensor, cfg)
     return rolled, rolled.env_config
+
+
+def _check_state(name: str, cfg: EnvConfig, trained: EnvConfig) -> None:
+    """Raise PolicyError if ``cfg`` gives a state of another size than a policy was trained on."""
+    if obs_dim(cfg) != obs_dim(trained):
+        raise PolicyError(
+            name,
+            f"was trained with {obs_dim(trained)} state entries "
+            f"({', '.join(obs_names(trained))}); config gives {obs_dim(cfg)}",
+        )
 
 
 def _closed_loop(
