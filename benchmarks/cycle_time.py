@@ -46,7 +46,9 @@ def translation_only(plan: Plan) -> Plan:
     for tr in plan:
         T = tr.T_part_sensor.copy()
         T[:, :3, :3] = tr.scan_pass.R_part_sensor
-        trajs.append(replace(tr, T_part_sensor=T, pitch_rad=0 * tr.pitch_rad, roll_rad=None))
+        trajs.append(
+            replace(tr, T_part_sensor=T, pitch_rad=np.zeros_like(tr.pitch_rad), roll_rad=None)
+        )
     return Plan(tuple(trajs), plan.sensor, plan.planner + " (translation only)")
 
 
@@ -62,7 +64,7 @@ def report(name: str, plan: Plan, robot, T_base_part: np.ndarray) -> None:
     t_flat = None
     if flat.ok:
         t_flat = time_parameterize(flat, robot, sensor, workers=None)
-    scan_t = floor_t = 0.0
+    scan_t = floor_t = flat_total = 0.0
     for k in range(len(plan)):
         m = tr.pass_index == k
         t = tr.t[m]
@@ -80,7 +82,9 @@ def report(name: str, plan: Plan, robot, T_base_part: np.ndarray) -> None:
         flat_s = ""
         if t_flat is not None:
             mf = t_flat.pass_index == k
-            flat_s = f"; translation only {float(t_flat.t[mf][-1] - t_flat.t[mf][0]):.2f} s"
+            flat_k = float(t_flat.t[mf][-1] - t_flat.t[mf][0])
+            flat_total += flat_k
+            flat_s = f"; translation only {flat_k:.2f} s"
         if k < 3 or k == len(plan) - 1:
             print(
                 f"  pass {k:2d}: {len(pt):5d} profiles, motion {dur:6.2f} s, floor {floor:5.2f} s "
@@ -96,10 +100,7 @@ def report(name: str, plan: Plan, robot, T_base_part: np.ndarray) -> None:
     total += f"floor {floor_t:.2f} s, ratio {scan_t / floor_t:.2f} (target <= 2: "
     total += f"{'met' if scan_t / floor_t <= 2 else 'NOT met'}); program {tr.duration_s:.1f} s"
     if t_flat is not None:
-        share = 1 - sum(
-            float(t_flat.t[t_flat.pass_index == k][-1] - t_flat.t[t_flat.pass_index == k][0])
-            for k in range(len(plan))
-        ) / max(scan_t, 1e-9)
+        share = 1 - flat_total / max(scan_t, 1e-9)
         total += f"; the orientation's share of the scan motion {share:.0%}"
     print(total)
 

@@ -59,7 +59,7 @@ def export(
     format: str | None = None,
     *,
     tolerance: float = TOLERANCE,
-    trigger: Trigger | None = None,
+    trigger: Trigger = Trigger(),
     T_flange_sensor: np.ndarray | None = None,
 ) -> Path:
     """Write a :class:`JointTrajectory` (csv, json, urscript, yaml, ros-goal) or a scan's
@@ -68,7 +68,7 @@ def export(
     The robot programs (urscript; yaml, a ``trajectory_msgs/JointTrajectory``; ros-goal, a
     ``control_msgs/FollowJointTrajectory`` goal) hold the :func:`waypoints` within
     ``tolerance`` of the sampled motion. URScript also switches the sensor at each pass
-    (``trigger``, :class:`Trigger` by default: digital output 0) and sets the TCP to the
+    (``trigger``; by default digital output 0) and sets the TCP to the
     sensor's mount ``T_flange_sensor`` where one is given."""
     p = Path(path)
     fmt = (format or {".script": "urscript", ".yml": "yaml"}.get(p.suffix, p.suffix[1:])).lower()
@@ -91,8 +91,7 @@ def export(
         return p
     if fmt == "urscript":
         keep = waypoints(obj, max(tolerance - _ROUNDING, 0.0))
-        trig = Trigger() if trigger is None else trigger
-        _atomic(p, lambda f: _urscript(f, obj, keep, trig, tolerance, T_flange_sensor))
+        _atomic(p, lambda f: _urscript(f, obj, keep, trigger, tolerance, T_flange_sensor))
     else:
         keep = waypoints(obj, tolerance)
         _atomic(p, lambda f: _yaml(f, obj, keep, goal=fmt == "ros-goal"))

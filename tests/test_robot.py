@@ -53,13 +53,13 @@ def test_bad_descriptions_are_named(tmp_path):
         RobotDescription.from_urdf("two", tmp_path / "bad.urdf", "base", "tip", 1.0)
 
 
-def test_unknown_robot_and_plugin_names():
+def test_unknown_robot_name():
     with pytest.raises(PluginNotFoundError, match=r"'no_such_arm'"):
         load_robot("no_such_arm")
-    try:
-        from inspectsdk_ur3e import description  # noqa: F401
-    except ImportError:
-        pytest.skip("the did-you-mean part needs the ur3e robot package")
+
+
+@pytest.mark.needs("inspectsdk_ur3e")
+def test_unknown_names_get_close_matches():
     with pytest.raises(PluginNotFoundError, match=r"'ur3'.*Installed: .*ur3e.*Did you mean: ur3e"):
         load_robot("ur3")
     with pytest.raises(PluginNotFoundError, match=r"'pinochio'"):

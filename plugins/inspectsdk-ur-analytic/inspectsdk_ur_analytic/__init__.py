@@ -58,18 +58,19 @@ class URAnalyticKinematics:
     def solutions(self, T_base_flange: np.ndarray) -> np.ndarray:
         """(k, 6) every IK branch of a pose (k <= 8; 0 where it is out of reach), each joint in
         (-π, π]."""
-        T = np.asarray(T_base_flange, float)
-        if self._turned:
-            T = self._T_base_inv @ T
-        sols = np.array(self._model.inverse_kinematics(T), float).reshape(-1, 6)
+        sols = self._branches(T_base_flange).reshape(-1, 6)
         return sols[np.isfinite(sols).all(axis=1)]
+
+    def _branches(self, T_base_flange: np.ndarray) -> np.ndarray:
+        """The model's IK branches of a pose, as it gives them."""
+        T = np.asarray(T_base_flange, float)
+        return np.array(self._model.inverse_kinematics(self._T_base_inv @ T if self._turned else T))
 
     def inverse(self, T_base_flange: np.ndarray, q_seed: np.ndarray) -> np.ndarray | None:
         """The branch within the joint limits closest to ``q_seed`` (each joint at its turn
         nearest the seed, or the next turn where that lies past a limit); None where no
         branch is within them."""
-        T = np.asarray(T_base_flange, float)
-        sols = np.array(self._model.inverse_kinematics(self._T_base_inv @ T if self._turned else T))
+        sols = self._branches(T_base_flange)  # a NaN branch fails the limit test below
         if sols.size == 0:
             return None
         seed = np.asarray(q_seed, float)
