@@ -38,6 +38,12 @@ class SensorSpec:
         speckle_persistence: fBm amplitude ratio between octaves.
         max_profile_rate_hz: Highest profile (trigger) rate [Hz].
         profile_spacing_m: Desired profile spacing on the surface Δs_opt [m].
+        housing_length_m, housing_width_m, housing_depth_m: The housing, as a box in the
+            sensor frame [m]: its length along the laser line (x_s), its width across it (y_s,
+            holding the laser window and the camera), and its depth behind the window (−z_s);
+            the window face lies at z_s = 0. A conservative outline of the AT-C5 class
+            (docs/method.md §2), for collision checking.
+        housing_offset_m: The y_s of the box's centre [m] (towards the camera).
     """
 
     n_points: int = 2048
@@ -54,6 +60,10 @@ class SensorSpec:
     speckle_persistence: float = 0.5
     max_profile_rate_hz: float = 500.0
     profile_spacing_m: float = 0.5e-3
+    housing_length_m: float = 0.10
+    housing_width_m: float = 0.14
+    housing_depth_m: float = 0.05
+    housing_offset_m: float = -0.02
 
     def __post_init__(self) -> None:
         # numbers of any numeric type (numpy's included) become Python ints and floats
@@ -104,6 +114,9 @@ class SensorSpec:
         need("speckle_persistence", 0 < self.speckle_persistence <= 1, "must lie in (0, 1]")
         need("max_profile_rate_hz", self.max_profile_rate_hz > 0, "must be > 0")
         need("profile_spacing_m", self.profile_spacing_m > 0, "must be > 0")
+        for name in ("housing_length_m", "housing_width_m", "housing_depth_m"):
+            need(name, getattr(self, name) > 0, "must be > 0")
+        need("housing_offset_m", True, "")
 
     @property
     def depth_min_m(self) -> float:
@@ -119,6 +132,14 @@ class SensorSpec:
     def fan_half_angle_rad(self) -> float:
         """Half the laser fan angle [rad]."""
         return math.atan2(self.line_width_m / 2, self.working_distance_m)
+
+    @property
+    def housing_box(self) -> tuple[tuple[float, float, float], np.ndarray]:
+        """The housing as ((x, y, z) size [m], (4, 4) pose of the box's centre in the sensor
+        frame)."""
+        T = np.eye(4)
+        T[1, 3], T[2, 3] = self.housing_offset_m, -self.housing_depth_m / 2
+        return (self.housing_length_m, self.housing_width_m, self.housing_depth_m), T
 
     @cached_property
     def camera_position_sensor(self) -> np.ndarray:

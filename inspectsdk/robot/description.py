@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..errors import SubjectError
+from .chain import Chain
 
 
 class RobotDescriptionError(SubjectError, ValueError):
@@ -65,6 +66,8 @@ class RobotDescription:
         joint_units: Each joint's position unit: "m" for a prismatic joint, else "rad".
         control_rate_hz: The rate of the robot controller's servo loop, at which its programs
             are sampled (UR e-Series 500 Hz, CB-series 125 Hz).
+        chain: The links from base to flange with their collision shapes (read from the
+            URDF's ``<collision>`` elements); None: the robot cannot be checked for collisions.
     """
 
     name: str
@@ -81,6 +84,7 @@ class RobotDescription:
     T_base_part: np.ndarray = field(default_factory=lambda: np.eye(4))
     joint_units: tuple[str, ...] = ()
     control_rate_hz: float = 500.0
+    chain: Chain | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         rate = self.control_rate_hz
@@ -161,6 +165,10 @@ class RobotDescription:
         T_part = np.eye(4)
         if part_position_m is not None:
             T_part[:3, 3] = np.asarray(part_position_m, dtype=float)
+        try:
+            geometry = Chain.from_urdf(path, base_frame, flange_frame)
+        except (OSError, ValueError) as exc:
+            raise RobotDescriptionError(name, f"its collision geometry: {exc}") from exc
         return cls(
             name,
             path,
@@ -176,4 +184,5 @@ class RobotDescription:
             T_part,
             tuple(units),
             float(control_rate_hz),
+            geometry,
         )

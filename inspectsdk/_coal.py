@@ -1,0 +1,164 @@
+"""coal geometry for the collision checks, and conservative advancement along a path.
+
+coal (Pinocchio's collision library) gives the distance between two shapes, negative when
+they overlap. :func:`advance` walks a sequence of poses and asks for a distance only where
+the motion since the last query could have used up the clearance found there."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+
+def coal():
+    try:
+        import coal as _coal
+    except ImportError as exc:  # pragma: no cover - coal is a dependency of inspectsdk[robot]
+        raise ImportError(
+            "collision checking needs coal: pip install 'inspectsdk[robot]' -c constraints.txt"
+        ) from exc
+    return _coal
+
+
+def mesh(vertices: np.ndarray, faces: np.ndarray):
+    """A coal BVH (OBBRSS) of a triangle mesh. Its distance to a shape is the distance to its
+    triangles: a shape wholly inside a closed mesh is not an overlap (:func:`inside` is)."""
+    c = coal()
+    m = c.BVHModelOBBRSS()
+    m.beginModel(len(faces), len(vertices))
+    m.addVertices(np.ascontiguousarray(vertices, dtype=float))
+    m.addTriangles(np.ascontiguousarray(faces, dtype=np.int32))
+    m.endModel()
+    return m
+
+
+def convex(vertices: np.ndarray):
+    """A coal convex shape: the convex hull of the vertices."""
+    import trimesh
+
+    hull = trimesh.Trimesh(np.asarray(vertices, float)).convex_hull
+    m = mesh(hull.vertices, hull.faces)
+    m.buildConvexRepresentation(False)
+    return m.convex
+
+
+def primitive(kind: str, size: tuple[float, ...], vertices: np.ndarray | None = None):
+    """A coal shape of :class:`~inspectsdk.robot.chain.Shape`'s kind and size (centred on
+    its frame; a cylinder's or capsule's axis along z)."""
+    c = coal()
+    if kind == "box":
+        return c.Box(*size)
+    if kind == "sphere":
+        return c.Sphere(size[0])
+    if kind == "cylinder":
+        return c.Cylinder(size[0], size[1])
+    if kind == "capsule":
+        return c.Capsule(size[0], size[1])
+    assert vertices is not None
+    return convex(vertices)
+
+
+def halfspace_below(z: float):
+    """The half-space z' <= z (a table top at height z)."""
+    return coal().Halfspace(np.array([0.0, 0.0, 1.0]), float(z))
+
+
+class Distance:
+    """Distances from one moving shape to one fixed obstacle: ``d(T)`` for the shape at
+    pose T (4, 4) in the obstacle's frame [m]; negative: they overlap by that much."""
+
+    def __init__(self, shape, obstacle):
+        c = coal()
+        self._shape, self._obstacle = shape, obstacle
+        self._req, self._res = c.DistanceRequest(), c.DistanceResult()
+        self._eye = c.Transform3s()
+        self._tf = c.Transform3s
+        self._distance = c.distance
+
+    def __call__(self, T: np.ndarray) -> float:
+        self._res.clear()
+        tf = self._tf(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+        args = (self._shape, tf, self._obstacle, self._eye, self._req, self._res)
+        return float(self._distance(*args))
+
+
+class SurfaceBound:
+    """Cheap lower bounds on the distance from spheres to a mesh's surface: the distance from
+    a sphere's centre to the nearest of the surface's points (its vertices, and a grid on each
+    face longer than ``max_edge_m``; a KD-tree), less how far a point of a face can lie from
+    the nearest of them (at most max_edge/√3), less the radius. Beyond ``reach_m`` from the
+    surface the bound is ``reach_m`` less the radius."""
+
+    def __init__(
+        self, vertices: np.ndarray, faces: np.ndarray, max_edge_m: float = 0.01, reach_m=0.2
+    ):
+        from scipy.spatial import cKDTree
+
+        v, f = np.asarray(vertices, float), np.asarray(faces)
+        tri = v[f]
+        longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1, initial=0.0)
+        points = [v]
+        step = max_edge_m
+        for n in np.unique(np.ceil(longest[longest > max_edge_m] / max_edge_m).astype(int)):
+            t = tri[np.ceil(longest / max_edge_m).astype(int) == n]
+            i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+            keep = i + j <= n
+            a, b = i[keep] / n, j[keep] / n
+            w = np.column_stack([1 - a - b, a, b])  # barycentric grid, edges <= max_edge
+            points.append(np.einsum("pk,fkd->fpd", w, t).reshape(-1, 3))
+        short = longest[longest <= max_edge_m]
+        self.slack_m = max(float(short.max(initial=0.0)), step if len(points) > 1 else 0.0)
+        self.slack_m /= np.sqrt(3.0)
+        self.reach_m = float(reach_m)
+        self._tree = cKDTree(np.concatenate(points))
+
+    def __call__(self, centres: np.ndarray, radius: float) -> np.ndarray:
+        """(n,) lower bounds on the distance from spheres (n, 3) of this radius [m]."""
+        d = self._tree.query(centres, distance_upper_bound=self.reach_m + self.slack_m)[0]
+        return np.minimum(d, self.reach_m + self.slack_m) - self.slack_m - radius
+
+
+def advance(
+    distance: Callable[[int], float], travel: np.ndarray, margin_m: float, every: bool = False
+) -> tuple[float, int, list[tuple[int, float]], int]:
+    """Conservative advancement along n poses.
+
+    Args:
+        distance: i → the clearance at pose i [m].
+        travel: (n,) a bound on how far any point of the moving shape has moved from pose 0
+            to pose i along the path [m] (non-decreasing).
+        margin_m: Clearance below this is a hit.
+
+    From a pose of clearance d the shape cannot cross the margin before it has moved
+    the difference of d and the margin, so the poses up to there need no query: they are
+    clear when d is above the margin, hits (at most d plus the motion, the value recorded)
+    when it is below. ``every``: query every pose (the smallest clearance is then the exact
+    minimum over the poses; otherwise it is the smallest at the poses queried, and every
+    other pose is certified at least ``margin_m`` clear). Returns (the smallest clearance
+    found, its pose, (pose, clearance) of every pose closer than the margin, the number of
+    queries).
+    """
+    n = len(travel)
+    i, best, arg, queries = 0, np.inf, 0, 0
+    hits: list[tuple[int, float]] = []
+    while i < n:
+        d = distance(i)
+        queries += 1
+        if d < best:
+            best, arg = d, i
+        if every:
+            if d < margin_m:
+                hits.append((i, d))
+            i += 1
+            continue
+        # the poses reached before the shape has moved |d - margin| stay on this side of
+        # the margin: clear (d > margin) or hits (d < margin) like pose i
+        j = int(np.searchsorted(travel, travel[i] + abs(d - margin_m), side="right")) - 1
+        j = min(j, n - 1)
+        if d < margin_m:
+            hits.extend((k, d + float(travel[k] - travel[i])) for k in range(i, max(i, j) + 1))
+        elif j >= n - 1:
+            break
+        i = max(i + 1, j + 1 if d < margin_m else j)
+    return float(best), arg, hits, queries

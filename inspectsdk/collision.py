@@ -1,0 +1,468 @@
+"""Collision checking: the robot's links and the sensor housing against the part, the table and
+a fixture, along joint paths or timed trajectories, with a clearance margin (coal).
+
+    report = check_collisions(robot, traj, part, T_base_part)
+    report.ok, report.hits, report.clearance_m
+
+Between the poses it queries, the check is conservative: a link whose clearance is d cannot
+come within the margin before some point of it has moved d − margin, and a bound on that
+motion (joint steps times lever arms) says which poses need no query. Near an obstacle every
+pose is queried, and the motion between two poses of a sampled trajectory (a step of a few
+mm) is taken as safe when both are.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+import trimesh
+
+from . import _coal
+from ._parallel import parallel_map, workers_for
+from .errors import SubjectError
+from .robot import JointPaths, Robot
+from .sensor import SensorSpec
+from .simulate import check_poses
+from .timing import JointTrajectory
+
+#: The default clearance margin [m]: closer than this is a hit.
+MARGIN_M = 0.01
+#: Poses whose bounding-sphere bound is within this of the margin get the finer bound [m].
+NEAR_M = 0.05
+HOUSING = "sensor housing"
+
+
+class CollisionError(SubjectError, ValueError):
+    """A collision check cannot be run (no collision geometry, a bad argument)."""
+
+    label, subject_attr = "Collision check", "subject"
+
+
+@dataclass(frozen=True)
+class Hit:
+    """A run of consecutive poses at which a shape comes closer than the margin to an obstacle.
+
+    Attributes:
+        pass_index: The pass (-1: a move between passes).
+        first, last: The run's first and last pose: profile indices along the pass for joint
+            paths, sample indices of the trajectory for a timed one.
+        time_s: The trajectory's time at ``first`` (None for joint paths).
+        shape: The robot's shape (its link's name) or "sensor housing".
+        obstacle: "part", "table" or "fixture".
+        distance_m: The smallest clearance in the run [m]; negative: they overlap by that much.
+    """
+
+    pass_index: int
+    first: int
+    last: int
+    time_s: float | None
+    shape: str
+    obstacle: str
+    distance_m: float
+
+    def __str__(self) -> str:
+        where = "move between passes" if self.pass_index < 0 else f"pass {self.pass_index}"
+        at = f"poses {self.first}-{self.last}" if self.last > self.first else f"pose {self.first}"
+        t = "" if self.time_s is None else f" (t = {self.time_s:.2f} s)"
+        gap = (
+            f"overlaps by {-1e3 * self.distance_m:.1f} mm"
+            if self.distance_m < 0
+            else f"{1e3 * self.distance_m:.1f} mm apart"
+        )
+        return f"{where}, {at}{t}: {self.shape} and the {self.obstacle}: {gap}"
+
+
+@dataclass(frozen=True)
+class CollisionReport:
+    """What a collision check found.
+
+    Attributes:
+        hits: Every run of poses closer than the margin.
+        clearance_m: Per pass (-1: the moves between passes), the smallest clearance found
+            at the poses the check visited [m] (exact where it queried coal, a lower bound
+            where a bound sufficed); every pose it skipped is certified at least ``margin_m``
+            clear. ``check_collisions(every_pose=True)``: the exact smallest over all poses.
+        closest: Per pass, the (shape, obstacle) of that clearance.
+        margin_m: The clearance margin [m].
+        queries: Distance queries made.
+        obstacles: The obstacles checked.
+    """
+
+    hits: tuple[Hit, ...]
+    clearance_m: dict[int, float]
+    closest: dict[int, tuple[str, str]]
+    margin_m: float
+    queries: int
+    obstacles: tuple[str, ...] = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        return not self.hits
+
+    def report(self, most: int = 12) -> str:
+        """Human-readable: the hits, then the clearance per pass."""
+        lines = [
+            f"collision check ({', '.join(self.obstacles)}; margin {1e3 * self.margin_m:.0f} mm): "
+            + ("clear" if self.ok else f"{len(self.hits)} hits")
+        ]
+        lines += [f"  {h}" for h in self.hits[:most]]
+        if len(self.hits) > most:
+            lines.append(f"  … and {len(self.hits) - most} more")
+        for k in sorted(self.clearance_m):
+            where = "moves between passes" if k < 0 else f"pass {k}"
+            shape, obstacle = self.closest[k]
+            lines.append(
+                f"  {where}: closest {1e3 * self.clearance_m[k]:.1f} mm ({shape} to the {obstacle})"
+            )
+        return "\n".join(lines)
+
+    def summary(self) -> dict:
+        """A JSON-ready summary."""
+        return {
+            "ok": self.ok,
+            "margin_m": self.margin_m,
+            "hits": [h.__dict__ for h in self.hits],
+            "clearance_m": {str(k): v for k, v in sorted(self.clearance_m.items())},
+            "closest": {str(k): list(v) for k, v in sorted(self.closest.items())},
+        }
+
+
+class _Scene:
+    """The robot's shapes (with the housing on the flange) and the obstacles, in coal."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        part: trimesh.Trimesh,
+        T_base_part: np.ndarray,
+        sensor: SensorSpec,
+        T_flange_sensor: np.ndarray,
+        table_z_m: float | None,
+        fixture: trimesh.Trimesh | None,
+    ):
+        d = robot.description
+        if d.chain is None:
+            raise CollisionError(d.name, "has no collision geometry (its description has no chain)")
+        self.chain = chain = d.chain
+        links = chain.links
+        size, T_sensor_box = sensor.housing_box
+        T_flange_box = T_flange_sensor @ T_sensor_box
+        housing_r = float(np.linalg.norm(T_flange_box[:3, 3])) + 0.5 * float(np.linalg.norm(size))
+        arms = chain.lever_arms({links[-1]: housing_r})
+        self.shapes = [  # (name, link index, T_link_shape, coal shape, lever arms)
+            (
+                s.name,
+                links.index(s.link),
+                s.origin,
+                _coal.primitive(s.kind, s.size, s.vertices),
+                arms[s.link],
+            )
+            for s in chain.shapes
+        ]
+        box = _coal.primitive("box", size)
+        self.shapes.append((HOUSING, len(links) - 1, T_flange_box, box, arms[links[-1]]))
+        self.cover = {s.name: _cover(s.kind, s.size, s.vertices) for s in chain.shapes}
+        self.cover[HOUSING] = _cover("box", size, None)
+        self.sphere = {name: _sphere(*c) for name, c in self.cover.items()}
+        T_bp = np.asarray(T_base_part, float)
+        self.obstacles: list[tuple] = []  # (name, coal shape, mesh, T_base_mesh, bound)
+        for name, m in (("part", part), ("fixture", fixture)):
+            if m is None:
+                continue
+            v = _moved(m, T_bp)
+            bound = _coal.SurfaceBound(v, m.faces)
+            self.obstacles.append((name, _coal.mesh(v, m.faces), m, T_bp, bound))
+        if table_z_m is not None:
+            z = float(table_z_m)
+            self.obstacles.append(("table", _coal.halfspace_below(z), None, None, z))
+        self.kinds = {s.name: (s.kind, s.size, s.vertices) for s in chain.shapes}
+        self.kinds[HOUSING] = ("box", size, None)
+
+    def bound(self, name: str, T: np.ndarray, obstacle, margin_m: float) -> float:
+        """A lower bound on the clearance of shape ``name`` at pose T (4, 4) to a mesh
+        obstacle: from the shape's bounding sphere, and where that is near, from the spheres
+        that cover it."""
+        c0, r0 = self.sphere[name]
+        b = float(obstacle((T[:3, :3] @ c0 + T[:3, 3])[None], r0)[0])
+        if b < margin_m + NEAR_M:
+            c, r = self.cover[name]
+            b = max(b, float(obstacle(c @ T[:3, :3].T + T[:3, 3], r).min()))
+        return b
+
+    def pairs(self):
+        for s in self.shapes:
+            for o in self.obstacles:
+                if o[0] == "table" and s[1] == 0:
+                    continue  # the base stands on the table
+                yield s, o
+
+    def check(self, q: np.ndarray, margin_m: float, every: bool, refine: int = 16):
+        """(pair hits [(shape, obstacle, [(i, d)])], clearance bound, its pair, queries)
+        along q. The clearance bound is refined by up to ``refine`` exact queries at the
+        poses of the smallest bounds (exact once the smallest value is)."""
+        poses = self.chain.link_poses(q)
+        dq = np.abs(np.diff(q, axis=0))
+        out, queries = [], 0
+        table = []  # per pair: (name, obstacle name, used, exact mask, Ts, coal distance)
+        for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, T_bp, bound) in self.pairs():
+            travel = np.concatenate([[0.0], np.cumsum(dq @ arms)])
+            exact = _coal.Distance(shape, obstacle)
+            Ts = poses[:, li] @ T_ls
+            if oname == "table":  # exact, at every pose: the shape's lowest point
+                used = _lowest(*self.kinds[name], Ts) - bound
+                is_exact = np.ones(len(Ts), bool)
+            else:
+                used = np.full(len(Ts), np.inf)
+                is_exact = np.zeros(len(Ts), bool)
+
+            def dist(
+                i: int, Ts=Ts, used=used, is_exact=is_exact, exact=exact, bound=bound, name=name
+            ) -> float:
+                if is_exact[i]:
+                    return float(used[i])
+                if not every:
+                    used[i] = self.bound(name, Ts[i], bound, margin_m)
+                    if used[i] >= margin_m:
+                        return float(used[i])
+                used[i], is_exact[i] = exact(Ts[i]), True
+                return float(used[i])
+
+            _, _, hits, _ = _coal.advance(dist, travel, margin_m, every)
+            if mesh is not None and _inside(mesh, T_bp, Ts[0][:3, 3]):
+                used[0] = min(used[0], -abs(exact(Ts[0])))  # wholly inside a closed mesh
+                hits = [(0, float(used[0])), *(h for h in hits if h[0] != 0)]
+                is_exact[0] = True
+            queries += 0 if oname == "table" else int(is_exact.sum())
+            for i, dh in hits:  # certified hits between queries
+                if not is_exact[i]:
+                    used[i] = min(used[i], dh)
+            table.append((name, oname, used, is_exact, Ts, exact))
+            if hits:
+                out.append((name, oname, hits))
+        for _ in range(refine):  # the smallest bound, queried until the smallest is exact
+            k, i = min(
+                ((k, int(np.argmin(t[2]))) for k, t in enumerate(table)),
+                key=lambda ki: table[ki[0]][2][ki[1]],
+            )
+            name, oname, used, is_exact, Ts, exact = table[k]
+            if is_exact[i]:
+                break
+            used[i], is_exact[i] = exact(Ts[i]), True
+            queries += 1
+        k = int(np.argmin([t[2].min() for t in table]))
+        return out, float(table[k][2].min()), (table[k][0], table[k][1]), queries
+
+
+def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts: np.ndarray):
+    """(n,) the lowest z of a shape at poses Ts (n, 4, 4)."""
+    z, R = Ts[:, 2, 3], Ts[:, 2, :3]  # R: the base z axis in the shape's frame
+    if kind == "sphere":
+        return z - size[0]
+    if kind == "box":
+        return z - np.abs(R) @ (0.5 * np.asarray(size, float))
+    if kind in ("cylinder", "capsule"):
+        r, length = size
+        a = np.abs(R[:, 2])
+        side = np.sqrt(np.clip(1 - a * a, 0.0, 1.0)) if kind == "cylinder" else 1.0
+        return z - a * length / 2 - r * side
+    assert vertices is not None
+    return z + (R @ vertices.T).min(axis=1)
+
+
+def _sphere(centres: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    """A sphere that holds the spheres of a cover: (centre (3,), radius)."""
+    c = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
+    return c, float(np.linalg.norm(centres - c, axis=1).max()) + radius
+
+
+def _cover(kind: str, size: tuple[float, ...], vertices: np.ndarray | None):
+    """(centres (m, 3) in the shape's frame, radius): spheres that hold the shape, about as
+    fine as its smallest dimension."""
+    if kind == "sphere":
+        return np.zeros((1, 3)), size[0]
+    if kind in ("cylinder", "capsule"):
+        r, length = size
+        n = max(1, int(np.ceil(length / (2 * r))))
+        z = (
+            np.linspace(-length / 2, length / 2, n + 1)
+            if kind == "capsule"
+            else ((np.arange(n) + 0.5) / n - 0.5) * length
+        )
+        half = length / (2 * n)
+        rad = np.hypot(r, half) if kind == "cylinder" else np.hypot(r, half) + 0.0
+        return np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), float(rad)
+    if kind == "box":
+        ext, T = np.asarray(size, float), np.eye(4)
+    else:  # a mesh: its oriented bounding box
+        import trimesh
+
+        assert vertices is not None
+        T_inv, ext = trimesh.bounds.oriented_bounds(vertices)
+        T = np.linalg.inv(T_inv)
+    n = np.maximum(1, np.ceil(ext / max(ext.min(), 1e-3)).astype(int))
+    cell = ext / n
+    axes = [(np.arange(k) + 0.5) * c - e / 2 for k, c, e in zip(n, cell, ext, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return grid @ T[:3, :3].T + T[:3, 3], 0.5 * float(np.linalg.norm(cell))
+
+
+def _moved(mesh: trimesh.Trimesh, T: np.ndarray) -> np.ndarray:
+    return np.asarray(mesh.vertices) @ T[:3, :3].T + T[:3, 3]
+
+
+def _inside(mesh: trimesh.Trimesh, T_base_mesh: np.ndarray, p_base: np.ndarray) -> bool:
+    if not mesh.is_watertight:
+        return False
+    p = np.linalg.solve(T_base_mesh, np.append(p_base, 1.0))[:3]
+    return bool(mesh.contains(p[None])[0])
+
+
+def _runs(hits: list[tuple[int, float]]) -> list[tuple[int, int, float]]:
+    """(first, last, smallest clearance) of each run of consecutive poses."""
+    runs: list[list] = []
+    for i, d in hits:
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1], runs[-1][2] = i, min(runs[-1][2], d)
+        else:
+            runs.append([i, i, d])
+    return [(a, b, d) for a, b, d in runs]
+
+
+def check_collisions(
+    robot: Robot,
+    traj_or_joints: JointTrajectory | JointPaths,
+    part: trimesh.Trimesh,
+    T_base_part: np.ndarray | None = None,
+    sensor: SensorSpec | None = None,
+    margin_m: float = MARGIN_M,
+    table_z_m: float | None = 0.0,
+    fixture: trimesh.Trimesh | None = None,
+    T_flange_sensor: np.ndarray | None = None,
+    every_pose: bool = False,
+    workers: int | None = 1,
+) -> CollisionReport:
+    """Check the robot's links and the sensor housing against the part, the table and a fixture.
+
+    Args:
+        robot: The robot; its description's ``chain`` holds the links' collision shapes.
+        traj_or_joints: A timed trajectory (every sample, the moves between passes too) or
+            joint paths (each pass's poses, and the straight joint-space motion between them).
+        part: The part mesh, in its own frame.
+        T_base_part: (4, 4) the part's pose in the base frame; the joint paths' own by
+            default, required with a trajectory.
+        sensor: The sensor, whose :attr:`~inspectsdk.SensorSpec.housing_box` is checked on
+            the flange.
+        margin_m: Clearance below this is a hit [m].
+        table_z_m: The table top's height in the base frame [m] (0: the plane the robot
+            stands on); None: no table. The base link is not checked against it.
+        fixture: A fixture mesh in the part frame, moved with the part.
+        T_flange_sensor: The sensor mount; the joint paths' or the description's by default.
+        every_pose: Query every pose (exact smallest clearances; slower).
+        workers: Processes to check passes in (``None``: every core).
+    """
+    d = robot.description
+    sensor = sensor or SensorSpec()
+    if not (np.isfinite(margin_m) and margin_m >= 0):
+        raise CollisionError("margin_m", f"{margin_m!r}: use a margin >= 0 [m]")
+    if isinstance(traj_or_joints, JointPaths):
+        T_bp = traj_or_joints.T_base_part if T_base_part is None else T_base_part
+        T_fs = traj_or_joints.T_flange_sensor if T_flange_sensor is None else T_flange_sensor
+        segments: list[tuple] = list(_joint_segments(traj_or_joints))
+    elif isinstance(traj_or_joints, JointTrajectory):
+        if T_base_part is None:
+            raise CollisionError("T_base_part", "a timed trajectory needs the part's pose")
+        T_bp = T_base_part
+        T_fs = d.T_flange_sensor if T_flange_sensor is None else T_flange_sensor
+        segments = list(_trajectory_segments(traj_or_joints))
+    else:
+        raise CollisionError("traj_or_joints", f"{type(traj_or_joints).__name__}: not a path")
+    T_bp = check_poses(T_bp, "T_base_part")[0]
+    T_fs = check_poses(T_fs, "T_flange_sensor")[0]
+    scene = _Scene(robot, part, T_bp, sensor, T_fs, table_z_m, fixture)
+    results = parallel_map(
+        lambda k, q, idx, t: scene.check(q, margin_m, every_pose),
+        segments,
+        workers_for(workers, len(segments)),
+    )
+    hits: list[Hit] = []
+    clearance: dict[int, float] = {}
+    closest: dict[int, tuple[str, str]] = {}
+    queries = 0
+    for (k, _, idx, t), (pair_hits, best, pair, n) in zip(segments, results, strict=True):
+        queries += n
+        if best < clearance.get(k, np.inf):
+            clearance[k], closest[k] = best, pair
+        for shape, obstacle, h in pair_hits:
+            for a, b, dist in _runs(h):
+                ts = None if t is None else float(t[a])
+                hits.append(Hit(k, int(idx[a]), int(idx[b]), ts, shape, obstacle, dist))
+    hits.sort(key=lambda h: (h.pass_index < 0, h.pass_index, h.first))
+    names = tuple(o[0] for o in scene.obstacles)
+    return CollisionReport(tuple(hits), clearance, closest, float(margin_m), queries, names)
+
+
+def _joint_segments(joints: JointPaths) -> list[tuple[int, np.ndarray, np.ndarray, None]]:
+    """(pass, q, pose index, None) per run of reached poses of each pass."""
+    out = []
+    for jp in joints:
+        ok = np.isfinite(jp.q).all(axis=1)
+        idx = np.asarray(jp.profile_index)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(int), [0]])))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            out.append((jp.pass_index, jp.q[a:b], idx[a:b], None))
+    return out
+
+
+def _trajectory_segments(
+    traj: JointTrajectory,
+) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    """(pass, q, sample index, t) per run of samples of one pass (or of one move)."""
+    p = traj.pass_index
+    edges = np.flatnonzero(np.diff(p)) + 1
+    bounds = [0, *edges.tolist(), len(p)]
+    out = []
+    for a, b in itertools.pairwise(bounds):
+        lo = max(a - 1, 0)  # from the previous segment's last sample: no gap between them
+        out.append((int(p[a]), traj.q[lo:b], np.arange(lo, b), traj.t[lo:b]))
+    return out
+
+
+def housing_clearance(
+    part: trimesh.Trimesh,
+    T_part_sensor: np.ndarray,
+    sensor: SensorSpec,
+    margin_m: float,
+) -> tuple[int | None, float]:
+    """The first pose at which the sensor housing comes closer than ``margin_m`` to the part,
+    along sensor poses (n, 4, 4) in the part frame, and that clearance; (None, the smallest
+    clearance found) where it stays clear."""
+    T = check_poses(T_part_sensor, "T_part_sensor")
+    if len(T) == 0:
+        return None, float("inf")
+    size, T_sensor_box = sensor.housing_box
+    exact = _coal.Distance(_coal.primitive("box", size), _coal.mesh(part.vertices, part.faces))
+    surface = _coal.SurfaceBound(part.vertices, part.faces)
+    centres, r = _cover("box", size, None)
+    c0, r0 = _sphere(centres, r)
+    dp = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
+    R = np.einsum("nji,njk->nik", T[:-1, :3, :3], T[1:, :3, :3])  # relative rotations
+    angle = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+    Ts = T @ T_sensor_box
+    reach = float(np.linalg.norm(c0)) + r0  # from the box's centre, which is Ts' origin
+    travel = np.concatenate(
+        [[0.0], np.cumsum(dp + (reach + np.linalg.norm(T_sensor_box[:3, 3])) * angle)]
+    )
+
+    def dist(i: int) -> float:
+        Ti = Ts[i]
+        b = float(surface((Ti[:3, :3] @ c0 + Ti[:3, 3])[None], r0)[0])
+        if b < margin_m + NEAR_M:
+            b = max(b, float(surface(centres @ Ti[:3, :3].T + Ti[:3, 3], r).min()))
+        return b if b >= margin_m else exact(Ti)
+
+    best, _, hits, _ = _coal.advance(dist, travel, margin_m)
+    if hits:
+        return hits[0][0], hits[0][1]
+    return None, best
