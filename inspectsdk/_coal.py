@@ -162,3 +162,80 @@ def advance(
             break
         i = max(i + 1, j + 1 if d < margin_m else j)
     return float(best), arg, hits, queries
+
+
+def sphere(centres: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    """A sphere that holds the spheres of a cover: (centre (3,), radius)."""
+    c = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
+    return c, float(np.linalg.norm(centres - c, axis=1).max()) + radius
+
+
+def cover(kind: str, size: tuple[float, ...], vertices: np.ndarray | None):
+    """(centres (m, 3) in the shape's frame, radius): spheres that hold the shape, about as
+    fine as its smallest dimension."""
+    if kind == "sphere":
+        return np.zeros((1, 3)), size[0]
+    if kind in ("cylinder", "capsule"):
+        r, length = size
+        n = max(1, int(np.ceil(length / (2 * r))))
+        z = (
+            np.linspace(-length / 2, length / 2, n + 1)
+            if kind == "capsule"
+            else ((np.arange(n) + 0.5) / n - 0.5) * length
+        )
+        half = length / (2 * n)
+        rad = np.hypot(r, half) if kind == "cylinder" else np.hypot(r, half) + 0.0
+        return np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), float(rad)
+    if kind == "box":
+        ext, T = np.asarray(size, float), np.eye(4)
+    else:  # a mesh: its oriented bounding box
+        import trimesh
+
+        assert vertices is not None
+        T_inv, ext = trimesh.bounds.oriented_bounds(vertices)
+        T = np.linalg.inv(T_inv)
+    n = np.maximum(1, np.ceil(ext / max(ext.min(), 1e-3)).astype(int))
+    cell = ext / n
+    axes = [(np.arange(k) + 0.5) * c - e / 2 for k, c, e in zip(n, cell, ext, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return grid @ T[:3, :3].T + T[:3, 3], 0.5 * float(np.linalg.norm(cell))
+
+
+def housing_clearance(
+    part,
+    T_part_sensor: np.ndarray,
+    sensor,
+    margin_m: float,
+    near_m: float = 0.05,
+) -> tuple[int | None, float]:
+    """The first pose at which the sensor housing comes closer than ``margin_m`` to the part,
+    along sensor poses (n, 4, 4) in the part frame, and that clearance; (None, the smallest
+    clearance found) where it stays clear."""
+    T = np.asarray(T_part_sensor, dtype=float)
+    if len(T) == 0:
+        return None, float("inf")
+    size, T_sensor_box = sensor.housing_box
+    exact = Distance(primitive("box", size), mesh(part.vertices, part.faces))
+    surface = SurfaceBound(part.vertices, part.faces)
+    centres, r = cover("box", size, None)
+    c0, r0 = sphere(centres, r)
+    dp = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
+    R = np.einsum("nji,njk->nik", T[:-1, :3, :3], T[1:, :3, :3])  # relative rotations
+    angle = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+    Ts = T @ T_sensor_box
+    reach = float(np.linalg.norm(c0)) + r0  # from the box's centre, which is Ts' origin
+    travel = np.concatenate(
+        [[0.0], np.cumsum(dp + (reach + np.linalg.norm(T_sensor_box[:3, 3])) * angle)]
+    )
+
+    def dist(i: int) -> float:
+        Ti = Ts[i]
+        b = float(surface((Ti[:3, :3] @ c0 + Ti[:3, 3])[None], r0)[0])
+        if b < margin_m + near_m:
+            b = max(b, float(surface(centres @ Ti[:3, :3].T + Ti[:3, 3], r).min()))
+        return b if b >= margin_m else exact(Ti)
+
+    best, _, hits, _ = advance(dist, travel, margin_m)
+    if hits:
+        return hits[0][0], hits[0][1]
+    return None, best

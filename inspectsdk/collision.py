@@ -163,9 +163,9 @@ class _Scene:
         ]
         box = _coal.primitive("box", size)
         self.shapes.append((HOUSING, len(links) - 1, T_flange_box, box, arms[links[-1]]))
-        self.cover = {s.name: _cover(s.kind, s.size, s.vertices) for s in chain.shapes}
-        self.cover[HOUSING] = _cover("box", size, None)
-        self.sphere = {name: _sphere(*c) for name, c in self.cover.items()}
+        self.cover = {s.name: _coal.cover(s.kind, s.size, s.vertices) for s in chain.shapes}
+        self.cover[HOUSING] = _coal.cover("box", size, None)
+        self.sphere = {name: _coal.sphere(*c) for name, c in self.cover.items()}
         T_bp = np.asarray(T_base_part, float)
         self.obstacles: list[tuple] = []  # (name, coal shape, mesh, T_base_mesh, bound)
         for name, m in (("part", part), ("fixture", fixture)):
@@ -269,43 +269,6 @@ def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts:
         return z - a * length / 2 - r * side
     assert vertices is not None
     return z + (R @ vertices.T).min(axis=1)
-
-
-def _sphere(centres: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
-    """A sphere that holds the spheres of a cover: (centre (3,), radius)."""
-    c = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
-    return c, float(np.linalg.norm(centres - c, axis=1).max()) + radius
-
-
-def _cover(kind: str, size: tuple[float, ...], vertices: np.ndarray | None):
-    """(centres (m, 3) in the shape's frame, radius): spheres that hold the shape, about as
-    fine as its smallest dimension."""
-    if kind == "sphere":
-        return np.zeros((1, 3)), size[0]
-    if kind in ("cylinder", "capsule"):
-        r, length = size
-        n = max(1, int(np.ceil(length / (2 * r))))
-        z = (
-            np.linspace(-length / 2, length / 2, n + 1)
-            if kind == "capsule"
-            else ((np.arange(n) + 0.5) / n - 0.5) * length
-        )
-        half = length / (2 * n)
-        rad = np.hypot(r, half) if kind == "cylinder" else np.hypot(r, half) + 0.0
-        return np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), float(rad)
-    if kind == "box":
-        ext, T = np.asarray(size, float), np.eye(4)
-    else:  # a mesh: its oriented bounding box
-        import trimesh
-
-        assert vertices is not None
-        T_inv, ext = trimesh.bounds.oriented_bounds(vertices)
-        T = np.linalg.inv(T_inv)
-    n = np.maximum(1, np.ceil(ext / max(ext.min(), 1e-3)).astype(int))
-    cell = ext / n
-    axes = [(np.arange(k) + 0.5) * c - e / 2 for k, c, e in zip(n, cell, ext, strict=True)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    return grid @ T[:3, :3].T + T[:3, 3], 0.5 * float(np.linalg.norm(cell))
 
 
 def _moved(mesh: trimesh.Trimesh, T: np.ndarray) -> np.ndarray:
@@ -427,42 +390,3 @@ def _trajectory_segments(
         lo = max(a - 1, 0)  # from the previous segment's last sample: no gap between them
         out.append((int(p[a]), traj.q[lo:b], np.arange(lo, b), traj.t[lo:b]))
     return out
-
-
-def housing_clearance(
-    part: trimesh.Trimesh,
-    T_part_sensor: np.ndarray,
-    sensor: SensorSpec,
-    margin_m: float,
-) -> tuple[int | None, float]:
-    """The first pose at which the sensor housing comes closer than ``margin_m`` to the part,
-    along sensor poses (n, 4, 4) in the part frame, and that clearance; (None, the smallest
-    clearance found) where it stays clear."""
-    T = check_poses(T_part_sensor, "T_part_sensor")
-    if len(T) == 0:
-        return None, float("inf")
-    size, T_sensor_box = sensor.housing_box
-    exact = _coal.Distance(_coal.primitive("box", size), _coal.mesh(part.vertices, part.faces))
-    surface = _coal.SurfaceBound(part.vertices, part.faces)
-    centres, r = _cover("box", size, None)
-    c0, r0 = _sphere(centres, r)
-    dp = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
-    R = np.einsum("nji,njk->nik", T[:-1, :3, :3], T[1:, :3, :3])  # relative rotations
-    angle = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
-    Ts = T @ T_sensor_box
-    reach = float(np.linalg.norm(c0)) + r0  # from the box's centre, which is Ts' origin
-    travel = np.concatenate(
-        [[0.0], np.cumsum(dp + (reach + np.linalg.norm(T_sensor_box[:3, 3])) * angle)]
-    )
-
-    def dist(i: int) -> float:
-        Ti = Ts[i]
-        b = float(surface((Ti[:3, :3] @ c0 + Ti[:3, 3])[None], r0)[0])
-        if b < margin_m + NEAR_M:
-            b = max(b, float(surface(centres @ Ti[:3, :3].T + Ti[:3, 3], r).min()))
-        return b if b >= margin_m else exact(Ti)
-
-    best, _, hits, _ = _coal.advance(dist, travel, margin_m)
-    if hits:
-        return hits[0][0], hits[0][1]
-    return None, best

@@ -28,6 +28,8 @@ log = logging.getLogger(__name__)
 #: plan_passes' default pitch smoothing, σ in profiles (chosen on the held-out
 #: procedural surfaces, ``benchmarks/smoothing.py``).
 PITCH_SMOOTHING = 1.0
+#: The default clearance [m] the sensor housing keeps from the part while planning.
+HOUSING_MARGIN_M = 0.005
 
 
 def pose(position: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -107,6 +109,7 @@ def plan_passes(
     pitch_smoothing: float = PITCH_SMOOTHING,
     progress: bool = False,
     roll: bool | None = None,
+    housing_margin_m: float | None = HOUSING_MARGIN_M,
 ) -> Plan:
     """Plan sensor trajectories along each pass.
 
@@ -145,6 +148,9 @@ def plan_passes(
             itself. None (the default): every closed-loop planner rolls but ``"paper"``, the
             shipped policy in the paper's two-DOF task; False: none rolls. "straight" never
             rolls.
+        housing_margin_m: A pass stops (status "housing") at the first pose at which the
+            sensor housing (:attr:`SensorSpec.housing_box`) would come closer than this to
+            the part, as over a feature taller than the depth of field; None: no check.
 
     The closed-loop planners run all passes together, one simulator call per step.
 
@@ -170,8 +176,38 @@ def plan_passes(
         name = policy_name(policy)
         if not cfg.roll and name != "paper":
             name += " (no roll)"
+    if housing_margin_m is not None:
+        trajs = tuple(
+            _housing_stop(part, t, k, sensor, housing_margin_m) for k, t in enumerate(trajs)
+        )
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
     return Plan(trajs, sensor, str(name))
+
+
+def _housing_stop(
+    part: Part, traj: SensorTrajectory, k: int, sensor: SensorSpec, margin_m: float
+) -> SensorTrajectory:
+    """The trajectory up to the first pose at which the housing would touch the part."""
+    from ._coal import housing_clearance
+
+    first, _ = housing_clearance(part, traj.T_part_sensor, sensor, margin_m)
+    if first is None:
+        return traj
+    log.warning(
+        "pass %d: the sensor housing would come within %.0f mm of the part at profile %d: "
+        "stopped there",
+        k,
+        1e3 * margin_m,
+        first,
+    )
+    return replace(
+        traj,
+        T_part_sensor=traj.T_part_sensor[:first],
+        pitch_rad=traj.pitch_rad[:first],
+        profile_index=traj.profile_index[:first],
+        roll_rad=traj.roll_rad[:first],
+        status="housing",
+    )
 
 
 def _policy_and_config(

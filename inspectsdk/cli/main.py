@@ -130,6 +130,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--no-report", action="store_true", help="skip the figures and HTML")
     plan.add_argument(
+        "--allow-collisions",
+        action="store_true",
+        help="write the robot program even where the collision check finds a hit (the "
+        "program then starts with a warning)",
+    )
+    plan.add_argument(
+        "--table-z",
+        type=float,
+        default=0.0,
+        help="height of the table top in the robot base frame [m], an obstacle (default 0)",
+    )
+    plan.add_argument(
         "--no-compare",
         action="store_true",
         help="report the chosen policy only (no feedback/straight baselines)",

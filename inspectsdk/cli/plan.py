@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from .. import _plugins
+from ..collision import check_collisions
 from ..errors import InspectError
 from ..export import export
 from ..metrics import Metrics, evaluate
@@ -42,6 +43,8 @@ STOP_REASONS = {
     "out_of_workspace": "the sensor left the planner's workspace (too far from the pass start "
     "in height or advance)",
     "step_cap": "the planner reached its step cap before the end of the pass",
+    "housing": "the sensor housing would have touched the part (a feature under the sensor "
+    "taller than its depth of field)",
 }
 
 
@@ -125,8 +128,11 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
         print(f"  {k:<20}{v}")
 
 
-def _solve_and_time(job: _PlanJob, plan: Plan, args: argparse.Namespace) -> Any:
-    """IK along the plan and toppra timing; raises if any pose is unreachable."""
+def _solve_and_time(
+    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace
+) -> tuple[Any, Any]:
+    """IK along the plan, toppra timing and the collision check of the timed motion; raises
+    if any pose is unreachable."""
     joints = job.robot.solve(plan, job.T_base_part, workers=None)
     if not joints.ok:
         raise InspectError(
@@ -138,7 +144,20 @@ def _solve_and_time(job: _PlanJob, plan: Plan, args: argparse.Namespace) -> Any:
         f"  {args.robot} motion: {traj.duration_s:.1f} s, {len(traj.t)} samples at "
         f"{traj.rate_hz:g} Hz"
     )
-    return traj
+    collisions = check_collisions(
+        job.robot, traj, part, job.T_base_part, job.sensor, table_z_m=args.table_z, workers=None
+    )
+    print("  " + collisions.report().replace("\n", "\n  "))
+    return traj, collisions
+
+
+def _mark_colliding(path: Path, hits: int) -> None:
+    """Open a program that the collision check refused with a warning."""
+    text = path.read_text()
+    path.write_text(
+        f"# WARNING: inspectsdk's collision check found {hits} hits in this motion (see "
+        "collisions.txt); written with --allow-collisions\n" + text
+    )
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -172,9 +191,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     incomplete = bool(stops) or metrics.n_points == 0
     if metrics.n_points == 0:
         print("  the scan has no valid point: check the part's --units and the passes")
-    traj = None
+    traj = collisions = None
     if job.robot is not None and not incomplete:
-        traj = _solve_and_time(job, plan, args)
+        traj, collisions = _solve_and_time(job, part, plan, args)
     label = policy_label(args.policy)
     results = {label: (plan, metrics)}
     if not args.no_report and not args.no_compare:
@@ -187,7 +206,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     p_other,
                     evaluate(part, p_other, job.sensor, seed=args.seed, progress=True),
                 )
-    _write_plan_outputs(job, args, part, plan, metrics, results, traj, stops)
+    _write_plan_outputs(job, args, part, plan, metrics, results, traj, stops, collisions)
+    if collisions is not None and not collisions.ok:
+        what = (
+            "wrote it anyway (--allow-collisions)"
+            if args.allow_collisions
+            else ("wrote no robot program (--allow-collisions writes it anyway)")
+        )
+        print(
+            f"inspectsdk: the robot's motion collides ({len(collisions.hits)} hits, see "
+            f"collisions.txt); {what} (exit {EXIT_INCOMPLETE})",
+            file=sys.stderr,
+        )
+        return EXIT_INCOMPLETE
     if incomplete:
         what = "robot program" if job.robot is not None else "result"
         print(
@@ -207,6 +238,7 @@ def _write_plan_outputs(
     results: dict[str, tuple[Plan, Metrics]],
     traj: Any,
     stops: list[str],
+    collisions: Any = None,
 ) -> None:
     summary: dict[str, Any] = {
         "part": part.name,
@@ -220,6 +252,9 @@ def _write_plan_outputs(
     if traj is not None:
         summary["robot"] = args.robot
         summary["motion_s"] = traj.duration_s
+    if collisions is not None:
+        summary["collisions"] = collisions.summary()
+    program = traj is not None and (collisions is None or collisions.ok or args.allow_collisions)
     with job.out.staging() as stage:
         (stage / "metrics.json").write_text(dumps(summary))
         export(metrics, stage / "scan.ply")
@@ -229,10 +264,19 @@ def _write_plan_outputs(
                 extra["robot motion"] = f"{args.robot}, {traj.duration_s:.1f} s"
             for i, line in enumerate(stops):
                 extra[f"stopped ({i + 1})"] = line
+            if collisions is not None:
+                extra["collision check"] = collisions.report().splitlines()[0]
+                for k, c in sorted(collisions.clearance_m.items()):
+                    where = "moves" if k < 0 else f"pass {k}"
+                    extra[f"clearance, {where}"] = f"{1e3 * c:.1f} mm ({collisions.closest[k][0]})"
             write_report(stage, part, results, main=policy_label(args.policy), extra=extra)
-        if traj is not None:
+        if collisions is not None:
+            (stage / "collisions.txt").write_text(collisions.report(most=10_000) + "\n")
+        if program:
             mount = job.robot.description.T_flange_sensor
             export(traj, stage / "program.script", T_flange_sensor=mount)
+            if collisions is not None and not collisions.ok:
+                _mark_colliding(stage / "program.script", len(collisions.hits))
             export(traj, stage / "trajectory.csv")
             export(traj, stage / "trajectory.json")
             export(traj, stage / "trajectory.yaml")  # ROS 2, at the program's waypoints
