@@ -51,7 +51,9 @@ class Hit:
         time_s: The trajectory's time at ``first`` (None for joint paths).
         shape: The robot's shape (its link's name) or "sensor housing".
         obstacle: "part", "table" or "fixture".
-        distance_m: The smallest clearance in the run [m]; negative: they overlap by that much.
+        distance_m: The smallest clearance found in the run [m], an upper bound on the
+            true smallest (poses inside a run are certified hits without a query each);
+            negative: they overlap by at least that much.
     """
 
     pass_index: int
@@ -67,7 +69,7 @@ class Hit:
         at = f"poses {self.first}-{self.last}" if self.last > self.first else f"pose {self.first}"
         t = "" if self.time_s is None else f" (t = {self.time_s:.2f} s)"
         gap = (
-            f"overlaps by {-1e3 * self.distance_m:.1f} mm"
+            f"overlap >= {-1e3 * self.distance_m:.1f} mm"
             if self.distance_m < 0
             else f"{1e3 * self.distance_m:.1f} mm apart"
         )

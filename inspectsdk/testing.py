@@ -171,6 +171,7 @@ def toy_robot(reach_m: float = 1.0):
     from .robot import Robot, RobotDescription, axial_mount
 
     lower = np.array([-reach_m] * 3 + [-2 * np.pi, -np.pi, -2 * np.pi])
+    chain = toy_chain()
     description = RobotDescription(
         name="toy",
         urdf_path=None,
@@ -184,5 +185,30 @@ def toy_robot(reach_m: float = 1.0):
         T_flange_sensor=axial_mount(),
         home=np.array([0.0, 0.0, 0.3, 0.0, np.pi, 0.0]),
         joint_units=("m", "m", "m", "rad", "rad", "rad"),
+        chain=chain,
     )
     return Robot(description, ToyArmKinematics(description))
+
+
+def toy_chain():
+    """The toy arm's chain: prismatic x, y, z, then yaw (z), pitch (y), roll (x) about the
+    flange point; collision shapes: a vertical ram (a cylinder of radius 0.03 m from 0.05 to
+    0.45 m above the flange point, moved by x, y, z only) and a sphere of 0.03 m about the
+    flange point."""
+    from .robot.chain import Chain, Joint, Shape
+
+    names = ("x_link", "y_link", "z_link", "yaw_link", "pitch_link", "flange")
+    axes = np.eye(3)[[0, 1, 2, 2, 1, 0]]
+    kinds = ("prismatic",) * 3 + ("revolute",) * 3
+    parents = ("base", *names[:-1])
+    joints = tuple(
+        Joint(j, k, p, c, np.eye(4), a)
+        for j, k, p, c, a in zip(TOY_JOINTS, kinds, parents, names, axes, strict=True)
+    )
+    ram = np.eye(4)
+    ram[2, 3] = 0.25
+    shapes = (
+        Shape("z_link", "cylinder", (0.03, 0.4), ram, name="ram"),
+        Shape("flange", "sphere", (0.03,), np.eye(4), name="wrist"),
+    )
+    return Chain(joints, shapes, "base")

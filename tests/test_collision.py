@@ -1,0 +1,176 @@
+"""Collision checking: coal's distances, the conservative advancement, the housing stop, and
+hits named by shape and obstacle (the toy arm; the shipped arms' tests live beside them)."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from inspectsdk import SensorSpec, centre_pass, plan_passes
+from inspectsdk import _coal
+from inspectsdk.collision import CollisionError, check_collisions
+from inspectsdk.part import from_arrays
+from inspectsdk.robot import JointPath, JointPaths
+from inspectsdk.testing import box_part, toy_robot
+
+
+def path(q: np.ndarray, T_base_part=None) -> JointPaths:
+    """Joint paths of one pass through joint positions q (n, 6) of the toy arm."""
+    robot = toy_robot()
+    q = np.asarray(q, float)
+    jp = JointPath(q, np.ones(len(q), bool), (), 0, np.arange(len(q)))
+    T = np.eye(4) if T_base_part is None else T_base_part
+    return JointPaths((jp,), "toy", T, robot.description.T_flange_sensor)
+
+
+def sweep(z0: float, z1: float, n: int = 200, x0=-0.15, x1=0.15) -> np.ndarray:
+    """The toy arm looking straight down, its flange from (x0, 0, z0) to (x1, 0, z1)."""
+    s = np.linspace(0, 1, n)[:, None]
+    q = np.zeros((n, 6))
+    q[:, 0:1] = x0 + s * (x1 - x0)
+    q[:, 2:3] = z0 + s * (z1 - z0)
+    q[:, 4] = np.pi  # z_s (the flange's z) down
+    return q
+
+
+def test_a_clear_path_passes_and_reports_its_clearance():
+    robot, part = toy_robot(), box_part()  # top face z = 0
+    # the flange 0.15 m up: the sensor window 0.10 m above the top, the housing 0.10 m clear
+    report = check_collisions(robot, path(sweep(0.15, 0.15)), part, table_z_m=None)
+    assert report.ok, report.report()
+    assert report.clearance_m[0] == pytest.approx(0.10, abs=1e-6)
+    assert report.closest[0] == ("sensor housing", "part")
+
+
+def test_a_path_into_the_part_is_caught_with_the_right_pair():
+    robot, part = toy_robot(), box_part()
+    # down from 0.15 to 0.02 m: the housing's window reaches 0.03 m below the top face
+    report = check_collisions(robot, path(sweep(0.15, 0.02)), part, table_z_m=None)
+    assert not report.ok
+    pairs = {(h.shape, h.obstacle) for h in report.hits}
+    assert ("sensor housing", "part") in pairs
+    first = min(h.first for h in report.hits if h.shape == "sensor housing")
+    # the window is 10 mm (the margin) above the top where the flange is 0.06 m up
+    z_first = np.linspace(0.15, 0.02, 200)[first]
+    assert z_first == pytest.approx(0.06, abs=0.002)
+    deepest = min(h.distance_m for h in report.hits)  # the true overlap: 0.03 m at the end
+    assert -0.03 - 1e-6 <= deepest <= -0.02
+
+
+def test_the_ram_through_a_tall_part_is_named():
+    robot = toy_robot()
+    tower = box_part((0.05, 0.05, 0.6), (0.0, 0.0, 0.3), "tower")  # 0.6 m tall
+    q = sweep(0.7, 0.7, x0=-0.3, x1=0.3)  # the wrist above it, the ram sweeping through
+    q[:, 2] = 0.7
+    report = check_collisions(robot, path(q), tower, table_z_m=None)
+    shapes = {h.shape for h in report.hits}
+    assert "ram" not in shapes  # the ram starts 0.05 m above the flange point: above the tower
+    q[:, 2] = 0.5  # lower: the ram now runs through the tower's top
+    report = check_collisions(robot, path(q), tower, table_z_m=None)
+    assert {h.shape for h in report.hits} >= {"ram"}
+    assert all(h.obstacle == "part" for h in report.hits)
+
+
+def test_the_table_and_a_fixture_are_obstacles():
+    robot, part = toy_robot(), box_part()
+    low = path(sweep(0.05, 0.05))  # over the part at 0.05 m: the window 0 m above the top
+    report = check_collisions(robot, low, part, table_z_m=0.03)
+    assert "table" in {h.obstacle for h in report.hits}
+    fixture = box_part((0.1, 0.1, 0.2), (0.3, 0.0, 0.1), "fixture")
+    q = sweep(0.2, 0.2, x0=-0.1, x1=0.4)  # over the part, then into the fixture
+    report = check_collisions(robot, path(q), part, table_z_m=None, fixture=fixture)
+    assert {h.obstacle for h in report.hits} == {"fixture"}
+
+
+def test_advancement_finds_the_hits_that_querying_every_pose_finds():
+    robot, part = toy_robot(), box_part()
+    rng = np.random.default_rng(0)
+    z = 0.09 + 0.05 * np.sin(np.linspace(0, 6 * np.pi, 300)) + rng.normal(0, 1e-3, 300)
+    q = sweep(0.0, 0.0, n=300)
+    q[:, 2] = z
+    q[:, 5] = 0.3 * np.sin(np.linspace(0, 4 * np.pi, 300))  # rolling too
+    fast = check_collisions(robot, path(q), part, table_z_m=None)
+    every = check_collisions(robot, path(q), part, table_z_m=None, every_pose=True)
+    assert not every.ok
+
+    def hit_poses(r):
+        return {(h.shape, i) for h in r.hits for i in range(h.first, h.last + 1)}
+
+    assert hit_poses(fast) == hit_poses(every)
+    assert fast.queries < every.queries
+    assert fast.clearance_m[0] >= every.clearance_m[0] - 1e-9
+
+
+def dense(mesh: trimesh.Trimesh, spacing: float) -> np.ndarray:
+    """Points on a mesh's faces no farther than ``spacing`` apart (its subdivided vertices)."""
+    v, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge=spacing)
+    return v
+
+
+def brute(a: np.ndarray, b: np.ndarray) -> float:
+    """The smallest distance between two point sets."""
+    from scipy.spatial import cKDTree
+
+    return float(cKDTree(b).query(a)[0].min())
+
+
+def test_coal_distance_agrees_with_brute_force_mesh_to_mesh():
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
+    box = trimesh.creation.box((0.04, 0.06, 0.02))
+    shape, obstacle = _coal.primitive("box", (0.04, 0.06, 0.02)), _coal.mesh(
+        sphere.vertices, sphere.faces
+    )
+    dist = _coal.Distance(shape, obstacle)
+    rng = np.random.default_rng(1)
+    box_pts, sphere_pts = dense(box, 0.001), dense(sphere, 0.001)
+    for _ in range(5):
+        T = trimesh.transformations.random_rotation_matrix(rng.random(3))
+        T[:3, 3] = rng.normal(size=3) * 0.02 + [0.0, 0.0, 0.09]
+        d = dist(T)
+        b = brute(trimesh.transform_points(box_pts, T), sphere_pts)  # >= the true distance
+        assert d <= b + 1e-9
+        assert d == pytest.approx(b, abs=1e-3)  # within the points' spacing
+
+
+def test_the_surface_bound_is_a_lower_bound():
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.1)  # ~16 mm edges: split
+    bound = _coal.SurfaceBound(sphere.vertices, sphere.faces, max_edge_m=0.005)
+    rng = np.random.default_rng(2)
+    p = rng.normal(size=(200, 3))
+    p *= (0.1 + rng.uniform(0.0, 0.1, (200, 1))) / np.linalg.norm(p, axis=1, keepdims=True)
+    from scipy.spatial import cKDTree
+
+    near = cKDTree(dense(sphere, 0.0005)).query(p)[0]  # the distance, to 0.5 mm
+    b = bound(p, 0.0)
+    assert (b <= near - 0.0003).all()  # the true distance is within 0.3 mm below ``near``
+    assert (near - b).max() < 0.006
+
+
+def test_bad_input_is_refused_with_a_clear_error():
+    robot, part = toy_robot(), box_part()
+    with pytest.raises(CollisionError, match="margin"):
+        check_collisions(robot, path(sweep(0.15, 0.15)), part, margin_m=float("nan"))
+    with pytest.raises(CollisionError, match="not a path"):
+        check_collisions(robot, np.zeros((3, 6)), part)  # type: ignore[arg-type]
+
+
+def post_on_a_plate():
+    plate = trimesh.creation.box((0.3, 0.1, 0.01))
+    plate.apply_translation((0, 0, 0.005))
+    post = trimesh.creation.cylinder(0.02, 0.15, sections=32)
+    post.apply_translation((0.05, 0, 0.075))
+    m = trimesh.util.concatenate([plate, post])
+    with pytest.warns(UserWarning, match="bodies"):
+        return from_arrays(m.vertices, m.faces, "post_on_a_plate")
+
+
+def test_a_pass_stops_before_the_housing_meets_a_tall_post():
+    part, sensor = post_on_a_plate(), SensorSpec(n_points=256)
+    plan = plan_passes(part, [centre_pass(part)], sensor, policy="feedback")
+    tr = plan[0]
+    assert tr.status == "housing"
+    # the last pose kept is clear of the post, which starts at x = 0.03 m
+    from inspectsdk._coal import housing_clearance
+
+    first, _ = housing_clearance(part, tr.T_part_sensor, sensor, 0.005)
+    assert first is None
+    assert tr.T_part_sensor[-1, 0, 3] < 0.03
