@@ -7,6 +7,7 @@ import math
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -124,3 +125,15 @@ def count(low: int) -> Callable[[str], int]:
         return value
 
     return parse
+
+
+def robot_argument(args: argparse.Namespace) -> Any:
+    """--robot and --kinematics, checked, as a loaded :class:`~inspectsdk.robot.Robot`."""
+    from .. import _plugins
+    from ..robot import load_robot
+
+    _plugins.require("inspectsdk.robots", args.robot, "robot")
+    if args.kinematics is not None:
+        _plugins.require("inspectsdk.kinematics", args.kinematics, "kinematics plugin")
+    part_pose(args.part_pose, np.eye(4))  # a bad pose fails before the robot loads
+    return load_robot(args.robot, args.kinematics)

@@ -38,6 +38,7 @@ from .common import (
     count,
     sigma,
 )
+from .place import cmd_place
 from .plan import cmd_plan
 
 log = logging.getLogger("inspectsdk.cli")
@@ -45,6 +46,25 @@ log = logging.getLogger("inspectsdk.cli")
 
 class _Terminated(BaseException):
     """SIGTERM, raised in the main thread so that every ``finally`` runs."""
+
+
+def _robot_arguments(p: argparse.ArgumentParser) -> None:
+    """The robot's kinematics, the part's placement and the table, for plan and place."""
+    p.add_argument(
+        "--kinematics",
+        help="kinematics plugin (default: the robot's own choice, ur-analytic for UR arms)",
+    )
+    p.add_argument(
+        "--part-pose",
+        help="part in the robot base frame: x,y,z[,r,p,y] m, deg (default: the best placement "
+        "that a search finds)",
+    )
+    p.add_argument(
+        "--table-z",
+        type=float,
+        default=0.0,
+        help="height of the table top in the robot base frame [m], an obstacle (default 0)",
+    )
 
 
 def _part_arguments(p: argparse.ArgumentParser) -> None:
@@ -98,8 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
         "its advance making up for pitch steps), straight, or a .onnx/.zip",
     )
     plan.add_argument("--robot", default="ur3e", help="robot name, or none (default ur3e)")
-    plan.add_argument("--kinematics", default="pinocchio", help="kinematics plugin")
-    plan.add_argument("--part-pose", help="part in the robot base frame: x,y,z[,r,p,y] m, deg")
+    _robot_arguments(plan)
     plan.add_argument(
         "--passes",
         choices=["default", "boustrophedon", "centre"],
@@ -136,17 +155,33 @@ def build_parser() -> argparse.ArgumentParser:
         "program then starts with a warning)",
     )
     plan.add_argument(
-        "--table-z",
-        type=float,
-        default=0.0,
-        help="height of the table top in the robot base frame [m], an obstacle (default 0)",
-    )
-    plan.add_argument(
         "--no-compare",
         action="store_true",
         help="report the chosen policy only (no feedback/straight baselines)",
     )
     plan.set_defaults(func=cmd_plan)
+    pl = sub.add_parser(
+        "place", help="search where a part goes on the table for a robot (reachability map)"
+    )
+    _part_arguments(pl)
+    pl.add_argument("--robot", default="ur3e", help="robot name (default ur3e)")
+    _robot_arguments(pl)
+    pl.add_argument(
+        "--policy", default="default", help="planner whose plan is placed (as for plan)"
+    )
+    pl.add_argument(
+        "--passes",
+        choices=["default", "boustrophedon", "centre"],
+        default="default",
+        help="how to lay the scan passes",
+    )
+    pl.add_argument("--direction", help="as for plan")
+    pl.add_argument("--overlap", type=float, default=0.2, help="raster overlap, 0..1")
+    pl.add_argument("--out", help="output folder (default out/PART-place)")
+    pl.add_argument("--force", action="store_true", help="as for plan")
+    pl.add_argument("--top", type=count(1), default=3, help="working placements to find")
+    pl.add_argument("--yaws", type=count(1), default=4, help="turns about z to try")
+    pl.set_defaults(func=cmd_place)
     ev = sub.add_parser("evaluate", help="score planners on a part (full-resolution noisy scan)")
     _part_arguments(ev)
     ev.add_argument(

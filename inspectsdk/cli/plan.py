@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-from .. import _plugins
 from ..collision import check_collisions
 from ..errors import InspectError
 from ..export import export
@@ -19,10 +18,11 @@ from ..metrics import Metrics, evaluate
 from ..outputs import OutputFolder, dumps
 from ..part import Part
 from ..passes import Pass, boustrophedon, centre_pass, default_passes
+from ..placement import find_placement
 from ..planner import Plan, plan_passes
 from ..policy import load_policy
 from ..report import write_report
-from ..robot import check_reach, load_robot
+from ..robot import check_reach
 from ..sensor import SensorSpec
 from ..timing import time_parameterize
 from .common import (
@@ -33,6 +33,7 @@ from .common import (
     load_part_argument,
     part_pose,
     policy_label,
+    robot_argument,
     sensor_argument,
 )
 
@@ -82,11 +83,8 @@ def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     out = OutputFolder(args.out or f"out/{name}", force=args.force)
     robot = T = None
     if args.robot != "none":
-        _plugins.require("inspectsdk.robots", args.robot, "robot")
-        _plugins.require("inspectsdk.kinematics", args.kinematics, "kinematics plugin")
-        part_pose(args.part_pose, np.eye(4))  # a bad pose fails before the robot loads
-        robot = load_robot(args.robot, args.kinematics)
-        T = part_pose(args.part_pose, robot.description.T_base_part)
+        robot = robot_argument(args)
+        T = part_pose(args.part_pose, robot.description.T_base_part) if args.part_pose else None
     elif args.part_pose:
         raise InspectError("--part-pose places the part for a robot; --robot none has none")
     return _PlanJob(sensor, out, robot, T)
@@ -128,16 +126,41 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
         print(f"  {k:<20}{v}")
 
 
+def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> Any:
+    """The placement search; its best placement becomes the job's part pose."""
+    print(f"  searching where the part goes for the {args.robot} …")
+    found = find_placement(plan, job.robot, part, job.sensor, table_z_m=args.table_z)
+    best = found.best
+    if best is None:
+        raise InspectError(
+            f"no placement on the table lets the {args.robot} scan the plan:\n{found.report()}"
+        )
+    job.T_base_part = best.T_base_part
+    print(
+        f"  placement: {best} (best of {found.searched} searched; "
+        f"--part-pose {found.part_pose_argument(best)})"
+    )
+    return found
+
+
 def _solve_and_time(
-    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace
+    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace, found: Any
 ) -> tuple[Any, Any]:
-    """IK along the plan, toppra timing and the collision check of the timed motion; raises
-    if any pose is unreachable."""
+    """IK along the plan, toppra timing and the collision check of the timed motion (the
+    placement search's own, where it chose the pose); raises if any pose is unreachable."""
+    if found is not None:
+        traj, collisions = found.best.trajectory, found.best.collisions
+        print(
+            f"  {args.robot} motion: {traj.duration_s:.1f} s, {len(traj.t)} samples at "
+            f"{traj.rate_hz:g} Hz"
+        )
+        print("  " + collisions.report().replace("\n", "\n  "))
+        return traj, collisions
     joints = job.robot.solve(plan, job.T_base_part, workers=None)
     if not joints.ok:
         raise InspectError(
             f"the plan is not reachable by the {args.robot} with the part "
-            f"at --part-pose:\n{joints.report()}"
+            f"at --part-pose:\n{joints.report()}{_nearest(job, part, plan, args)}"
         )
     traj = time_parameterize(joints, job.robot, job.sensor, workers=None)
     print(
@@ -148,7 +171,22 @@ def _solve_and_time(
         job.robot, traj, part, job.T_base_part, job.sensor, table_z_m=args.table_z, workers=None
     )
     print("  " + collisions.report().replace("\n", "\n  "))
+    if not collisions.ok:
+        print(_nearest(job, part, plan, args).strip())
     return traj, collisions
+
+
+def _nearest(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> str:
+    """Where a search finds the working placement nearest the given --part-pose."""
+    assert job.T_base_part is not None
+    found = find_placement(
+        plan, job.robot, part, job.sensor, T_start=job.T_base_part, table_z_m=args.table_z
+    )
+    near = found.nearest(job.T_base_part)
+    if near is None:
+        return "\nno placement on the table works either"
+    pose = found.part_pose_argument(near)
+    return f"\nthe nearest placement that works: --part-pose {pose} ({near})"
 
 
 def _mark_colliding(path: Path, hits: int) -> None:
@@ -191,9 +229,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     incomplete = bool(stops) or metrics.n_points == 0
     if metrics.n_points == 0:
         print("  the scan has no valid point: check the part's --units and the passes")
-    traj = collisions = None
+    traj = collisions = found = None
     if job.robot is not None and not incomplete:
-        traj, collisions = _solve_and_time(job, part, plan, args)
+        if job.T_base_part is None:
+            found = _placed(job, part, plan, args)
+        traj, collisions = _solve_and_time(job, part, plan, args, found)
     label = policy_label(args.policy)
     results = {label: (plan, metrics)}
     if not args.no_report and not args.no_compare:
@@ -206,7 +246,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     p_other,
                     evaluate(part, p_other, job.sensor, seed=args.seed, progress=True),
                 )
-    _write_plan_outputs(job, args, part, plan, metrics, results, traj, stops, collisions)
+    _write_plan_outputs(job, args, part, plan, metrics, results, traj, stops, collisions, found)
     if collisions is not None and not collisions.ok:
         what = (
             "wrote it anyway (--allow-collisions)"
@@ -239,6 +279,7 @@ def _write_plan_outputs(
     traj: Any,
     stops: list[str],
     collisions: Any = None,
+    found: Any = None,
 ) -> None:
     summary: dict[str, Any] = {
         "part": part.name,
@@ -254,6 +295,8 @@ def _write_plan_outputs(
         summary["motion_s"] = traj.duration_s
     if collisions is not None:
         summary["collisions"] = collisions.summary()
+    if job.T_base_part is not None:
+        summary["T_base_part"] = np.asarray(job.T_base_part).tolist()
     program = traj is not None and (collisions is None or collisions.ok or args.allow_collisions)
     with job.out.staging() as stage:
         (stage / "metrics.json").write_text(dumps(summary))
@@ -264,6 +307,8 @@ def _write_plan_outputs(
                 extra["robot motion"] = f"{args.robot}, {traj.duration_s:.1f} s"
             for i, line in enumerate(stops):
                 extra[f"stopped ({i + 1})"] = line
+            if found is not None:
+                extra["placement"] = f"{found.best} (searched {found.searched})"
             if collisions is not None:
                 extra["collision check"] = collisions.report().splitlines()[0]
                 for k, c in sorted(collisions.clearance_m.items()):
@@ -272,6 +317,8 @@ def _write_plan_outputs(
             write_report(stage, part, results, main=policy_label(args.policy), extra=extra)
         if collisions is not None:
             (stage / "collisions.txt").write_text(collisions.report(most=10_000) + "\n")
+        if found is not None:
+            found.plot(stage / "reachability.png", part)
         if program:
             mount = job.robot.description.T_flange_sensor
             export(traj, stage / "program.script", T_flange_sensor=mount)

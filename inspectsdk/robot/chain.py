@@ -117,6 +117,27 @@ class Chain:
         """(n, 4, 4) T_base_flange at joint positions q (n, dof)."""
         return self.link_poses(q)[:, -1]
 
+    def jacobian(self, q: np.ndarray, point: np.ndarray | None = None) -> np.ndarray:
+        """(n, 6, dof) the geometric Jacobian (linear velocity; angular velocity) in the base
+        frame of a point fixed to the flange, ``point`` (3,) in the flange frame (its origin
+        by default), at joint positions q (n, dof)."""
+        poses = self.link_poses(q)
+        n = len(poses)
+        p_e = poses[:, -1, :3, 3]
+        if point is not None:
+            p_e = p_e + poses[:, -1, :3, :3] @ np.asarray(point, float)
+        J = np.zeros((n, 6, self.dof))
+        for i, (j, k) in enumerate(zip(self.joints, self._q_index, strict=True)):
+            if k < 0:
+                continue
+            a = poses[:, i + 1, :3, :3] @ j.axis
+            if j.kind == "prismatic":
+                J[:, :3, k] = a
+            else:
+                J[:, :3, k] = np.cross(a, p_e - poses[:, i + 1, :3, 3])
+                J[:, 3:, k] = a
+        return J
+
     def lever_arms(self, extra: dict[str, float] | None = None) -> dict[str, np.ndarray]:
         """Per link with shapes, (dof,) bounds on how far a point of its shapes moves per
         unit of each joint: for a revolute joint the distance from that joint to the farthest

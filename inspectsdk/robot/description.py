@@ -68,6 +68,8 @@ class RobotDescription:
             are sampled (UR e-Series 500 Hz, CB-series 125 Hz).
         chain: The links from base to flange with their collision shapes (read from the
             URDF's ``<collision>`` elements); None: the robot cannot be checked for collisions.
+        kinematics: The kinematics plugins for this arm, best first: :func:`load_robot`
+            takes the first one installed unless told which.
     """
 
     name: str
@@ -85,6 +87,7 @@ class RobotDescription:
     joint_units: tuple[str, ...] = ()
     control_rate_hz: float = 500.0
     chain: Chain | None = field(default=None, compare=False, repr=False)
+    kinematics: tuple[str, ...] = ("pinocchio",)
 
     def __post_init__(self) -> None:
         rate = self.control_rate_hz
@@ -107,10 +110,12 @@ class RobotDescription:
         home: Sequence[float] | None = None,
         part_position_m: Sequence[float] | None = None,
         control_rate_hz: float = 500.0,
+        kinematics: Sequence[str] = ("pinocchio",),
     ) -> RobotDescription:
         """Read the chain base → flange and its joint limits from a URDF; a part goes at
         ``part_position_m`` (x, y, z) in the base frame by default; the controller servos at
-        ``control_rate_hz``."""
+        ``control_rate_hz``; ``kinematics`` names the plugins that suit the arm, best
+        first."""
         path = Path(urdf_path)
         if not path.is_file():
             raise RobotDescriptionError(name, f"URDF {path} does not exist")
@@ -185,4 +190,5 @@ class RobotDescription:
             tuple(units),
             float(control_rate_hz),
             geometry,
+            tuple(kinematics),
         )

@@ -219,10 +219,17 @@ def _reach(kin: Kinematics, d: RobotDescription, samples: int = 200) -> float:
     )
 
 
-def load_robot(name: str, kinematics: str = "pinocchio") -> Robot:
+def load_robot(name: str, kinematics: str | None = None) -> Robot:
     """A robot by name (``inspectsdk.robots``) with a kinematics plugin
-    (``inspectsdk.kinematics``); unknown names list what is installed."""
+    (``inspectsdk.kinematics``): by default the first installed of those its description
+    names (:attr:`RobotDescription.kinematics`; the UR arms: "ur-analytic", then
+    "pinocchio"); unknown names list what is installed."""
     describe = _plugins.load("inspectsdk.robots", name)
     description = describe()
+    if kinematics is None:
+        installed = _plugins.available("inspectsdk.kinematics")
+        kinematics = next(
+            (k for k in description.kinematics if k in installed), description.kinematics[0]
+        )
     plugin = _plugins.load("inspectsdk.kinematics", kinematics)
     return Robot(description, plugin(description))

@@ -23,6 +23,8 @@ UR_PART_POSITION_M = (-0.30, -0.13, 0.0)
 #: Franka's FCI at 1 kHz.
 UR_CB_RATE_HZ = 125.0
 PANDA_RATE_HZ = 1000.0
+#: Kinematics plugins for the UR arms, best first: the closed form, else Pinocchio.
+UR_KINEMATICS = ("ur-analytic", "pinocchio")
 PANDA_HOME = (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, math.pi / 4)
 
 
@@ -50,6 +52,7 @@ def ur5(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription:
         UR_HOME,
         UR_PART_POSITION_M,
         UR_CB_RATE_HZ,
+        UR_KINEMATICS,
     )
 
 
@@ -64,6 +67,7 @@ def ur10(acceleration=UR_ACCELERATION, T_flange_sensor=None) -> RobotDescription
         UR_HOME,
         UR_PART_POSITION_M,
         UR_CB_RATE_HZ,
+        UR_KINEMATICS,
     )
 
 

@@ -22,6 +22,8 @@ ACCELERATION = (2 * math.pi,) * 3 + (4 * math.pi,) * 3
 #: scans along +X of the base. Parts go there by default (PART_POSITION_M).
 HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 PART_POSITION_M = (-0.30, -0.13, 0.0)
+#: Kinematics plugins, best first: the closed form (all eight branches), else Pinocchio.
+UR_KINEMATICS = ("ur-analytic", "pinocchio")
 
 
 def description(acceleration=ACCELERATION, T_flange_sensor=None) -> RobotDescription:
@@ -34,4 +36,5 @@ def description(acceleration=ACCELERATION, T_flange_sensor=None) -> RobotDescrip
         axial_mount() if T_flange_sensor is None else T_flange_sensor,
         HOME,
         PART_POSITION_M,
+        kinematics=UR_KINEMATICS,
     )

@@ -1,0 +1,63 @@
+"""``inspectsdk place``: plan a part's scan, then search where the part goes on the table
+for a robot; print the best placements and draw the reachability map."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..outputs import OutputFolder, dumps
+from ..placement import find_placement
+from ..planner import plan_passes
+from .common import EXIT_INCOMPLETE, EXIT_OK, load_part_argument, robot_argument, sensor_argument
+from .plan import _passes
+
+
+def cmd_place(args: argparse.Namespace) -> int:
+    sensor = sensor_argument(args.n_points)
+    robot = robot_argument(args)
+    name = Path(args.part).stem if Path(args.part).suffix else args.part
+    out = OutputFolder(args.out or f"out/{name}-place", force=args.force)
+    part = load_part_argument(args.part, args.units, args.force_size)
+    passes = _passes(args, part, sensor)
+    plan = plan_passes(part, passes, sensor, policy=args.policy, progress=True)
+    print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({plan.planner})")
+    T_start = None
+    if args.part_pose:
+        from .common import part_pose
+
+        T_start = part_pose(args.part_pose, robot.description.T_base_part)
+    found = find_placement(
+        plan,
+        robot,
+        part,
+        sensor,
+        T_start=T_start,
+        yaws=args.yaws,
+        finalists=args.top,
+        table_z_m=args.table_z,
+    )
+    print(found.report(most=args.top))
+    rows = [
+        {
+            "part_pose": found.part_pose_argument(p),
+            "T_base_part": p.T_base_part.tolist(),
+            "motion_s": p.motion_s,
+            "clearance_m": min(p.collisions.clearance_m.values()) if p.collisions else None,
+            "manipulability": p.manipulability,
+            "reachable": p.reachable,
+        }
+        for p in found.working
+    ]
+    with out.staging() as stage:
+        (stage / "placements.json").write_text(
+            dumps({"robot": robot.description.name, "searched": found.searched, "working": rows})
+        )
+        found.plot(stage / "reachability.png", part)
+    print(f"wrote placements.json, reachability.png to {out.path}/")
+    if found.best is None:
+        print("inspectsdk: no placement works", flush=True)
+        return EXIT_INCOMPLETE
+    best = found.best
+    print(f"best: --part-pose {found.part_pose_argument(best)}")
+    return EXIT_OK
