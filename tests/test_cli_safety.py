@@ -110,7 +110,8 @@ def test_out_naming_a_file(tmp_path, block, capsys):
 
 
 def test_a_part_beyond_the_robots_reach_is_refused_before_planning(capsys):
-    assert main(["plan", "car_door", "--robot", "ur3e", "--out", "/tmp/never"]) == EXIT_ERROR
+    args = ["plan", "car_door", "--robot", "ur3e", "--out", "/tmp/never"]
+    assert main([*args, "--part-pose=-0.3,-0.13,0"]) == EXIT_ERROR
     captured = capsys.readouterr()
     assert "beyond its reach" in captured.err and "pass" in captured.err
     assert captured.out == ""  # nothing planned

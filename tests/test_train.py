@@ -64,7 +64,10 @@ def test_shipped_default_policy_and_its_record():
     # produced by the project's training command with the shipped config
     assert set(meta["train_config"]) == set(asdict(TrainConfig()))
     assert TrainConfig.from_dict(meta["train_config"]) == TrainConfig()
-    assert meta["sensor"] == asdict(isk.SensorSpec())
+    # the sensor it was trained with is the default one (the housing, a collision outline
+    # added since, is the default's too)
+    assert isk.SensorSpec(**meta["sensor"]) == isk.SensorSpec()
+    assert set(meta["sensor"]) <= set(asdict(isk.SensorSpec()))
     assert set(meta["metrics"]) == {"training_piece", "pen_holder", "drone_body", "car_door"}
     part = isk.parts.pen_holder()
     # the record is of the paper's two-DOF task ("paper"; "default" plans it with the roll)

@@ -9,6 +9,7 @@ from pathlib import Path
 from ..outputs import OutputFolder, dumps
 from ..placement import find_placement
 from ..planner import plan_passes
+from ..robot import check_reach_anywhere
 from .common import EXIT_INCOMPLETE, EXIT_OK, load_part_argument, robot_argument, sensor_argument
 from .plan import _passes
 
@@ -20,6 +21,7 @@ def cmd_place(args: argparse.Namespace) -> int:
     out = OutputFolder(args.out or f"out/{name}-place", force=args.force)
     part = load_part_argument(args.part, args.units, args.force_size)
     passes = _passes(args, part, sensor)
+    check_reach_anywhere(robot, part, passes, sensor)
     plan = plan_passes(part, passes, sensor, policy=args.policy, progress=True)
     print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({plan.planner})")
     T_start = None

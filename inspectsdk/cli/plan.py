@@ -22,7 +22,7 @@ from ..placement import find_placement
 from ..planner import Plan, plan_passes
 from ..policy import load_policy
 from ..report import write_report
-from ..robot import check_reach
+from ..robot import check_reach, check_reach_anywhere
 from ..sensor import SensorSpec
 from ..timing import time_parameterize
 from .common import (
@@ -204,6 +204,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     passes = _passes(args, part, job.sensor)
     if job.robot is not None and job.T_base_part is not None:
         check_reach(job.robot, part, passes, job.T_base_part, job.sensor)
+    elif job.robot is not None:
+        check_reach_anywhere(job.robot, part, passes, job.sensor)
     smooth, roll = args.pitch_smoothing, (False if args.no_roll else None)
     plan = plan_passes(
         part,
@@ -219,6 +221,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
         f"{part.name}: {len(plan)} passes along ({along}), {plan.n_profiles} profiles "
         f"({plan.planner})"
     )
+    complete = all(t.status == "complete" for t in plan)
+    found = None
+    if job.robot is not None and job.T_base_part is None and complete:
+        found = _placed(job, part, plan, args)  # before the scan is scored: fails fast
     metrics = evaluate(
         part, plan, job.sensor, seed=args.seed, progress=True, cloud_stride=args.ply_stride
     )
@@ -229,10 +235,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     incomplete = bool(stops) or metrics.n_points == 0
     if metrics.n_points == 0:
         print("  the scan has no valid point: check the part's --units and the passes")
-    traj = collisions = found = None
+    traj = collisions = None
     if job.robot is not None and not incomplete:
-        if job.T_base_part is None:
-            found = _placed(job, part, plan, args)
         traj, collisions = _solve_and_time(job, part, plan, args, found)
     label = policy_label(args.policy)
     results = {label: (plan, metrics)}

@@ -1,0 +1,111 @@
+"""The UR3e's collision geometry, collision checks along real plans, and the placement search."""
+
+import numpy as np
+import pytest
+
+from inspectsdk import SensorSpec, centre_pass, parts, plan_passes
+from inspectsdk.cli import EXIT_INCOMPLETE, main
+from inspectsdk.collision import check_collisions
+from inspectsdk.placement import find_placement
+from inspectsdk.robot import JointPath, JointPaths, load_robot
+from inspectsdk.testing import box_part
+
+
+@pytest.fixture(scope="module")
+def ur3e():
+    return load_robot("ur3e")
+
+
+@pytest.fixture(scope="module")
+def pen():
+    part = parts.get("pen_holder")
+    sensor = SensorSpec(n_points=128)
+    return part, sensor, plan_passes(part, [centre_pass(part)], sensor, policy="feedback")
+
+
+def test_every_moving_link_has_collision_shapes(ur3e):
+    chain = ur3e.description.chain
+    with_shapes = {s.link for s in chain.shapes}
+    assert set(chain.links[:-1]) <= with_shapes  # all but tool0, a frame
+    # the chain's flange is the kinematics' flange
+    rng = np.random.default_rng(0)
+    for q in rng.uniform(-np.pi, np.pi, (20, 6)):
+        np.testing.assert_allclose(chain.flange(q[None])[0], ur3e.kinematics.forward(q), atol=1e-12)
+
+
+def test_home_is_clear_of_the_table(ur3e):
+    q = np.array(ur3e.description.home)[None].repeat(2, axis=0)
+    jp = JointPaths(
+        (JointPath(q, np.ones(2, bool), (), 0, np.arange(2)),),
+        "ur3e",
+        ur3e.description.T_base_part,
+        ur3e.description.T_flange_sensor,
+    )
+    far = box_part((0.01, 0.01, 0.01), (2.0, 2.0, 0.0))  # a part far away
+    report = check_collisions(ur3e, jp, far, every_pose=True)
+    assert report.ok, report.report()
+    assert report.closest[0][1] == "table"
+
+
+def test_a_link_through_the_part_is_caught_and_named(ur3e):
+    """A block where the forearm passes at the home pose: the forearm (elbow_link) hits it."""
+    d = ur3e.description
+    q = np.array(d.home)[None].repeat(3, axis=0)
+    poses = d.chain.link_poses(q[:1])[0]
+    shape = next(s for s in d.chain.shapes if s.link == "elbow_link")
+    centre = (poses[d.chain.links.index("elbow_link")] @ shape.origin)[:3, 3]
+    block = box_part((0.03, 0.03, 0.03), centre)
+    jp = JointPaths(
+        (JointPath(q, np.ones(3, bool), (), 0, np.arange(3)),), "ur3e", np.eye(4), d.T_flange_sensor
+    )
+    report = check_collisions(ur3e, jp, block, table_z_m=None)
+    assert not report.ok
+    assert ("elbow_link", "part") in {(h.shape, h.obstacle) for h in report.hits}
+    # a block well clear of the arm passes
+    clear = box_part((0.03, 0.03, 0.03), centre + [0.0, 0.0, 0.2])
+    assert check_collisions(ur3e, jp, clear, table_z_m=None).ok
+
+
+def test_the_housing_against_a_raised_table(ur3e, pen):
+    part, sensor, plan = pen
+    joints = ur3e.solve(plan, ur3e.description.T_base_part)
+    assert joints.ok
+    assert check_collisions(ur3e, joints, part, sensor=sensor).ok
+    # a table top 0.2 m up, above the sensor's path: the housing and the wrist go through it
+    report = check_collisions(ur3e, joints, part, sensor=sensor, table_z_m=0.2)
+    shapes = {h.shape for h in report.hits if h.obstacle == "table"}
+    assert "sensor housing" in shapes
+
+
+def test_placement_search_finds_working_placements(ur3e, pen):
+    part, sensor, plan = pen
+    found = find_placement(plan, ur3e, part, sensor, step_m=0.1, yaws=2, finalists=2)
+    best = found.best
+    assert best is not None and best.ok
+    assert best.collisions is not None and best.collisions.ok
+    times = [p.motion_s for p in found.working]
+    assert times == sorted(times)
+    # the best placement holds up when checked on its own
+    joints = ur3e.solve(plan, best.T_base_part)
+    assert joints.ok
+    assert check_collisions(ur3e, joints, part, sensor=sensor).ok
+    # a placement far beyond the arm is screened out
+    far = [p for p in found if np.linalg.norm(p.T_base_part[:2, 3]) > 0.8]
+    assert far and all(not p.screened for p in far)
+
+
+def test_the_cli_refuses_a_colliding_program(tmp_path, capsys):
+    """With the table top above the sensor's path the motion collides: no program unless
+    --allow-collisions, which marks it."""
+    out = tmp_path / "out"
+    args = ["plan", "pen_holder", "--policy", "feedback", "--n-points", "64", "--no-report"]
+    args += ["--part-pose=-0.30,-0.13,0", "--table-z", "0.2", "--out", str(out)]
+    assert main(args) == EXIT_INCOMPLETE
+    captured = capsys.readouterr()
+    assert "collides" in captured.err and "--allow-collisions" in captured.err
+    names = {p.name for p in out.iterdir()}
+    assert "collisions.txt" in names and "program.script" not in names
+    assert "sensor housing and the table" in (out / "collisions.txt").read_text()
+    assert main([*args, "--allow-collisions"]) == EXIT_INCOMPLETE
+    program = (out / "program.script").read_text()
+    assert program.startswith("# WARNING: inspectsdk's collision check found")
