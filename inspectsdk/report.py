@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import html
 import logging
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -239,6 +239,7 @@ def write_report(
     results: Results,
     main: str | None = None,
     extra: Mapping[str, str] | None = None,
+    figures: Sequence[tuple[str, str, Callable[[Path], None]]] = (),
 ) -> Path:
     """Write the figures and ``report.html`` into ``out``; returns the HTML's path.
 
@@ -246,6 +247,8 @@ def write_report(
         results: planner name → (plan, metrics); ``main`` names the one shown in the cloud,
             density and 3-D figures (the first by default).
         extra: more lines for the summary table (label → text).
+        figures: more figures, as (file name, title, draw(path)); the placement search's
+            reachability map, for one.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -265,6 +268,7 @@ def write_report(
             "Trajectory over the part",
             lambda p: fig_trajectory_3d(part, plan, main, p),
         ),
+        *figures,
     ]
     for name, _, draw in figs:
         draw(out / name)

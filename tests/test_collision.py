@@ -174,3 +174,20 @@ def test_a_pass_stops_before_the_housing_meets_a_tall_post():
     first, _ = housing_clearance(part, tr.T_part_sensor, sensor, 0.005)
     assert first is None
     assert tr.T_part_sensor[-1, 0, 3] < 0.03
+
+
+def test_find_placement_on_the_toy_arm():
+    from inspectsdk.placement import PlacementError, find_placement
+
+    robot, part = toy_robot(reach_m=0.6), box_part((0.2, 0.1, 0.05), (0.0, 0.0, 0.025))
+    sensor = SensorSpec(n_points=64)
+    plan = plan_passes(part, [centre_pass(part)], sensor, policy="feedback")
+    found = find_placement(plan, robot, part, sensor, step_m=0.2, yaws=2, finalists=2)
+    best = found.best
+    assert best is not None and best.ok and best.motion_s is not None
+    # the gantry's x-y travel is +-0.6 m: a part centred beyond it is screened out
+    beyond = [p for p in found if abs(p.x_m) > 0.7 or abs(p.y_m) > 0.7]
+    assert beyond and not any(p.screened for p in beyond)
+    assert "--part-pose" not in found.report()  # the report lists placements, not CLI flags
+    with pytest.raises(PlacementError, match="yaws"):
+        find_placement(plan, robot, part, sensor, yaws=0)

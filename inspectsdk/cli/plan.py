@@ -318,10 +318,16 @@ def _write_plan_outputs(
                 for k, c in sorted(collisions.clearance_m.items()):
                     where = "moves" if k < 0 else f"pass {k}"
                     extra[f"clearance, {where}"] = f"{1e3 * c:.1f} mm ({collisions.closest[k][0]})"
-            write_report(stage, part, results, main=policy_label(args.policy), extra=extra)
+            figures = []
+            if found is not None:
+                title = "Where the part can go (placement search)"
+                figures.append(("reachability.png", title, lambda p: found.plot(p, part)))
+            write_report(
+                stage, part, results, main=policy_label(args.policy), extra=extra, figures=figures
+            )
         if collisions is not None:
             (stage / "collisions.txt").write_text(collisions.report(most=10_000) + "\n")
-        if found is not None:
+        if found is not None and args.no_report:
             found.plot(stage / "reachability.png", part)
         if program:
             mount = job.robot.description.T_flange_sensor

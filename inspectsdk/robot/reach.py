@@ -106,7 +106,7 @@ def _enclosing_radius(p: np.ndarray) -> float:
                 cands.append((centre, np.linalg.norm(a - centre)))
     for centre, r in cands:
         if r < best and np.linalg.norm(p - centre, axis=1).max() <= r + 1e-9:
-            best = r
+            best = float(r)
     return float(best)
 
 
