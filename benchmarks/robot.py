@@ -1,4 +1,4 @@
-"""IK and timing speed (issue 4).
+"""IK, timing, collision checking and placement search speed.
 
 1. IK time per pose along a real plan (the pen holder's feedback plan, seeded pose to pose)
    for each kinematics plugin on the UR3e: median over poses, and the median of repeats.
@@ -7,9 +7,17 @@
    reaches all of it, the door standing on a fixture in front of the arm at a few distances:
    total time of IK plus toppra timing, and the motion's duration.
 
-Targets: <= 50 µs per pose with the pinocchio plugin; <= 2 s for the whole door.
+3. Placement search (``find_placement``): the pen holder's default plan on the UR3e, and the
+   door standing on its fixture (its orientation and height kept, its position and a turn
+   about z searched) on the UR10: time, placements searched, the best.
+4. Collision checking (``check_collisions``) of the door's whole timed trajectory on the
+   UR10 at the best placement found (or the fixture pose of 2. if none works), 2 workers.
 
-    python benchmarks/robot.py [--direction x]
+Targets: <= 50 µs per pose with the pinocchio plugin; <= 30 µs cold with the analytic one;
+<= 2 s for the whole door's IK and timing, and for its collision check; <= 30 s for the pen
+holder's placement search.
+
+    python benchmarks/robot.py [--direction x] [--skip-ik]
 """
 
 from __future__ import annotations
@@ -65,8 +73,12 @@ def ik_per_pose(plugin: str, repeats: int = 5) -> tuple[float, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--direction", choices=["auto", "x"], default="auto", help="door raster")
+    ap.add_argument("--skip-ik", action="store_true", help="only the placement and collisions")
     args = ap.parse_args()
     print(f"machine: {machine()}")
+    if args.skip_ik:
+        placement_and_collisions(args.direction)
+        return
     for plugin in ("pinocchio", "placo", "ur-analytic"):
         us, us_whole = ik_per_pose(plugin)
         extra = (
@@ -132,8 +144,66 @@ def main() -> None:
                     f"{'met' if total <= 2 else 'NOT met'})"
                 )
                 program_size(traj, robot)
+                placement_and_collisions(args.direction)
                 return
             print(line)
+
+
+def placement_and_collisions(direction_arg: str) -> None:
+    """3. and 4. of the module's docstring."""
+    from inspectsdk.collision import check_collisions
+    from inspectsdk.placement import find_placement
+
+    logging.disable(logging.WARNING)
+    sensor = isk.SensorSpec()
+    pen = isk.parts.pen_holder()
+    plan = isk.plan_passes(pen, isk.default_passes(pen, sensor), sensor)
+    ur3e = load_robot("ur3e")
+    t0 = time.perf_counter()
+    found = find_placement(plan, ur3e, pen, sensor)
+    dt = time.perf_counter() - t0
+    print(
+        f"placement search, pen holder on the UR3e ({type(ur3e.kinematics).__name__}): "
+        f"{dt:.1f} s for {found.searched} placements (target <= 30 s: "
+        f"{'met' if dt <= 30 else 'NOT met'}); best: {found.best}"
+    )
+    door = isk.parts.car_door()
+    direction = (1.0, 0.0, 0.0) if direction_arg == "x" else isk.raster_direction(door)
+    passes = isk.boustrophedon(door, sensor, direction=direction)
+    plan = isk.plan_passes(door, passes, sensor, policy="feedback", roll=False)
+    ur10 = load_robot("ur10")
+    T_fixture = door_on_fixture(0.8, 0.2)
+    t0 = time.perf_counter()
+    found = find_placement(plan, ur10, door, sensor, T_start=T_fixture, table_z_m=None)
+    dt = time.perf_counter() - t0
+    best = found.best
+    print(
+        f"placement search, door on its fixture on the UR10: {dt:.1f} s for {found.searched} "
+        f"placements (no table: the fixture stands the door up); best: {best}"
+    )
+    if best is not None:
+        traj, T_bp, where = best.trajectory, best.T_base_part, "the best placement"
+    else:
+        joints = ur10.solve(plan, T_fixture, workers=2)
+        traj = time_parameterize(joints, ur10, sensor, workers=2) if joints.ok else None
+        T_bp, where = T_fixture, "the fixture pose 0.8 m in front"
+    if traj is None:
+        print("collision check of the door: no timed trajectory to check")
+        return
+    runs, report = [], None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        report = check_collisions(ur10, traj, door, T_bp, sensor, table_z_m=None, workers=2)
+        runs.append(time.perf_counter() - t0)
+    assert report is not None
+    dt = statistics.median(runs)
+    print(
+        f"collision check, door on the UR10 at {where}: {dt:.2f} s for {len(traj.t):,} "
+        f"samples (median of 3, 2 workers; {report.queries:,} exact distance queries; "
+        f"target <= 2 s: {'met' if dt <= 2 else 'NOT met'}); "
+        f"{'clear' if report.ok else f'{len(report.hits)} hits'}, closest "
+        f"{1e3 * min(report.clearance_m.values()):.1f} mm"
+    )
 
 
 def cold_ik(n: int = 200, seed: int = 0) -> None:

@@ -7,12 +7,14 @@ toppra and matplotlib load on first use, and the learning wing (:mod:`inspectsdk
 
 from . import parts
 from ._version import __version__
+from .collision import check_collisions
 from .errors import InspectError
 from .export import export
 from .metrics import Metrics, evaluate
 from .part import Part, load_part
 from .passes import Pass, boustrophedon, centre_pass, default_passes, raster_direction
 from .plan import Plan, SensorTrajectory
+from .placement import find_placement
 from .planner import plan_passes
 from .robot import check_reach, load_robot
 from .scan import EnvConfig
@@ -33,10 +35,12 @@ __all__ = [
     "__version__",
     "boustrophedon",
     "centre_pass",
+    "check_collisions",
     "check_reach",
     "default_passes",
     "evaluate",
     "export",
+    "find_placement",
     "load_part",
     "load_robot",
     "parts",
