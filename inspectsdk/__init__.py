@@ -13,8 +13,8 @@ from .export import export
 from .metrics import Metrics, evaluate
 from .part import Part, load_part
 from .passes import Pass, boustrophedon, centre_pass, default_passes, raster_direction
-from .plan import Plan, SensorTrajectory
 from .placement import find_placement
+from .plan import Plan, SensorTrajectory
 from .planner import plan_passes
 from .robot import check_reach, load_robot
 from .scan import EnvConfig

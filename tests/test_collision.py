@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from inspectsdk import SensorSpec, centre_pass, plan_passes
-from inspectsdk import _coal
+from inspectsdk import SensorSpec, _coal, centre_pass, plan_passes
 from inspectsdk.collision import CollisionError, check_collisions
 from inspectsdk.part import from_arrays
 from inspectsdk.robot import JointPath, JointPaths
@@ -116,8 +115,9 @@ def brute(a: np.ndarray, b: np.ndarray) -> float:
 def test_coal_distance_agrees_with_brute_force_mesh_to_mesh():
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
     box = trimesh.creation.box((0.04, 0.06, 0.02))
-    shape, obstacle = _coal.primitive("box", (0.04, 0.06, 0.02)), _coal.mesh(
-        sphere.vertices, sphere.faces
+    shape, obstacle = (
+        _coal.primitive("box", (0.04, 0.06, 0.02)),
+        _coal.mesh(sphere.vertices, sphere.faces),
     )
     dist = _coal.Distance(shape, obstacle)
     rng = np.random.default_rng(1)

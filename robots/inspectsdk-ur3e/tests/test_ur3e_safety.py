@@ -62,7 +62,7 @@ def test_a_link_through_the_part_is_caught_and_named(ur3e):
     assert not report.ok
     assert ("elbow_link", "part") in {(h.shape, h.obstacle) for h in report.hits}
     # a block well clear of the arm passes
-    clear = box_part((0.03, 0.03, 0.03), centre + [0.0, 0.0, 0.2])
+    clear = box_part((0.03, 0.03, 0.03), centre + np.array([0.0, 0.0, 0.2]))
     assert check_collisions(ur3e, jp, clear, table_z_m=None).ok
 
 
