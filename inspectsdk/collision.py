@@ -131,19 +131,23 @@ class CollisionReport:
         }
 
 
-class _Scene:
-    """The robot's shapes (with the housing on the flange) and the obstacles, in coal."""
+class CollisionScene:
+    """The robot's collision shapes (the sensor housing on its flange) and the obstacles, in
+    coal, built once and checked at any placement of the part:
+    ``CollisionScene(robot, part, sensor, T_flange_sensor, table_z_m, fixture)``, then
+    :meth:`check` (what :func:`check_collisions` and the placement search call)."""
 
     def __init__(
         self,
         robot: Robot,
         part: trimesh.Trimesh,
-        T_base_part: np.ndarray,
         sensor: SensorSpec,
         T_flange_sensor: np.ndarray,
         table_z_m: float | None,
         fixture: trimesh.Trimesh | None,
     ):
+        """Part and fixture in the part frame (built once, for any placement); the table
+        in the base frame."""
         d = robot.description
         if d.chain is None:
             raise CollisionError(d.name, "has no collision geometry (its description has no chain)")
@@ -168,17 +172,16 @@ class _Scene:
         self.cover = {s.name: _coal.cover(s.kind, s.size, s.vertices) for s in chain.shapes}
         self.cover[HOUSING] = _coal.cover("box", size, None)
         self.sphere = {name: _coal.sphere(*c) for name, c in self.cover.items()}
-        T_bp = np.asarray(T_base_part, float)
-        self.obstacles: list[tuple] = []  # (name, coal shape, mesh, T_base_mesh, bound)
+        self.obstacles: list[tuple] = []  # (name, coal shape, mesh, bound)
         for name, m in (("part", part), ("fixture", fixture)):
             if m is None:
                 continue
-            v = _moved(m, T_bp)
+            v = np.asarray(m.vertices, float)
             bound = _coal.SurfaceBound(v, m.faces)
-            self.obstacles.append((name, _coal.mesh(v, m.faces), m, T_bp, bound))
+            self.obstacles.append((name, _coal.mesh(v, m.faces), m, bound))
         if table_z_m is not None:
             z = float(table_z_m)
-            self.obstacles.append(("table", _coal.halfspace_below(z), None, None, z))
+            self.obstacles.append(("table", _coal.halfspace_below(z), None, z))
         self.kinds = {s.name: (s.kind, s.size, s.vertices) for s in chain.shapes}
         self.kinds[HOUSING] = ("box", size, None)
 
@@ -193,6 +196,22 @@ class _Scene:
             b = max(b, float(obstacle(c @ T[:3, :3].T + T[:3, 3], r).min()))
         return b
 
+    def check_path(
+        self,
+        traj_or_joints: JointTrajectory | JointPaths,
+        T_base_part: np.ndarray,
+        margin_m: float = MARGIN_M,
+        every_pose: bool = False,
+        workers: int | None = 1,
+    ) -> CollisionReport:
+        """The :class:`CollisionReport` of a trajectory or joint paths, the part at
+        T_base_part."""
+        if isinstance(traj_or_joints, JointPaths):
+            segments: list[tuple] = list(_joint_segments(traj_or_joints))
+        else:
+            segments = list(_trajectory_segments(traj_or_joints))
+        return _report(self, segments, T_base_part, margin_m, every_pose, workers)
+
     def pairs(self):
         for s in self.shapes:
             for o in self.obstacles:
@@ -200,18 +219,23 @@ class _Scene:
                     continue  # the base stands on the table
                 yield s, o
 
-    def check(self, q: np.ndarray, margin_m: float, every: bool, refine: int = 16):
-        """(pair hits [(shape, obstacle, [(i, d)])], clearance bound, its pair, queries)
-        along q. The clearance bound is refined by up to ``refine`` exact queries at the
-        poses of the smallest bounds (exact once the smallest value is)."""
+    def check(
+        self, q: np.ndarray, T_base_part: np.ndarray, margin_m: float, every: bool, refine=16
+    ):
+        """(pair hits [(shape, obstacle, [(i, d)])], clearance, its pair, queries) along q
+        with the part at T_base_part. The clearance is refined by up to ``refine`` exact
+        queries at the poses of the smallest bounds (exact once the smallest value is)."""
         poses = self.chain.link_poses(q)
+        T_part_base = np.linalg.inv(T_base_part)
         dq = np.abs(np.diff(q, axis=0))
         out, queries = [], 0
         table = []  # per pair: (name, obstacle name, used, exact mask, Ts, coal distance)
-        for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, T_bp, bound) in self.pairs():
+        for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, bound) in self.pairs():
             travel = np.concatenate([[0.0], np.cumsum(dq @ arms)])
             exact = _coal.Distance(shape, obstacle)
-            Ts = poses[:, li] @ T_ls
+            Ts = poses[:, li] @ T_ls  # base frame: the table's
+            if oname != "table":
+                Ts = T_part_base @ Ts  # the part's frame: the part's and the fixture's
             if oname == "table":  # exact, at every pose: the shape's lowest point
                 used = _lowest(*self.kinds[name], Ts) - bound
                 is_exact = np.ones(len(Ts), bool)
@@ -232,7 +256,7 @@ class _Scene:
                 return float(used[i])
 
             _, _, hits, _ = _coal.advance(dist, travel, margin_m, every)
-            if mesh is not None and _inside(mesh, T_bp, Ts[0][:3, 3]):
+            if mesh is not None and _inside(mesh, Ts[0][:3, 3]):
                 used[0] = min(used[0], -abs(exact(Ts[0])))  # wholly inside a closed mesh
                 hits = [(0, float(used[0])), *(h for h in hits if h[0] != 0)]
                 is_exact[0] = True
@@ -273,14 +297,10 @@ def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts:
     return z + (R @ vertices.T).min(axis=1)
 
 
-def _moved(mesh: trimesh.Trimesh, T: np.ndarray) -> np.ndarray:
-    return np.asarray(mesh.vertices) @ T[:3, :3].T + T[:3, 3]
-
-
-def _inside(mesh: trimesh.Trimesh, T_base_mesh: np.ndarray, p_base: np.ndarray) -> bool:
+def _inside(mesh: trimesh.Trimesh, p: np.ndarray) -> bool:
+    """Whether a point (in the mesh's frame) lies inside a closed mesh."""
     if not mesh.is_watertight:
         return False
-    p = np.linalg.solve(T_base_mesh, np.append(p_base, 1.0))[:3]
     return bool(mesh.contains(p[None])[0])
 
 
@@ -345,9 +365,21 @@ def check_collisions(
         raise CollisionError("traj_or_joints", f"{type(traj_or_joints).__name__}: not a path")
     T_bp = check_poses(T_bp, "T_base_part")[0]
     T_fs = check_poses(T_fs, "T_flange_sensor")[0]
-    scene = _Scene(robot, part, T_bp, sensor, T_fs, table_z_m, fixture)
+    scene = CollisionScene(robot, part, sensor, T_fs, table_z_m, fixture)
+    return _report(scene, segments, T_bp, margin_m, every_pose, workers)
+
+
+def _report(
+    scene: CollisionScene,
+    segments: list[tuple],
+    T_bp: np.ndarray,
+    margin_m: float,
+    every_pose: bool,
+    workers: int | None,
+) -> CollisionReport:
+    """The report of a scene's checks of joint segments (pass, q, pose index, t)."""
     results = parallel_map(
-        lambda k, q, idx, t: scene.check(q, margin_m, every_pose),
+        lambda k, q, idx, t: scene.check(q, T_bp, margin_m, every_pose),
         segments,
         workers_for(workers, len(segments)),
     )

@@ -5,9 +5,10 @@ plan, collision-free and away from singularities, in the least motion time.
     placements.best.T_base_part, placements.best.motion_s
 
 Candidates are a grid of positions (x, y) and turns about z (yaw) of the part on the table.
-Each is screened on a sample of every pass's poses (analytic reach, then IK); the
-survivors, in order of their joint-space path length, are solved in full, timed (toppra) and
-checked for collisions until ``finalists`` of them work; those are ranked by motion time.
+Each is screened on a sample of every pass's poses (analytic reach, IK, manipulability,
+collisions); the survivors, in order of their joint-space path length, are solved in full,
+timed (toppra) and checked for collisions until ``finalists`` of them work; those are ranked
+by motion time.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 import trimesh
 
 from ._parallel import parallel_map, workers_for
-from .collision import MARGIN_M, CollisionReport, check_collisions
+from .collision import MARGIN_M, CollisionReport, CollisionScene
 from .errors import SubjectError
 from .plan import Plan
 from .robot import Robot
@@ -54,6 +55,7 @@ class Placement:
         manipulability: The smallest singular value of the Jacobian over those poses.
         limit_margin_rad: Their smallest distance to a joint limit [rad or m].
         path_rad: The sampled joint paths' length (the screening's proxy for motion time).
+        collides: The sampled poses, or the joint moves between them, hit an obstacle.
         motion_s: Motion time of the whole plan (finalists only; None otherwise).
         collisions: The collision check of the timed motion (finalists only).
         failure: Why a finalist failed ("" if it works or was not a finalist).
@@ -68,6 +70,7 @@ class Placement:
     manipulability: float
     limit_margin_rad: float
     path_rad: float = float("inf")
+    collides: bool = False
     motion_s: float | None = None
     collisions: CollisionReport | None = None
     failure: str = ""
@@ -75,8 +78,10 @@ class Placement:
 
     @property
     def screened(self) -> bool:
-        """Every sampled pose reached, away from singularities."""
-        return self.reachable >= 1.0 and self.manipulability >= MIN_MANIPULABILITY
+        """Every sampled pose reached, away from singularities, clear of the obstacles."""
+        return (
+            self.reachable >= 1.0 and self.manipulability >= MIN_MANIPULABILITY
+        ) and not self.collides
 
     @property
     def ok(self) -> bool:
@@ -278,8 +283,6 @@ def find_placement(
         margin_m, table_z_m, fixture: As :func:`~inspectsdk.collision.check_collisions`.
         workers: Processes (``None``: every core).
     """
-    from .timing import time_parameterize
-
     d = robot.description
     sensor = sensor or plan.sensor
     if len(plan) == 0 or plan.n_profiles == 0:
@@ -301,6 +304,7 @@ def find_placement(
     footprint = np.asarray(part.vertices)[:: max(1, len(part.vertices) // 2000)]
     mount = float(np.linalg.norm(d.T_flange_sensor[:3, 3]))
     base_r = _base_radius(robot)
+    scene = CollisionScene(robot, part, sensor, d.T_flange_sensor, table_z_m, fixture)
 
     def screen(x: float, y: float, yaw: float, T: np.ndarray) -> Placement:
         p_base = sensor_pts @ T[:3, :3].T + T[:3, 3]
@@ -323,7 +327,12 @@ def find_placement(
         J = d.chain.jacobian(q[ok], (d.T_flange_sensor[:3, 3]))
         manip = float(np.linalg.svd(J, compute_uv=False).min())
         limit = float(np.minimum(q[ok] - d.lower, d.upper - q[ok]).min())
-        return Placement(T, x, y, yaw, share, manip, limit, _path_length(joints))
+        p = Placement(T, x, y, yaw, share, manip, limit, _path_length(joints))
+        if p.screened:  # the sampled poses (and straight joint moves between them) clear
+            report = scene.check_path(joints, T, margin_m)
+            if not report.ok:
+                return replace(p, collides=True, failure=f"collides: {report.hits[0]}")
+        return p
 
     screened = parallel_map(screen, cands, workers_for(workers, len(cands)))
     order = sorted((p for p in screened if p.screened), key=lambda p: p.path_rad)
@@ -333,20 +342,7 @@ def find_placement(
         if sum(f.ok for f in finals) >= finalists or tried >= 4 * finalists:
             break
         tried += 1
-        finals.append(
-            _final(
-                p,
-                plan,
-                robot,
-                part,
-                sensor,
-                margin_m,
-                table_z_m,
-                fixture,
-                workers,
-                time_parameterize,
-            )
-        )
+        finals.append(_final(p, plan, robot, scene, sensor, margin_m, workers))
     done = {id(p) for p in order[:tried]}
     rest = [p for p in screened if id(p) not in done]
     rest.sort(key=lambda p: (-p.reachable, -p.manipulability))
@@ -375,15 +371,16 @@ def _path_length(joints) -> float:
     return total
 
 
-def _final(p, plan, robot, part, sensor, margin_m, table_z_m, fixture, workers, timing):
+def _final(p, plan, robot, scene, sensor, margin_m, workers):
+    """A screened placement solved in full, timed and checked."""
+    from .timing import time_parameterize as timing
+
     joints = robot.solve(plan, p.T_base_part, workers=workers)
     if not joints.ok:
         bad = sum(len(jp.failures) for jp in joints)
         return replace(p, failure=f"{bad} of {plan.n_profiles} poses not reached in full")
     traj = timing(joints, robot, sensor, workers=workers)
-    report = check_collisions(
-        robot, traj, part, p.T_base_part, sensor, margin_m, table_z_m, fixture, workers=workers
-    )
+    report = scene.check_path(traj, p.T_base_part, margin_m, workers=workers)
     failure = "" if report.ok else f"collides: {report.hits[0]}"
     return replace(p, motion_s=traj.duration_s, collisions=report, failure=failure, trajectory=traj)
 
