@@ -83,6 +83,28 @@ class Distance:
         return float(self._distance(*args))
 
 
+class Within:
+    """Whether one moving shape comes within a distance of one fixed obstacle:
+    ``w(T, d)`` for the shape at pose T (4, 4) in the obstacle's frame, d [m] (coal's
+    collision test with a security margin: far cheaper than the distance itself)."""
+
+    def __init__(self, shape, obstacle):
+        c = coal()
+        self._shape, self._obstacle = shape, obstacle
+        self._req, self._res = c.CollisionRequest(), c.CollisionResult()
+        self._req.enable_contact = False
+        self._eye = c.Transform3s()
+        self._tf = c.Transform3s
+        self._collide = c.collide
+
+    def __call__(self, T: np.ndarray, d: float) -> bool:
+        self._res.clear()
+        self._req.security_margin = float(d)
+        tf = self._tf(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+        args = (self._shape, tf, self._obstacle, self._eye, self._req, self._res)
+        return bool(self._collide(*args))
+
+
 class SurfaceBound:
     """Cheap lower bounds on the distance from spheres to a mesh's surface: the distance from
     a sphere's centre to the nearest of the surface's points (its vertices, and a grid on each
@@ -120,7 +142,11 @@ class SurfaceBound:
 
 
 def advance(
-    distance: Callable[[int], float], travel: np.ndarray, margin_m: float, every: bool = False
+    distance: Callable[[int], float],
+    travel: np.ndarray,
+    margin_m: float,
+    every: bool = False,
+    hit_stride: int = 1,
 ) -> tuple[float, int, list[tuple[int, float]], int]:
     """Conservative advancement along n poses.
 
@@ -129,6 +155,8 @@ def advance(
         travel: (n,) a bound on how far any point of the moving shape has moved from pose 0
             to pose i along the path [m] (non-decreasing).
         margin_m: Clearance below this is a hit.
+        hit_stride: Inside a hit, query at most every this many poses; the poses between
+            are counted hits (on the safe side: the run's end is known to this many poses).
 
     From a pose of clearance d the shape cannot cross the margin before it has moved
     the difference of d and the margin, so the poses up to there need no query: they are
@@ -157,10 +185,13 @@ def advance(
         j = int(np.searchsorted(travel, travel[i] + abs(d - margin_m), side="right")) - 1
         j = min(j, n - 1)
         if d < margin_m:
-            hits.extend((k, d + float(travel[k] - travel[i])) for k in range(i, max(i, j) + 1))
-        elif j >= n - 1:
+            j = min(max(j, i + hit_stride - 1), n - 1)
+            hits.extend((k, d + float(travel[k] - travel[i])) for k in range(i, j + 1))
+            i = j + 1
+            continue
+        if j >= n - 1:
             break
-        i = max(i + 1, j + 1 if d < margin_m else j)
+        i = max(i + 1, j)
     return float(best), arg, hits, queries
 
 

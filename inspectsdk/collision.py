@@ -31,6 +31,9 @@ from .timing import JointTrajectory
 MARGIN_M = 0.01
 #: Poses whose bounding-sphere bound is within this of the margin get the finer bound [m].
 NEAR_M = 0.05
+#: Inside a hit, the check queries every this many poses and counts the poses between as
+#: hits: a hit's end is known to this many poses, on the safe side.
+HIT_STRIDE = 10
 HOUSING = "sensor housing"
 
 
@@ -47,7 +50,9 @@ class Hit:
     Attributes:
         pass_index: The pass (-1: a move between passes).
         first, last: The run's first and last pose: profile indices along the pass for joint
-            paths, sample indices of the trajectory for a timed one.
+            paths, sample indices of the trajectory for a timed one. The end may reach up to
+            :data:`HIT_STRIDE` poses past the last pose that truly hits (on the safe side;
+            ``every_pose=True``: exact).
         time_s: The trajectory's time at ``first`` (None for joint paths).
         shape: The robot's shape (its link's name) or "sensor housing".
         obstacle: "part", "table" or "fixture".
@@ -212,6 +217,18 @@ class CollisionScene:
             segments = list(_trajectory_segments(traj_or_joints))
         return _report(self, segments, T_base_part, margin_m, every_pose, workers)
 
+    def steps(self, name: str, Ts: np.ndarray, lever: np.ndarray) -> np.ndarray:
+        """(n-1,) how far any point of shape ``name`` moves between consecutive poses Ts:
+        the joint steps times the lever arms, or where smaller, the rigid motion of its
+        bounding sphere (the centre's step plus the radius times the turn; 5 % more for the
+        arc the joints sweep between two samples, which the chord leaves out)."""
+        c0, r0 = self.sphere[name]
+        c = Ts[:, :3, :3] @ c0 + Ts[:, :3, 3]
+        R = np.einsum("nji,njk->nik", Ts[:-1, :3, :3], Ts[1:, :3, :3])
+        turn = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+        rigid = 1.05 * (np.linalg.norm(np.diff(c, axis=0), axis=1) + r0 * turn)
+        return np.minimum(lever, rigid)
+
     def pairs(self):
         for s in self.shapes:
             for o in self.obstacles:
@@ -231,9 +248,9 @@ class CollisionScene:
         out, queries = [], 0
         table = []  # per pair: (name, obstacle name, used, exact mask, Ts, coal distance)
         for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, bound) in self.pairs():
-            travel = np.concatenate([[0.0], np.cumsum(dq @ arms)])
             exact = _coal.Distance(shape, obstacle)
             Ts = poses[:, li] @ T_ls  # base frame: the table's
+            travel = np.concatenate([[0.0], np.cumsum(self.steps(name, Ts, dq @ arms))])
             if oname != "table":
                 Ts = T_part_base @ Ts  # the part's frame: the part's and the fixture's
             if oname == "table":  # exact, at every pose: the shape's lowest point
@@ -243,8 +260,17 @@ class CollisionScene:
                 used = np.full(len(Ts), np.inf)
                 is_exact = np.zeros(len(Ts), bool)
 
+            within = _coal.Within(shape, obstacle)
+
             def dist(
-                i: int, Ts=Ts, used=used, is_exact=is_exact, exact=exact, bound=bound, name=name
+                i: int,
+                Ts=Ts,
+                used=used,
+                is_exact=is_exact,
+                exact=exact,
+                within=within,
+                bound=bound,
+                name=name,
             ) -> float:
                 if is_exact[i]:
                     return float(used[i])
@@ -252,10 +278,14 @@ class CollisionScene:
                     used[i] = self.bound(name, Ts[i], bound, margin_m)
                     if used[i] >= margin_m:
                         return float(used[i])
+                    # coal's yes/no within a distance, far cheaper than the distance
+                    if not within(Ts[i], margin_m + NEAR_M):
+                        used[i] = margin_m + NEAR_M
+                        return float(used[i])
                 used[i], is_exact[i] = exact(Ts[i]), True
                 return float(used[i])
 
-            _, _, hits, _ = _coal.advance(dist, travel, margin_m, every)
+            _, _, hits, _ = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
             if mesh is not None and _inside(mesh, Ts[0][:3, 3]):
                 used[0] = min(used[0], -abs(exact(Ts[0])))  # wholly inside a closed mesh
                 hits = [(0, float(used[0])), *(h for h in hits if h[0] != 0)]
