@@ -2,8 +2,9 @@
 the straight raster. The passes run along the door's height (Y), the direction
 ``raster_direction`` picks: its lower quarter turns down steeply in Y, and only a slope along
 the pass can be followed by the pitch. A UR3e cannot reach the door (the report says where), a
-UR10 can with the door standing on a fixture in front of it: IK, toppra timing and a URScript
-program.
+UR10 can with the door standing on a fixture in front of it: IK, toppra timing, the collision
+check of the motion (at this fixture pose the UR10's upper arm and forearm come within the
+10 mm margin of the door on the middle passes), and a URScript program only if it is clear.
 
     python examples/car_door.py      # writes out/examples/car_door/ (INSPECTSDK_FAST=1: 3 passes)
 """
@@ -51,8 +52,13 @@ def main() -> None:
     print(joints.report())
     if joints.ok:
         traj = time_parameterize(joints, ur10, s, workers=None)
-        export(traj, out / "ur10.script", T_flange_sensor=ur10.description.T_flange_sensor)
         print(f"UR10 motion {traj.duration_s:.1f} s for {len(traj.profile_t)} profiles")
+        # the fixture stands the door up: no table under the arm's reach here
+        report = isk.check_collisions(ur10, traj, part, T, s, table_z_m=None, workers=None)
+        (out / "ur10_collisions.txt").write_text(report.report(most=10_000) + "\n")
+        print(report.report(most=4))
+        if report.ok:
+            export(traj, out / "ur10.script", T_flange_sensor=ur10.description.T_flange_sensor)
     print(f"wrote {out}")
 
 
