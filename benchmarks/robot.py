@@ -151,7 +151,6 @@ def main() -> None:
 
 def placement_and_collisions(direction_arg: str) -> None:
     """3. and 4. of the module's docstring."""
-    from inspectsdk.collision import check_collisions
     from inspectsdk.placement import find_placement
 
     logging.disable(logging.WARNING)
@@ -167,6 +166,16 @@ def placement_and_collisions(direction_arg: str) -> None:
         f"{dt:.1f} s for {found.searched} placements (target <= 30 s: "
         f"{'met' if dt <= 30 else 'NOT met'}); best: {found.best}"
     )
+    if found.best is not None:
+        collision_timing(
+            ur3e,
+            found.best.trajectory,
+            pen,
+            found.best.T_base_part,
+            sensor,
+            0.0,
+            "pen holder on the UR3e at the best placement",
+        )
     door = isk.parts.car_door()
     direction = (1.0, 0.0, 0.0) if direction_arg == "x" else isk.raster_direction(door)
     passes = isk.boustrophedon(door, sensor, direction=direction)
@@ -190,15 +199,22 @@ def placement_and_collisions(direction_arg: str) -> None:
     if traj is None:
         print("collision check of the door: no timed trajectory to check")
         return
+    collision_timing(ur10, traj, door, T_bp, sensor, None, f"door on the UR10 at {where}")
+
+
+def collision_timing(robot, traj, part, T_bp, sensor, table_z_m, what: str) -> None:
+    """check_collisions of a whole timed trajectory: median of 3, 2 workers."""
+    from inspectsdk.collision import check_collisions
+
     runs, report = [], None
     for _ in range(3):
         t0 = time.perf_counter()
-        report = check_collisions(ur10, traj, door, T_bp, sensor, table_z_m=None, workers=2)
+        report = check_collisions(robot, traj, part, T_bp, sensor, table_z_m=table_z_m, workers=2)
         runs.append(time.perf_counter() - t0)
     assert report is not None
     dt = statistics.median(runs)
     print(
-        f"collision check, door on the UR10 at {where}: {dt:.2f} s for {len(traj.t):,} "
+        f"collision check, {what}: {dt:.2f} s for {len(traj.t):,} "
         f"samples (median of 3, 2 workers; {report.queries:,} exact distance queries; "
         f"target <= 2 s: {'met' if dt <= 2 else 'NOT met'}); "
         f"{'clear' if report.ok else f'{len(report.hits)} hits'}, closest "
