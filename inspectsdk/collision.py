@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -22,10 +23,23 @@ import trimesh
 from . import _coal
 from ._parallel import parallel_map, workers_for
 from .errors import SubjectError
-from .robot import JointPaths, Robot
 from .sensor import SensorSpec
 from .simulate import check_poses
-from .timing import JointTrajectory
+
+# Robots, joint paths and timed trajectories are taken by their attributes: the robot and
+# timing layers call this module (``Robot.solve(part=)``, ``time_parameterize(part=)``).
+Robot = Any  # inspectsdk.robot.Robot: .description (with .chain)
+JointPaths = Any  # inspectsdk.robot.JointPaths: .paths, .T_base_part, .T_flange_sensor
+JointTrajectory = Any  # inspectsdk.timing.JointTrajectory: .t, .q, .pass_index
+
+
+def _is_joint_paths(x: Any) -> bool:
+    return hasattr(x, "paths") and hasattr(x, "T_base_part")
+
+
+def _is_trajectory(x: Any) -> bool:
+    return all(hasattr(x, a) for a in ("t", "q", "pass_index"))
+
 
 #: The default clearance margin [m]: closer than this is a hit.
 MARGIN_M = 0.01
@@ -211,7 +225,7 @@ class CollisionScene:
     ) -> CollisionReport:
         """The :class:`CollisionReport` of a trajectory or joint paths, the part at
         T_base_part."""
-        if isinstance(traj_or_joints, JointPaths):
+        if _is_joint_paths(traj_or_joints):
             segments: list[tuple] = list(_joint_segments(traj_or_joints))
         else:
             segments = list(_trajectory_segments(traj_or_joints))
@@ -381,11 +395,11 @@ def check_collisions(
     sensor = sensor or SensorSpec()
     if not (np.isfinite(margin_m) and margin_m >= 0):
         raise CollisionError("margin_m", f"{margin_m!r}: use a margin >= 0 [m]")
-    if isinstance(traj_or_joints, JointPaths):
+    if _is_joint_paths(traj_or_joints):
         T_bp = traj_or_joints.T_base_part if T_base_part is None else T_base_part
         T_fs = traj_or_joints.T_flange_sensor if T_flange_sensor is None else T_flange_sensor
         segments: list[tuple] = list(_joint_segments(traj_or_joints))
-    elif isinstance(traj_or_joints, JointTrajectory):
+    elif _is_trajectory(traj_or_joints):
         if T_base_part is None:
             raise CollisionError("T_base_part", "a timed trajectory needs the part's pose")
         T_bp = T_base_part

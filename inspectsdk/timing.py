@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -50,6 +51,8 @@ class JointTrajectory:
     joint_names: tuple[str, ...]
     rate_hz: float
     joint_units: tuple[str, ...] = ()
+    #: The collision check of the motion, where ``time_parameterize`` was given the part.
+    collisions: Any = None
 
     def units(self) -> tuple[str, ...]:
         """Each joint's position unit: ``joint_units``, or "rad" for all."""
@@ -192,6 +195,8 @@ def time_parameterize(
     retract_m: float = 0.05,
     transition_points: int = 20,
     workers: int | None = 1,
+    part: Any = None,
+    table_z_m: float | None = 0.0,
 ) -> JointTrajectory:
     """Time every scan pass and the moves between them.
 
@@ -202,7 +207,10 @@ def time_parameterize(
     gridpoints stays inside them. The motion is sampled at ``rate_hz``, by default the
     robot's controller rate (:attr:`~inspectsdk.robot.RobotDescription.control_rate_hz`).
     Segments are independent: ``workers`` processes can share
-    them (``None``: every core); the result does not depend on it.
+    them (``None``: every core); the result does not depend on it. Given the ``part``, the
+    timed motion (the moves between passes too) is checked for collisions with it and the
+    table at ``table_z_m`` (:func:`~inspectsdk.collision.check_collisions`, the part at the
+    joint paths' pose), the report in :attr:`JointTrajectory.collisions`.
 
     Raises:
         TimingError: a joint path has unreachable poses, or toppra failed.
@@ -254,7 +262,7 @@ def time_parameterize(
             pq.append(wp)
             pp.append(np.full(len(wp), k))
         t0 += dur
-    return JointTrajectory(
+    traj = JointTrajectory(
         np.concatenate(ts),
         np.concatenate(qs),
         np.concatenate(qds),
@@ -267,6 +275,23 @@ def time_parameterize(
         rate_hz,
         d.joint_units,
     )
+    if part is None:
+        return traj
+    from dataclasses import replace
+
+    from .collision import check_collisions
+
+    report = check_collisions(
+        robot,
+        traj,
+        part,
+        joints.T_base_part,
+        sensor,
+        table_z_m=table_z_m,
+        T_flange_sensor=joints.T_flange_sensor,
+        workers=workers,
+    )
+    return replace(traj, collisions=report)
 
 
 def _solve_segment(

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -50,6 +51,8 @@ class JointPaths:
     robot: str
     T_base_part: np.ndarray
     T_flange_sensor: np.ndarray
+    #: The collision check of the poses, where ``Robot.solve`` was given the part.
+    collisions: Any = None
 
     def __iter__(self):
         return iter(self.paths)
@@ -98,6 +101,9 @@ class Robot:
         q_seed: np.ndarray | None = None,
         max_joint_step_rad: float = 0.2,
         workers: int | None = 1,
+        part: Any = None,
+        sensor: Any = None,
+        table_z_m: float | None = 0.0,
     ) -> JointPaths:
         """IK for every pose of every pass, seeded from the previous solution.
 
@@ -114,6 +120,10 @@ class Robot:
             max_joint_step_rad: A step above this on any joint between consecutive poses is
                 reported as a configuration jump.
             workers: Processes to solve passes in (forked; 1: this process only).
+            part: The part mesh: where given, the reached poses (and the straight joint
+                moves between them) are checked for collisions with it and the table
+                (:func:`~inspectsdk.collision.check_collisions`, with ``sensor``'s housing
+                and ``table_z_m``), the report in :attr:`JointPaths.collisions`.
         """
         d = self.description
         T_bp = check_poses(T_base_part, "T_base_part")[0]
@@ -138,7 +148,15 @@ class Robot:
                     q, np.isfinite(q).all(axis=1), failures, k, np.asarray(traj.profile_index)
                 )
             )
-        return JointPaths(tuple(paths), d.name, T_bp, T_fs)
+        joints = JointPaths(tuple(paths), d.name, T_bp, T_fs)
+        if part is None:
+            return joints
+        from ..collision import check_collisions
+
+        report = check_collisions(
+            self, joints, part, sensor=sensor, table_z_m=table_z_m, workers=workers
+        )
+        return replace(joints, collisions=report)
 
     def _solve_pass(
         self, targets: np.ndarray, seed: np.ndarray, k: int, max_joint_step_rad: float

@@ -75,6 +75,15 @@ def test_the_housing_against_a_raised_table(ur3e, pen):
     report = check_collisions(ur3e, joints, part, sensor=sensor, table_z_m=0.2)
     shapes = {h.shape for h in report.hits if h.obstacle == "table"}
     assert "sensor housing" in shapes
+    # solve and time_parameterize run the same check when given the part
+    from inspectsdk.timing import time_parameterize
+
+    checked = ur3e.solve(plan, ur3e.description.T_base_part, part=part, sensor=sensor)
+    assert checked.collisions is not None and checked.collisions.ok
+    traj = time_parameterize(checked, ur3e, sensor, part=part, table_z_m=0.2)
+    assert traj.collisions is not None and not traj.collisions.ok
+    assert "sensor housing" in {h.shape for h in traj.collisions.hits}
+    assert time_parameterize(checked, ur3e, sensor).collisions is None
 
 
 def test_placement_search_finds_working_placements(ur3e, pen):
