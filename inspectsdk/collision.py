@@ -255,14 +255,14 @@ class CollisionScene:
     ):
         """(pair hits [(shape, obstacle, [(i, d)])], clearance, its pair, queries) along q
         with the part at T_base_part. The clearance is refined by up to ``refine`` exact
-        queries at the poses of the smallest bounds (exact once the smallest value is)."""
+        queries at the poses of the smallest bounds (exact once the smallest value is; not
+        where there are hits, whose clearance is found already)."""
         poses = self.chain.link_poses(q)
         T_part_base = np.linalg.inv(T_base_part)
         dq = np.abs(np.diff(q, axis=0))
         out, queries = [], 0
         table = []  # per pair: (name, obstacle name, used, exact mask, Ts, coal distance)
         for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, bound) in self.pairs():
-            exact = _coal.Distance(shape, obstacle)
             Ts = poses[:, li] @ T_ls  # base frame: the table's
             travel = np.concatenate([[0.0], np.cumsum(self.steps(name, Ts, dq @ arms))])
             if oname != "table":
@@ -274,32 +274,10 @@ class CollisionScene:
                 used = np.full(len(Ts), np.inf)
                 is_exact = np.zeros(len(Ts), bool)
 
-            within = _coal.Within(shape, obstacle)
-
-            def dist(
-                i: int,
-                Ts=Ts,
-                used=used,
-                is_exact=is_exact,
-                exact=exact,
-                within=within,
-                bound=bound,
-                name=name,
-            ) -> float:
-                if is_exact[i]:
-                    return float(used[i])
-                if not every:
-                    used[i] = self.bound(name, Ts[i], bound, margin_m)
-                    if used[i] >= margin_m:
-                        return float(used[i])
-                    # coal's yes/no within a distance, far cheaper than the distance
-                    if not within(Ts[i], margin_m + NEAR_M):
-                        used[i] = margin_m + NEAR_M
-                        return float(used[i])
-                used[i], is_exact[i] = exact(Ts[i]), True
-                return float(used[i])
-
+            dist = _Clearance(self, name, Ts, shape, obstacle, bound, used, is_exact, margin_m)
+            dist.every = every
             _, _, hits, _ = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
+            exact = dist.exact
             if mesh is not None and _inside(mesh, Ts[0][:3, 3]):
                 used[0] = min(used[0], -abs(exact(Ts[0])))  # wholly inside a closed mesh
                 hits = [(0, float(used[0])), *(h for h in hits if h[0] != 0)]
@@ -311,7 +289,7 @@ class CollisionScene:
             table.append((name, oname, used, is_exact, Ts, exact))
             if hits:
                 out.append((name, oname, hits))
-        for _ in range(refine):  # the smallest bound, queried until the smallest is exact
+        for _ in range(0 if out else refine):  # the smallest bound, until it is exact
             k, i = min(
                 ((k, int(np.argmin(t[2]))) for k, t in enumerate(table)),
                 key=lambda ki: table[ki[0]][2][ki[1]],
@@ -323,6 +301,34 @@ class CollisionScene:
             queries += 1
         k = int(np.argmin([t[2].min() for t in table]))
         return out, float(table[k][2].min()), (table[k][0], table[k][1]), queries
+
+
+class _Clearance:
+    """i → the clearance of one shape to one mesh obstacle at pose i of a path, as cheaply
+    as it can be settled against the margin: the scene's sphere bound, then coal's yes/no test
+    within the margin plus :data:`NEAR_M`, then coal's distance (every pose: the distance
+    itself). Fills ``used`` (the value at each pose asked) and ``is_exact``."""
+
+    def __init__(self, scene, name, Ts, shape, obstacle, bound, used, is_exact, margin_m):
+        self.scene, self.name, self.Ts, self.bound = scene, name, Ts, bound
+        self.used, self.is_exact, self.margin_m = used, is_exact, margin_m
+        self.exact = _coal.Distance(shape, obstacle)
+        self.within = _coal.Within(shape, obstacle)
+        self.every = False
+
+    def __call__(self, i: int) -> float:
+        used, m = self.used, self.margin_m
+        if self.is_exact[i]:
+            return float(used[i])
+        if not self.every:
+            used[i] = self.scene.bound(self.name, self.Ts[i], self.bound, m)
+            if used[i] >= m:
+                return float(used[i])
+            if not self.within(self.Ts[i], m + NEAR_M):
+                used[i] = m + NEAR_M
+                return float(used[i])
+        used[i], self.is_exact[i] = self.exact(self.Ts[i]), True
+        return float(used[i])
 
 
 def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts: np.ndarray):
