@@ -47,7 +47,7 @@ MARGIN_M = 0.01
 NEAR_M = 0.05
 #: Inside a hit, the check queries every this many poses and counts the poses between as
 #: hits: a hit's end is known to this many poses, on the safe side.
-HIT_STRIDE = 10
+HIT_STRIDE = 25
 HOUSING = "sensor housing"
 
 
