@@ -13,10 +13,19 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Sequence
 from typing import Any
 
 _JOB: Callable[..., Any] | None = None
+
+
+def _worker_init() -> None:
+    """A worker ends on SIGTERM (the pool's own stop) whatever handler its parent had (the
+    CLI raises on SIGTERM, which inside a worker could leave the pool's queue locked), and
+    leaves Ctrl-C to its parent, which stops the pool."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _run(args: tuple) -> Any:
@@ -45,8 +54,10 @@ def parallel_map(fn: Callable[..., Any], jobs: Sequence[tuple], workers: int) ->
     try:
         with (
             threadpool_limits(limits=1),
-            multiprocessing.get_context("fork").Pool(workers) as pool,
+            multiprocessing.get_context("fork").Pool(workers, _worker_init) as pool,
         ):
-            return pool.map(_run, jobs, chunksize=1)
+            # many small jobs (placement candidates) in chunks, a few large ones (passes) one
+            # by one
+            return pool.map(_run, jobs, chunksize=max(1, len(jobs) // (16 * workers)))
     finally:
         _JOB = None
