@@ -23,7 +23,8 @@ def coal():
 
 def mesh(vertices: np.ndarray, faces: np.ndarray):
     """A coal BVH (OBBRSS) of a triangle mesh. Its distance to a shape is the distance to its
-    triangles: a shape wholly inside a closed mesh is not an overlap (:func:`inside` is)."""
+    triangles: a shape wholly inside a closed mesh is not an overlap (the collision check
+    tests that apart)."""
     c = coal()
     m = c.BVHModelOBBRSS()
     m.beginModel(len(faces), len(vertices))
@@ -121,7 +122,6 @@ class SurfaceBound:
         tri = v[f]
         longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1, initial=0.0)
         points = [v]
-        step = max_edge_m
         for n in np.unique(np.ceil(longest[longest > max_edge_m] / max_edge_m).astype(int)):
             t = tri[np.ceil(longest / max_edge_m).astype(int) == n]
             i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
@@ -130,7 +130,7 @@ class SurfaceBound:
             w = np.column_stack([1 - a - b, a, b])  # barycentric grid, edges <= max_edge
             points.append(np.einsum("pk,fkd->fpd", w, t).reshape(-1, 3))
         short = longest[longest <= max_edge_m]
-        self.slack_m = max(float(short.max(initial=0.0)), step if len(points) > 1 else 0.0)
+        self.slack_m = max(float(short.max(initial=0.0)), max_edge_m if len(points) > 1 else 0.0)
         self.slack_m /= np.sqrt(3.0)
         self.reach_m = float(reach_m)
         self._tree = cKDTree(np.concatenate(points))
@@ -147,7 +147,7 @@ def advance(
     margin_m: float,
     every: bool = False,
     hit_stride: int = 1,
-) -> tuple[float, int, list[tuple[int, float]], int]:
+) -> tuple[float, list[tuple[int, float]]]:
     """Conservative advancement along n poses.
 
     Args:
@@ -164,17 +164,14 @@ def advance(
     when it is below. ``every``: query every pose (the smallest clearance is then the exact
     minimum over the poses; otherwise it is the smallest at the poses queried, and every
     other pose is certified at least ``margin_m`` clear). Returns (the smallest clearance
-    found, its pose, (pose, clearance) of every pose closer than the margin, the number of
-    queries).
+    found, (pose, clearance) of every pose closer than the margin).
     """
     n = len(travel)
-    i, best, arg, queries = 0, np.inf, 0, 0
+    i, best = 0, np.inf
     hits: list[tuple[int, float]] = []
     while i < n:
         d = distance(i)
-        queries += 1
-        if d < best:
-            best, arg = d, i
+        best = min(best, d)
         if every:
             if d < margin_m:
                 hits.append((i, d))
@@ -192,7 +189,30 @@ def advance(
         if j >= n - 1:
             break
         i = max(i + 1, j)
-    return float(best), arg, hits, queries
+    return float(best), hits
+
+
+def turns(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """(n,) the angle of each rotation from R_a (n, 3, 3) to R_b (n, 3, 3) [rad]."""
+    R = np.einsum("nji,njk->nik", R_a, R_b)
+    return np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+
+
+def covered_bound(
+    surface: SurfaceBound,
+    T: np.ndarray,
+    sphere: tuple[np.ndarray, float],
+    cover: tuple[np.ndarray, float],
+    near_m: float,
+) -> float:
+    """A lower bound on the clearance of a shape at pose T (4, 4) to a surface: from its
+    bounding ``sphere`` (centre, radius), and where that comes within ``near_m``, from the
+    spheres that ``cover`` it (centres, radius), all in the shape's frame."""
+    (c0, r0), (centres, r) = sphere, cover
+    b = float(surface((T[:3, :3] @ c0 + T[:3, 3])[None], r0)[0])
+    if b < near_m:
+        b = max(b, float(surface(centres @ T[:3, :3].T + T[:3, 3], r).min()))
+    return b
 
 
 def sphere(centres: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
@@ -214,9 +234,8 @@ def cover(kind: str, size: tuple[float, ...], vertices: np.ndarray | None):
             if kind == "capsule"
             else ((np.arange(n) + 0.5) / n - 0.5) * length
         )
-        half = length / (2 * n)
-        rad = np.hypot(r, half) if kind == "cylinder" else np.hypot(r, half) + 0.0
-        return np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), float(rad)
+        rad = float(np.hypot(r, length / (2 * n)))
+        return np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), rad
     if kind == "box":
         ext, T = np.asarray(size, float), np.eye(4)
     else:  # a mesh: its oriented bounding box
@@ -248,25 +267,19 @@ def housing_clearance(
     size, T_sensor_box = sensor.housing_box
     exact = Distance(primitive("box", size), mesh(part.vertices, part.faces))
     surface = SurfaceBound(part.vertices, part.faces)
-    centres, r = cover("box", size, None)
-    c0, r0 = sphere(centres, r)
+    box_cover = cover("box", size, None)
+    box_sphere = sphere(*box_cover)
     dp = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
-    R = np.einsum("nji,njk->nik", T[:-1, :3, :3], T[1:, :3, :3])  # relative rotations
-    angle = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
     Ts = T @ T_sensor_box
-    reach = float(np.linalg.norm(c0)) + r0  # from the box's centre, which is Ts' origin
-    travel = np.concatenate(
-        [[0.0], np.cumsum(dp + (reach + np.linalg.norm(T_sensor_box[:3, 3])) * angle)]
-    )
+    # a point of the box lies within this of the sensor's origin
+    reach = float(np.linalg.norm(T_sensor_box[:3, 3] + box_sphere[0])) + box_sphere[1]
+    travel = np.concatenate([[0.0], np.cumsum(dp + reach * turns(T[:-1, :3, :3], T[1:, :3, :3]))])
 
     def dist(i: int) -> float:
-        Ti = Ts[i]
-        b = float(surface((Ti[:3, :3] @ c0 + Ti[:3, 3])[None], r0)[0])
-        if b < margin_m + near_m:
-            b = max(b, float(surface(centres @ Ti[:3, :3].T + Ti[:3, 3], r).min()))
-        return b if b >= margin_m else exact(Ti)
+        b = covered_bound(surface, Ts[i], box_sphere, box_cover, margin_m + near_m)
+        return b if b >= margin_m else exact(Ts[i])
 
-    best, _, hits, _ = advance(dist, travel, margin_m)
+    best, hits = advance(dist, travel, margin_m)
     if hits:
         return hits[0][0], hits[0][1]
     return None, best

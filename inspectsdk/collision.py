@@ -208,12 +208,9 @@ class CollisionScene:
         """A lower bound on the clearance of shape ``name`` at pose T (4, 4) to a mesh
         obstacle: from the shape's bounding sphere, and where that is near, from the spheres
         that cover it."""
-        c0, r0 = self.sphere[name]
-        b = float(obstacle((T[:3, :3] @ c0 + T[:3, 3])[None], r0)[0])
-        if b < margin_m + NEAR_M:
-            c, r = self.cover[name]
-            b = max(b, float(obstacle(c @ T[:3, :3].T + T[:3, 3], r).min()))
-        return b
+        return _coal.covered_bound(
+            obstacle, T, self.sphere[name], self.cover[name], margin_m + NEAR_M
+        )
 
     def check_path(
         self,
@@ -238,8 +235,7 @@ class CollisionScene:
         arc the joints sweep between two samples, which the chord leaves out)."""
         c0, r0 = self.sphere[name]
         c = Ts[:, :3, :3] @ c0 + Ts[:, :3, 3]
-        R = np.einsum("nji,njk->nik", Ts[:-1, :3, :3], Ts[1:, :3, :3])
-        turn = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+        turn = _coal.turns(Ts[:-1, :3, :3], Ts[1:, :3, :3])
         rigid = 1.05 * (np.linalg.norm(np.diff(c, axis=0), axis=1) + r0 * turn)
         return np.minimum(lever, rigid)
 
@@ -261,22 +257,21 @@ class CollisionScene:
         T_part_base = np.linalg.inv(T_base_part)
         dq = np.abs(np.diff(q, axis=0))
         out, queries = [], 0
-        table = []  # per pair: (name, obstacle name, used, exact mask, Ts, coal distance)
+        seen = []  # per pair: (name, obstacle name, used, exact mask, Ts, coal distance)
         for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, bound) in self.pairs():
             Ts = poses[:, li] @ T_ls  # base frame: the table's
             travel = np.concatenate([[0.0], np.cumsum(self.steps(name, Ts, dq @ arms))])
-            if oname != "table":
-                Ts = T_part_base @ Ts  # the part's frame: the part's and the fixture's
             if oname == "table":  # exact, at every pose: the shape's lowest point
                 used = _lowest(*self.kinds[name], Ts) - bound
                 is_exact = np.ones(len(Ts), bool)
             else:
+                Ts = T_part_base @ Ts  # the part's frame: the part's and the fixture's
                 used = np.full(len(Ts), np.inf)
                 is_exact = np.zeros(len(Ts), bool)
-
-            dist = _Clearance(self, name, Ts, shape, obstacle, bound, used, is_exact, margin_m)
-            dist.every = every
-            _, _, hits, _ = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
+            dist = _Clearance(
+                self, name, Ts, shape, obstacle, bound, used, is_exact, margin_m, every
+            )
+            _, hits = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
             exact = dist.exact
             if mesh is not None and _inside(mesh, Ts[0][:3, 3]):
                 used[0] = min(used[0], -abs(exact(Ts[0])))  # wholly inside a closed mesh
@@ -286,21 +281,21 @@ class CollisionScene:
             for i, dh in hits:  # certified hits between queries
                 if not is_exact[i]:
                     used[i] = min(used[i], dh)
-            table.append((name, oname, used, is_exact, Ts, exact))
+            seen.append((name, oname, used, is_exact, Ts, exact))
             if hits:
                 out.append((name, oname, hits))
         for _ in range(0 if out else refine):  # the smallest bound, until it is exact
             k, i = min(
-                ((k, int(np.argmin(t[2]))) for k, t in enumerate(table)),
-                key=lambda ki: table[ki[0]][2][ki[1]],
+                ((k, int(np.argmin(t[2]))) for k, t in enumerate(seen)),
+                key=lambda ki: seen[ki[0]][2][ki[1]],
             )
-            name, oname, used, is_exact, Ts, exact = table[k]
+            name, oname, used, is_exact, Ts, exact = seen[k]
             if is_exact[i]:
                 break
             used[i], is_exact[i] = exact(Ts[i]), True
             queries += 1
-        k = int(np.argmin([t[2].min() for t in table]))
-        return out, float(table[k][2].min()), (table[k][0], table[k][1]), queries
+        k = int(np.argmin([t[2].min() for t in seen]))
+        return out, float(seen[k][2].min()), (seen[k][0], seen[k][1]), queries
 
 
 class _Clearance:
@@ -309,12 +304,11 @@ class _Clearance:
     within the margin plus :data:`NEAR_M`, then coal's distance (every pose: the distance
     itself). Fills ``used`` (the value at each pose asked) and ``is_exact``."""
 
-    def __init__(self, scene, name, Ts, shape, obstacle, bound, used, is_exact, margin_m):
+    def __init__(self, scene, name, Ts, shape, obstacle, bound, used, is_exact, margin_m, every):
         self.scene, self.name, self.Ts, self.bound = scene, name, Ts, bound
-        self.used, self.is_exact, self.margin_m = used, is_exact, margin_m
+        self.used, self.is_exact, self.margin_m, self.every = used, is_exact, margin_m, every
         self.exact = _coal.Distance(shape, obstacle)
         self.within = _coal.Within(shape, obstacle)
-        self.every = False
 
     def __call__(self, i: int) -> float:
         used, m = self.used, self.margin_m
@@ -404,19 +398,17 @@ def check_collisions(
     if _is_joint_paths(traj_or_joints):
         T_bp = traj_or_joints.T_base_part if T_base_part is None else T_base_part
         T_fs = traj_or_joints.T_flange_sensor if T_flange_sensor is None else T_flange_sensor
-        segments: list[tuple] = list(_joint_segments(traj_or_joints))
     elif _is_trajectory(traj_or_joints):
         if T_base_part is None:
             raise CollisionError("T_base_part", "a timed trajectory needs the part's pose")
         T_bp = T_base_part
         T_fs = d.T_flange_sensor if T_flange_sensor is None else T_flange_sensor
-        segments = list(_trajectory_segments(traj_or_joints))
     else:
         raise CollisionError("traj_or_joints", f"{type(traj_or_joints).__name__}: not a path")
     T_bp = check_poses(T_bp, "T_base_part")[0]
     T_fs = check_poses(T_fs, "T_flange_sensor")[0]
     scene = CollisionScene(robot, part, sensor, T_fs, table_z_m, fixture)
-    return _report(scene, segments, T_bp, margin_m, every_pose, workers)
+    return scene.check_path(traj_or_joints, T_bp, margin_m, every_pose, workers)
 
 
 def _report(

@@ -77,6 +77,15 @@ class Placement:
     trajectory: Any = field(default=None, compare=False, repr=False)
 
     @property
+    def part_pose_argument(self) -> str:
+        """The CLI's ``--part-pose`` of this placement: x,y,z,roll,pitch,yaw (m, deg)."""
+        from scipy.spatial.transform import Rotation
+
+        rpy = Rotation.from_matrix(self.T_base_part[:3, :3]).as_euler("xyz", degrees=True)
+        vals = [*self.T_base_part[:3, 3], *rpy]
+        return ",".join(f"{v:.4g}" if abs(v) > 1e-9 else "0" for v in vals)
+
+    @property
     def screened(self) -> bool:
         """Every sampled pose reached, away from singularities, clear of the obstacles."""
         return (
@@ -137,14 +146,6 @@ class Placements:
         ok = self.working
         return min(ok, key=lambda p: float(np.linalg.norm(p.T_base_part[:3, 3] - t)), default=None)
 
-    def part_pose_argument(self, p: Placement) -> str:
-        """The CLI's ``--part-pose`` of a placement: x,y,z,roll,pitch,yaw (m, deg)."""
-        from scipy.spatial.transform import Rotation
-
-        rpy = Rotation.from_matrix(p.T_base_part[:3, :3]).as_euler("xyz", degrees=True)
-        vals = [*p.T_base_part[:3, 3], *rpy]
-        return ",".join(f"{v:.4g}" if abs(v) > 1e-9 else "0" for v in vals)
-
     def report(self, most: int = 5) -> str:
         lines = [f"{self.robot}: searched {self.searched} placements"]
         ok = self.working
@@ -160,13 +161,10 @@ class Placements:
         from .report import _plt
 
         plt = _plt()
-        xs = np.array([p.x_m for p in self.ranked])
-        ys = np.array([p.y_m for p in self.ranked])
-        reach = np.array([p.reachable if p.manipulability >= 0 else 0 for p in self.ranked])
-        best_at: dict[tuple[float, float], float] = {}
-        for x, y, r in zip(xs, ys, reach, strict=True):
-            key = (round(float(x), 6), round(float(y), 6))
-            best_at[key] = max(best_at.get(key, 0.0), float(r))
+        best_at: dict[tuple[float, float], float] = {}  # the best yaw's reach per position
+        for p in self.ranked:
+            key = (round(p.x_m, 6), round(p.y_m, 6))
+            best_at[key] = max(best_at.get(key, 0.0), p.reachable)
         fig, ax = plt.subplots(figsize=(6.4, 5.6))
         pts = np.array(list(best_at))
         sc = ax.scatter(
@@ -237,19 +235,11 @@ def _candidate_poses(
 
 def _sample(plan: Plan, per_pass: int) -> Plan:
     """A plan of ``per_pass`` poses of each pass, evenly along it."""
-    trajs = []
-    for t in plan:
-        idx = np.unique(np.linspace(0, len(t) - 1, min(per_pass, len(t))).round().astype(int))
-        trajs.append(
-            replace(
-                t,
-                T_part_sensor=t.T_part_sensor[idx],
-                pitch_rad=t.pitch_rad[idx],
-                profile_index=np.asarray(t.profile_index)[idx],
-                roll_rad=t.roll_rad[idx],
-            )
-        )
-    return Plan(tuple(trajs), plan.sensor, plan.planner)
+    trajs = tuple(
+        t.take(np.unique(np.linspace(0, len(t) - 1, min(per_pass, len(t))).round().astype(int)))
+        for t in plan
+    )
+    return Plan(trajs, plan.sensor, plan.planner)
 
 
 def find_placement(
@@ -322,9 +312,9 @@ def find_placement(
             if not any(r == "jump" for jp in joints for _, r in jp.failures)
             else 0.0
         )
-        if not ok.any() or d.chain is None:
+        if not ok.any():
             return Placement(T, x, y, yaw, share, 0.0, 0.0)
-        J = d.chain.jacobian(q[ok], (d.T_flange_sensor[:3, 3]))
+        J = scene.chain.jacobian(q[ok], (d.T_flange_sensor[:3, 3]))
         manip = float(np.linalg.svd(J, compute_uv=False).min())
         limit = float(np.minimum(q[ok] - d.lower, d.upper - q[ok]).min())
         p = Placement(T, x, y, yaw, share, manip, limit, _path_length(joints))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -42,6 +42,18 @@ class SensorTrajectory:
 
     def __len__(self) -> int:
         return len(self.T_part_sensor)
+
+    def take(self, index, **changes) -> SensorTrajectory:
+        """The poses at ``index`` (a slice or indices) of this trajectory, its other fields
+        as they are or as ``changes`` set them."""
+        return replace(
+            self,
+            T_part_sensor=self.T_part_sensor[index],
+            pitch_rad=self.pitch_rad[index],
+            profile_index=np.asarray(self.profile_index)[index],
+            roll_rad=self.roll_rad[index],
+            **changes,
+        )
 
 
 @dataclass(frozen=True)

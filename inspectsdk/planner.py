@@ -200,14 +200,7 @@ def _housing_stop(
         1e3 * margin_m,
         first,
     )
-    return replace(
-        traj,
-        T_part_sensor=traj.T_part_sensor[:first],
-        pitch_rad=traj.pitch_rad[:first],
-        profile_index=traj.profile_index[:first],
-        roll_rad=traj.roll_rad[:first],
-        status="housing",
-    )
+    return traj.take(slice(0, first), status="housing")
 
 
 def _policy_and_config(

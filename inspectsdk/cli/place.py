@@ -10,7 +10,14 @@ from ..outputs import OutputFolder, dumps
 from ..placement import find_placement
 from ..planner import plan_passes
 from ..robot import check_reach_anywhere
-from .common import EXIT_INCOMPLETE, EXIT_OK, load_part_argument, robot_argument, sensor_argument
+from .common import (
+    EXIT_INCOMPLETE,
+    EXIT_OK,
+    load_part_argument,
+    part_pose,
+    robot_argument,
+    sensor_argument,
+)
 from .plan import _passes
 
 
@@ -24,11 +31,7 @@ def cmd_place(args: argparse.Namespace) -> int:
     check_reach_anywhere(robot, part, passes, sensor)
     plan = plan_passes(part, passes, sensor, policy=args.policy, progress=True)
     print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({plan.planner})")
-    T_start = None
-    if args.part_pose:
-        from .common import part_pose
-
-        T_start = part_pose(args.part_pose, robot.description.T_base_part)
+    T_start = part_pose(args.part_pose, robot.description.T_base_part) if args.part_pose else None
     found = find_placement(
         plan,
         robot,
@@ -42,7 +45,7 @@ def cmd_place(args: argparse.Namespace) -> int:
     print(found.report(most=args.top))
     rows = [
         {
-            "part_pose": found.part_pose_argument(p),
+            "part_pose": p.part_pose_argument,
             "T_base_part": p.T_base_part.tolist(),
             "motion_s": p.motion_s,
             "clearance_m": min(p.collisions.clearance_m.values()) if p.collisions else None,
@@ -61,5 +64,5 @@ def cmd_place(args: argparse.Namespace) -> int:
         print("inspectsdk: no placement works", flush=True)
         return EXIT_INCOMPLETE
     best = found.best
-    print(f"best: --part-pose {found.part_pose_argument(best)}")
+    print(f"best: --part-pose {best.part_pose_argument}")
     return EXIT_OK

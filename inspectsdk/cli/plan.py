@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-from ..collision import check_collisions
 from ..errors import InspectError
 from ..export import export
 from ..metrics import Metrics, evaluate
@@ -138,7 +137,7 @@ def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
     job.T_base_part = best.T_base_part
     print(
         f"  placement: {best} (best of {found.searched} searched; "
-        f"--part-pose {found.part_pose_argument(best)})"
+        f"--part-pose {best.part_pose_argument})"
     )
     return found
 
@@ -150,28 +149,23 @@ def _solve_and_time(
     placement search's own, where it chose the pose); raises if any pose is unreachable."""
     if found is not None:
         traj, collisions = found.best.trajectory, found.best.collisions
-        print(
-            f"  {args.robot} motion: {traj.duration_s:.1f} s, {len(traj.t)} samples at "
-            f"{traj.rate_hz:g} Hz"
+    else:
+        joints = job.robot.solve(plan, job.T_base_part, workers=None)
+        if not joints.ok:
+            raise InspectError(
+                f"the plan is not reachable by the {args.robot} with the part "
+                f"at --part-pose:\n{joints.report()}{_nearest(job, part, plan, args)}"
+            )
+        traj = time_parameterize(
+            joints, job.robot, job.sensor, workers=None, part=part, table_z_m=args.table_z
         )
-        print("  " + collisions.report().replace("\n", "\n  "))
-        return traj, collisions
-    joints = job.robot.solve(plan, job.T_base_part, workers=None)
-    if not joints.ok:
-        raise InspectError(
-            f"the plan is not reachable by the {args.robot} with the part "
-            f"at --part-pose:\n{joints.report()}{_nearest(job, part, plan, args)}"
-        )
-    traj = time_parameterize(joints, job.robot, job.sensor, workers=None)
+        collisions = traj.collisions
     print(
         f"  {args.robot} motion: {traj.duration_s:.1f} s, {len(traj.t)} samples at "
         f"{traj.rate_hz:g} Hz"
     )
-    collisions = check_collisions(
-        job.robot, traj, part, job.T_base_part, job.sensor, table_z_m=args.table_z, workers=None
-    )
     print("  " + collisions.report().replace("\n", "\n  "))
-    if not collisions.ok:
+    if found is None and not collisions.ok:
         print(_nearest(job, part, plan, args).strip())
     return traj, collisions
 
@@ -185,7 +179,7 @@ def _nearest(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) ->
     near = found.nearest(job.T_base_part)
     if near is None:
         return "\nno placement on the table works either"
-    pose = found.part_pose_argument(near)
+    pose = near.part_pose_argument
     return f"\nthe nearest placement that works: --part-pose {pose} ({near})"
 
 

@@ -167,22 +167,20 @@ class Chain:
         return out
 
     @classmethod
-    def from_urdf(cls, path: str | Path, base: str, flange: str) -> Chain:
+    def from_urdf(
+        cls, path: str | Path, base: str, flange: str, root: ET.Element | None = None
+    ) -> Chain:
         """The chain base → flange of a URDF with its links' ``<collision>`` shapes (box,
         sphere, cylinder, and meshes that trimesh reads, as their convex hulls; a
         ``package://NAME/`` path is found under the nearest folder called NAME above the
-        URDF)."""
+        URDF). ``root``: the URDF's XML root, where the caller has parsed it already."""
         path = Path(path)
-        root = ET.parse(path).getroot()
-        by_child = {j.find("child").get("link"): j for j in root.findall("joint")}  # type: ignore[union-attr]
-        elems = []
-        link = flange
-        while link != base:
-            j = by_child[link]
-            elems.append(j)
-            link = str(j.find("parent").get("link"))  # type: ignore[union-attr]
+        root = ET.parse(path).getroot() if root is None else root
+        elems = joint_elements(root, base, flange)
+        if elems is None:
+            raise ValueError(f"{flange!r} is not below {base!r} in {path.name}")
         joints = []
-        for j in reversed(elems):
+        for j in elems:
             axis = j.find("axis")
             a = np.array([1.0, 0.0, 0.0]) if axis is None else _floats(axis.get("xyz"), 3)
             joints.append(
@@ -206,6 +204,21 @@ class Chain:
                 label = name if len(cols) == 1 else f"{name}[{i}]"
                 shapes.append(_shape(name, label, c, path))
         return cls(tuple(joints), tuple(shapes), base)
+
+
+def joint_elements(root: ET.Element, base: str, flange: str) -> list[ET.Element] | None:
+    """A URDF's ``<joint>`` elements from ``base`` to ``flange``, in order; None where the
+    flange is not below the base."""
+    by_child = {j.find("child").get("link"): j for j in root.findall("joint")}  # type: ignore[union-attr]
+    elems = []
+    link = flange
+    while link != base:
+        j = by_child.get(link)
+        if j is None:
+            return None
+        elems.append(j)
+        link = str(j.find("parent").get("link"))  # type: ignore[union-attr]
+    return elems[::-1]
 
 
 def _motion(j: Joint, q: np.ndarray) -> np.ndarray:

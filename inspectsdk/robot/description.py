@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..errors import SubjectError
-from .chain import Chain
+from .chain import Chain, joint_elements
 
 
 class RobotDescriptionError(SubjectError, ValueError):
@@ -131,18 +131,11 @@ class RobotDescription:
                     f"URDF {path.name} has no frame {frame!r}; its links are "
                     f"{', '.join(sorted(str(x) for x in links))}",
                 )
-        by_child = {j.find("child").get("link"): j for j in root.findall("joint")}  # type: ignore[union-attr]
-        chain = []
-        link = flange_frame
-        while link != base_frame:
-            joint = by_child.get(link)
-            if joint is None:
-                raise RobotDescriptionError(
-                    name, f"{flange_frame!r} is not below {base_frame!r} in {path.name}"
-                )
-            chain.append(joint)
-            link = str(joint.find("parent").get("link"))  # type: ignore[union-attr]
-        chain.reverse()
+        chain = joint_elements(root, base_frame, flange_frame)
+        if chain is None:
+            raise RobotDescriptionError(
+                name, f"{flange_frame!r} is not below {base_frame!r} in {path.name}"
+            )
         joints, lo, hi, vel, units = [], [], [], [], []
         for j in chain:
             kind = j.get("type")
@@ -171,7 +164,7 @@ class RobotDescription:
         if part_position_m is not None:
             T_part[:3, 3] = np.asarray(part_position_m, dtype=float)
         try:
-            geometry = Chain.from_urdf(path, base_frame, flange_frame)
+            geometry = Chain.from_urdf(path, base_frame, flange_frame, root)
         except (OSError, ValueError) as exc:
             raise RobotDescriptionError(name, f"its collision geometry: {exc}") from exc
         return cls(
