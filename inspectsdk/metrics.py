@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .coverage import SurfaceCoverage, coverage_radius_m, select_faces, surface_coverage
 from .part import Part
 from .passes import Pass, surface_heights
 from .plan import Plan, SensorTrajectory
@@ -42,8 +43,11 @@ class Metrics:
         spacing_mean_mm, spacing_std_mm: profile spacing on the surface: advance of each
             profile's centroid along the pass since the previous profile [mm].
         spacing_within_50pct: share of spacings within ±50% of Δs_opt.
-        coverage: share of the target strips' area (line width × pass length, where the part
-            is) in which at least one valid point fell, on a ``cell_mm`` grid.
+        coverage: strip coverage: share of the target strips' area (line width × pass length,
+            where the part is) in which at least one valid point fell, on a ``cell_mm`` grid.
+        surface_coverage: share of the target region's area that has a cloud point within
+            :func:`~inspectsdk.coverage.coverage_radius_m` (``evaluate(region=)``; by
+            default what the sensor can see from the passes' approach directions).
         density_per_mm2: valid points per mm² over the covered cells.
         n_points, n_profiles: valid points and profiles scored.
         distance_errors_m, orientation_errors_rad: (n_points,) float32 per-point errors.
@@ -58,6 +62,8 @@ class Metrics:
         cloud_orientation_errors_rad: (k,) float32 their orientation errors [rad].
         density_maps: per pass, (n_u, n_w) int counts of points per cell (NaN-free), with -1
             marking target cells that hold no part.
+        coverage_map: the region's samples, which are covered, each face's covered share and
+            the uncovered area by reason (:class:`~inspectsdk.coverage.SurfaceCoverage`).
     """
 
     distance_mae_mm: float
@@ -72,6 +78,7 @@ class Metrics:
     spacing_std_mm: float
     spacing_within_50pct: float
     coverage: float
+    surface_coverage: float
     density_per_mm2: float
     n_points: int
     n_profiles: int
@@ -87,6 +94,7 @@ class Metrics:
     cloud_distance_errors_m: np.ndarray = field(repr=False)
     cloud_orientation_errors_rad: np.ndarray = field(repr=False)
     density_maps: tuple[np.ndarray, ...] = field(repr=False)
+    coverage_map: SurfaceCoverage = field(repr=False)
 
     def summary(self) -> dict[str, float]:
         """The scalar figures, for tables and JSON."""
@@ -103,6 +111,7 @@ class Metrics:
             "spacing_std_mm",
             "spacing_within_50pct",
             "coverage",
+            "surface_coverage",
             "density_per_mm2",
             "n_points",
             "n_profiles",
@@ -151,6 +160,7 @@ def evaluate(
     cell_mm: float = 1.0,
     cloud_stride: int = 8,
     progress: bool = False,
+    region: Sequence[int] | np.ndarray | None = None,
 ) -> Metrics:
     """Simulate the plan's full scan (all N rays, with noise) and score it.
 
@@ -164,6 +174,12 @@ def evaluate(
         cloud_stride: Keep the valid points of every k-th ray of each profile in the cloud
             (``cloud_points`` and the arrays beside it; 1: every valid point).
         progress: Show a progress bar (tqdm) over the profiles.
+        region: The faces whose coverage ``surface_coverage`` measures (ids or a boolean
+            mask, :func:`~inspectsdk.coverage.select_faces`); None: what the sensor can see,
+            within its incidence limit, from the passes' approach directions.
+
+    Raises:
+        RegionError: ``region`` is malformed or selects no face.
     """
     from tqdm import tqdm
 
@@ -172,6 +188,8 @@ def evaluate(
     if cloud_stride < 1:
         raise ValueError(f"cloud_stride must be an int >= 1, got {cloud_stride!r}")
     cloud_stride = int(cloud_stride)
+    if region is not None:
+        select_faces(part, faces=region)  # a bad region fails before the scan
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
         raise ValueError(f"seed must be an int >= 0, got {seed!r}")
     if sensor is None:
@@ -264,6 +282,16 @@ def evaluate(
     def stat(fn, arr: np.ndarray, scale: float) -> float:
         return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
 
+    cloud_points = _join(cloud["p"], np.float32, (3,))
+    cov = surface_coverage(
+        part,
+        cloud_points,
+        [p.approach for _, p in items],
+        sensor,
+        region,
+        coverage_radius_m(sensor, cloud_stride),
+        items,
+    )
     if n_pts == 0:
         log.warning("the scan has no valid point: every metric is NaN")
     return Metrics(
@@ -279,6 +307,7 @@ def evaluate(
         spacing_std_mm=stat(np.std, sp, 1e3),
         spacing_within_50pct=stat(lambda s: np.mean(np.abs(s - opt) <= 0.5 * opt), sp, 1.0),
         coverage=covered / target if target else float("nan"),
+        surface_coverage=cov.share,
         density_per_mm2=n_pts / (cov_cells * cell_mm**2) if cov_cells else 0.0,
         n_points=n_pts,
         n_profiles=n_profiles,
@@ -287,13 +316,14 @@ def evaluate(
         orientation_errors_rad=ea,
         incidence_rad=inc,
         cloud_stride=cloud_stride,
-        cloud_points=_join(cloud["p"], np.float32, (3,)),
+        cloud_points=cloud_points,
         cloud_normals=_join(cloud["n"], np.float32, (3,)),
         cloud_pass=_join(cloud["pass"], np.uint16),
         cloud_profile=_join(cloud["profile"], np.uint32),
         cloud_distance_errors_m=ed if cloud_stride == 1 else _join(cloud["d"], np.float32),
         cloud_orientation_errors_rad=ea if cloud_stride == 1 else _join(cloud["a"], np.float32),
         density_maps=tuple(maps),
+        coverage_map=cov,
     )
 
 

@@ -1,0 +1,437 @@
+"""Surface coverage: which part of a part's surface a scan reached, and why the rest was missed.
+
+The surface is sampled evenly (:func:`sample_surface`); a sample is *covered* when a scan point
+lies within a radius set by the sensor's point spacing (:func:`coverage_radius_m`). The target
+region is a set of the part's faces (:func:`select_faces`); by default, what the sensor can see
+from the approach directions in play: samples whose normal is within the sensor's incidence
+limit of some approach and whose line of sight along it is clear (:func:`view_cosines`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SubjectError
+from .part import Part
+from .sensor import SensorSpec
+from .simulate import get_raycaster
+
+#: The coverage radius in units of the sensor's point spacing (:func:`coverage_radius_m`).
+RADIUS_SPACINGS = 3.0
+#: The most surface samples a coverage query takes; a larger surface is sampled more coarsely
+#: (random samples: the covered share stays unbiased, its per-face detail coarsens).
+MAX_SAMPLES = 200_000
+
+#: Why a sample of the region got no scan point (:attr:`SurfaceCoverage.uncovered_m2`).
+REASONS = (
+    "beyond the incidence limit",  # its normal is beyond the limit from every approach
+    "occluded",  # within the limit from some approach, the part blocks the laser or camera
+    "no room for the housing",  # in sight, but the housing meets the part or floor before it is in range
+    "between passes",  # seen from an approach in play, in no strip of a pass along it
+    "after the pass stopped",  # in a pass's strip, beyond its last profile
+    "out of the depth of field",  # in a pass's strip, outside the depth range at its profile
+    "shadowed or grazing",  # in range: the laser's or camera's line blocked, or a grazing look
+)
+
+
+class RegionError(SubjectError, ValueError):
+    """A coverage region selects nothing, or nothing the sensor can see."""
+
+    label, subject_attr = "Region of", "part"
+
+
+def coverage_radius_m(sensor: SensorSpec, cloud_stride: int = 1) -> float:
+    """The distance within which a scan point covers the surface [m]:
+    :data:`RADIUS_SPACINGS` times the larger of the profile spacing Δs_opt and the spacing of
+    the cloud's points along the laser line (``line_width_m / n_points × cloud_stride``).
+
+    Three spacings: a profile spacing stretched by the incidence (1 / cos θ: three at 70°)
+    still covers, a gap between passes or a missed profile run does not. With the default
+    sensor: 1.5 mm.
+    """
+    along_line = sensor.line_width_m / sensor.n_points * cloud_stride
+    return RADIUS_SPACINGS * max(sensor.profile_spacing_m, along_line)
+
+
+@dataclass(frozen=True)
+class SurfaceSamples:
+    """Points spread evenly over some of a part's faces, each standing for an area.
+
+    Attributes:
+        points: (m, 3) positions, part frame [m].
+        normals: (m, 3) the unit normals of their faces.
+        faces: (m,) the face each lies on.
+        area_m2: (m,) the area each stands for [m²]; they add up to the faces' area.
+        spacing_m: The spacing they were drawn at [m].
+    """
+
+    points: np.ndarray = field(repr=False)
+    normals: np.ndarray = field(repr=False)
+    faces: np.ndarray = field(repr=False)
+    area_m2: np.ndarray = field(repr=False)
+    spacing_m: float
+
+    def __len__(self) -> int:
+        return len(self.faces)
+
+    def take(self, keep: np.ndarray) -> SurfaceSamples:
+        """The samples selected by the index or mask ``keep``."""
+        return SurfaceSamples(
+            self.points[keep], self.normals[keep], self.faces[keep], self.area_m2[keep],
+            self.spacing_m,
+        )  # fmt: skip
+
+
+def sample_surface(
+    part: Part,
+    faces: np.ndarray | None = None,
+    spacing_m: float = 1.5e-3,
+    max_samples: int = MAX_SAMPLES,
+    seed: int = 0,
+) -> SurfaceSamples:
+    """Samples of ``faces`` (every face by default): ⌈area / spacing²⌉ uniform random points
+    on each face, one at least, from a fixed ``seed``. Where that would exceed
+    ``max_samples``, the spacing grows until it does not."""
+    if not (math.isfinite(spacing_m) and spacing_m > 0):
+        raise ValueError(f"spacing_m must be a positive number [m], got {spacing_m!r}")
+    ids = np.arange(len(part.faces)) if faces is None else np.asarray(faces, dtype=np.int64)
+    area = part.area_faces[ids]
+    total = float(area.sum())
+    if total / spacing_m**2 > max_samples:
+        spacing_m = math.sqrt(total / max_samples) * 1.05
+    n = np.maximum(1, np.ceil(area / spacing_m**2).astype(np.int64))
+    face = np.repeat(ids, n)
+    rng = np.random.default_rng(seed)
+    r1, r2 = rng.random((2, len(face)))
+    flip = r1 + r2 > 1.0
+    r1[flip], r2[flip] = 1.0 - r1[flip], 1.0 - r2[flip]
+    tri = part.triangles[face]
+    pts = tri[:, 0] + r1[:, None] * (tri[:, 1] - tri[:, 0]) + r2[:, None] * (tri[:, 2] - tri[:, 0])
+    return SurfaceSamples(
+        pts, part.face_normals[face], face, np.repeat(area / n, n), float(spacing_m)
+    )
+
+
+def select_faces(
+    part: Part,
+    *,
+    faces: Sequence[int] | np.ndarray | None = None,
+    normal: Sequence[float] | None = None,
+    angle_deg: float = 45.0,
+    box: tuple[Sequence[float], Sequence[float]] | None = None,
+) -> np.ndarray:
+    """The ids of the faces that meet every criterion given: in ``faces`` (ids or a boolean
+    mask), with their normal within ``angle_deg`` of ``normal``, with their centroid inside
+    the axis-aligned ``box`` ((lo, hi), part frame [m]).
+
+    Raises:
+        RegionError: a criterion is malformed, or no face meets them all.
+    """
+    keep = np.ones(len(part.faces), dtype=bool)
+    if faces is not None:
+        f = np.asarray(faces)
+        if f.dtype == bool:
+            if f.shape != keep.shape:
+                raise RegionError(
+                    part.name, f"a face mask needs {len(keep)} entries, got {f.shape}"
+                )
+            keep &= f
+        else:
+            if f.size and (f.dtype.kind not in "iu" or f.min() < 0 or f.max() >= len(keep)):
+                raise RegionError(
+                    part.name, f"face ids must be integers in [0, {len(keep)}), got {faces!r}"
+                )
+            mask = np.zeros_like(keep)
+            mask[f.astype(np.int64)] = True
+            keep &= mask
+    if normal is not None:
+        nv = np.asarray(normal, dtype=np.float64)
+        if nv.shape != (3,) or not np.isfinite(nv).all() or np.linalg.norm(nv) < 1e-12:
+            raise RegionError(part.name, f"normal must be a non-zero 3-vector, got {normal!r}")
+        if not (math.isfinite(angle_deg) and 0.0 <= angle_deg <= 180.0):
+            raise RegionError(part.name, f"angle_deg must lie in [0, 180], got {angle_deg!r}")
+        cos = part.face_normals @ (nv / np.linalg.norm(nv))
+        keep &= cos >= math.cos(math.radians(angle_deg)) - 1e-12
+    if box is not None:
+        lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
+        if lo.shape != (3,) or hi.shape != (3,) or not (lo <= hi).all():
+            raise RegionError(part.name, f"box must be (lo, hi) with lo <= hi, got {box!r}")
+        c = part.triangles_center
+        keep &= ((c >= lo) & (c <= hi)).all(axis=1)
+    if not keep.any():
+        raise RegionError(part.name, "the region selects no face")
+    return np.flatnonzero(keep)
+
+
+def view_cosines(
+    part: Part,
+    samples: SurfaceSamples,
+    approaches: np.ndarray,
+    sensor: SensorSpec,
+    floor_z_m: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """How each sample looks from each approach direction.
+
+    Returns:
+        cos: (m, k) cosine of the angle between the sample's normal and -approach.
+        sight: (m, k) the sample is within the sensor's incidence limit of the approach,
+            nothing of the part lies on its line of sight back along it (the laser's), nor
+            on its line to the camera for one at least of 8 camera positions around the
+            optical axis (the scan direction, which sets the camera's side, is free).
+        clear: (m, k) in sight, and the sensor can come close enough: with the sample at the
+            far end of the depth of field, no part of the part lies behind the window within
+            the housing's depth, over a disc of the housing's half length (any pass
+            direction) and the disc stays above the floor -- :func:`housing_fits`.
+        ``floor_z_m``: the plane the part rests on (part frame z [m]); its lowest point by
+        default.
+    """
+    a = np.atleast_2d(np.asarray(approaches, dtype=np.float64))
+    cos = samples.normals @ -a.T
+    sight = cos >= math.cos(sensor.max_incidence_rad)
+    caster = get_raycaster(part, "embree")
+    reach = float(np.linalg.norm(part.extents)) * 2.0 + 1.0
+    clear = sight.copy()
+    for j in range(len(a)):
+        idx = np.flatnonzero(sight[:, j])
+        if idx.size == 0:
+            continue
+        o = samples.points[idx] + 1e-4 * samples.normals[idx]
+        d = np.broadcast_to(-a[j], o.shape)
+        sight[idx, j] = ~caster.occluded(o, d, np.full(len(idx), reach))
+        idx = idx[sight[idx, j]]
+        sight[idx, j] = camera_sees(part, samples.points[idx], samples.normals[idx], a[j], sensor)
+        idx = idx[sight[idx, j]]
+        clear[:, j] = False
+        clear[idx, j] = housing_fits(part, samples.points[idx], a[j], sensor, floor_z_m)
+    return cos, sight, clear
+
+
+def _across(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors completing the unit ``a`` to a right-handed frame."""
+    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(a, e1)
+
+
+def camera_sees(
+    part: Part, points: np.ndarray, normals: np.ndarray, approach: np.ndarray, sensor: SensorSpec
+) -> np.ndarray:
+    """(m,) for each point at W_d on the optical axis along ``approach``: the part leaves the
+    line to the camera clear for one at least of 8 camera positions around the axis (the
+    camera's distance from it, :attr:`SensorSpec.camera_position_sensor`)."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    a = approach / np.linalg.norm(approach)
+    e1, e2 = _across(a)
+    r = float(np.linalg.norm(sensor.camera_position_sensor))
+    caster = get_raycaster(part, "embree")
+    o = points + 1e-4 * normals
+    sees = np.zeros(len(points), dtype=bool)
+    for t in 2 * math.pi * np.arange(8) / 8:  # the next position only where all so far failed
+        todo = np.flatnonzero(~sees)
+        if todo.size == 0:
+            break
+        cam = (
+            points[todo] - a * sensor.working_distance_m + r * (math.cos(t) * e1 + math.sin(t) * e2)
+        )
+        d = cam - o[todo]
+        dist = np.linalg.norm(d, axis=1)
+        sees[todo] = ~caster.occluded(o[todo], d / dist[:, None], dist)
+    return sees
+
+
+def housing_fits(
+    part: Part,
+    points: np.ndarray,
+    approach: np.ndarray,
+    sensor: SensorSpec,
+    floor_z_m: float | None = None,
+) -> np.ndarray:
+    """(m,) for each point: with the sensor looking along ``approach`` and the point at the
+    far end of its depth of field, no part of the part lies behind the window plane, within
+    the housing's depth, over a disc of radius half the housing's length about the optical
+    axis (9 rays each: the centre and 8 on the rim), and the disc lies above the floor
+    (z = ``floor_z_m``, the part's lowest point by default)."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    a = approach / np.linalg.norm(approach)
+    e1, e2 = _across(a)
+    r = sensor.housing_length_m / 2
+    ring = [(0.0, 0.0)] + [(r * math.cos(t), r * math.sin(t)) for t in np.arange(8) * math.pi / 4]
+    offsets = np.asarray([u * e1 + v * e2 for u, v in ring])  # (9, 3)
+    window = points - a * sensor.depth_max_m  # (m, 3)
+    o = (window[:, None, :] + offsets[None]).reshape(-1, 3)
+    d = np.broadcast_to(-a, o.shape)
+    hit = get_raycaster(part, "embree").occluded(o, d, np.full(len(o), sensor.housing_depth_m))
+    floor = part.bounds[0, 2] if floor_z_m is None else floor_z_m
+    below = (window[:, None, 2] + offsets[None, :, 2]).min(axis=1) < floor
+    return ~hit.reshape(len(points), len(ring)).any(axis=1) & ~below
+
+
+def unique_approaches(approaches: Sequence[Sequence[float]]) -> np.ndarray:
+    """(k, 3) the distinct unit approach directions (to 1e-6), in first-seen order."""
+    out: list[np.ndarray] = []
+    for a in approaches:
+        v = np.asarray(a, dtype=np.float64)
+        v = v / np.linalg.norm(v)
+        if not any(np.abs(v - u).max() < 1e-6 for u in out):
+            out.append(v)
+    return np.asarray(out).reshape(-1, 3)
+
+
+@dataclass(frozen=True)
+class SurfaceCoverage:
+    """Which samples of a target region a scan reached.
+
+    Attributes:
+        share: Covered area over the region's area (NaN for an empty region).
+        radius_m: A sample within this of a scan point is covered [m].
+        samples: The region's samples.
+        covered: (m,) which of them are covered.
+        face_share: (n_faces,) covered share of each face's samples; NaN outside the region.
+        uncovered_m2: The uncovered area by reason (keys: :data:`REASONS`) [m²].
+        default_region: The region is the default one: what the sensor can see from the
+            approaches in play (else the user's faces, seen or not).
+    """
+
+    share: float
+    radius_m: float
+    samples: SurfaceSamples = field(repr=False)
+    covered: np.ndarray = field(repr=False)
+    face_share: np.ndarray = field(repr=False)
+    uncovered_m2: dict[str, float]
+    default_region: bool
+
+    @property
+    def region_m2(self) -> float:
+        """The region's area [m²]."""
+        return float(self.samples.area_m2.sum())
+
+    def report(self) -> str:
+        """A few lines for people: the share, and what stays uncovered and why."""
+        what = "visible region" if self.default_region else "region"
+        lines = [
+            f"surface coverage {100 * self.share:.1f}% of the {what} "
+            f"({1e4 * self.region_m2:.1f} cm², scan points within {1e3 * self.radius_m:.1f} mm)"
+        ]
+        for reason, a in self.uncovered_m2.items():
+            if a > 0:
+                share = a / self.region_m2
+                lines.append(f"  uncovered, {reason}: {1e4 * a:.2f} cm² ({100 * share:.1f}%)")
+        return "\n".join(lines)
+
+
+def surface_coverage(
+    part: Part,
+    points: np.ndarray,
+    approaches: Sequence[Sequence[float]] | np.ndarray,
+    sensor: SensorSpec | None = None,
+    region: Sequence[int] | np.ndarray | None = None,
+    radius_m: float | None = None,
+    trajectories: Sequence[tuple[np.ndarray, object]] = (),
+    spacing_m: float | None = None,
+) -> SurfaceCoverage:
+    """The share of a region of ``part`` that has a scan point within ``radius_m``.
+
+    Args:
+        points: (p, 3) the scan's points, part frame [m].
+        approaches: The approach directions in play (the passes').
+        region: Face ids (or a boolean face mask, :func:`select_faces`); None: every sample
+            the sensor can see within its incidence limit from ``approaches``.
+        radius_m: :func:`coverage_radius_m` of the sensor by default.
+        trajectories: (T_part_sensor (n, 4, 4), Pass) per pass: with them, uncovered samples
+            seen from an approach in play are told apart by pass (between passes, after a
+            pass stopped, out of the depth of field, shadowed).
+        spacing_m: Sample spacing; ``radius_m`` by default.
+
+    Raises:
+        RegionError: ``region`` is malformed or selects no face.
+    """
+    from scipy.spatial import cKDTree
+
+    sensor = sensor or SensorSpec()
+    radius = coverage_radius_m(sensor) if radius_m is None else float(radius_m)
+    if not (math.isfinite(radius) and radius > 0):
+        raise ValueError(f"radius_m must be a positive number [m], got {radius_m!r}")
+    faces = None if region is None else select_faces(part, faces=region)
+    samples = sample_surface(part, faces, spacing_m or radius)
+    a = unique_approaches(approaches) if len(approaches) else np.zeros((0, 3))
+    cos, sight, clear = view_cosines(part, samples, a, sensor)
+    if region is None:
+        keep = clear.any(axis=1)
+        samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) and len(samples):
+        tree = cKDTree(pts, balanced_tree=False, compact_nodes=False)
+        dist, _ = tree.query(samples.points, distance_upper_bound=radius, workers=-1)
+        covered = np.isfinite(dist)
+    else:
+        covered = np.zeros(len(samples), dtype=bool)
+    w = samples.area_m2
+    share = float(w[covered].sum() / w.sum()) if len(samples) else float("nan")
+    face_share = np.full(len(part.faces), np.nan)
+    if len(samples):
+        tot = np.bincount(samples.faces, minlength=len(part.faces))
+        hit = np.bincount(samples.faces[covered], minlength=len(part.faces))
+        has = tot > 0
+        face_share[has] = hit[has] / tot[has]
+    reasons = _reasons(samples, ~covered, cos, sight, clear, a, sensor, trajectories)
+    uncovered = {r: float(w[reasons == i].sum()) for i, r in enumerate(REASONS)}
+    return SurfaceCoverage(share, radius, samples, covered, face_share, uncovered, region is None)
+
+
+def _reasons(
+    samples: SurfaceSamples,
+    missed: np.ndarray,
+    cos: np.ndarray,
+    sight: np.ndarray,
+    clear: np.ndarray,
+    approaches: np.ndarray,
+    sensor: SensorSpec,
+    trajectories: Sequence[tuple[np.ndarray, object]],
+) -> np.ndarray:
+    """Index into :data:`REASONS` for each sample (-1 where covered)."""
+    out = np.full(len(samples), -1, dtype=np.int64)
+    idx = np.flatnonzero(missed)
+    if idx.size == 0:
+        return out
+    within = (cos[idx] >= math.cos(sensor.max_incidence_rad)).any(axis=1)
+    seen = clear[idx].any(axis=1)
+    code = np.where(~within, 0, np.where(~sight[idx].any(axis=1), 1, np.where(~seen, 2, 3)))
+    out[idx] = code  # 3 until a strip holds it
+    best = np.full(len(idx), 3)  # the furthest a pass got with it: 3 < 4 < 5 < 6
+    half = sensor.line_width_m / 2
+    for T, scan_pass in trajectories:
+        ap = np.asarray(scan_pass.approach_unit)  # type: ignore[attr-defined]
+        j = int(np.argmin(np.abs(approaches - ap).sum(axis=1))) if len(approaches) else -1
+        sel = np.flatnonzero(seen & clear[idx, j]) if j >= 0 else np.zeros(0, np.int64)
+        if sel.size == 0:
+            continue
+        d = np.asarray(scan_pass.direction)  # type: ignore[attr-defined]
+        x = np.cross(d, ap)
+        start = np.asarray(scan_pass.start)  # type: ignore[attr-defined]
+        rel = samples.points[idx[sel]] - start
+        u, w = rel @ d, rel @ x
+        strip = (np.abs(w) <= half) & (u >= 0) & (u <= scan_pass.length_m)  # type: ignore[attr-defined]
+        sel, u = sel[strip], u[strip]
+        if sel.size == 0 or len(T) == 0:
+            continue
+        pu = (T[:, :3, 3] - start) @ d
+        lo, hi = pu.min(), pu.max()
+        code = np.full(len(sel), 4)
+        run = (u >= lo - half / 10) & (u <= hi + half / 10)
+        k = np.clip(np.searchsorted(np.sort(pu), u[run]), 0, len(pu) - 1)
+        order = np.argsort(pu)
+        Tk = T[order[k]]
+        local = np.einsum("nji,nj->ni", Tk[:, :3, :3], samples.points[idx[sel[run]]] - Tk[:, :3, 3])
+        depth = local[:, 2]
+        in_range = (depth >= sensor.depth_min_m) & (depth <= sensor.depth_max_m)
+        code[run] = np.where(in_range, 6, 5)
+        best[sel] = np.maximum(best[sel], code)
+    out[idx] = np.where(out[idx] == 3, best, out[idx])
+    return out

@@ -1,0 +1,285 @@
+"""Coverage passes planned from the mesh: views that see a region, a raster per view, an order.
+
+:func:`plan_coverage` samples the region's surface, picks approach directions from a fixed set
+of views (top, and tilted around the part) until every sample is seen well from one of them,
+lays a raster over the samples each view sees best, with its scan direction along that patch's
+slopes (:func:`~inspectsdk.passes.raster_direction`), and orders the passes to keep the moves
+between them short. It returns the passes (which :func:`~inspectsdk.planner.plan_passes`
+follows) with a prediction of what stays unseen and why.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .coverage import (
+    RegionError,
+    SurfaceSamples,
+    sample_surface,
+    select_faces,
+    view_cosines,
+)
+from .part import Part
+from .passes import Pass, raster_direction
+from .sensor import SensorSpec
+
+#: Tilts of the candidate views from straight down [deg] (0: the top view).
+TILTS_DEG = (0.0, 30.0, 60.0, 90.0)
+#: Azimuths of each tilted candidate view, evenly spaced from +X.
+AZIMUTHS = 8
+
+
+def candidate_views(tilts_deg: Sequence[float] = TILTS_DEG, azimuths: int = AZIMUTHS) -> np.ndarray:
+    """(k, 3) approach directions: straight down for a tilt of 0, else ``azimuths`` directions
+    tilted by it, looking at the part from around it (never from below the horizon: the
+    part stands on a table)."""
+    out = []
+    for t in np.radians(np.asarray(tilts_deg, dtype=np.float64)):
+        if not 0.0 <= t <= math.pi / 2 + 1e-12:
+            raise ValueError(f"tilts must lie in [0, 90] degrees, got {math.degrees(t)!r}")
+        if t < 1e-9:
+            out.append([0.0, 0.0, -1.0])
+            continue
+        for phi in 2 * math.pi * np.arange(azimuths) / azimuths:
+            a = [-math.sin(t) * math.cos(phi), -math.sin(t) * math.sin(phi), -math.cos(t)]
+            out.append(a)
+    a = np.asarray(out)
+    a[np.abs(a) < 1e-12] = 0.0
+    return a
+
+
+@dataclass(frozen=True)
+class CoveragePasses(Sequence[Pass]):
+    """The passes of a coverage plan, in scan order, with what they are predicted to miss.
+
+    A sequence of :class:`~inspectsdk.passes.Pass`: pass it to ``plan_passes``.
+
+    Attributes:
+        passes: The passes, in order.
+        views: (k, 3) the approach directions chosen, in the order picked.
+        view_of_pass: (n,) the view each pass looks along.
+        region: The region's face ids (None: the default, what the candidate views see).
+        region_m2: The region's area [m²].
+        unseen_m2: Area that no chosen view sees within the sensor's incidence limit, by
+            reason ("beyond the incidence limit" from every candidate view, "occluded" from
+            every view it is within the limit of, "no room for the housing" from every
+            view it is in sight of (:func:`~inspectsdk.coverage.view_cosines`), "no view
+            chosen" for it) [m²].
+        air_m: Length of the straight moves between passes, end to start at the standoff [m].
+    """
+
+    passes: tuple[Pass, ...]
+    views: np.ndarray = field(repr=False)
+    view_of_pass: np.ndarray = field(repr=False)
+    region: np.ndarray | None = field(repr=False)
+    region_m2: float
+    unseen_m2: dict[str, float]
+    air_m: float
+
+    def __len__(self) -> int:
+        return len(self.passes)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        return self.passes[i]
+
+    def __iter__(self) -> Iterator[Pass]:
+        return iter(self.passes)
+
+    @property
+    def seen_share(self) -> float:
+        """Share of the region's area the chosen views see within the incidence limit."""
+        return 1.0 - sum(self.unseen_m2.values()) / self.region_m2
+
+    def report(self) -> str:
+        """A few lines for people: views, passes, and what no view sees, by reason."""
+        lines = [
+            f"{len(self.passes)} passes from {len(self.views)} views; they see "
+            f"{100 * self.seen_share:.1f}% of the {1e4 * self.region_m2:.1f} cm² region; "
+            f"{self.air_m:.2f} m of moves between passes"
+        ]
+        for reason, a in self.unseen_m2.items():
+            if a > 0:
+                lines.append(
+                    f"  unseen, {reason}: {1e4 * a:.2f} cm² ({100 * a / self.region_m2:.1f}%)"
+                )
+        return "\n".join(lines)
+
+
+def plan_coverage(
+    part: Part,
+    sensor: SensorSpec | None = None,
+    region: Sequence[int] | np.ndarray | None = None,
+    *,
+    views: np.ndarray | None = None,
+    overlap: float = 0.2,
+    margin_m: float = 0.01,
+    view_deg: float = 45.0,
+    min_gain: float = 0.005,
+    max_views: int = 12,
+    spacing_m: float = 3e-3,
+    max_samples: int = 40_000,
+    gap_m: float | None = None,
+) -> CoveragePasses:
+    """Passes that cover ``region`` of ``part``.
+
+    Args:
+        region: Face ids (or a boolean mask, :func:`~inspectsdk.coverage.select_faces`);
+            None: every face the sensor can see from one of ``views`` within its
+            incidence limit.
+        views: Candidate approach directions, (k, 3); :func:`candidate_views` by default.
+        overlap: Share of the laser line's width neighbouring passes of a view share.
+        margin_m: Each pass runs this far beyond its patch at both ends.
+        view_deg: Views are picked, one at a time, to see the most area not yet seen
+            within this angle of its normal (ties: the straighter look), then, as long as
+            some is left, within the sensor's incidence limit; each sample is scanned from
+            the chosen view that sees it straightest.
+        min_gain: Stop adding views once the next adds less than this share of the
+            region's area.
+        max_views: At most this many views.
+        spacing_m: Spacing of the surface samples the planning works on [m], coarser
+            where more than ``max_samples`` would be needed.
+        gap_m: A pass is split where its patch has a gap longer than this along it (half
+            the line's width by default).
+
+    Raises:
+        RegionError: the region selects no face, or no candidate view sees any of it.
+    """
+    sensor = sensor or SensorSpec()
+    if not 0.0 <= overlap < 1.0:
+        raise ValueError(f"overlap must lie in [0, 1), got {overlap!r}")
+    views = candidate_views() if views is None else np.atleast_2d(np.asarray(views, float))
+    if views.ndim != 2 or views.shape[1] != 3 or not np.isfinite(views).all():
+        raise ValueError(f"views must be (k, 3) finite directions, got shape {views.shape}")
+    views = views / np.linalg.norm(views, axis=1, keepdims=True)
+    faces = None if region is None else select_faces(part, faces=region)
+    samples = sample_surface(part, faces, spacing_m, max_samples=max_samples)
+    cos, sight, clear = view_cosines(part, samples, views, sensor)
+    within = cos >= math.cos(sensor.max_incidence_rad)
+    if region is None:
+        keep = clear.any(axis=1)
+        samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]
+        within = within[keep]
+    if not clear.any():
+        what = "its faces" if region is not None else "any face"
+        raise RegionError(part.name, f"no candidate view sees {what} within the incidence limit")
+    w = samples.area_m2
+    total = float(w.sum())
+    chosen: list[int] = []
+    seen = np.zeros(len(samples), dtype=bool)
+    for limit in (math.radians(view_deg), sensor.max_incidence_rad):
+        ok = clear & (cos >= math.cos(limit))
+        while len(chosen) < max_views:
+            new = ok & ~seen[:, None]
+            gain = (new * w[:, None]).sum(axis=0)
+            gain[chosen] = -1.0
+            if gain.max() < min_gain * total:
+                break
+            # the most new area; among views within a sample of it, the straightest look
+            close = gain >= gain.max() - w.max()
+            straight = (new * (w * 1.0)[:, None] * cos).sum(axis=0)
+            j = int(np.flatnonzero(close)[np.argmax(straight[close])])
+            chosen.append(j)
+            seen |= ok[:, j]
+    seen_any = clear.any(axis=1)
+    seen_chosen = clear[:, chosen].any(axis=1)
+    unseen = {
+        "beyond the incidence limit": float(w[~within.any(axis=1)].sum()),
+        "occluded": float(w[within.any(axis=1) & ~sight.any(axis=1)].sum()),
+        "no room for the housing": float(w[sight.any(axis=1) & ~seen_any].sum()),
+        "no view chosen": float(w[seen_any & ~seen_chosen].sum()),
+    }
+    look = np.where(clear[:, chosen], cos[:, chosen], -np.inf)
+    assign = np.asarray(chosen)[np.argmax(look, axis=1)]
+    assign[~seen_chosen] = -1
+    segments: list[tuple[Pass, np.ndarray, np.ndarray, int]] = []
+    for j in chosen:
+        patch = samples.take(assign == j)
+        if len(patch):
+            segments += _raster(part, patch, views[j], sensor, overlap, margin_m, gap_m, j)
+    order, air = _order(segments, sensor.working_distance_m)
+    passes = tuple(segments[k][0] for k in order)
+    return CoveragePasses(
+        passes=passes,
+        views=views[chosen],
+        view_of_pass=np.asarray([chosen.index(segments[k][3]) for k in order], dtype=np.int64),
+        region=faces,
+        region_m2=total,
+        unseen_m2=unseen,
+        air_m=air,
+    )
+
+
+def _raster(
+    part: Part,
+    patch: SurfaceSamples,
+    a: np.ndarray,
+    sensor: SensorSpec,
+    overlap: float,
+    margin_m: float,
+    gap_m: float | None,
+    view: int,
+) -> list[tuple[Pass, np.ndarray, np.ndarray, int]]:
+    """One view's raster over its patch: (pass, start and end at the standoff, view) each."""
+    d = np.asarray(raster_direction(part, tuple(a), sensor, faces=np.unique(patch.faces)))
+    c = np.cross(d, a)
+    up = -a
+    width = sensor.line_width_m
+    spacing = width * (1.0 - overlap)
+    gap = width / 2 if gap_m is None else gap_m
+    u, v, h = patch.points @ d, patch.points @ c, patch.points @ up
+    span = float(v.max() - v.min())
+    n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
+    v0 = 0.5 * (v.max() + v.min()) - 0.5 * spacing * (n - 1)
+    top = float((part.vertices @ up).max())
+    out = []
+    for i in range(n):
+        vi = v0 + i * spacing
+        inside = np.flatnonzero(np.abs(v - vi) <= width / 2)
+        if inside.size == 0:
+            continue
+        order = inside[np.argsort(u[inside])]
+        us = u[order]
+        cuts = np.flatnonzero(np.diff(us) > gap) + 1
+        for run in np.split(order, cuts):
+            u0, u1 = u[run].min() - margin_m, u[run].max() + margin_m
+            base = vi * c + top * up
+            standoff = vi * c + (float(h[run].mean()) + sensor.working_distance_m) * up
+            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a))
+            out.append((p, standoff + u0 * d, standoff + u1 * d, view))
+    return out
+
+
+def _order(
+    segments: list[tuple[Pass, np.ndarray, np.ndarray, int]], lever_m: float
+) -> tuple[list[int], float]:
+    """A greedy nearest-neighbour tour over the passes, each run either way (reversing a
+    pass in place): from the end of one, the nearest start of another, a turn of the approach
+    counting as the arc of radius ``lever_m`` (W_d) the turn sweeps."""
+    if not segments:
+        return [], 0.0
+    n = len(segments)
+    ends = np.asarray([[s[1], s[2]] for s in segments])  # (n, 2, 3)
+    approach = np.asarray([s[0].approach for s in segments])
+    left = set(range(1, n))
+    order, air = [0], 0.0
+    here, a_here = ends[0, 1], approach[0]
+    while left:
+        idx = np.fromiter(left, dtype=np.int64)
+        turn = np.arccos(np.clip(approach[idx] @ a_here, -1.0, 1.0)) * lever_m
+        d0 = np.linalg.norm(ends[idx, 0] - here, axis=1) + turn
+        d1 = np.linalg.norm(ends[idx, 1] - here, axis=1) + turn
+        k = int(np.argmin(np.minimum(d0, d1)))
+        nxt, flip = int(idx[k]), bool(d1[k] < d0[k])
+        air += float(min(d0[k], d1[k]))
+        if flip:
+            p, s0, s1, view = segments[nxt]
+            segments[nxt] = (p.reversed(), s1, s0, view)
+            ends[nxt] = ends[nxt, ::-1]
+        order.append(nxt)
+        left.remove(nxt)
+        here, a_here = ends[nxt, 1], approach[nxt]
+    return order, air
