@@ -30,7 +30,7 @@ MAX_SAMPLES = 200_000
 REASONS = (
     "beyond the incidence limit",  # its normal is beyond the limit from every approach
     "occluded",  # within the limit from some approach, the part blocks the laser or camera
-    "no room for the housing",  # in sight, but the housing meets the part or floor before it is in range
+    "no room for the housing",  # in sight, but the housing meets the part or floor first
     "between passes",  # seen from an approach in play, in no strip of a pass along it
     "after the pass stopped",  # in a pass's strip, beyond its last profile
     "out of the depth of field",  # in a pass's strip, outside the depth range at its profile
@@ -272,7 +272,7 @@ def housing_fits(
     return ~hit.reshape(len(points), len(ring)).any(axis=1) & ~below
 
 
-def unique_approaches(approaches: Sequence[Sequence[float]]) -> np.ndarray:
+def unique_approaches(approaches: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
     """(k, 3) the distinct unit approach directions (to 1e-6), in first-seen order."""
     out: list[np.ndarray] = []
     for a in approaches:
@@ -362,7 +362,7 @@ def surface_coverage(
     a = unique_approaches(approaches) if len(approaches) else np.zeros((0, 3))
     cos, sight, clear = view_cosines(part, samples, a, sensor)
     if region is None:
-        keep = clear.any(axis=1)
+        keep = np.asarray(clear.any(axis=1))
         samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]

@@ -45,11 +45,10 @@ def candidate_views(tilts_deg: Sequence[float] = TILTS_DEG, azimuths: int = AZIM
             out.append([0.0, 0.0, -1.0])
             continue
         for phi in 2 * math.pi * np.arange(azimuths) / azimuths:
-            a = [-math.sin(t) * math.cos(phi), -math.sin(t) * math.sin(phi), -math.cos(t)]
-            out.append(a)
-    a = np.asarray(out)
-    a[np.abs(a) < 1e-12] = 0.0
-    return a
+            out.append([-math.sin(t) * math.cos(phi), -math.sin(t) * math.sin(phi), -math.cos(t)])
+    views = np.asarray(out)
+    views[np.abs(views) < 1e-12] = 0.0
+    return views
 
 
 @dataclass(frozen=True)
@@ -83,7 +82,7 @@ class CoveragePasses(Sequence[Pass]):
     def __len__(self) -> int:
         return len(self.passes)
 
-    def __getitem__(self, i):  # type: ignore[override]
+    def __getitem__(self, i):
         return self.passes[i]
 
     def __iter__(self) -> Iterator[Pass]:
@@ -160,7 +159,7 @@ def plan_coverage(
     cos, sight, clear = view_cosines(part, samples, views, sensor)
     within = cos >= math.cos(sensor.max_incidence_rad)
     if region is None:
-        keep = clear.any(axis=1)
+        keep = np.asarray(clear.any(axis=1))
         samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]
         within = within[keep]
     if not clear.any():
