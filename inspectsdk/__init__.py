@@ -8,6 +8,8 @@ toppra and matplotlib load on first use, and the learning wing (:mod:`inspectsdk
 from . import parts
 from ._version import __version__
 from .collision import check_collisions
+from .coverage import select_faces
+from .coverage_passes import plan_coverage
 from .errors import InspectError
 from .export import export
 from .metrics import Metrics, evaluate
@@ -44,8 +46,10 @@ __all__ = [
     "load_part",
     "load_robot",
     "parts",
+    "plan_coverage",
     "plan_passes",
     "raster_direction",
+    "select_faces",
     "simulate_profiles",
     "time_parameterize",
 ]

@@ -28,7 +28,7 @@ from .passes import Pass, raster_direction
 from .sensor import SensorSpec
 
 #: Tilts of the candidate views from straight down [deg] (0: the top view).
-TILTS_DEG = (0.0, 30.0, 60.0, 90.0)
+TILTS_DEG = (0.0, 30.0, 60.0, 75.0, 90.0)
 #: Azimuths of each tilted candidate view, evenly spaced from +X.
 AZIMUTHS = 8
 
@@ -115,7 +115,7 @@ def plan_coverage(
     *,
     views: np.ndarray | None = None,
     overlap: float = 0.2,
-    margin_m: float = 0.01,
+    margin_m: float = 0.002,
     view_deg: float = 45.0,
     min_gain: float = 0.005,
     max_views: int = 12,
@@ -131,7 +131,8 @@ def plan_coverage(
             incidence limit.
         views: Candidate approach directions, (k, 3); :func:`candidate_views` by default.
         overlap: Share of the laser line's width neighbouring passes of a view share.
-        margin_m: Each pass runs this far beyond its patch at both ends.
+        margin_m: Each pass runs this far beyond its patch at both ends, and is 0.4 laser
+            line widths long at the least.
         view_deg: Views are picked, one at a time, to see the most area not yet seen
             within this angle of its normal (ties: the straighter look), then, as long as
             some is left, within the sensor's incidence limit; each sample is scanned from
@@ -229,6 +230,7 @@ def _raster(
     width = sensor.line_width_m
     spacing = width * (1.0 - overlap)
     gap = width / 2 if gap_m is None else gap_m
+    min_length = 0.4 * width
     u, v, h = patch.points @ d, patch.points @ c, patch.points @ up
     span = float(v.max() - v.min())
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
@@ -245,6 +247,9 @@ def _raster(
         cuts = np.flatnonzero(np.diff(us) > gap) + 1
         for run in np.split(order, cuts):
             u0, u1 = u[run].min() - margin_m, u[run].max() + margin_m
+            short = min_length - (u1 - u0)
+            if short > 0:  # a planner needs a run-up: a few mm of pass end before they stop
+                u0, u1 = u0 - short / 2, u1 + short / 2
             base = vi * c + top * up
             standoff = vi * c + (float(h[run].mean()) + sensor.working_distance_m) * up
             p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a))

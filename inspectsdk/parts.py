@@ -290,6 +290,48 @@ def random_surface(
     return from_arrays(v, f, name=f"random_surface_{across}")
 
 
+#: The kinds of :func:`closed_shape`.
+CLOSED_SHAPES = ("box", "cylinder", "blob")
+
+
+def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
+    """A procedural closed solid resting on z = 0, centred on x = y = 0, for coverage
+    planning: "box" (sides 80–300 mm, turned about Z by up to 90°), "cylinder" (Ø 60–160 mm,
+    60–200 mm long, standing or lying along a random horizontal axis), or "blob" (a sphere
+    squashed to 120–300 × 100–250 × 60–160 mm and dented and bulged by 6 smooth random
+    Gaussian bumps, its lowest 5 % pressed flat to stand on)."""
+    if kind not in CLOSED_SHAPES:
+        raise ValueError(f"closed_shape(kind={kind!r}): use one of {CLOSED_SHAPES}")
+    if kind == "box":
+        m = trimesh.creation.box(extents=rng.uniform(80, 300, 3) * MM)
+        m.apply_transform(
+            trimesh.transformations.rotation_matrix(rng.uniform(0, math.pi / 2), [0, 0, 1])
+        )
+    elif kind == "cylinder":
+        r, h = rng.uniform(30, 80) * MM, rng.uniform(60, 200) * MM
+        m = trimesh.creation.cylinder(radius=r, height=h, sections=96)
+        if rng.random() < 0.5:  # lying on its side
+            m.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [1, 0, 0]))
+            m.apply_transform(
+                trimesh.transformations.rotation_matrix(rng.uniform(0, math.pi), [0, 0, 1])
+            )
+    else:
+        m = trimesh.creation.icosphere(subdivisions=4)
+        v = m.vertices.copy()
+        bump = np.zeros(len(v))
+        for _ in range(6):
+            c = rng.normal(size=3)
+            c /= np.linalg.norm(c)
+            bump += rng.uniform(-0.25, 0.25) * np.exp(-np.sum((v - c) ** 2, 1) / 0.3)
+        v *= (1.0 + bump)[:, None]
+        v *= np.array([rng.uniform(60, 150), rng.uniform(50, 125), rng.uniform(30, 80)]) * MM
+        z_cut = v[:, 2].min() + 0.05 * float(np.ptp(v[:, 2]))
+        v[:, 2] = np.maximum(v[:, 2], z_cut)
+        m = trimesh.Trimesh(v, m.faces)
+    m.apply_translation([-m.bounds[:, 0].mean(), -m.bounds[:, 1].mean(), -m.bounds[0, 2]])
+    return from_arrays(m.vertices, m.faces, name=f"{kind}")
+
+
 BUILDERS: dict[str, Callable[[], Part]] = {
     "car_door": car_door,
     "drone_body": drone_body,

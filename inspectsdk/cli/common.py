@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +87,7 @@ def sensor_argument(n_points: int | None) -> SensorSpec:
     return SensorSpec() if n_points is None else SensorSpec(n_points=n_points)
 
 
-def check_profiles(passes: list[Pass], sensor: SensorSpec, cap: int) -> None:
+def check_profiles(passes: Sequence[Pass], sensor: SensorSpec, cap: int) -> None:
     n = sum(p.length_m for p in passes) / sensor.profile_spacing_m
     if n > cap:
         raise PassError(

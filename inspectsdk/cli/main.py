@@ -121,9 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
     _robot_arguments(plan)
     plan.add_argument(
         "--passes",
-        choices=["default", "boustrophedon", "centre"],
+        choices=["default", "boustrophedon", "centre", "coverage"],
         default="default",
-        help="how to lay the scan passes",
+        help="how to lay the scan passes (coverage: views and rasters planned from the mesh "
+        "to cover what the sensor can see)",
     )
     plan.add_argument(
         "--direction",
@@ -171,9 +172,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pl.add_argument(
         "--passes",
-        choices=["default", "boustrophedon", "centre"],
+        choices=["default", "boustrophedon", "centre", "coverage"],
         default="default",
-        help="how to lay the scan passes",
+        help="how to lay the scan passes (coverage: views and rasters planned from the mesh "
+        "to cover what the sensor can see)",
     )
     pl.add_argument("--direction", help="as for plan")
     pl.add_argument("--overlap", type=float, default=0.2, help="raster overlap, 0..1")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,7 @@ from ..export import export
 from ..metrics import Metrics, evaluate
 from ..outputs import OutputFolder, dumps
 from ..part import Part
+from ..coverage_passes import plan_coverage
 from ..passes import Pass, boustrophedon, centre_pass, default_passes
 from ..placement import find_placement
 from ..planner import Plan, plan_passes
@@ -58,14 +60,17 @@ class _PlanJob:
     T_base_part: np.ndarray | None
 
 
-def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> list[Pass]:
+def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequence[Pass]:
     along = direction(args.direction)
     if args.passes == "boustrophedon":
         passes = boustrophedon(part, sensor, direction=along, overlap=args.overlap)
     elif args.passes == "centre":
         passes = [centre_pass(part, direction=along or (1.0, 0.0, 0.0))]
     elif along is not None:
-        raise InspectError("--direction sets --passes boustrophedon or centre, not default")
+        raise InspectError(f"--direction sets --passes boustrophedon or centre, not {args.passes}")
+    elif args.passes == "coverage":
+        passes = plan_coverage(part, sensor, overlap=args.overlap)
+        print(f"{part.name}: coverage passes: " + passes.report().replace("\n", "\n  "))
     else:
         passes = default_passes(part, sensor)
     check_profiles(passes, sensor, args.max_profiles)
@@ -116,7 +121,8 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
             f"{metrics.across_tilt_mae_deg:.3f}°)",
         ),
         ("profile spacing", f"{metrics.spacing_mean_mm:.3f} ± {metrics.spacing_std_mm:.3f} mm"),
-        ("coverage", f"{100 * metrics.coverage:.1f} %"),
+        ("strip coverage", f"{100 * metrics.coverage:.1f} %"),
+        ("surface coverage", metrics.coverage_map.report().replace("\n", "\n" + " " * 22)),
         ("points", f"{metrics.n_points:,}"),
         ("blind recovery", f"{sum(t.fallback_steps for t in plan)} steps"),
         ("passes complete", f"{sum(t.status == 'complete' for t in plan)} of {len(plan)}"),
@@ -288,6 +294,7 @@ def _write_plan_outputs(
         "stopped": stops,
     }
     summary.update(metrics.summary())
+    summary["uncovered_m2"] = metrics.coverage_map.uncovered_m2
     if traj is not None:
         summary["robot"] = args.robot
         summary["motion_s"] = traj.duration_s

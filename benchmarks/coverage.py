@@ -1,0 +1,84 @@
+"""Surface coverage of today's default passes and of plan_coverage, on the built-in parts and
+on held-out procedural closed shapes (box, cylinder, blob; ``parts.closed_shape``).
+
+The region is what the sensor can see within its limits from any candidate view
+(``coverage_passes.candidate_views``: top, tilted 30/60/75° and level, 8 azimuths each): a
+surface sample is in it where its normal is within the sensor's incidence limit of a view,
+the laser's and the camera's lines of sight are clear and the housing has room. Both rows of
+a part are scored on that same region (``surface_coverage(points, candidate_views())``):
+``cov`` is its covered share. Also: passes, profiles, distance and incidence MAE of the
+whole scan (default planner, full-resolution noisy scan, seed 0), planning seconds (layout +
+plan_passes), and for the coverage plan what stays uncovered and why.
+
+Target (issue 18): plan_coverage >= 95 % of the region, distance MAE no worse than the
+default passes'.
+
+The procedural shapes are drawn from their own seed; the layout's settings were tuned on
+seeds 0-1 of each kind (``--tune``), never on the held-out ones.
+
+    python benchmarks/coverage.py [--parts pen_holder,drone_body,car_door] [--shapes 3]
+        [--tune]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from _common import machine
+
+from inspectsdk import SensorSpec, evaluate, parts, plan_coverage, plan_passes
+from inspectsdk.coverage import surface_coverage
+from inspectsdk.coverage_passes import candidate_views
+from inspectsdk.passes import default_passes
+
+HELD_OUT_SEED = 20_261_217
+
+
+def row(name: str, part, sensor: SensorSpec, layout: str) -> str:
+    t0 = time.perf_counter()
+    passes = plan_coverage(part, sensor) if layout == "coverage" else default_passes(part, sensor)
+    plan = plan_passes(part, passes, sensor)
+    t_plan = time.perf_counter() - t0
+    m = evaluate(part, plan, sensor, seed=0)
+    cov = surface_coverage(part, m.cloud_points, candidate_views(), sensor)
+    stopped = sum(t.status != "complete" for t in plan)
+    line = (
+        f"{name:<18}{layout:<10}{len(passes):>7}{m.n_profiles:>9}{100 * cov.share:>8.1f}%"
+        f"{1e4 * cov.region_m2:>10.1f}{m.distance_mae_mm:>10.3f}{m.incidence_mae_deg:>10.2f}"
+        f"{stopped:>8}{t_plan:>8.1f}s"
+    )
+    if layout == "coverage":
+        why = [
+            f"{r} {100 * a / cov.region_m2:.1f}%" for r, a in cov.uncovered_m2.items() if a > 0
+        ]
+        line += "\n" + " " * 18 + "uncovered: " + ("; ".join(why) or "none")
+    return line
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", default="pen_holder,drone_body,car_door")
+    ap.add_argument("--shapes", type=int, default=3, help="held-out shapes of each kind")
+    ap.add_argument("--tune", action="store_true", help="the tuning shapes (seeds 0-1) instead")
+    args = ap.parse_args()
+    sensor = SensorSpec()
+    print(f"# coverage, {machine()}")
+    print(
+        f"{'part':<18}{'passes':<10}{'passes':>7}{'profiles':>9}{'cov':>9}{'cm²':>10}"
+        f"{'dist MAE':>10}{'inc MAE':>10}{'stopped':>8}{'plan':>9}"
+    )
+    shapes = []
+    for kind in parts.CLOSED_SHAPES:
+        for k in range(2 if args.tune else args.shapes):
+            rng = np.random.default_rng(k if args.tune else [HELD_OUT_SEED, k])
+            shapes.append((f"{kind} {k}", parts.closed_shape(rng, kind)))
+    builtin = [(n, parts.get(n)) for n in args.parts.split(",") if n]
+    for name, part in shapes + builtin:
+        for layout in ("default", "coverage"):
+            print(row(name, part, sensor, layout), flush=True)
+
+
+if __name__ == "__main__":
+    main()

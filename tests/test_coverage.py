@@ -1,0 +1,218 @@
+"""Surface coverage (inspectsdk.coverage) and coverage passes (inspectsdk.coverage_passes)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import inspectsdk as isk
+from inspectsdk import parts
+from inspectsdk.coverage import (
+    REASONS,
+    RegionError,
+    coverage_radius_m,
+    housing_fits,
+    sample_surface,
+    select_faces,
+    surface_coverage,
+)
+from inspectsdk.coverage_passes import candidate_views
+from inspectsdk.testing import box_part
+
+SENSOR = isk.SensorSpec()
+
+
+@pytest.fixture(scope="module")
+def plate():
+    """A 300 × 200 mm plate, 20 mm thick, its top at z = 0.02, resting on z = 0."""
+    return box_part((0.3, 0.2, 0.02), (0.0, 0.0, 0.01), name="plate")
+
+
+def _top(part):
+    return select_faces(part, normal=(0, 0, 1), angle_deg=1.0)
+
+
+def test_radius_from_the_point_spacing():
+    assert coverage_radius_m(SENSOR) == pytest.approx(3 * SENSOR.profile_spacing_m)
+    wide = SENSOR.line_width_m / SENSOR.n_points * 64
+    assert coverage_radius_m(SENSOR, cloud_stride=64) == pytest.approx(3 * wide)
+
+
+def test_samples_spread_evenly_and_add_up_to_the_area(plate):
+    s = sample_surface(plate, spacing_m=2e-3)
+    assert s.area_m2.sum() == pytest.approx(plate.area)
+    top = s.take(s.normals[:, 2] > 0.99)
+    assert top.area_m2.sum() == pytest.approx(0.3 * 0.2)
+    # uniform on the top: a quarter of it holds a quarter of its samples
+    quarter = (top.points[:, 0] > 0) & (top.points[:, 1] > 0)
+    assert quarter.mean() == pytest.approx(0.25, abs=0.01)
+    coarse = sample_surface(plate, spacing_m=1e-4, max_samples=5000)
+    assert len(coarse) <= 5000 + len(plate.faces) and coarse.spacing_m > 1e-4
+
+
+def test_known_answer_of_a_grid_of_points(plate):
+    """Points on a 0.5 mm grid over the strip |y| <= 25 mm of the top: the covered share is
+    the strip widened by the radius at both edges, over the top's area."""
+    x, y = np.meshgrid(np.arange(-0.15, 0.15, 5e-4), np.arange(-0.025, 0.025 + 1e-9, 5e-4))
+    pts = np.stack([x.ravel(), y.ravel(), np.full(x.size, 0.02)], 1)
+    r = coverage_radius_m(SENSOR)
+    cov = surface_coverage(plate, pts, [(0, 0, -1)], SENSOR, region=_top(plate))
+    assert cov.share == pytest.approx((0.05 + 2 * r) / 0.2, abs=0.01)
+    # the default region from above is the top (the sides are at 90°): the same answer
+    default = surface_coverage(plate, pts, [(0, 0, -1)], SENSOR)
+    assert default.default_region and default.region_m2 == pytest.approx(0.06, rel=1e-6)
+    assert default.share == pytest.approx(cov.share, abs=0.01)
+    # per face: the faces under the strip are partly covered, the ones beside it not at all
+    top = _top(plate)
+    assert np.isfinite(cov.face_share[top]).all()
+    assert np.isnan(np.delete(cov.face_share, top)).all()
+    # no passes given: all that is missed is in sight, in no pass's strip
+    missed = cov.region_m2 * (1 - cov.share)
+    assert cov.uncovered_m2["between passes"] == pytest.approx(missed, rel=1e-6)
+    assert set(cov.uncovered_m2) == set(REASONS)
+
+
+def test_a_simulated_pass_over_a_plate(plate):
+    """The real path: one centre pass, planned and simulated, covers a strip one line wide."""
+    passes = [isk.centre_pass(plate)]
+    plan = isk.plan_passes(plate, passes, SENSOR, policy="straight")
+    m = isk.evaluate(plate, plan, region=_top(plate))
+    expected = (SENSOR.line_width_m + 2 * coverage_radius_m(SENSOR)) / 0.2
+    assert m.surface_coverage == pytest.approx(expected, abs=0.02)
+    assert 0.0 < m.coverage_map.share < 1.0
+    assert m.summary()["surface_coverage"] == m.surface_coverage
+    # the rest of the top lies beside the pass's strip
+    assert m.coverage_map.uncovered_m2["between passes"] == pytest.approx(
+        0.06 * (1 - m.surface_coverage), rel=0.05
+    )
+
+
+def test_uncovered_reasons_beyond_the_limit_and_occluded():
+    """A bottom face is beyond the incidence limit from above; the floor of a deep, narrow
+    slot is in no line of sight of the camera from above."""
+    plate = box_part((0.3, 0.2, 0.02), (0.0, 0.0, 0.01))
+    bottom = select_faces(plate, normal=(0, 0, -1), angle_deg=1.0)
+    cov = surface_coverage(plate, np.zeros((0, 3)), [(0, 0, -1)], SENSOR, region=bottom)
+    assert cov.share == 0.0
+    assert cov.uncovered_m2["beyond the incidence limit"] == pytest.approx(0.06)
+    # a pit 4 mm square and 60 mm deep: its floor hides from the camera, not the laser
+    xs = np.array([-0.1, -0.0021, -0.002, 0.002, 0.0021, 0.1])
+    zs = np.full((6, 6), 0.08)
+    zs[2:4, 2:4] = 0.02
+    part = isk.part.from_arrays(*parts.heightfield_solid(xs, xs, zs), name="pit")
+    floor = select_faces(part, normal=(0, 0, 1), box=((-0.002, -0.002, 0.019), (0.002, 0.002, 0.021)))
+    cov = surface_coverage(part, np.zeros((0, 3)), [(0, 0, -1)], SENSOR, region=floor)
+    assert cov.uncovered_m2["occluded"] == pytest.approx(cov.region_m2)
+    # without a region the pit's floor is no part of what the sensor can see
+    seen = surface_coverage(part, np.zeros((0, 3)), [(0, 0, -1)], SENSOR)
+    assert seen.region_m2 < part.area_faces[select_faces(part, normal=(0, 0, 1))].sum()
+
+
+def test_the_housing_needs_room():
+    """From the side, a point 10 mm above the floor leaves no room for the housing below
+    it; one 80 mm up does; from above, both fit."""
+    part = box_part((0.2, 0.2, 0.2), (0.0, 0.0, 0.1))
+    pts = np.array([[0.1, 0.0, 0.01], [0.1, 0.0, 0.08]])
+    assert housing_fits(part, pts, np.array([-1.0, 0, 0]), SENSOR).tolist() == [False, True]
+    top = np.array([[0.0, 0.0, 0.2], [0.05, 0.05, 0.2]])
+    assert housing_fits(part, top, np.array([0, 0, -1.0]), SENSOR).all()
+
+
+def test_bad_regions(plate):
+    with pytest.raises(RegionError, match="selects no face"):
+        select_faces(plate, normal=(0, 0, 1), box=((1, 1, 1), (2, 2, 2)))
+    with pytest.raises(RegionError, match="face ids must be integers"):
+        select_faces(plate, faces=[0, 10_000])
+    with pytest.raises(RegionError, match="face mask needs"):
+        select_faces(plate, faces=np.ones(3, bool))
+    with pytest.raises(RegionError, match="normal must be"):
+        select_faces(plate, normal=(0, 0, 0))
+    with pytest.raises(RegionError, match="selects no face"):
+        isk.evaluate(plate, [np.eye(4)[None]], passes=[isk.centre_pass(plate)], region=[])
+    bottom = select_faces(plate, normal=(0, 0, -1), angle_deg=1.0)
+    with pytest.raises(RegionError, match="no candidate view sees its faces"):
+        isk.plan_coverage(plate, region=bottom)
+
+
+def test_candidate_views():
+    v = candidate_views()
+    assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
+    assert (v[:, 2] <= 1e-12).all()  # never from below the horizon
+    assert v[0].tolist() == [0.0, 0.0, -1.0]
+    assert len(v) == 1 + 8 * 4
+    with pytest.raises(ValueError, match="tilts must lie"):
+        candidate_views((0.0, 120.0))
+
+
+@pytest.fixture(scope="module")
+def cube_scan():
+    """A 150 mm cube on the table, its coverage passes planned, followed and scanned."""
+    cube = box_part((0.15, 0.15, 0.15), (0.0, 0.0, 0.075), name="cube")
+    passes = isk.plan_coverage(cube, SENSOR)
+    plan = isk.plan_passes(cube, passes, SENSOR)
+    return cube, passes, plan, isk.evaluate(cube, plan)
+
+
+def test_the_cube_top_and_every_side_is_covered(cube_scan):
+    cube, passes, plan, m = cube_scan
+    # the top and the four sides (the bottom rests on the table)
+    assert passes.seen_share == pytest.approx(1.0, abs=1e-3)
+    assert passes.region_m2 == pytest.approx(5 * 0.15**2, rel=0.01)
+    assert all(t.status == "complete" for t in plan)
+    cov = m.coverage_map
+    assert cov.region_m2 == pytest.approx(5 * 0.15**2, rel=0.01)
+    assert m.surface_coverage >= 0.95
+    for n in ((0, 0, 1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)):
+        faces = select_faces(cube, normal=n, angle_deg=1.0)
+        area = cube.area_faces[faces]
+        share = float((cov.face_share[faces] * area).sum() / area.sum())
+        assert share >= 0.9, (n, share)
+    # the passes look from more than one side, each within the sensor's limits
+    assert len(passes.views) >= 3
+    assert {tuple(np.round(p.approach, 6)) for p in passes} == {
+        tuple(np.round(v, 6)) for v in passes.views
+    }
+    # today's default passes see the top only
+    default = isk.evaluate(cube, isk.plan_passes(cube, isk.default_passes(cube, SENSOR), SENSOR))
+    full = surface_coverage(cube, default.cloud_points, candidate_views(), SENSOR)
+    assert full.share < 0.3
+
+
+def test_the_passes_are_ordered_nearest_first(cube_scan):
+    """Five parallel passes, laid out of order and all one way: the tour takes them side by
+    side, each the other way from the last (a boustrophedon), with 4 spacings of air."""
+    from inspectsdk.coverage_passes import _order
+
+    segs = []
+    for y in (0.0, 0.3, 0.1, 0.4, 0.2):
+        s0, s1 = np.array([0.0, y, 0.1]), np.array([0.5, y, 0.1])
+        segs.append((isk.Pass(tuple(s0), tuple(s1)), s0, s1, 0))
+    order, air = _order(segs, lever_m=0.1)
+    assert order == [0, 2, 4, 1, 3]
+    assert air == pytest.approx(0.4)
+    starts = [segs[k][0].start[0] for k in order]
+    assert starts == [0.0, 0.5, 0.0, 0.5, 0.0]
+    _, passes, _, _ = cube_scan
+    assert len(passes.view_of_pass) == len(passes)
+    assert "passes from" in passes.report()
+
+
+def test_coverage_of_a_curved_part_beats_the_default():
+    """The drone body: the coverage passes see its flanks too."""
+    part = parts.drone_body(step_m=2e-3)
+    passes = isk.plan_coverage(part, SENSOR)
+    assert passes.seen_share > 0.99
+    assert 1 < len(passes.views) <= 12
+    dirs = {tuple(np.round(p.approach, 3)) for p in passes}
+    assert (0.0, 0.0, -1.0) in dirs
+    assert all(math.isfinite(p.length_m) and p.length_m >= 0.04 - 1e-9 for p in passes)
+
+
+@pytest.mark.parametrize("kind", parts.CLOSED_SHAPES)
+def test_closed_shapes_are_closed_and_rest_on_the_table(kind):
+    p = parts.closed_shape(np.random.default_rng(3), kind)
+    assert p.is_watertight
+    assert p.bounds[0, 2] == pytest.approx(0.0, abs=1e-9)
+    assert np.allclose(p.bounds[:, :2].mean(axis=0), 0.0, atol=1e-9)
+    with pytest.raises(ValueError, match="closed_shape"):
+        parts.closed_shape(np.random.default_rng(0), "torus")
