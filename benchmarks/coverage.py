@@ -2,10 +2,11 @@
 on held-out procedural closed shapes (box, cylinder, blob; ``parts.closed_shape``).
 
 The region is what the sensor can see within its limits from any candidate view
-(``coverage_passes.candidate_views``: top, tilted 30/60/75° and level, 8 azimuths each): a
+(``coverage_passes.candidate_views``: top, tilted 30/60/75° and level, 8 azimuths each,
+turned to face the part's sides, ``part_heading_deg``): a
 surface sample is in it where its normal is within the sensor's incidence limit of a view,
 the laser's and the camera's lines of sight are clear and the housing has room. Both rows of
-a part are scored on that same region (``surface_coverage(points, candidate_views())``):
+a part are scored on that same region (``surface_coverage(points, views)``):
 ``cov`` is its covered share. Also: passes, profiles, distance and incidence MAE of the
 whole scan (default planner, full-resolution noisy scan, seed 0), planning seconds (layout +
 plan_passes), and for the coverage plan what stays uncovered and why.
@@ -30,7 +31,7 @@ from _common import machine
 
 from inspectsdk import SensorSpec, evaluate, parts, plan_coverage, plan_passes
 from inspectsdk.coverage import surface_coverage
-from inspectsdk.coverage_passes import candidate_views
+from inspectsdk.coverage_passes import candidate_views, part_heading_deg
 from inspectsdk.passes import default_passes
 
 HELD_OUT_SEED = 20_261_217
@@ -42,7 +43,9 @@ def row(name: str, part, sensor: SensorSpec, layout: str) -> str:
     plan = plan_passes(part, passes, sensor)
     t_plan = time.perf_counter() - t0
     m = evaluate(part, plan, sensor, seed=0)
-    cov = surface_coverage(part, m.cloud_points, candidate_views(), sensor)
+    views = candidate_views(turn_deg=part_heading_deg(part))
+    trajectories = [(t.T_part_sensor, t.scan_pass) for t in plan]
+    cov = surface_coverage(part, m.cloud_points, views, sensor, trajectories=trajectories)
     stopped = sum(t.status != "complete" for t in plan)
     line = (
         f"{name:<18}{layout:<10}{len(passes):>7}{m.n_profiles:>9}{100 * cov.share:>8.1f}%"
@@ -50,9 +53,7 @@ def row(name: str, part, sensor: SensorSpec, layout: str) -> str:
         f"{stopped:>8}{t_plan:>8.1f}s"
     )
     if layout == "coverage":
-        why = [
-            f"{r} {100 * a / cov.region_m2:.1f}%" for r, a in cov.uncovered_m2.items() if a > 0
-        ]
+        why = [f"{r} {100 * a / cov.region_m2:.1f}%" for r, a in cov.uncovered_m2.items() if a > 0]
         line += "\n" + " " * 18 + "uncovered: " + ("; ".join(why) or "none")
     return line
 

@@ -294,6 +294,8 @@ class SurfaceCoverage:
         covered: (m,) which of them are covered.
         face_share: (n_faces,) covered share of each face's samples; NaN outside the region.
         uncovered_m2: The uncovered area by reason (keys: :data:`REASONS`) [m²].
+        reason_of_missed: For each uncovered sample, in order, its reason's index in
+            :data:`REASONS`.
         default_region: The region is the default one: what the sensor can see from the
             approaches in play (else the user's faces, seen or not).
     """
@@ -305,6 +307,7 @@ class SurfaceCoverage:
     face_share: np.ndarray = field(repr=False)
     uncovered_m2: dict[str, float]
     default_region: bool
+    reason_of_missed: np.ndarray = field(repr=False)
 
     @property
     def region_m2(self) -> float:
@@ -382,7 +385,9 @@ def surface_coverage(
         face_share[has] = hit[has] / tot[has]
     reasons = _reasons(samples, ~covered, cos, sight, clear, a, sensor, trajectories)
     uncovered = {r: float(w[reasons == i].sum()) for i, r in enumerate(REASONS)}
-    return SurfaceCoverage(share, radius, samples, covered, face_share, uncovered, region is None)
+    return SurfaceCoverage(
+        share, radius, samples, covered, face_share, uncovered, region is None, reasons[~covered]
+    )
 
 
 def _reasons(

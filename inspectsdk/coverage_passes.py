@@ -24,19 +24,21 @@ from .coverage import (
     view_cosines,
 )
 from .part import Part
-from .passes import Pass, raster_direction
+from .passes import Pass
 from .sensor import SensorSpec
 
 #: Tilts of the candidate views from straight down [deg] (0: the top view).
 TILTS_DEG = (0.0, 30.0, 60.0, 75.0, 90.0)
-#: Azimuths of each tilted candidate view, evenly spaced from +X.
+#: Azimuths of each tilted candidate view, evenly spaced.
 AZIMUTHS = 8
 
 
-def candidate_views(tilts_deg: Sequence[float] = TILTS_DEG, azimuths: int = AZIMUTHS) -> np.ndarray:
+def candidate_views(
+    tilts_deg: Sequence[float] = TILTS_DEG, azimuths: int = AZIMUTHS, turn_deg: float = 0.0
+) -> np.ndarray:
     """(k, 3) approach directions: straight down for a tilt of 0, else ``azimuths`` directions
     tilted by it, looking at the part from around it (never from below the horizon: the
-    part stands on a table)."""
+    part stands on a table), the first from +X turned by ``turn_deg`` about Z."""
     out = []
     for t in np.radians(np.asarray(tilts_deg, dtype=np.float64)):
         if not 0.0 <= t <= math.pi / 2 + 1e-12:
@@ -44,11 +46,24 @@ def candidate_views(tilts_deg: Sequence[float] = TILTS_DEG, azimuths: int = AZIM
         if t < 1e-9:
             out.append([0.0, 0.0, -1.0])
             continue
-        for phi in 2 * math.pi * np.arange(azimuths) / azimuths:
+        for phi in 2 * math.pi * np.arange(azimuths) / azimuths + math.radians(turn_deg):
             out.append([-math.sin(t) * math.cos(phi), -math.sin(t) * math.sin(phi), -math.cos(t)])
     views = np.asarray(out)
     views[np.abs(views) < 1e-12] = 0.0
     return views
+
+
+def part_heading_deg(part: Part) -> float:
+    """The turn about Z, in [0°, 90°), that lines up the part's sides with X and Y: the
+    four-fold mean of its faces' horizontal normal directions, weighted by area times the
+    normal's horizontal length (a box turned by θ: θ)."""
+    n = part.face_normals
+    w = part.area_faces * np.hypot(n[:, 0], n[:, 1])
+    z = (w * np.exp(4j * np.arctan2(n[:, 1], n[:, 0]))).sum()
+    if abs(z) < 1e-9 * max(float(w.sum()), 1e-12):
+        return 0.0
+    turn = float(np.degrees(np.angle(z)) / 4) % 90.0
+    return 0.0 if turn > 90.0 - 1e-9 else turn
 
 
 @dataclass(frozen=True)
@@ -129,7 +144,8 @@ def plan_coverage(
         region: Face ids (or a boolean mask, :func:`~inspectsdk.coverage.select_faces`);
             None: every face the sensor can see from one of ``views`` within its
             incidence limit.
-        views: Candidate approach directions, (k, 3); :func:`candidate_views` by default.
+        views: Candidate approach directions, (k, 3); by default :func:`candidate_views`
+            turned by :func:`part_heading_deg` (level views face a box's sides).
         overlap: Share of the laser line's width neighbouring passes of a view share.
         margin_m: Each pass runs this far beyond its patch at both ends, and is 0.4 laser
             line widths long at the least.
@@ -151,7 +167,9 @@ def plan_coverage(
     sensor = sensor or SensorSpec()
     if not 0.0 <= overlap < 1.0:
         raise ValueError(f"overlap must lie in [0, 1), got {overlap!r}")
-    views = candidate_views() if views is None else np.atleast_2d(np.asarray(views, float))
+    if views is None:
+        views = candidate_views(turn_deg=part_heading_deg(part))
+    views = np.atleast_2d(np.asarray(views, dtype=np.float64))
     if views.ndim != 2 or views.shape[1] != 3 or not np.isfinite(views).all():
         raise ValueError(f"views must be (k, 3) finite directions, got shape {views.shape}")
     views = views / np.linalg.norm(views, axis=1, keepdims=True)
@@ -224,11 +242,11 @@ def _raster(
     view: int,
 ) -> list[tuple[Pass, np.ndarray, np.ndarray, int]]:
     """One view's raster over its patch: (pass, start and end at the standoff, view) each."""
-    d = np.asarray(raster_direction(part, tuple(a), sensor, faces=np.unique(patch.faces)))
-    c = np.cross(d, a)
-    up = -a
     width = sensor.line_width_m
     spacing = width * (1.0 - overlap)
+    d = _patch_direction(patch, a, sensor, width, spacing)
+    c = np.cross(d, a)
+    up = -a
     gap = width / 2 if gap_m is None else gap_m
     min_length = 0.4 * width
     u, v, h = patch.points @ d, patch.points @ c, patch.points @ up
@@ -255,6 +273,37 @@ def _raster(
             p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a))
             out.append((p, standoff + u0 * d, standoff + u1 * d, view))
     return out
+
+
+def _patch_direction(
+    patch: SurfaceSamples,
+    a: np.ndarray,
+    sensor: SensorSpec,
+    width: float,
+    spacing: float,
+    step_deg: float = 15.0,
+    slack: float = 0.02,
+) -> np.ndarray:
+    """The scan direction of a patch's raster: the slopes along the passes, as
+    :func:`~inspectsdk.passes.raster_direction` puts them (least area-weighted mean
+    ``|tan|`` of the across-line tilt), and among the directions within ``slack`` of the
+    least, the one that needs the fewest passes (on a flat patch: along its long side)."""
+    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    n, w = patch.normals, patch.area_m2
+    cos_up = n @ -a
+    ok = cos_up > math.cos(sensor.max_incidence_rad)
+    rows = []
+    for phi in np.radians(np.arange(0.0, 180.0 - 1e-9, step_deg)):
+        d = math.cos(phi) * e1 + math.sin(phi) * e2
+        c = np.cross(d, a)
+        cost = float((np.abs(n[ok] @ c) / cos_up[ok] * w[ok]).sum() / max(w[ok].sum(), 1e-12))
+        span = float(np.ptp(patch.points @ c))
+        passes = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
+        rows.append((cost, passes, d))
+    least = min(r[0] for r in rows)
+    return min((r for r in rows if r[0] <= least + slack), key=lambda r: (r[1], r[0]))[2]
 
 
 def _order(

@@ -126,7 +126,6 @@ def raster_direction(
     approach: Vec3 = (0.0, 0.0, -1.0),
     sensor: SensorSpec | None = None,
     step_deg: float = 15.0,
-    faces: np.ndarray | None = None,
 ) -> Vec3:
     """The scan direction of a raster that puts the part's slopes along its passes.
 
@@ -140,8 +139,6 @@ def raster_direction(
     smallest; ties go to the earlier candidate, X first. On the car door: Y (mean 0.108
     against 0.129 along X): the steep turn-down of its lower quarter then lies along the
     passes.
-
-    ``faces`` (ids) limits the faces weighed to those (a patch of the part).
     """
     sensor = sensor or SensorSpec()
     if not (math.isfinite(step_deg) and 0.0 < step_deg <= 90.0):
@@ -152,13 +149,12 @@ def raster_direction(
         a, e1 = _unit_across((0.0, 1.0, 0.0), approach)
     up = -a
     e2 = np.cross(e1, a)  # e1 turned by 90° about approach: X → Y for a downward look
-    ids = np.arange(len(part.faces)) if faces is None else np.asarray(faces, dtype=np.int64)
-    n = part.face_normals[ids]
+    n = part.face_normals
     cos_up = n @ up
     seen = cos_up > math.cos(sensor.max_incidence_rad)
     if not seen.any():
         raise PassError(None, f"no face of {part.name!r} faces the sensor along {tuple(a)}")
-    n, cos_up, area = n[seen], cos_up[seen], part.area_faces[ids][seen]
+    n, cos_up, area = n[seen], cos_up[seen], part.area_faces[seen]
     phis = np.radians(np.arange(0.0, 180.0 - 1e-9, step_deg))
     best, best_cost = e1, math.inf
     for phi in phis:

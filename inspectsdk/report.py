@@ -180,6 +180,63 @@ def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
     plt.close(fig)
 
 
+#: Colours of the coverage figure: covered, then each reason of ``coverage.REASONS``.
+_REASON_COLOURS = ("#2e9e44", "#7f7f7f", "#9467bd", "#8c564b", "#d62728", "#ff7f0e", "#e377c2",
+                   "#1f77b4")  # fmt: skip
+
+
+def fig_coverage(part: Part, m: Metrics, name: str, path: Path, most: int = 60_000) -> None:
+    """The part's surface, as its coverage samples: left, covered or uncovered and why;
+    right, each face coloured by the mean absolute distance error of the scan points on it
+    (grey: no point)."""
+    from scipy.spatial import cKDTree
+
+    from .coverage import REASONS
+
+    plt = _plt()
+    cov = m.coverage_map
+    s = cov.samples
+    rng = np.random.default_rng(0)
+    pick = rng.choice(len(s), most, replace=False) if len(s) > most else np.arange(len(s))
+    p = s.points[pick] * 1e3
+    reason = np.full(len(s), -1)
+    if len(s):
+        reason[~cov.covered] = cov.reason_of_missed
+    fig = plt.figure(figsize=(14, 6.5), layout="constrained")
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    for i, label in enumerate(("covered", *REASONS)):
+        sel = reason[pick] == i - 1
+        if sel.any():
+            share = float(s.area_m2[reason == i - 1].sum() / max(cov.region_m2, 1e-12))
+            ax.scatter(*p[sel].T, s=0.5, c=_REASON_COLOURS[i], label=f"{label} {100 * share:.1f}%")
+    ax.legend(loc="upper left", fontsize=7, markerscale=12)
+    ax.set_title(f"Surface coverage {100 * cov.share:.1f}% ({name})", fontsize=10)
+    ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+    err = np.full(len(part.faces), np.nan)
+    q, e = m.cloud_points, np.abs(m.cloud_distance_errors_m) * 1e3
+    if len(q) and len(s):
+        sub = rng.choice(len(q), min(len(q), 300_000), replace=False)
+        _, near = cKDTree(s.points).query(q[sub], workers=-1)
+        face = s.faces[near]
+        n = np.bincount(face, minlength=len(part.faces))
+        tot = np.bincount(face, weights=e[sub], minlength=len(part.faces))
+        err[n > 0] = tot[n > 0] / n[n > 0]
+    fe = err[s.faces[pick]] if len(s) else np.zeros(0)
+    seen = np.isfinite(fe)
+    ax2.scatter(*p[~seen].T, s=0.5, c="0.8")
+    vmax = max(0.05, float(np.nanpercentile(fe, 98))) if seen.any() else 1.0
+    sc = ax2.scatter(*p[seen].T, s=0.5, c=fe[seen], cmap="magma_r", vmin=0, vmax=vmax)
+    fig.colorbar(sc, ax=ax2, shrink=0.6, label="mean |distance error| of the face [mm]")
+    ax2.set_title("Distance error on the part", fontsize=10)
+    for a in (ax, ax2):
+        a.set_xlabel("x [mm]", fontsize=8)
+        a.set_ylabel("y [mm]", fontsize=8)
+        a.set_zlabel("z [mm]", fontsize=8)
+        a.set_box_aspect(tuple(np.maximum(np.ptp(part.bounds, axis=0), 1e-6)))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
     plt = _plt()
     from .passes import surface_heights
@@ -233,6 +290,17 @@ def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
     plt.close(fig)
 
 
+def _uncovered_lines(m: Metrics) -> dict[str, str]:
+    """What the main plan's scan left uncovered, by reason, for the summary list."""
+    cov = m.coverage_map
+    what = "of the visible region" if cov.default_region else "of the region"
+    lines = {"surface coverage": f"{100 * cov.share:.1f}% {what} ({1e4 * cov.region_m2:.1f} cm²)"}
+    for reason, a in cov.uncovered_m2.items():
+        if a > 0:
+            lines[f"uncovered, {reason}"] = f"{1e4 * a:.2f} cm² ({100 * a / cov.region_m2:.1f}%)"
+    return lines
+
+
 def write_report(
     out: str | Path,
     part: Part,
@@ -264,6 +332,11 @@ def write_report(
         ("cloud.png", "Point cloud, top view", lambda p: fig_cloud(part, m, main, p)),
         ("density.png", "Point density", lambda p: fig_density(plan, m, main, p)),
         (
+            "coverage.png",
+            "Surface coverage and distance error on the part",
+            lambda p: fig_coverage(part, m, main, p),
+        ),
+        (
             "trajectory_3d.png",
             "Trajectory over the part",
             lambda p: fig_trajectory_3d(part, plan, main, p),
@@ -276,11 +349,12 @@ def write_report(
         f"<tr><td>{html.escape(n)}</td><td>{r.distance_mae_mm:.3f}</td>"
         f"<td>{r.distance_median_mm:.3f}</td><td>{r.orientation_mae_deg:.3f}</td>"
         f"<td>{r.orientation_median_deg:.3f}</td><td>{r.incidence_mae_deg:.3f}</td>"
-        f"<td>{100 * r.coverage:.1f} %</td>"
+        f"<td>{100 * r.surface_coverage:.1f} %</td><td>{100 * r.coverage:.1f} %</td>"
         f"<td>{r.spacing_mean_mm:.3f}</td><td>{r.n_points:,}</td></tr>"
         for n, (_, r) in results.items()
     )
-    more = "".join(f"<li>{html.escape(k)}: {html.escape(v)}</li>" for k, v in (extra or {}).items())
+    extra = {**(extra or {}), **_uncovered_lines(m)}
+    more = "".join(f"<li>{html.escape(k)}: {html.escape(v)}</li>" for k, v in extra.items())
     body = "".join(
         f"<h2>{html.escape(t)}</h2><img src='{n}' alt='{html.escape(t)}'>" for n, t, _ in figs
     )
@@ -295,7 +369,7 @@ inspectsdk.evaluate. Distance error z_s − W_d; orientation error in the pitch 
 the full angle between each point's normal and the optical axis.</p>
 <table><tr><th>planner</th><th>distance MAE [mm]</th><th>distance median [mm]</th>
 <th>orientation MAE [°]</th><th>orientation median [°]</th><th>incidence MAE [°]</th>
-<th>coverage</th>
+<th>surface coverage</th><th>strip coverage</th>
 <th>spacing [mm]</th><th>points</th></tr>{rows}</table><ul>{more}</ul>{body}</body></html>
 """
     path = out / "report.html"

@@ -215,3 +215,23 @@ def test_plan_direction(tmp_path, capsys):
     assert "parallel to approach" in capsys.readouterr().err
     assert main([*args[:-2], "--direction", "x"]) == 2  # the default layout has its own
     assert "--direction sets --passes boustrophedon or centre" in capsys.readouterr().err
+
+
+def test_plan_coverage_passes(tmp_path, capsys):
+    """--passes coverage lays passes from several views; the summary and metrics.json say
+    how much of what the sensor can see was covered, and what was missed and why."""
+    mesh = trimesh.creation.box(extents=(150.0, 150.0, 150.0))  # mm
+    mesh.apply_translation([0, 0, 75.0])
+    path = tmp_path / "cube.stl"
+    mesh.export(path)
+    out = tmp_path / "out"
+    args = ["plan", str(path), "--passes", "coverage", "--robot", "none", "--no-compare"]
+    assert main([*args, "--n-points", "256", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert re.search(r"coverage passes: \d+ passes from [3-9] views", text)
+    assert "surface coverage" in text and "of the visible region" in text
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["surface_coverage"] > 0.9
+    assert set(m["uncovered_m2"]) == set(isk.coverage.REASONS)
+    assert (out / "coverage.png").stat().st_size > 10_000
+    assert "surface coverage" in (out / "report.html").read_text()

@@ -100,7 +100,9 @@ def test_uncovered_reasons_beyond_the_limit_and_occluded():
     zs = np.full((6, 6), 0.08)
     zs[2:4, 2:4] = 0.02
     part = isk.part.from_arrays(*parts.heightfield_solid(xs, xs, zs), name="pit")
-    floor = select_faces(part, normal=(0, 0, 1), box=((-0.002, -0.002, 0.019), (0.002, 0.002, 0.021)))
+    floor = select_faces(
+        part, normal=(0, 0, 1), box=((-0.002, -0.002, 0.019), (0.002, 0.002, 0.021))
+    )
     cov = surface_coverage(part, np.zeros((0, 3)), [(0, 0, -1)], SENSOR, region=floor)
     assert cov.uncovered_m2["occluded"] == pytest.approx(cov.region_m2)
     # without a region the pit's floor is no part of what the sensor can see

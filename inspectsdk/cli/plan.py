@@ -12,12 +12,12 @@ from typing import Any
 
 import numpy as np
 
+from ..coverage_passes import plan_coverage
 from ..errors import InspectError
 from ..export import export
 from ..metrics import Metrics, evaluate
 from ..outputs import OutputFolder, dumps
 from ..part import Part
-from ..coverage_passes import plan_coverage
 from ..passes import Pass, boustrophedon, centre_pass, default_passes
 from ..placement import find_placement
 from ..planner import Plan, plan_passes
@@ -62,6 +62,7 @@ class _PlanJob:
 
 def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequence[Pass]:
     along = direction(args.direction)
+    passes: Sequence[Pass]
     if args.passes == "boustrophedon":
         passes = boustrophedon(part, sensor, direction=along, overlap=args.overlap)
     elif args.passes == "centre":
@@ -69,8 +70,9 @@ def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequenc
     elif along is not None:
         raise InspectError(f"--direction sets --passes boustrophedon or centre, not {args.passes}")
     elif args.passes == "coverage":
-        passes = plan_coverage(part, sensor, overlap=args.overlap)
-        print(f"{part.name}: coverage passes: " + passes.report().replace("\n", "\n  "))
+        laid = plan_coverage(part, sensor, overlap=args.overlap)
+        print(f"{part.name}: coverage passes: " + laid.report().replace("\n", "\n  "))
+        passes = laid
     else:
         passes = default_passes(part, sensor)
     check_profiles(passes, sensor, args.max_profiles)
