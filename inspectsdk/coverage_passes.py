@@ -26,6 +26,7 @@ from .coverage import (
 from .part import Part
 from .passes import Pass
 from .sensor import SensorSpec
+from .simulate import get_raycaster
 
 #: Tilts of the candidate views from straight down [deg] (0: the top view).
 TILTS_DEG = (0.0, 30.0, 60.0, 75.0, 90.0)
@@ -254,6 +255,7 @@ def _raster(
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
     v0 = 0.5 * (v.max() + v.min()) - 0.5 * spacing * (n - 1)
     top = float((part.vertices @ up).max())
+    patch_faces = np.unique(patch.faces)
     out = []
     for i in range(n):
         vi = v0 + i * spacing
@@ -264,7 +266,8 @@ def _raster(
         us = u[order]
         cuts = np.flatnonzero(np.diff(us) > gap) + 1
         for run in np.split(order, cuts):
-            u0, u1 = u[run].min() - margin_m, u[run].max() + margin_m
+            u0, u1 = _on_patch(part, patch_faces, vi * c + (top + 0.01) * up, d, a, u[run])
+            u0, u1 = u0 - margin_m, u1 + margin_m
             short = min_length - (u1 - u0)
             if short > 0:  # a planner needs a run-up: a few mm of pass end before they stop
                 u0, u1 = u0 - short / 2, u1 + short / 2
@@ -273,6 +276,29 @@ def _raster(
             p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a))
             out.append((p, standoff + u0 * d, standoff + u1 * d, view))
     return out
+
+
+def _on_patch(
+    part: Part,
+    faces: np.ndarray,
+    base: np.ndarray,
+    d: np.ndarray,
+    a: np.ndarray,
+    u: np.ndarray,
+    step_m: float = 2e-3,
+) -> tuple[float, float]:
+    """The stretch of a run (its samples' advances ``u``) where the line's centre, looking
+    along ``a`` from ``base + u d``, first meets the patch's ``faces``: a pass over an
+    opening or another view's patch at its end starts and ends on its own patch. The run's
+    own extent where the centre meets the patch nowhere (a patch narrower than the line)."""
+    lo, hi = float(u.min()), float(u.max())
+    us = np.arange(lo, hi + step_m / 2, step_m)
+    o = base + us[:, None] * d
+    _, face, _ = get_raycaster(part, "embree").first_hit(o, np.broadcast_to(a, o.shape))
+    on = np.isin(face, faces)
+    if not on.any():
+        return lo, hi
+    return float(us[on][0]), float(us[on][-1])
 
 
 def _patch_direction(

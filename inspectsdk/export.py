@@ -1,4 +1,5 @@
-"""Write timed trajectories (CSV, JSON, URScript, ROS JointTrajectory YAML) and scans (PLY).
+"""Write timed trajectories (CSV, JSON, URScript, ROS JointTrajectory YAML) and scans (PLY,
+PCD, E57).
 
 CSV and JSON hold every sample; the robot programs (URScript, ROS) hold the waypoints of
 :func:`waypoints`: the fewest samples whose linear interpolation stays within a stated joint
@@ -21,7 +22,9 @@ from .errors import SubjectError
 from .outputs import atomic_write as _atomic
 from .timing import JointTrajectory
 
-FORMATS = ("csv", "json", "urscript", "yaml", "ros-goal", "ply")
+FORMATS = ("csv", "json", "urscript", "yaml", "ros-goal", "ply", "pcd", "e57")
+#: The formats of a scan's cloud.
+CLOUD_FORMATS = ("ply", "pcd", "e57")
 #: The robot programs' default joint tolerance [rad, or m for a prismatic joint]: 25 µm at a
 #: 0.5 m lever, 50 µm at 1 m, within a UR arm's repeatability (±0.03–0.1 mm).
 TOLERANCE = 5e-5
@@ -61,9 +64,17 @@ def export(
     tolerance: float = TOLERANCE,
     trigger: Trigger = Trigger(),
     T_flange_sensor: np.ndarray | None = None,
+    plan: Any = None,
 ) -> Path:
     """Write a :class:`JointTrajectory` (csv, json, urscript, yaml, ros-goal) or a scan's
-    :class:`~inspectsdk.metrics.Metrics` (ply). ``format`` defaults to the file suffix.
+    :class:`~inspectsdk.metrics.Metrics` (ply, pcd, e57). ``format`` defaults to the file
+    suffix.
+
+    The cloud formats hold the scan's cloud (``Metrics.cloud_*``) in the part frame [m]:
+    PLY and PCD with the normals, pass and profile indices and the errors (their headers
+    say the units); E57 (``pye57``, the ``formats`` extra) as one scan per pass whose pose
+    is the sensor at the pass's first profile (``plan``'s; without a plan the part frame),
+    its points in that frame and their profile as ``rowIndex``.
 
     The robot programs (urscript; yaml, a ``trajectory_msgs/JointTrajectory``; ros-goal, a
     ``control_msgs/FollowJointTrajectory`` goal) hold the :func:`waypoints` within
@@ -74,10 +85,13 @@ def export(
     fmt = (format or {".script": "urscript", ".yml": "yaml"}.get(p.suffix, p.suffix[1:])).lower()
     if fmt not in FORMATS:
         raise ExportError(str(p), f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
-    if fmt == "ply":
+    if fmt in CLOUD_FORMATS:
         if not hasattr(obj, "cloud_points"):
-            raise ExportError(str(p), "ply needs the Metrics of a scan (evaluate's result)")
-        _atomic(p, lambda f: _ply(f, obj), True)
+            raise ExportError(str(p), f"{fmt} needs the Metrics of a scan (evaluate's result)")
+        if fmt == "e57":
+            _e57(p, obj, plan)
+        else:
+            _atomic(p, lambda f: (_ply if fmt == "ply" else _pcd)(f, obj), True)
         return p
     if not isinstance(obj, JointTrajectory):
         raise ExportError(str(p), f"{fmt} needs a JointTrajectory, got {type(obj).__name__}")
@@ -317,3 +331,72 @@ def _ply(f: IO[bytes], m: Any) -> None:
         data[name] = values if col is None else values[:, col]
     f.write(("\n".join(header) + "\n").encode())
     f.write(data.tobytes())
+
+
+def _pcd(f: IO[bytes], m: Any) -> None:
+    """Binary PCD (v0.7, Point Cloud Library) of a scan's cloud, the fields of
+    :data:`PLY_PROPERTIES` (normals as ``normal_x`` ...); a comment gives the units."""
+    names = {"nx": "normal_x", "ny": "normal_y", "nz": "normal_z"}
+    props = [(names.get(n, n), typ, attr, col) for n, _, typ, attr, col in PLY_PROPERTIES]
+    n = len(m.cloud_points)
+    kind = {"f": "F", "u": "U", "i": "I"}
+    header = [
+        "# .PCD v0.7 - inspectsdk simulated scan, part frame; x y z distance_error in m, "
+        "orientation_error in rad, normal_*: unit surface normal, pass and profile from 0",
+        "VERSION 0.7",
+        "FIELDS " + " ".join(name for name, *_ in props),
+        "SIZE " + " ".join(str(np.dtype(typ).itemsize) for _, typ, _, _ in props),
+        "TYPE " + " ".join(kind[np.dtype(typ).kind] for _, typ, _, _ in props),
+        "COUNT " + " ".join("1" for _ in props),
+        f"WIDTH {n}",
+        "HEIGHT 1",
+        "VIEWPOINT 0 0 0 1 0 0 0",
+        f"POINTS {n}",
+        "DATA binary",
+    ]
+    data = np.empty(n, dtype=[(name, typ) for name, typ, _, _ in props])
+    for name, _, attr, col in props:
+        values = getattr(m, attr)
+        data[name] = values if col is None else values[:, col]
+    f.write(("\n".join(header) + "\n").encode())
+    f.write(data.tobytes())
+
+
+def _e57(path: Path, m: Any, plan: Any) -> None:
+    """E57: one scan per pass, its pose the sensor at the pass's first profile."""
+    try:
+        import pye57
+    except ImportError as exc:
+        raise ExportError(str(path), "E57 needs pye57: pip install 'inspectsdk[formats]'") from exc
+    from scipy.spatial.transform import Rotation
+
+    from .outputs import atomic_path
+
+    passes = np.unique(m.cloud_pass)
+    if plan is not None and len(passes) and int(passes.max()) >= len(plan):
+        raise ExportError(str(path), f"the cloud has pass {int(passes.max())}; the plan "
+                          f"{len(plan)} passes")  # fmt: skip
+    with atomic_path(path) as tmp:
+        e57 = pye57.E57(str(tmp), mode="w")
+        try:
+            for k in passes:
+                sel = m.cloud_pass == k
+                T = np.eye(4) if plan is None else np.asarray(plan[int(k)].T_part_sensor[0])
+                local = (m.cloud_points[sel].astype(np.float64) - T[:3, 3]) @ T[:3, :3]
+                rows = m.cloud_profile[sel]
+                if rows.size and int(rows.max()) > np.iinfo(np.uint16).max:
+                    raise ExportError(str(path), f"pass {k} has more than 65535 profiles")
+                x, y, z, w = Rotation.from_matrix(T[:3, :3]).as_quat()
+                data = {
+                    "cartesianX": local[:, 0],
+                    "cartesianY": local[:, 1],
+                    "cartesianZ": local[:, 2],
+                    "rowIndex": rows.astype(np.uint16),
+                    "columnIndex": np.zeros(len(rows), np.uint16),
+                    "cartesianInvalidState": np.zeros(len(rows), np.int8),  # all valid
+                }
+                e57.write_scan_raw(
+                    data, name=f"pass {k}", rotation=np.array([w, x, y, z]), translation=T[:3, 3]
+                )
+        finally:
+            e57.close()

@@ -55,14 +55,17 @@ def dumps(value: Any) -> str:
     return json.dumps(strict_json(value), indent=2, allow_nan=False) + "\n"
 
 
-def atomic_write(path: Path, write: Callable[[IO[Any]], object], binary: bool = False) -> None:
-    """Write ``path`` through a temporary file beside it, then rename: a failure (or a
-    signal) never leaves a half-written file, and never touches ``path`` itself."""
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write (by a library that takes a path), renamed
+    to ``path`` when the block ends without error; on an error (or a signal) it is removed
+    and ``path`` itself is never touched."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "wb" if binary else "w") as f:
-            write(f)
+        yield tmp
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files
@@ -71,6 +74,13 @@ def atomic_write(path: Path, write: Callable[[IO[Any]], object], binary: bool = 
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def atomic_write(path: Path, write: Callable[[IO[Any]], object], binary: bool = False) -> None:
+    """Write ``path`` through a temporary file beside it, then rename: a failure (or a
+    signal) never leaves a half-written file, and never touches ``path`` itself."""
+    with atomic_path(path) as tmp, open(tmp, "wb" if binary else "w") as f:
+        write(f)
 
 
 def check_writable_file(path: str | os.PathLike[str], what: str = "output file") -> Path:

@@ -10,6 +10,7 @@ import math
 import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -30,8 +31,9 @@ log = logging.getLogger(__name__)
 
 #: Length of one file unit in metres.
 UNITS_M = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254, "ft": 0.3048}
-#: Formats read by :func:`load_part`.
-FORMATS = ("stl", "obj", "ply")
+#: Formats read by :func:`load_part`; the CAD ones through OpenCASCADE (``cascadio``).
+FORMATS = ("stl", "obj", "ply", "step", "stp")
+CAD_FORMATS = ("step", "stp")
 #: Largest and smallest plausible part extents [m]; outside, a UnitsWarning names likely units.
 PLAUSIBLE_EXTENT_M = (1e-3, 10.0)
 #: The extents the CLI accepts without ``--force-size`` [m] (:func:`size_problem`).
@@ -70,15 +72,22 @@ def load_part(
     units: str = "mm",
     name: str | None = None,
     on_degenerate: str = "drop",
+    tolerance_mm: float = 0.01,
 ) -> Part:
-    """Load an STL, OBJ or PLY file as a :class:`Part` in metres.
+    """Load an STL, OBJ, PLY or STEP file as a :class:`Part` in metres.
 
     A file of several bodies is loaded as one part (with a
-    :class:`~inspectsdk.errors.MultipleBodiesWarning`).
+    :class:`~inspectsdk.errors.MultipleBodiesWarning`). STEP files (``.step``, ``.stp``)
+    are tessellated by OpenCASCADE through trimesh and ``cascadio`` (the ``formats``
+    extra) and carry their own length unit.
 
     Args:
         path: The mesh file.
-        units: Length unit of the file's coordinates, one of :data:`UNITS_M`.
+        units: Length unit of the file's coordinates, one of :data:`UNITS_M`; a STEP file
+            names its own, and this is not applied to it.
+        tolerance_mm: A STEP file's tessellation tolerance: the largest distance between
+            a triangle and the CAD surface it stands for [mm] (OpenCASCADE's linear
+            deflection).
         name: The part's name; the file stem by default.
         on_degenerate: "drop" removes zero-area and repeated faces, which CAD and scanner
             exports often carry, with a warning that says how many; "raise" refuses them.
@@ -100,17 +109,36 @@ def load_part(
         raise MeshError(source, "no such file")
     if path.stat().st_size == 0:
         raise EmptyMeshError(source, "the file is empty")
+    cad = ext in CAD_FORMATS
+    if cad:
+        _check_cad(source, tolerance_mm)
+    kwargs: dict[str, Any] = {"tol_linear": float(tolerance_mm)} if cad else {}
     try:
-        loaded = trimesh.load(path, file_type=ext, force="mesh", process=False)
+        loaded = trimesh.load(path, file_type=ext, force="mesh", process=cad, **kwargs)
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise MeshError(source, f"could not be read as {ext.upper()}: {exc}") from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise EmptyMeshError(source, "holds no faces")
-    vertices = np.asarray(loaded.vertices, dtype=np.float64) * UNITS_M[units]
+    # trimesh reads STEP through a glTF in metres
+    vertices = np.asarray(loaded.vertices, dtype=np.float64) * (1.0 if cad else UNITS_M[units])
     faces = np.asarray(loaded.faces)
-    part = _build(vertices, faces, name or path.stem, source, units, on_degenerate)
+    part = _build(vertices, faces, name or path.stem, source, None if cad else units, on_degenerate)
     log.info("loaded %s: %d faces, extent %s m", source, len(part.faces), part.extents)
     return part
+
+
+def _check_cad(source: str, tolerance_mm: float) -> None:
+    """Raise a :class:`MeshError` if a CAD file cannot be read here, or the tolerance is bad."""
+    import importlib.util
+
+    if not (isinstance(tolerance_mm, (int, float)) and math.isfinite(tolerance_mm)):
+        raise MeshError(source, f"tolerance_mm must be a positive number, got {tolerance_mm!r}")
+    if tolerance_mm <= 0:
+        raise MeshError(source, f"tolerance_mm must be a positive number, got {tolerance_mm!r}")
+    if importlib.util.find_spec("cascadio") is None:
+        raise MeshError(
+            source, "reading STEP needs OpenCASCADE's cascadio: pip install 'inspectsdk[formats]'"
+        )
 
 
 def _build(

@@ -6,7 +6,9 @@ check_raycaster(MyCaster)
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -212,3 +214,95 @@ def toy_chain():
         Shape("flange", "sphere", (0.03,), np.eye(4), name="wrist"),
     )
     return Chain(joints, shapes, "base")
+
+
+def write_step_box(
+    path: str | os.PathLike[str], size_mm: Sequence[float] = (100.0, 60.0, 30.0), name: str = "box"
+) -> Path:
+    """Write a box, its corner at the origin, as an ISO 10303-21 (STEP AP214) boundary
+    representation in millimetres: six planar faces bounded by line edges, and the product
+    structure a CAD reader transfers a shape from. A STEP file the tests make."""
+    sx, sy, sz = (float(v) for v in size_mm)
+    corners = [(x, y, z) for z in (0.0, sz) for y in (0.0, sy) for x in (0.0, sx)]
+    # each face: its corners in order counter-clockwise seen from outside, its normal
+    faces = [
+        ((0, 2, 3, 1), (0, 0, -1)),
+        ((4, 5, 7, 6), (0, 0, 1)),
+        ((0, 1, 5, 4), (0, -1, 0)),
+        ((2, 6, 7, 3), (0, 1, 0)),
+        ((0, 4, 6, 2), (-1, 0, 0)),
+        ((1, 3, 7, 5), (1, 0, 0)),
+    ]
+    rows: list[str] = []
+
+    def add(entity: str) -> str:
+        rows.append(f"#{len(rows) + 1}={entity};")
+        return f"#{len(rows)}"
+
+    def triple(v: Sequence[float]) -> str:
+        return "(" + ",".join(f"{float(c):.6f}" for c in v) + ")"
+
+    def point(v: Sequence[float]) -> str:
+        return add(f"CARTESIAN_POINT('',{triple(v)})")
+
+    def direction(v: Sequence[float] | np.ndarray) -> str:
+        a = np.asarray(v, dtype=float)
+        return add(f"DIRECTION('',{triple(a / np.linalg.norm(a))})")
+
+    vertices = [add(f"VERTEX_POINT('',{point(c)})") for c in corners]
+    edges: dict[tuple[int, int], str] = {}
+
+    def oriented_edge(a: int, b: int) -> str:
+        i, j = min(a, b), max(a, b)
+        if (i, j) not in edges:
+            span = np.subtract(corners[j], corners[i])
+            vector = add(f"VECTOR('',{direction(span)},1.)")
+            line = add(f"LINE('',{point(corners[i])},{vector})")
+            edges[i, j] = add(f"EDGE_CURVE('',{vertices[i]},{vertices[j]},{line},.T.)")
+        return add(f"ORIENTED_EDGE('',*,*,{edges[i, j]},{'.T.' if a < b else '.F.'})")
+
+    shell = []
+    for loop, normal in faces:
+        sides = ",".join(oriented_edge(loop[k], loop[(k + 1) % 4]) for k in range(4))
+        edge_loop = add(f"EDGE_LOOP('',({sides}))")
+        bound = add(f"FACE_OUTER_BOUND('',{edge_loop},.T.)")
+        ref = direction(np.subtract(corners[loop[1]], corners[loop[0]]))
+        frame = add(f"AXIS2_PLACEMENT_3D('',{point(corners[loop[0]])},{direction(normal)},{ref})")
+        plane = add(f"PLANE('',{frame})")
+        shell.append(add(f"ADVANCED_FACE('',({bound}),{plane},.T.)"))
+    closed = add(f"CLOSED_SHELL('',({','.join(shell)}))")
+    solid = add(f"MANIFOLD_SOLID_BREP('{name}',{closed})")
+    mm = add("(LENGTH_UNIT()NAMED_UNIT(*)SI_UNIT(.MILLI.,.METRE.))")
+    rad = add("(NAMED_UNIT(*)PLANE_ANGLE_UNIT()SI_UNIT($,.RADIAN.))")
+    sr = add("(NAMED_UNIT(*)SI_UNIT($,.STERADIAN.)SOLID_ANGLE_UNIT())")
+    eps = add(
+        f"UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),{mm},'distance_accuracy_value','')"
+    )
+    context = add(
+        f"(GEOMETRIC_REPRESENTATION_CONTEXT(3)GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT(({eps}))"
+        f"GLOBAL_UNIT_ASSIGNED_CONTEXT(({mm},{rad},{sr}))REPRESENTATION_CONTEXT('',''))"
+    )
+    z, x = direction((0, 0, 1)), direction((1, 0, 0))
+    origin = add(f"AXIS2_PLACEMENT_3D('',{point((0, 0, 0))},{z},{x})")
+    shape = add(f"ADVANCED_BREP_SHAPE_REPRESENTATION('',({solid},{origin}),{context})")
+    app = add("APPLICATION_CONTEXT('automotive design')")
+    add(f"APPLICATION_PROTOCOL_DEFINITION('international standard','automotive_design',2000,{app})")
+    product_context = add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
+    product = add(f"PRODUCT('{name}','{name}','',({product_context}))")
+    formation = add(f"PRODUCT_DEFINITION_FORMATION('','',{product})")
+    pdc = add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
+    definition = add(f"PRODUCT_DEFINITION('design','',{formation},{pdc})")
+    definition_shape = add(f"PRODUCT_DEFINITION_SHAPE('','',{definition})")
+    add(f"SHAPE_DEFINITION_REPRESENTATION({definition_shape},{shape})")
+    header = [
+        "ISO-10303-21;",
+        "HEADER;",
+        f"FILE_DESCRIPTION(('{name}'),'2;1');",
+        f"FILE_NAME('{name}.step','2026-01-01T00:00:00',(''),(''),'inspectsdk','','');",
+        "FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));",
+        "ENDSEC;",
+        "DATA;",
+    ]
+    out = Path(path)
+    out.write_text("\n".join([*header, *rows, "ENDSEC;", "END-ISO-10303-21;"]) + "\n")
+    return out

@@ -24,14 +24,31 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
 MAX_PROFILES = 1_000_000
 
 
-def load_part_argument(spec: str, units: str | None, force_size: bool) -> Part:
+def cloud_formats(text: str) -> list[str]:
+    """--cloud: comma-separated formats of the scan's cloud; e57 only where pye57 is."""
+    import importlib.util
+
+    from ..export import CLOUD_FORMATS
+
+    out = [f.strip().lower() for f in text.split(",") if f.strip()]
+    bad = [f for f in out if f not in CLOUD_FORMATS]
+    if bad or not out:
+        raise InspectError(f"--cloud {text!r}: use one or more of {', '.join(CLOUD_FORMATS)}")
+    if "e57" in out and importlib.util.find_spec("pye57") is None:
+        raise InspectError("--cloud e57 needs pye57: pip install 'inspectsdk[formats]'")
+    return list(dict.fromkeys(out))
+
+
+def load_part_argument(
+    spec: str, units: str | None, force_size: bool, step_tolerance_mm: float = 0.01
+) -> Part:
     if spec in parts.BUILDERS:
         return parts.get(spec)
     if not Path(spec).suffix:
         return parts.get(spec)  # raises with the list of built-in names
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=r".*that looks wrong", module="inspectsdk")
-        part = load_part(spec, units=units or "mm")
+        part = load_part(spec, units=units or "mm", tolerance_mm=step_tolerance_mm)
     problem = size_problem(part, units or "mm")
     if problem and not (force_size and units is not None):
         how = (

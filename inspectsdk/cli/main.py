@@ -148,6 +148,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=1,
         help="keep the points of every k-th ray in scan.ply (default 1: every valid point)",
     )
+    plan.add_argument(
+        "--cloud",
+        default="ply",
+        help="the scan's cloud formats, comma-separated: ply (default), pcd, e57 (one scan per "
+        "pass with its pose; needs inspectsdk[formats])",
+    )
+    plan.add_argument(
+        "--step-tolerance",
+        type=float,
+        default=0.01,
+        help="a STEP part's tessellation tolerance [mm] (default 0.01)",
+    )
     plan.add_argument("--no-report", action="store_true", help="skip the figures and HTML")
     plan.add_argument(
         "--allow-collisions",

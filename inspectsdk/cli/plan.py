@@ -30,6 +30,7 @@ from .common import (
     EXIT_INCOMPLETE,
     EXIT_OK,
     check_profiles,
+    cloud_formats,
     direction,
     load_part_argument,
     part_pose,
@@ -82,6 +83,7 @@ def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequenc
 def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     """Every cheap check of ``plan``, before the part is loaded."""
     sensor = sensor_argument(args.n_points)
+    args.cloud_formats = cloud_formats(args.cloud)
     if args.policy != "straight":
         load_policy(args.policy, sensor)  # a bad name or file fails here, not after planning
     direction(args.direction)
@@ -202,7 +204,7 @@ def _mark_colliding(path: Path, hits: int) -> None:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     job = _check_plan_arguments(args)
-    part = load_part_argument(args.part, args.units, args.force_size)
+    part = load_part_argument(args.part, args.units, args.force_size, args.step_tolerance)
     passes = _passes(args, part, job.sensor)
     if job.robot is not None and job.T_base_part is not None:
         check_reach(job.robot, part, passes, job.T_base_part, job.sensor)
@@ -307,7 +309,8 @@ def _write_plan_outputs(
     program = traj is not None and (collisions is None or collisions.ok or args.allow_collisions)
     with job.out.staging() as stage:
         (stage / "metrics.json").write_text(dumps(summary))
-        export(metrics, stage / "scan.ply")
+        for fmt in args.cloud_formats:
+            export(metrics, stage / f"scan.{fmt}", plan=plan)
         if not args.no_report:
             extra = {"passes": str(len(plan)), "profiles": str(plan.n_profiles)}
             if traj is not None:
@@ -342,8 +345,9 @@ def _write_plan_outputs(
             export(traj, stage / "trajectory.yaml")  # ROS 2, at the program's waypoints
             export(traj, stage / "trajectory_goal.yaml", "ros-goal")
         names = sorted(p.name for p in stage.iterdir())
-    thinned = "" if args.ply_stride == 1 else f"; scan.ply thinned to every {args.ply_stride}th ray"
+    clouds = ", ".join(f"scan.{f}" for f in args.cloud_formats)
+    thinned = "" if args.ply_stride == 1 else f"; thinned to every {args.ply_stride}th ray"
     print(
         f"wrote {', '.join(names)} to {job.out.path}/ ({len(metrics.cloud_points):,} points in "
-        f"scan.ply{thinned})"
+        f"{clouds}{thinned})"
     )
