@@ -14,6 +14,7 @@ import html
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -113,6 +114,7 @@ def fig_errors(results: Results, path: Path) -> None:
 
 
 def fig_cloud(part: Part, m: Metrics, name: str, path: Path) -> None:
+    """The cloud coloured by distance error, from above (x–y) and from the front (x–z)."""
     plt = _plt()
     p = m.cloud_points * 1e3
     e = m.cloud_distance_errors_m * 1e3
@@ -120,22 +122,90 @@ def fig_cloud(part: Part, m: Metrics, name: str, path: Path) -> None:
         pick = np.random.default_rng(0).choice(len(p), 300_000, replace=False)
         p, e = p[pick], e[pick]
     b = part.bounds * 1e3
-    aspect = (b[1, 1] - b[0, 1]) / max(b[1, 0] - b[0, 0], 1e-9)
-    fig, ax = plt.subplots(figsize=(11, max(3.0, 11 * aspect) + 1))
-    lim = max(1.0, float(np.percentile(np.abs(e), 99))) if len(e) else 1.0
-    sc = ax.scatter(
-        p[:, 0], p[:, 1], c=e, s=0.3, cmap="coolwarm", vmin=-lim, vmax=lim, rasterized=True
+    ext = np.maximum(b[1] - b[0], 1e-9)
+    top, front = ext[1] / ext[0], ext[2] / ext[0]
+    fig, axes = plt.subplots(
+        2,
+        1,
+        figsize=(11, max(2.0, 10 * top) + max(1.5, 10 * front) + 1.5),
+        height_ratios=[max(top, 0.15), max(front, 0.1)],
+        layout="constrained",
     )
-    ax.set_aspect("equal")
-    ax.set_xlim(b[0, 0], b[1, 0])
-    ax.set_ylim(b[0, 1], b[1, 1])
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    fig.colorbar(sc, ax=ax, label="distance error [mm]", shrink=0.8)
-    ax.set_title(f"Scanned points coloured by distance error, top view ({name})")
-    fig.tight_layout()
+    lim = max(1.0, float(np.percentile(np.abs(e), 99))) if len(e) else 1.0
+    sc = None
+    for ax, (i, j), view in zip(axes, ((0, 1), (0, 2)), ("top", "front"), strict=True):
+        order = np.argsort(p[:, 3 - i - j])  # the nearer points drawn last
+        if view == "front":
+            order = order[::-1]
+        sc = ax.scatter(
+            p[order, i], p[order, j], c=e[order], s=0.3, cmap="coolwarm", vmin=-lim, vmax=lim,
+            rasterized=True,
+        )  # fmt: skip
+        ax.set_aspect("equal")
+        ax.set_xlim(b[0, i], b[1, i])
+        ax.set_ylim(b[0, j], b[1, j])
+        ax.set_xlabel("xyz"[i] + " [mm]")
+        ax.set_ylabel("xyz"[j] + " [mm]")
+        ax.set_title(f"{view} view", fontsize=9)
+    if sc is not None:
+        fig.colorbar(sc, ax=axes, label="distance error [mm]", shrink=0.8)
+    fig.suptitle(f"Scanned points coloured by distance error ({name})")
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def fig_joints(robot: Any, trajectory: Any, path: Path) -> None:
+    """Each joint's position and velocity over the motion against its limits (dashed);
+    the scan passes shaded."""
+    plt = _plt()
+    d = robot.description
+    t, q, qd = trajectory.t, trajectory.q, trajectory.qd
+    n = q.shape[1]
+    fig, axes = plt.subplots(2, 1, figsize=(11, 7), sharex=True, layout="constrained")
+    for k in range(n):
+        line = axes[0].plot(t, np.degrees(q[:, k]), lw=1.0, label=trajectory.joint_names[k])[0]
+        c = line.get_color()
+        for lim in (d.lower[k], d.upper[k]):
+            if abs(lim) < 100:  # a continuous joint's huge limits stay off the plot
+                axes[0].axhline(np.degrees(lim), color=c, ls="--", lw=0.6)
+        axes[1].plot(t, np.degrees(qd[:, k]) / np.degrees(d.velocity[k]), lw=1.0, color=c)
+    axes[1].axhline(1.0, color="k", ls="--", lw=0.6)
+    axes[1].axhline(-1.0, color="k", ls="--", lw=0.6)
+    scanning = trajectory.pass_index >= 0
+    for ax in axes:
+        ax.fill_between(t, 0, 1, where=scanning, color="0.9", transform=ax.get_xaxis_transform())
+    axes[0].set_ylabel("position [deg] (limits dashed)")
+    axes[1].set_ylabel("velocity / its limit")
+    axes[1].set_xlabel("time [s] (grey: scanning)")
+    axes[0].legend(loc="upper right", fontsize=8, ncol=min(n, 6))
+    fig.suptitle(f"{d.name} joints over the motion ({trajectory.duration_s:.1f} s)")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _pass_table(plan: Plan, m: Metrics, trajectory: Any) -> str:
+    """One row per pass: profiles, length, robot time, status and the cloud's errors."""
+    rows = []
+    for k, tr in enumerate(plan):
+        sel = m.cloud_pass == k
+        ed = np.abs(m.cloud_distance_errors_m[sel].astype(float)) * 1e3
+        ea = np.degrees(np.abs(m.cloud_orientation_errors_rad[sel].astype(float)))
+        secs = "—"
+        if trajectory is not None:
+            pt = trajectory.profile_t[trajectory.profile_pass == k]
+            secs = f"{pt[-1] - pt[0]:.2f}" if len(pt) else "—"
+        d, a = (f"{x.mean():.3f}" if len(x) else "—" for x in (ed, ea))
+        rows.append(
+            f"<tr><td>{k}</td><td>{len(tr)}</td><td>{1e3 * tr.scan_pass.length_m:.0f}</td>"
+            f"<td>{secs}</td><td>{html.escape(tr.status)}</td><td>{d}</td><td>{a}</td>"
+            f"<td>{int(sel.sum()):,}</td></tr>"
+        )
+    return (
+        "<h2>Passes</h2><table><tr><th>pass</th><th>profiles</th><th>length [mm]</th>"
+        "<th>robot time [s]</th><th>status</th><th>distance MAE [mm]</th>"
+        "<th>orientation MAE [°]</th><th>cloud points</th></tr>" + "".join(rows) + "</table>"
+        "<p>Per-pass errors over the cloud's points (scan.ply).</p>"
+    )
 
 
 def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
@@ -144,7 +214,11 @@ def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
     cols = min(n, 4)
     rows = int(np.ceil(n / cols))
     fig, axes = plt.subplots(
-        rows, cols, figsize=(max(8.0, 4.5 * cols), 1.0 + 3.2 * rows), squeeze=False
+        rows,
+        cols,
+        figsize=(max(8.0, 4.5 * cols), 1.2 + 3.2 * rows),
+        squeeze=False,
+        layout="constrained",  # room for the two-line title above the panels' own
     )
     vmax = max(1, max(int(d.max()) for d in m.density_maps))
     im = None
@@ -239,22 +313,15 @@ def fig_coverage(part: Part, m: Metrics, name: str, path: Path, most: int = 60_0
 
 def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
     plt = _plt()
-    from .passes import surface_heights
+    from .report_3d import display_mesh
 
     fig = plt.figure(figsize=(10, 7))
     ax = fig.add_subplot(projection="3d")
     b = part.bounds
-    gx, gy = np.meshgrid(np.linspace(b[0, 0], b[1, 0], 120), np.linspace(b[0, 1], b[1, 1], 80))
-    pts = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
-    gz = surface_heights(part, pts, np.array([0.0, 0.0, -1.0])).reshape(gx.shape)
-    ax.plot_surface(
-        gx * 1e3,
-        gy * 1e3,
-        np.ma.masked_invalid(gz * 1e3),
-        color="0.7",
-        alpha=0.6,
-        linewidth=0,
-        antialiased=False,
+    mesh = display_mesh(part, 20_000)  # the mesh itself, decimated for matplotlib
+    v = np.asarray(mesh.vertices) * 1e3
+    ax.plot_trisurf(
+        v[:, 0], v[:, 1], v[:, 2], triangles=mesh.faces, color="0.75", alpha=0.5, linewidth=0
     )
     tops = []
     for k, tr in enumerate(plan):
@@ -290,6 +357,27 @@ def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
     plt.close(fig)
 
 
+def _scene(
+    part: Part, plan: Plan, m: Metrics, robot: Any, trajectory: Any, T_base_part: Any
+) -> tuple[str, str]:
+    """The 3-D view's HTML and the script tag of plotly.js; a note where plotly is missing."""
+    import importlib.util
+
+    from . import report_3d
+
+    if importlib.util.find_spec("plotly") is None:  # it comes with the report extra
+        return "<p>(the 3-D view needs plotly: pip install 'inspectsdk[report]')</p>", ""
+    fig = report_3d.scene_figure(part, plan, m, robot, trajectory, T_base_part)
+    what = (
+        "The part coloured by surface coverage or distance error (buttons), the scan "
+        "coloured by distance error, what was missed and why, the passes and sensor frames"
+        + (", the robot at its first and last profile" if robot is not None else "")
+        + ". Drag to turn, scroll to zoom, click the legend to hide or show."
+    )
+    div = f"<h2>3-D view</h2><p>{html.escape(what)}</p>{report_3d.scene_html(fig)}"
+    return div, f"<script>{report_3d.plotlyjs()}</script>"
+
+
 def _uncovered_lines(m: Metrics) -> dict[str, str]:
     """What the main plan's scan left uncovered, by reason, for the summary list."""
     cov = m.coverage_map
@@ -308,15 +396,25 @@ def write_report(
     main: str | None = None,
     extra: Mapping[str, str] | None = None,
     figures: Sequence[tuple[str, str, Callable[[Path], None]]] = (),
+    *,
+    robot: Any = None,
+    trajectory: Any = None,
+    T_base_part: np.ndarray | None = None,
 ) -> Path:
     """Write the figures and ``report.html`` into ``out``; returns the HTML's path.
 
+    The page opens with an interactive 3-D view (:mod:`inspectsdk.report_3d`, plotly.js
+    inlined: no server, no internet), then the summary, a table per pass and the figures.
+
     Args:
-        results: planner name → (plan, metrics); ``main`` names the one shown in the cloud,
-            density and 3-D figures (the first by default).
+        results: planner name → (plan, metrics); ``main`` names the one shown in the 3-D
+            view, the cloud, density and trajectory figures (the first by default).
         extra: more lines for the summary table (label → text).
         figures: more figures, as (file name, title, draw(path)); the placement search's
             reachability map, for one.
+        robot, trajectory, T_base_part: the robot, its timed motion of the main plan and the
+            part's pose: the 3-D view draws the robot, and figures show the joints against
+            their limits.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -343,6 +441,9 @@ def write_report(
         ),
         *figures,
     ]
+    if robot is not None and trajectory is not None:
+        title = "Joints against their limits"
+        figs.append(("joints.png", title, lambda p: fig_joints(robot, trajectory, p)))
     for name, _, draw in figs:
         draw(out / name)
     rows = "".join(
@@ -358,19 +459,21 @@ def write_report(
     body = "".join(
         f"<h2>{html.escape(t)}</h2><img src='{n}' alt='{html.escape(t)}'>" for n, t, _ in figs
     )
+    scene, js = _scene(part, plan, m, robot, trajectory, T_base_part)
     page = f"""<!doctype html><html><head><meta charset="utf-8">
-<title>inspectsdk report: {html.escape(part.name)}</title>
+<title>inspectsdk report: {html.escape(part.name)}</title>{js}
 <style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}img{{max-width:100%}}
 table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:4px 8px;text-align:right}}
 </style></head><body>
-<h1>Scan report: {html.escape(part.name)}</h1>
+<h1>Scan report: {html.escape(part.name)}</h1>{scene}
 <p>Full-resolution simulated scans (N = {plan.sensor.n_points}, noise on), scored by
 inspectsdk.evaluate. Distance error z_s − W_d; orientation error in the pitch plane; incidence:
 the full angle between each point's normal and the optical axis.</p>
 <table><tr><th>planner</th><th>distance MAE [mm]</th><th>distance median [mm]</th>
 <th>orientation MAE [°]</th><th>orientation median [°]</th><th>incidence MAE [°]</th>
 <th>surface coverage</th><th>strip coverage</th>
-<th>spacing [mm]</th><th>points</th></tr>{rows}</table><ul>{more}</ul>{body}</body></html>
+<th>spacing [mm]</th><th>points</th></tr>{rows}</table><ul>{more}</ul>
+{_pass_table(plan, m, trajectory)}{body}</body></html>
 """
     path = out / "report.html"
     path.write_text(page)

@@ -329,7 +329,15 @@ def _write_plan_outputs(
                 title = "Where the part can go (placement search)"
                 figures.append(("reachability.png", title, lambda p: found.plot(p, part)))
             write_report(
-                stage, part, results, main=policy_label(args.policy), extra=extra, figures=figures
+                stage,
+                part,
+                results,
+                main=policy_label(args.policy),
+                extra=extra,
+                figures=figures,
+                robot=job.robot if traj is not None else None,
+                trajectory=traj,
+                T_base_part=job.T_base_part,
             )
         if collisions is not None:
             (stage / "collisions.txt").write_text(collisions.report(most=10_000) + "\n")
