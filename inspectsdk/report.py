@@ -248,7 +248,7 @@ def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
         fig.colorbar(im, ax=axes, label="points per mm²", shrink=0.8)
     fig.suptitle(
         f"Point density per pass strip ({name})\nwhite: no part under the strip; "
-        f"dark: part not scanned; coverage {100 * m.coverage:.1f} %"
+        f"dark: part not scanned; strip coverage {100 * m.coverage:.1f} %"
     )
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -375,7 +375,18 @@ def _scene(
         + ". Drag to turn, scroll to zoom, click the legend to hide or show."
     )
     div = f"<h2>3-D view</h2><p>{html.escape(what)}</p>{report_3d.scene_html(fig)}"
-    return div, f"<script>{report_3d.plotlyjs()}</script>"
+    return div, f"<script>{_ERRORS_JS}</script><script>{report_3d.plotlyjs()}</script>"
+
+
+#: Counts the page's script errors and console.error calls into the body's
+#: ``data-console-errors`` once the 3-D view is drawn (what a browser test reads).
+_ERRORS_JS = (
+    "window.inspectsdkErrors=[];"
+    "window.addEventListener('error',function(e){inspectsdkErrors.push(String(e.message))});"
+    "(function(){var ce=console.error;console.error=function(){"
+    "inspectsdkErrors.push(Array.prototype.join.call(arguments,' '));"
+    "return ce.apply(console,arguments)}})();"
+)
 
 
 def _uncovered_lines(m: Metrics) -> dict[str, str]:

@@ -330,8 +330,13 @@ def _robot_traces(
 
 def scene_html(fig: Any, div_id: str = "scene") -> str:
     """The figure as a ``<div>`` and its script, for a page that inlines :func:`plotlyjs`;
-    once drawn, the page's body gets ``data-scene-ready`` (ms since the page started)."""
+    once drawn, the page's body gets ``data-scene-ready`` (ms since the page started),
+    ``data-scene-canvas`` (the view's canvases) and ``data-console-errors`` (the errors
+    the page's error counter saw so far)."""
     ready = (
+        "var errs=(window.inspectsdkErrors||[]);"
+        "document.body.setAttribute('data-console-errors', String(errs.length));"
+        "document.body.setAttribute('data-first-error', errs.length ? errs[0] : '');"
         "document.body.setAttribute('data-scene-ready', performance.now().toFixed(0));"
         "document.body.setAttribute('data-scene-canvas',"
         " String(document.querySelectorAll('#" + div_id + " canvas').length));"
