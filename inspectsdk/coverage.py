@@ -174,20 +174,17 @@ def view_cosines(
     sensor: SensorSpec,
     floor_z_m: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """How each sample looks from each approach direction.
+    """How each sample looks from each approach direction, as three (m, k) arrays.
 
-    Returns:
-        cos: (m, k) cosine of the angle between the sample's normal and -approach.
-        sight: (m, k) the sample is within the sensor's incidence limit of the approach,
-            nothing of the part lies on its line of sight back along it (the laser's), nor
-            on its line to the camera for one at least of 8 camera positions around the
-            optical axis (the scan direction, which sets the camera's side, is free).
-        clear: (m, k) in sight, and the sensor can come close enough: with the sample at the
-            far end of the depth of field, no part of the part lies behind the window within
-            the housing's depth, over a disc of the housing's half length (any pass
-            direction) and the disc stays above the floor -- :func:`housing_fits`.
-        ``floor_z_m``: the plane the part rests on (part frame z [m]); its lowest point by
-        default.
+    ``cos``: the cosine of the angle between the sample's normal and -approach. ``sight``:
+    the sample is within the sensor's incidence limit of the approach, nothing of the part
+    lies on its line of sight back along it (the laser's), nor on its line to the camera for
+    one at least of 8 camera positions around the optical axis (the scan direction, which
+    sets the camera's side, is free). ``clear``: in sight, and the sensor can come close
+    enough: with the sample at the far end of the depth of field, no part of the part lies
+    behind the window within the housing's depth, over a disc of the housing's half length
+    (any pass direction), and the disc stays above the floor (:func:`housing_fits`;
+    ``floor_z_m``, part frame z [m], the part's lowest point by default).
     """
     a = np.atleast_2d(np.asarray(approaches, dtype=np.float64))
     cos = samples.normals @ -a.T
