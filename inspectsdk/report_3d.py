@@ -50,16 +50,17 @@ def display_mesh(part: Part, max_faces: int = MAX_FACES) -> trimesh.Trimesh:
         return part
 
 
-def _vertex_means(vertices: np.ndarray, points: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Mean of ``values`` over the points nearest each vertex; NaN where none is."""
+def _face_means(mesh: trimesh.Trimesh, points: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Mean of ``values`` over the points nearest each face's centre; NaN where none is
+    (drawn grey: a face colours only by what lies on it, never blends into its neighbours)."""
     from scipy.spatial import cKDTree
 
-    out = np.full(len(vertices), np.nan)
+    out = np.full(len(mesh.faces), np.nan)
     if len(points) == 0:
         return out
-    _, near = cKDTree(vertices).query(points, workers=-1)
-    n = np.bincount(near, minlength=len(vertices))
-    s = np.bincount(near, weights=values, minlength=len(vertices))
+    _, near = cKDTree(mesh.triangles_center).query(points, workers=-1)
+    n = np.bincount(near, minlength=len(out))
+    s = np.bincount(near, weights=values, minlength=len(out))
     out[n > 0] = s[n > 0] / n[n > 0]
     return out
 
@@ -133,17 +134,19 @@ def scene_figure(
     f = np.asarray(mesh.faces)
     cov = metrics.coverage_map
     s = cov.samples
-    covered = _vertex_means(np.asarray(mesh.vertices), s.points, cov.covered.astype(float))
+    covered = _face_means(mesh, s.points, cov.covered.astype(float))
     rng = np.random.default_rng(0)
     q, e = metrics.cloud_points, np.abs(metrics.cloud_distance_errors_m.astype(float)) * mm
     sub = rng.choice(len(q), min(len(q), 300_000), replace=False) if len(q) else np.zeros(0, int)
-    err = _vertex_means(np.asarray(mesh.vertices), q[sub], e[sub])
+    err = _face_means(mesh, q[sub], e[sub])
     e_max = max(0.05, float(np.nanpercentile(err, 98))) if np.isfinite(err).any() else 1.0
     traces: list[Any] = []
     red_green = [[0.0, "#d62728"], [0.5, "#ffdd57"], [1.0, "#2ca02c"]]
     magma = [[0.0, "#fcfdbf"], [0.5, "#e3466c"], [1.0, "#3b0f70"]]
     lo_c, lo_e = -0.05, -0.05 * e_max
-    common = dict(x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2])
+    common = dict(
+        x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2], intensitymode="cell"
+    )
     traces.append(
         go.Mesh3d(
             **common,
@@ -151,7 +154,7 @@ def scene_figure(
             cmin=lo_c,
             cmax=1.0,
             colorscale=_grey_below(red_green, lo_c, 1.0),
-            colorbar=dict(title="covered", x=0.0, len=0.5, tickformat=".0%"),
+            colorbar=dict(title="covered", x=1.0, len=0.5, tickformat=".0%"),
             name="part: coverage",
             hovertemplate="covered %{intensity:.0%}<extra></extra>",
             flatshading=True,
@@ -164,7 +167,7 @@ def scene_figure(
             cmin=lo_e,
             cmax=e_max,
             colorscale=_grey_below(magma, lo_e, e_max),
-            colorbar=dict(title="|e_d| mm", x=0.0, len=0.5),
+            colorbar=dict(title="|e_d| mm", x=1.0, len=0.5),
             name="part: distance error",
             hovertemplate="|e_d| %{intensity:.3f} mm<extra></extra>",
             flatshading=True,
@@ -186,7 +189,7 @@ def scene_figure(
                 cmin=-lim,
                 cmax=lim,
                 colorscale="RdBu_r",
-                colorbar=dict(title="e_d mm", x=1.0, len=0.5),
+                colorbar=dict(title="e_d mm", x=1.08, len=0.5),
             ),
             name=f"scan ({len(pick):,} of {len(q):,} points)",
             visible="legendonly",  # the part's colours first; a click shows the cloud
@@ -254,15 +257,17 @@ def _pass_traces(plan: Plan) -> list[Any]:
     import plotly.graph_objects as go
 
     mm, W_d, half = 1e3, plan.sensor.working_distance_m, plan.sensor.line_width_m / 2
-    out = []
+    out: list[Any] = []
     axes: list[np.ndarray] = []
     lines: list[np.ndarray] = []
     nan = np.full((1, 3), np.nan)
+    many = len(plan) > 10  # one legend entry for all (each pass says itself on hover)
     for k, tr in enumerate(plan):
         T = tr.T_part_sensor
         if len(T) == 0:
             continue
         o = T[:, :3, 3] * mm
+        label = f"pass {k} ({tr.status}, {len(T)} profiles)"
         out.append(
             go.Scatter3d(
                 x=o[:, 0],
@@ -270,8 +275,11 @@ def _pass_traces(plan: Plan) -> list[Any]:
                 z=o[:, 2],
                 mode="lines",
                 line=dict(width=4),
-                name=f"pass {k} ({tr.status}, {len(T)} profiles)",
+                name=f"passes 0–{len(plan) - 1}" if many else label,
+                hovertext=label,
+                hoverinfo="text",
                 legendgroup="passes",
+                showlegend=not many or not out,
             )
         )
         for i in np.unique(np.linspace(0, len(T) - 1, FRAMES_PER_PASS).astype(int)):
