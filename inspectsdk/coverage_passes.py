@@ -266,7 +266,8 @@ def _raster(
         us = u[order]
         cuts = np.flatnonzero(np.diff(us) > gap) + 1
         for run in np.split(order, cuts):
-            u0, u1 = _on_patch(part, patch_faces, vi * c + (top + 0.01) * up, d, a, u[run])
+            base_i = vi * c + (top + 0.01) * up
+            u0, u1 = _on_patch(part, patch_faces, base_i, d, a, u[run], width / 2)
             u0, u1 = u0 - margin_m, u1 + margin_m
             short = min_length - (u1 - u0)
             if short > 0:  # a planner needs a run-up: a few mm of pass end before they stop
@@ -285,17 +286,20 @@ def _on_patch(
     d: np.ndarray,
     a: np.ndarray,
     u: np.ndarray,
+    half_width: float,
     step_m: float = 2e-3,
 ) -> tuple[float, float]:
-    """The stretch of a run (its samples' advances ``u``) where the line's centre, looking
-    along ``a`` from ``base + u d``, first meets the patch's ``faces``: a pass over an
-    opening or another view's patch at its end starts and ends on its own patch. The run's
-    own extent where the centre meets the patch nowhere (a patch narrower than the line)."""
+    """The stretch of a run (its samples' advances ``u``) where the strip, looking along
+    ``a`` from ``base + u d`` (5 lanes across its width), first meets the patch's ``faces``:
+    a pass whose ends lie over an opening or another view's patch starts and ends on its
+    own. The run's own extent where no lane meets the patch (a patch seen only obliquely)."""
     lo, hi = float(u.min()), float(u.max())
     us = np.arange(lo, hi + step_m / 2, step_m)
-    o = base + us[:, None] * d
+    across = np.cross(d, a)
+    lanes = np.linspace(-0.9, 0.9, 5) * half_width
+    o = (base + us[:, None, None] * d + lanes[None, :, None] * across).reshape(-1, 3)
     _, face, _ = get_raycaster(part, "embree").first_hit(o, np.broadcast_to(a, o.shape))
-    on = np.isin(face, faces)
+    on = np.isin(face, faces).reshape(len(us), len(lanes)).any(axis=1)
     if not on.any():
         return lo, hi
     return float(us[on][0]), float(us[on][-1])
