@@ -283,9 +283,12 @@ def evaluate(
         return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
 
     cloud_points = _join(cloud["p"], np.float32, (3,))
+    # points closer along the line than a quarter of the profile spacing add (almost) nothing
+    along = sensor.line_width_m / sensor.n_points * cloud_stride
+    thin = max(1, int(sensor.profile_spacing_m / along / 4))
     cov = surface_coverage(
         part,
-        cloud_points,
+        cloud_points[::thin],
         [p.approach for _, p in items],
         sensor,
         region,
