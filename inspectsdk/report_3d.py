@@ -50,18 +50,26 @@ def display_mesh(part: Part, max_faces: int = MAX_FACES) -> trimesh.Trimesh:
         return part
 
 
-def _face_means(mesh: trimesh.Trimesh, points: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Mean of ``values`` over the points nearest each face's centre; NaN where none is
-    (drawn grey: a face colours only by what lies on it, never blends into its neighbours)."""
+def _face_means(
+    mesh: trimesh.Trimesh, points: np.ndarray, values: np.ndarray, reach_m: float, k: int = 4
+) -> np.ndarray:
+    """Each face's mean of ``values`` at the ``k`` points nearest its centre within
+    ``reach_m``; NaN (drawn grey) where none is that near: a face shows what lies on it,
+    never a blend with its neighbours."""
     from scipy.spatial import cKDTree
 
     out = np.full(len(mesh.faces), np.nan)
     if len(points) == 0:
         return out
-    _, near = cKDTree(mesh.triangles_center).query(points, workers=-1)
-    n = np.bincount(near, minlength=len(out))
-    s = np.bincount(near, weights=values, minlength=len(out))
-    out[n > 0] = s[n > 0] / n[n > 0]
+    k = min(k, len(points))
+    dist, near = cKDTree(points).query(
+        mesh.triangles_center, k=k, distance_upper_bound=reach_m, workers=-1
+    )
+    dist, near = dist.reshape(len(out), k), near.reshape(len(out), k)
+    ok = np.isfinite(dist)
+    vals = np.where(ok, values[np.minimum(near, len(points) - 1)], 0.0)
+    n = ok.sum(axis=1)
+    out[n > 0] = vals[n > 0].sum(axis=1) / n[n > 0]
     return out
 
 
@@ -134,11 +142,11 @@ def scene_figure(
     f = np.asarray(mesh.faces)
     cov = metrics.coverage_map
     s = cov.samples
-    covered = _face_means(mesh, s.points, cov.covered.astype(float))
+    covered = _face_means(mesh, s.points, cov.covered.astype(float), 2.5 * s.spacing_m)
     rng = np.random.default_rng(0)
     q, e = metrics.cloud_points, np.abs(metrics.cloud_distance_errors_m.astype(float)) * mm
     sub = rng.choice(len(q), min(len(q), 300_000), replace=False) if len(q) else np.zeros(0, int)
-    err = _face_means(mesh, q[sub], e[sub])
+    err = _face_means(mesh, q[sub], e[sub], 2.5 * cov.radius_m)
     e_max = max(0.05, float(np.nanpercentile(err, 98))) if np.isfinite(err).any() else 1.0
     traces: list[Any] = []
     red_green = [[0.0, "#d62728"], [0.5, "#ffdd57"], [1.0, "#2ca02c"]]
