@@ -116,6 +116,8 @@ def load_part(
     try:
         loaded = trimesh.load(path, file_type=ext, force="mesh", process=cad, **kwargs)
     except Exception as exc:  # trimesh raises many types for unreadable files
+        if cad:  # cascadio writes no glTF when OpenCASCADE transfers no shape
+            raise MeshError(source, "OpenCASCADE read no shape from it: not a STEP model") from exc
         raise MeshError(source, f"could not be read as {ext.upper()}: {exc}") from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise EmptyMeshError(source, "holds no faces")

@@ -64,10 +64,10 @@ def test_missing_file(tmp_path, capsys):
 
 
 def test_unsupported_format(tmp_path, capsys):
-    path = tmp_path / "part.step"
-    path.write_text("ISO-10303-21;")
+    path = tmp_path / "part.dwg"
+    path.write_text("AC1032")
     assert main(["plan", str(path), "--out", str(tmp_path / "out")]) == 2
-    assert "'step' is not supported" in capsys.readouterr().err
+    assert "'dwg' is not supported" in capsys.readouterr().err
     assert no_outputs(tmp_path)
 
 

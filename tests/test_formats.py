@@ -85,7 +85,7 @@ def test_step_part_loads_in_metres(tmp_path):
         isk.load_part(path, tolerance_mm=0)
     bad = tmp_path / "broken.stp"
     bad.write_text("ISO-10303-21;\nnot a step file\n")
-    with pytest.raises(MeshError, match=r"broken\.stp"):
+    with pytest.raises(MeshError, match=r"broken\.stp.*read no shape from it"):
         isk.load_part(bad)
     # the real path: plan and score the STEP part
     plan = isk.plan_passes(part, [isk.centre_pass(part)], isk.SensorSpec(n_points=64))

@@ -37,9 +37,9 @@ def test_load_converts_units(tmp_path, ext):
 
 
 def test_unsupported_format(tmp_path):
-    path = tmp_path / "part.step"
-    path.write_text("ISO-10303-21;")
-    with pytest.raises(UnsupportedFormatError, match=r"part\.step.*'step' is not supported"):
+    path = tmp_path / "part.dwg"
+    path.write_text("AC1032")
+    with pytest.raises(UnsupportedFormatError, match=r"part\.dwg.*'dwg' is not supported"):
         load_part(path)
 
 

@@ -132,3 +132,29 @@ def cmd_parts(args: argparse.Namespace) -> int:
     atomic_write(Path(args.file), lambda f: f.write(data), binary=binary)
     print(f"wrote {args.file} (millimetres)")
     return EXIT_OK
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    """``inspectsdk batch``: plan each part; exit 0 if all are done, else the worst part's code
+    (3 incomplete, 2 failed, 1 internal error), after the whole batch."""
+    import shlex
+
+    from ..batch import run_batch
+
+    plan_args = shlex.split(args.plan_args)
+    results = run_batch(
+        args.parts,
+        args.out,
+        plan_args,
+        use_ray=False if args.no_ray else None,
+        address=args.address,
+        workers=args.workers,
+    )
+    width = max(len(r.name) for r in results)
+    for r in results:
+        why = f"  {r.error}" if r.error and r.exit_code else ""
+        print(f"  {r.name:<{width}}  {r.status:<10} {r.seconds:6.1f} s{why}")
+    done = sum(r.exit_code == 0 for r in results)
+    print(f"batch: {done} of {len(results)} parts done; summary in {args.out}/batch.csv, .html")
+    codes = [r.exit_code for r in results if r.exit_code]
+    return 0 if not codes else (3 if set(codes) == {3} else min(c for c in codes if c != 3))

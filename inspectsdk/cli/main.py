@@ -28,7 +28,7 @@ from contextlib import contextmanager
 from ..errors import InspectError
 from ..part import FORMATS, UNITS_M
 from ..planner import PITCH_SMOOTHING
-from .commands import cmd_evaluate, cmd_parts, cmd_robots, cmd_train
+from .commands import cmd_batch, cmd_evaluate, cmd_parts, cmd_robots, cmd_train
 from .common import (
     EXIT_ERROR,
     EXIT_INTERNAL,
@@ -228,6 +228,24 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("name", nargs="?")
     pp.add_argument("file", nargs="?", help=f"a {', '.join(FORMATS)} file (millimetres)")
     pp.set_defaults(func=cmd_parts)
+    bt = sub.add_parser(
+        "batch",
+        help="plan many parts: each as `plan` would, into OUT/<name>/, as Ray tasks where Ray "
+        "is installed",
+    )
+    bt.add_argument("parts", nargs="+", help="built-in part names or mesh files")
+    bt.add_argument("--out", required=True, help="the batch's folder")
+    bt.add_argument(
+        "--plan-args",
+        default="",
+        help='arguments for each part\'s plan, quoted: "--robot none --no-compare"',
+    )
+    bt.add_argument(
+        "--address", help="the Ray cluster to join (default: RAY_ADDRESS, else a local Ray)"
+    )
+    bt.add_argument("--workers", type=count(1), help="a local Ray's CPUs (default: all)")
+    bt.add_argument("--no-ray", action="store_true", help="one part after another, here")
+    bt.set_defaults(func=cmd_batch)
     return p
 
 

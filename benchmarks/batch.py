@@ -1,0 +1,82 @@
+"""``inspectsdk batch``: 8 parts one after another in one process against the same 8 as Ray tasks
+on a local Ray with 2 CPUs, in the same run; and Ray's overhead per task (8 parts that fail at
+once, a broken mesh each: Ray's time less one process's, per task).
+
+The parts: the pen holder, the drone body, and 6 procedural closed shapes
+(``parts.closed_shape``, 2 of each kind) written as STL; each planned with
+``--robot none --no-report --no-compare`` (plan, score). Target (issue 21): ratio >= 1.6.
+
+    python benchmarks/batch.py [--repeats 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import machine
+
+from inspectsdk import parts
+from inspectsdk.batch import run_batch
+
+PLAN = ["--robot", "none", "--no-report", "--no-compare"]
+
+
+def part_files(folder: Path) -> list[str]:
+    out = ["pen_holder", "drone_body"]
+    for kind in parts.CLOSED_SHAPES:
+        for k in range(2):
+            p = parts.closed_shape(np.random.default_rng([7, k]), kind)
+            path = folder / f"{kind}_{k}.stl"
+            p.export(path)  # metres in the file: planned with --units m
+            out.append(str(path))
+    return out
+
+
+def timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=1)
+    args = ap.parse_args()
+    print(f"# batch, {machine()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        specs = part_files(folder)
+        plan = [*PLAN, "--units", "m"]
+        one, ray = [], []
+        for k in range(args.repeats):
+            one.append(timed(lambda: run_batch(specs, folder / f"one{k}", plan, use_ray=False)))
+            results = []
+            ray.append(
+                timed(
+                    lambda: results.extend(
+                        run_batch(specs, folder / f"ray{k}", plan, use_ray=True, workers=2)
+                    )
+                )
+            )
+            done = sum(r.exit_code == 0 for r in results)
+            print(f"run {k}: one process {one[-1]:.1f} s, Ray {ray[-1]:.1f} s ({done}/8 done)")
+        t1, t2 = statistics.median(one), statistics.median(ray)
+        print(f"8 parts: one process {t1:.1f} s, local Ray (2 CPUs) {t2:.1f} s: ratio {t1 / t2:.2f}")
+        broken = folder / "broken.stl"
+        broken.write_text("solid nothing\nendsolid\n")
+        bad = [str(broken)] * 8
+        t_one = timed(lambda: run_batch(bad, folder / "bad1", PLAN, use_ray=False))
+        t_ray = timed(lambda: run_batch(bad, folder / "bad2", PLAN, use_ray=True, workers=2))
+        print(
+            f"overhead: 8 instant failures, one process {t_one:.2f} s, Ray {t_ray:.2f} s "
+            f"(start and stop included): {(t_ray - t_one) / 8:.2f} s per task"
+        )
+
+
+if __name__ == "__main__":
+    main()

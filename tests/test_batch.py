@@ -1,0 +1,55 @@
+"""``inspectsdk batch``: many parts as Ray tasks on a local Ray, or in one process; one part's
+failure is reported and the others complete, with the same outputs either way."""
+
+import csv
+
+import pytest
+import trimesh
+
+from inspectsdk.batch import job_names, run_batch
+from inspectsdk.cli import main
+from inspectsdk.errors import InspectError
+
+PLAN = ["--robot", "none", "--no-report", "--n-points", "64", "--policy", "feedback"]
+
+
+@pytest.fixture
+def three_parts(tmp_path):
+    for name, size in (("block", (120.0, 60.0, 30.0)), ("cube", (80.0, 80.0, 40.0))):
+        m = trimesh.creation.box(extents=size)
+        m.apply_translation([0, 0, size[2] / 2])
+        m.export(tmp_path / f"{name}.stl")
+    (tmp_path / "broken.stl").write_text("solid nothing\nendsolid\n")  # no faces
+    return [str(tmp_path / n) for n in ("block.stl", "broken.stl", "cube.stl")]
+
+
+def test_a_batch_on_a_local_ray_equals_one_process(three_parts, tmp_path):
+    pytest.importorskip("ray")
+    on_ray = run_batch(three_parts, tmp_path / "ray", PLAN, use_ray=True, workers=2)
+    here = run_batch(three_parts, tmp_path / "here", PLAN, use_ray=False)
+    assert [r.status for r in on_ray] == ["done", "failed", "done"]
+    assert [r.status for r in here] == ["done", "failed", "done"]
+    assert on_ray[1].error.endswith("broken.stl': holds no faces")
+    for r, h in zip(on_ray, here, strict=True):
+        if r.exit_code == 0:
+            for f in ("metrics.json", "scan.ply"):
+                assert (r.out / f).read_bytes() == (h.out / f).read_bytes(), (r.name, f)
+            assert r.metrics["distance_mae_mm"] < 0.1
+    rows = list(csv.DictReader(open(tmp_path / "ray" / "batch.csv")))
+    assert [row["part"] for row in rows] == ["block", "broken", "cube"]
+    assert rows[1]["status"] == "failed" and "holds no faces" in rows[1]["error"]
+    assert float(rows[0]["surface_coverage"]) > 0.9
+    assert (tmp_path / "ray" / "logs" / "broken.log").read_text().startswith("inspectsdk: error")
+    assert "2 of 3 parts done" in (tmp_path / "ray" / "batch.html").read_text()
+
+
+def test_the_batch_command(three_parts, tmp_path, capsys):
+    out = tmp_path / "b"
+    args = ["batch", *three_parts, "--out", str(out), "--no-ray", "--plan-args", " ".join(PLAN)]
+    assert main(args) == 2  # the broken part's code, after the whole batch
+    text = capsys.readouterr().out
+    assert "2 of 3 parts done" in text and "holds no faces" in text
+    assert (out / "block" / "metrics.json").is_file() and (out / "cube" / "scan.ply").is_file()
+    with pytest.raises(InspectError, match="give OUT, not --out"):
+        run_batch(three_parts[:1], tmp_path / "x", ["--out", "elsewhere"], use_ray=False)
+    assert job_names(["a.stl", "b/a.stl", "pen_holder"]) == ["a", "a_2", "pen_holder"]
