@@ -1,6 +1,6 @@
-"""``inspectsdk batch``: 8 parts one after another in one process against the same 8 as Ray tasks
-on a local Ray with 2 CPUs, in the same run; and Ray's overhead per task (8 parts that fail at
-once, a broken mesh each: Ray's time less one process's, per task).
+"""``inspectsdk batch``: 8 parts one after another (``--no-ray``: a ``plan`` process each) against
+the same 8 as Ray tasks on a local Ray with 2 CPUs, in the same run; and Ray's overhead per task
+(8 parts that fail at once, a broken mesh each: Ray's time less the other's, per task).
 
 The parts: the pen holder, the drone body, and 6 procedural closed shapes
 (``parts.closed_shape``, 2 of each kind) written as STL; each planned with
@@ -37,12 +37,6 @@ def part_files(folder: Path) -> list[str]:
     return out
 
 
-def timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=1)
@@ -54,24 +48,27 @@ def main() -> None:
         plan = [*PLAN, "--units", "m"]
         one, ray = [], []
         for k in range(args.repeats):
-            one.append(timed(lambda: run_batch(specs, folder / f"one{k}", plan, use_ray=False)))
-            results = []
-            ray.append(
-                timed(
-                    lambda: results.extend(
-                        run_batch(specs, folder / f"ray{k}", plan, use_ray=True, workers=2)
-                    )
-                )
-            )
+            t0 = time.perf_counter()
+            run_batch(specs, folder / f"one{k}", plan, use_ray=False)
+            one.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            results = run_batch(specs, folder / f"ray{k}", plan, use_ray=True, workers=2)
+            ray.append(time.perf_counter() - t0)
             done = sum(r.exit_code == 0 for r in results)
             print(f"run {k}: one process {one[-1]:.1f} s, Ray {ray[-1]:.1f} s ({done}/8 done)")
         t1, t2 = statistics.median(one), statistics.median(ray)
-        print(f"8 parts: one process {t1:.1f} s, local Ray (2 CPUs) {t2:.1f} s: ratio {t1 / t2:.2f}")
+        print(
+            f"8 parts: one process {t1:.1f} s, local Ray (2 CPUs) {t2:.1f} s: ratio {t1 / t2:.2f}"
+        )
         broken = folder / "broken.stl"
         broken.write_text("solid nothing\nendsolid\n")
         bad = [str(broken)] * 8
-        t_one = timed(lambda: run_batch(bad, folder / "bad1", PLAN, use_ray=False))
-        t_ray = timed(lambda: run_batch(bad, folder / "bad2", PLAN, use_ray=True, workers=2))
+        t0 = time.perf_counter()
+        run_batch(bad, folder / "bad1", PLAN, use_ray=False)
+        t_one = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_batch(bad, folder / "bad2", PLAN, use_ray=True, workers=2)
+        t_ray = time.perf_counter() - t0
         print(
             f"overhead: 8 instant failures, one process {t_one:.2f} s, Ray {t_ray:.2f} s "
             f"(start and stop included): {(t_ray - t_one) / 8:.2f} s per task"

@@ -1,23 +1,23 @@
-"""Batches: ``inspectsdk plan`` over many parts, as Ray tasks or in one process.
+"""Batches: ``inspectsdk plan`` over many parts, as Ray tasks or one after another.
 
-:func:`run_batch` runs one ``plan`` per part, each into its own folder ``OUT/<name>/`` with the
-outputs ``plan`` writes, its console output in ``OUT/logs/<name>.log``; one part's failure is
-reported in the summary and does not stop the others. The summary (``OUT/batch.csv``,
-``OUT/batch.html``) has one row per part. With Ray installed (the ``scale`` extra) the parts
-run as Ray tasks, one CPU each, on a local Ray started for the batch or on the cluster at
-``address`` (or ``RAY_ADDRESS``); without it, or with ``use_ray=False``, one after another in
-this process. On a cluster the parts' files and ``OUT`` must be on a file system every node
-sees.
+:func:`run_batch` runs one ``plan`` per part (a process each), each into its own folder
+``OUT/<name>/`` with the outputs ``plan`` writes, its console in ``OUT/logs/<name>.log``; one
+part's failure is reported in the summary and does not stop the others. The summary
+(``OUT/batch.csv``, ``OUT/batch.html``) has one row per part. With Ray installed (the
+``scale`` extra) the parts run as Ray tasks, one CPU each, on a local Ray started for the batch
+or on the cluster at ``address`` (or ``RAY_ADDRESS``); without it, or with ``use_ray=False``,
+one after another from this process. On a cluster the parts' files and ``OUT`` must be on a
+file system every node sees.
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import html
-import io
 import json
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -71,19 +71,20 @@ def job_names(parts: Sequence[str]) -> list[str]:
 
 
 def plan_one(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartResult:
-    """``inspectsdk plan SPEC --out OUT/NAME *plan_args`` in this process, its output kept in
-    ``OUT/logs/NAME.log``."""
-    from .cli import main
-
+    """``inspectsdk plan SPEC --out OUT/NAME *plan_args``, in a process of its own (a crash
+    takes only its part), its console kept in ``OUT/logs/NAME.log``."""
     folder = Path(out) / name
     log = Path(out) / "logs" / f"{name}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.StringIO()
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
-        code = main(["plan", spec, "--out", str(folder), *plan_args])
+    run = subprocess.run(
+        [sys.executable, "-m", "inspectsdk", "plan", spec, "--out", str(folder), *plan_args],
+        capture_output=True,
+        text=True,
+    )
     seconds = time.perf_counter() - t0
-    text = buf.getvalue()
+    code = run.returncode
+    text = run.stdout + run.stderr
     atomic_write(log, lambda f: f.write(text))
     metrics: dict[str, Any] = {}
     if (folder / "metrics.json").is_file():

@@ -165,6 +165,21 @@ def test_speckle_is_spatially_correlated(box):
     assert abs(corr(g, spacing)) < 0.1
 
 
+def test_compiled_speckle_equals_numpy_to_the_bit():
+    """The numba kernel does numpy's float32 operations in numpy's order: the same noise."""
+    pytest.importorskip("numba")
+    from inspectsdk.simulate import noise
+
+    perm, _ = noise._tables(7, 4)
+    rng = np.random.default_rng(0)
+    pts = np.concatenate([(rng.random((50_000, 3)) - 0.5) * 600, rng.random((10, 3)) * 1e-6])
+    compiled = noise.perlin3(pts, perm)
+    assert noise._compiled() is not None
+    assert compiled.dtype == np.float32
+    assert np.array_equal(compiled, noise.perlin3_numpy(pts, perm))
+    assert np.abs(compiled).max() <= 1.0 and compiled.std() > 0.1
+
+
 def test_same_seed_same_scan_other_seed_differs(box):
     T = np.stack([sensor_pose([x, 0.0, 0.1]) for x in np.linspace(-0.1, 0.1, 70)])
     a = isk.simulate_profiles(box, T, noise=True, seed=7)

@@ -48,8 +48,18 @@ _CORNERS = np.array([[i, j, k] for k in (0, 1) for j in (0, 1) for i in (0, 1)],
 def perlin3(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
     """Improved Perlin noise (Perlin 2002) at (m, 3) points; float32 values in about [-1, 1].
 
-    The 8 corner gradients are gathered and dotted in one vectorised step.
+    Compiled with numba where it is installed (:func:`_perlin3_compiled`: the same float32
+    operations in the same order, so the same values to the bit), else numpy's
+    :func:`perlin3_numpy`.
     """
+    kernel = _compiled()
+    if kernel is None:
+        return perlin3_numpy(points, perm)
+    return kernel(np.ascontiguousarray(points, dtype=np.float64), perm, _GX, _GY, _GZ)
+
+
+def perlin3_numpy(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
+    """:func:`perlin3` in numpy: the 8 corner gradients gathered and dotted in one step."""
     cell = np.floor(points)
     f = (points - cell).astype(np.float32)
     i = cell.astype(np.int32) & 255
@@ -71,6 +81,57 @@ def perlin3(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
     y0 = x00 + uy * (x10 - x00)
     y1 = x01 + uy * (x11 - x01)
     return y0 + uz * (y1 - y0)
+
+
+@lru_cache(maxsize=1)
+def _compiled():
+    """The numba kernel of :func:`perlin3` (:func:`_perlin3_compiled`), compiled (and cached
+    on disk) at first use; None where numba is not installed."""
+    try:
+        import numba
+    except ImportError:
+        return None
+    global prange
+    prange = numba.prange
+    return numba.njit(parallel=True, cache=True)(_perlin3_compiled)
+
+
+#: ``range`` in numpy; numba's parallel ``prange`` once :func:`_compiled` has run.
+prange = range
+
+
+def _perlin3_compiled(points, perm, gx, gy, gz):  # compiled by _compiled
+    """:func:`perlin3_numpy`, point by point: each float32 operation as numpy orders it."""
+    m = points.shape[0]
+    out = np.empty(m, np.float32)
+    six, fifteen, ten = np.float32(6), np.float32(15), np.float32(10)
+    for n in prange(m):
+        px, py, pz = points[n, 0], points[n, 1], points[n, 2]
+        cx, cy, cz = np.floor(px), np.floor(py), np.floor(pz)
+        fx, fy, fz = np.float32(px - cx), np.float32(py - cy), np.float32(pz - cz)
+        x, y, z = np.int32(cx) & 255, np.int32(cy) & 255, np.int32(cz) & 255
+        a = perm[x] + y
+        b = perm[x + 1] + y
+        aa, ab, ba, bb = perm[a] + z, perm[a + 1] + z, perm[b] + z, perm[b + 1] + z
+        corners = (aa, ba, ab, bb, aa + 1, ba + 1, ab + 1, bb + 1)  # x fastest, as numpy's
+        g = np.empty(8, np.float32)
+        for c in range(8):
+            h = perm[corners[c]] & 15
+            dx = fx - np.float32(c & 1)
+            dy = fy - np.float32((c >> 1) & 1)
+            dz = fz - np.float32((c >> 2) & 1)
+            g[c] = gx[h] * dx + gy[h] * dy + gz[h] * dz
+        ux = fx * fx * fx * (fx * (fx * six - fifteen) + ten)
+        uy = fy * fy * fy * (fy * (fy * six - fifteen) + ten)
+        uz = fz * fz * fz * (fz * (fz * six - fifteen) + ten)
+        x00 = g[0] + ux * (g[1] - g[0])
+        x10 = g[2] + ux * (g[3] - g[2])
+        x01 = g[4] + ux * (g[5] - g[4])
+        x11 = g[6] + ux * (g[7] - g[6])
+        y0 = x00 + uy * (x10 - x00)
+        y1 = x01 + uy * (x11 - x01)
+        out[n] = y0 + uz * (y1 - y0)
+    return out
 
 
 def speckle(
