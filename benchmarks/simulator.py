@@ -4,7 +4,11 @@ Prints profiles per second for each backend (median of repeats) and the ratio of
 profile throughput to a bare trimesh + Embree query of the same primary rays (run in the same
 process). Targets (issue 2): >= 1500 profiles/s on 2 cores, and >= 0.5 of the bare query.
 
-    python benchmarks/simulator.py [--poses 1024] [--repeats 5]
+Also the noisy throughput with the speckle's Perlin kernel in numpy (as where numba is
+missing) against the compiled kernel, and with ``--door-evaluation`` the car door's full
+evaluation (its 18-pass raster, straight planner) with each.
+
+    python benchmarks/simulator.py [--poses 1024] [--repeats 5] [--door-evaluation]
 """
 
 from __future__ import annotations
@@ -22,6 +26,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--poses", type=int, default=1024)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument(
+        "--door-evaluation", action="store_true", help="time the door's full evaluation too"
+    )
     args = ap.parse_args()
 
     sensor = isk.SensorSpec()
@@ -58,6 +65,18 @@ def main() -> None:
         label = f"embree, threads={threads or 'all'}, noise={'on' if noise else 'off'}"
         ours[(threads, noise)] = n / t
         print(f"{label:<42} {n / t:8.0f} profiles/s (median of {args.repeats})")
+    # the speckle's Perlin kernel in numpy (numba missing) against the compiled one, same run
+    from inspectsdk.simulate import noise as noise_module
+
+    compiled = noise_module._compiled
+    noise_module._compiled = lambda: None  # the numpy kernel
+    try:
+        t = median_time(lambda: isk.simulate_profiles(door, T, sensor, noise=True), args.repeats)
+    finally:
+        noise_module._compiled = compiled
+    label = "embree, threads=all, noise=on, numpy"
+    print(f"{label:<42} {n / t:8.0f} profiles/s (median of {args.repeats})")
+    print(f"noise on: compiled speckle / numpy speckle: {ours[(None, True)] * t / n:.2f}")
     best = ours[(None, False)]
     print(
         f"ratio embree profiles / bare query (occlusion included, noise off): {best * bare / n:.2f}"
@@ -70,6 +89,18 @@ def main() -> None:
         f"target >= 1500 profiles/s: {'met' if best >= 1500 else 'NOT met'}; "
         f"target ratio >= 0.5: {'met' if best * bare / n >= 0.5 else 'NOT met'}"
     )
+
+    if args.door_evaluation:
+        import time
+
+        full = isk.plan_passes(door, isk.default_passes(door, sensor), sensor, policy="straight")
+        for label, kernel in (("numpy", lambda: None), ("compiled", compiled)):
+            noise_module._compiled = kernel
+            t0 = time.perf_counter()
+            isk.evaluate(door, full, sensor)
+            print(f"door evaluation ({full.n_profiles} profiles, noise on), {label} speckle: "
+                  f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
+        noise_module._compiled = compiled
 
     if "pybullet" in _plugins.available("inspectsdk.simulators"):
         m = min(n, 128)
