@@ -6,6 +6,7 @@ the measured point's surface coordinates, so neighbouring points share it (spati
 
 from __future__ import annotations
 
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -83,17 +84,22 @@ def perlin3_numpy(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
     return y0 + uz * (y1 - y0)
 
 
+_COMPILE_LOCK = threading.Lock()
+
+
 @lru_cache(maxsize=1)
 def _compiled():
     """The numba kernel of :func:`perlin3` (:func:`_perlin3_compiled`), compiled (and cached
-    on disk) at first use; None where numba is not installed."""
-    try:
-        import numba
-    except ImportError:
-        return None
-    global prange
-    prange = numba.prange
-    return numba.njit(parallel=True, cache=True)(_perlin3_compiled)
+    on disk) at first use; None where numba is not installed. Threads that simulate at once
+    wait for one import and one compilation."""
+    with _COMPILE_LOCK:
+        try:
+            import numba
+        except ImportError:
+            return None
+        global prange
+        prange = numba.prange
+        return numba.njit(parallel=True, cache=True)(_perlin3_compiled)
 
 
 #: ``range`` in numpy; numba's parallel ``prange`` once :func:`_compiled` has run.
