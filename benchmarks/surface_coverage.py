@@ -17,7 +17,7 @@ default passes'.
 The procedural shapes are drawn from their own seed; the layout's settings were tuned on
 seeds 0-1 of each kind (``--tune``), never on the held-out ones.
 
-    python benchmarks/coverage.py [--parts pen_holder,drone_body,car_door] [--shapes 3]
+    python benchmarks/surface_coverage.py [--parts pen_holder,drone_body,car_door] [--shapes 3]
         [--tune]
 """
 
