@@ -235,3 +235,29 @@ def test_plan_coverage_passes(tmp_path, capsys):
     assert set(m["uncovered_m2"]) == set(isk.coverage.REASONS)
     assert (out / "coverage.png").stat().st_size > 10_000
     assert "surface coverage" in (out / "report.html").read_text()
+
+
+def test_plan_and_evaluate_on_the_pybullet_backend(tmp_path, capsys):
+    """--backend picks the ray caster that plans and scores; an unknown one is refused first."""
+    mesh = trimesh.creation.box(extents=(120.0, 60.0, 30.0))  # mm
+    mesh.apply_translation([0, 0, 15.0])
+    path = tmp_path / "block.stl"
+    mesh.export(path)
+    args = ["--robot", "none", "--no-report", "--n-points", "64", "--policy", "feedback"]
+    for backend in ("embree", "pybullet"):
+        out = tmp_path / backend
+        assert main(["plan", str(path), *args, "--backend", backend, "--out", str(out)]) == 0
+    m = {b: json.loads((tmp_path / b / "metrics.json").read_text()) for b in ("embree", "pybullet")}
+    assert m["pybullet"]["backend"] == "pybullet" and m["embree"]["backend"] == "embree"
+    # two casters of one flat block: the same plan within a micrometre, the same scan
+    assert m["pybullet"]["n_profiles"] == m["embree"]["n_profiles"]
+    assert abs(m["pybullet"]["distance_mae_mm"] - m["embree"]["distance_mae_mm"]) < 1e-3
+    capsys.readouterr()
+    assert main(["plan", str(path), *args, "--backend", "optix", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "optix" in err and "embree" in err and "pybullet" in err
+    assert not (tmp_path / "x").exists()
+    code = main(
+        ["evaluate", str(path), "--policy", "feedback", "--n-points", "64", "--backend", "pybullet"]
+    )
+    assert code == 0 and "pybullet" in capsys.readouterr().out

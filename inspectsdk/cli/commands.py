@@ -19,6 +19,7 @@ from .common import EXIT_INCOMPLETE, EXIT_OK, check_profiles, load_part_argument
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     sensor = sensor_argument(args.n_points)
+    _plugins.require("inspectsdk.simulators", args.backend, "simulator")
     if args.json:
         check_writable_file(args.json, "--json file")
     policies = args.policy or ["default", "paper", "feedback", "preview", "straight"]
@@ -28,7 +29,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     part = load_part_argument(args.part, args.units, args.force_size)
     passes = default_passes(part, sensor)
     check_profiles(passes, sensor, args.max_profiles)
-    print(f"{part.name}: {len(passes)} passes; N = {sensor.n_points}, noise on, seed {args.seed}")
+    print(
+        f"{part.name}: {len(passes)} passes; N = {sensor.n_points}, noise on, seed {args.seed}, "
+        f"{args.backend}"
+    )
     head = (
         f"{'planner':<22}{'dist MAE':>10}{'dist med':>10}{'ori MAE':>9}{'ori med':>9}"
         f"{'inc MAE':>9}{'coverage':>10}{'spacing':>9}{'complete':>10}"
@@ -42,10 +46,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             passes,
             sensor,
             policy=policy,
+            backend=args.backend,
             pitch_smoothing=args.pitch_smoothing,
             roll=False if args.no_roll else None,
         )
-        m = evaluate(part, plan, sensor, seed=args.seed, progress=True, cloud_stride=64)
+        m = evaluate(
+            part, plan, sensor, seed=args.seed, progress=True, cloud_stride=64, backend=args.backend
+        )
         done = sum(t.status == "complete" for t in plan)
         incomplete |= done < len(plan) or m.n_points == 0
         summary[policy] = {**m.summary(), "passes_complete": done, "passes": len(plan)}

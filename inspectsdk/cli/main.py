@@ -117,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
         "two-DOF task), feedback, preview (feedback looking 5 mm ahead, on the median depth, "
         "its advance making up for pitch steps), straight, or a .onnx/.zip",
     )
+    plan.add_argument(
+        "--backend",
+        default="embree",
+        help="the ray caster that plans and scores: embree (built in) or an installed "
+        "inspectsdk.simulators plugin (pybullet)",
+    )
     plan.add_argument("--robot", default="ur3e", help="robot name, or none (default ur3e)")
     _robot_arguments(plan)
     plan.add_argument(
@@ -202,6 +208,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         help="planner to score; repeat for several (default: default, feedback, preview, straight)",
+    )
+    ev.add_argument(
+        "--backend",
+        default="embree",
+        help="the ray caster that plans and scores: embree (built in) or an installed "
+        "inspectsdk.simulators plugin (pybullet)",
     )
     ev.add_argument("--json", help="also write the figures to this JSON file (strict JSON)")
     ev.set_defaults(func=cmd_evaluate)

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _plugins
 from ..coverage_passes import plan_coverage
 from ..errors import InspectError
 from ..export import export
@@ -83,6 +84,7 @@ def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequenc
 def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     """Every cheap check of ``plan``, before the part is loaded."""
     sensor = sensor_argument(args.n_points)
+    _plugins.require("inspectsdk.simulators", args.backend, "simulator")
     args.cloud_formats = cloud_formats(args.cloud)
     if args.policy != "straight":
         load_policy(args.policy, sensor)  # a bad name or file fails here, not after planning
@@ -216,6 +218,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         passes,
         job.sensor,
         policy=args.policy,
+        backend=args.backend,
         pitch_smoothing=smooth,
         progress=True,
         roll=roll,
@@ -230,7 +233,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if job.robot is not None and job.T_base_part is None and complete:
         found = _placed(job, part, plan, args)  # before the scan is scored: fails fast
     metrics = evaluate(
-        part, plan, job.sensor, seed=args.seed, progress=True, cloud_stride=args.ply_stride
+        part,
+        plan,
+        job.sensor,
+        seed=args.seed,
+        progress=True,
+        cloud_stride=args.ply_stride,
+        backend=args.backend,
     )
     _print_metrics(plan, metrics)
     stops = _stop_summary(plan)
@@ -248,12 +257,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
         for other in ("feedback", "straight"):
             if other != args.policy:
                 p_other = plan_passes(
-                    part, passes, job.sensor, policy=other, pitch_smoothing=smooth, roll=roll
+                    part,
+                    passes,
+                    job.sensor,
+                    policy=other,
+                    backend=args.backend,
+                    pitch_smoothing=smooth,
+                    roll=roll,
                 )
-                results[other] = (
-                    p_other,
-                    evaluate(part, p_other, job.sensor, seed=args.seed, progress=True),
+                m_other = evaluate(
+                    part, p_other, job.sensor, seed=args.seed, progress=True, backend=args.backend
                 )
+                results[other] = (p_other, m_other)
     _write_plan_outputs(job, args, part, plan, metrics, results, traj, stops, collisions, found)
     if collisions is not None and not collisions.ok:
         what = (
@@ -292,6 +307,7 @@ def _write_plan_outputs(
     summary: dict[str, Any] = {
         "part": part.name,
         "planner": plan.planner,
+        "backend": args.backend,
         "passes": len(plan),
         "status": "complete" if not stops and metrics.n_points else "incomplete",
         "pass_status": [t.status for t in plan],
