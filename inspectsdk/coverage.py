@@ -207,7 +207,7 @@ def view_cosines(
     return cos, sight, clear
 
 
-def _across(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def across_axes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors completing the unit ``a`` to a right-handed frame."""
     e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)
@@ -223,7 +223,7 @@ def camera_sees(
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
-    e1, e2 = _across(a)
+    e1, e2 = across_axes(a)
     r = float(np.linalg.norm(sensor.camera_position_sensor))
     caster = get_raycaster(part, "embree")
     o = points + 1e-4 * normals
@@ -256,7 +256,7 @@ def housing_fits(
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
-    e1, e2 = _across(a)
+    e1, e2 = across_axes(a)
     r = sensor.housing_length_m / 2
     ring = [(0.0, 0.0)] + [(r * math.cos(t), r * math.sin(t)) for t in np.arange(8) * math.pi / 4]
     offsets = np.asarray([u * e1 + v * e2 for u, v in ring])  # (9, 3)
@@ -267,6 +267,60 @@ def housing_fits(
     floor = part.bounds[0, 2] if floor_z_m is None else floor_z_m
     below = (window[:, None, 2] + offsets[None, :, 2]).min(axis=1) < floor
     return ~hit.reshape(len(points), len(ring)).any(axis=1) & ~below
+
+
+def region_views(
+    part: Part,
+    region: Sequence[int] | np.ndarray | None,
+    approaches: np.ndarray,
+    sensor: SensorSpec,
+    spacing_m: float,
+    max_samples: int = MAX_SAMPLES,
+) -> tuple[np.ndarray | None, SurfaceSamples, np.ndarray, np.ndarray, np.ndarray]:
+    """The region's face ids (None for the default region), its samples
+    (:func:`sample_surface`) and how each looks from each approach (:func:`view_cosines`);
+    the default region keeps the samples that some approach sees clear. Kept on the part for
+    the same arguments (scores of several plans of one part share it; a change of the mesh
+    drops it). The arrays are read-only.
+
+    Raises:
+        RegionError: ``region`` is malformed or selects no face.
+    """
+    faces = None if region is None else select_faces(part, faces=region)
+    a = np.atleast_2d(np.asarray(approaches, dtype=np.float64)).reshape(-1, 3)
+    key = (
+        None if faces is None else faces.tobytes(),
+        a.tobytes(),
+        sensor,
+        float(spacing_m),
+        int(max_samples),
+    )
+    memo = (
+        part._cache["inspectsdk_region_views"] if "inspectsdk_region_views" in part._cache else None
+    )
+    if memo is None:
+        memo = {}
+        part._cache["inspectsdk_region_views"] = memo
+    if key not in memo:
+        samples = sample_surface(part, faces, spacing_m, max_samples=max_samples)
+        cos, sight, clear = view_cosines(part, samples, a, sensor)
+        if faces is None:
+            keep = np.asarray(clear.any(axis=1))
+            samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]
+        for arr in (
+            samples.points,
+            samples.normals,
+            samples.faces,
+            samples.area_m2,
+            cos,
+            sight,
+            clear,
+        ):
+            arr.setflags(write=False)
+        if len(memo) >= 4:  # a few regions at a time
+            memo.pop(next(iter(memo)))
+        memo[key] = (samples, cos, sight, clear)
+    return (faces, *memo[key])
 
 
 def unique_approaches(approaches: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
@@ -357,13 +411,8 @@ def surface_coverage(
     radius = coverage_radius_m(sensor) if radius_m is None else float(radius_m)
     if not (math.isfinite(radius) and radius > 0):
         raise ValueError(f"radius_m must be a positive number [m], got {radius_m!r}")
-    faces = None if region is None else select_faces(part, faces=region)
-    samples = sample_surface(part, faces, spacing_m or radius)
     a = unique_approaches(approaches) if len(approaches) else np.zeros((0, 3))
-    cos, sight, clear = view_cosines(part, samples, a, sensor)
-    if region is None:
-        keep = np.asarray(clear.any(axis=1))
-        samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]
+    _, samples, cos, sight, clear = region_views(part, region, a, sensor, spacing_m or radius)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]
     if len(pts) and len(samples):

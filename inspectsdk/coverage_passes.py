@@ -16,13 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coverage import (
-    RegionError,
-    SurfaceSamples,
-    sample_surface,
-    select_faces,
-    view_cosines,
-)
+from .coverage import RegionError, SurfaceSamples, across_axes, region_views
 from .part import Part
 from .passes import Pass
 from .sensor import SensorSpec
@@ -174,14 +168,10 @@ def plan_coverage(
     if views.ndim != 2 or views.shape[1] != 3 or not np.isfinite(views).all():
         raise ValueError(f"views must be (k, 3) finite directions, got shape {views.shape}")
     views = views / np.linalg.norm(views, axis=1, keepdims=True)
-    faces = None if region is None else select_faces(part, faces=region)
-    samples = sample_surface(part, faces, spacing_m, max_samples=max_samples)
-    cos, sight, clear = view_cosines(part, samples, views, sensor)
+    faces, samples, cos, sight, clear = region_views(
+        part, region, views, sensor, spacing_m, max_samples
+    )
     within = cos >= math.cos(sensor.max_incidence_rad)
-    if region is None:
-        keep = np.asarray(clear.any(axis=1))
-        samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]
-        within = within[keep]
     if not clear.any():
         what = "its faces" if region is not None else "any face"
         raise RegionError(part.name, f"no candidate view sees {what} within the incidence limit")
@@ -199,7 +189,7 @@ def plan_coverage(
                 break
             # the most new area; among views within a sample of it, the straightest look
             close = gain >= gain.max() - w.max()
-            straight = (new * (w * 1.0)[:, None] * cos).sum(axis=0)
+            straight = (new * w[:, None] * cos).sum(axis=0)
             j = int(np.flatnonzero(close)[np.argmax(straight[close])])
             chosen.append(j)
             seen |= ok[:, j]
@@ -318,9 +308,7 @@ def _patch_direction(
     :func:`~inspectsdk.passes.raster_direction` puts them (least area-weighted mean
     ``|tan|`` of the across-line tilt), and among the directions within ``slack`` of the
     least, the one that needs the fewest passes (on a flat patch: along its long side)."""
-    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(a, e1)
+    e1, e2 = across_axes(a)
     n, w = patch.normals, patch.area_m2
     cos_up = n @ -a
     ok = cos_up > math.cos(sensor.max_incidence_rad)

@@ -133,9 +133,8 @@ def _check_cad(source: str, tolerance_mm: float) -> None:
     """Raise a :class:`MeshError` if a CAD file cannot be read here, or the tolerance is bad."""
     import importlib.util
 
-    if not (isinstance(tolerance_mm, (int, float)) and math.isfinite(tolerance_mm)):
-        raise MeshError(source, f"tolerance_mm must be a positive number, got {tolerance_mm!r}")
-    if tolerance_mm <= 0:
+    number = isinstance(tolerance_mm, (int, float)) and math.isfinite(tolerance_mm)
+    if not (number and tolerance_mm > 0):
         raise MeshError(source, f"tolerance_mm must be a positive number, got {tolerance_mm!r}")
     if importlib.util.find_spec("cascadio") is None:
         raise MeshError(

@@ -46,7 +46,7 @@ def display_mesh(part: Part, max_faces: int = MAX_FACES) -> trimesh.Trimesh:
         return part
     try:
         return part.simplify_quadric_decimation(face_count=max_faces)
-    except (ImportError, ModuleNotFoundError, ValueError):
+    except (ImportError, ValueError):
         return part
 
 
