@@ -8,6 +8,13 @@ median share of the acceleration limit, where along the pass an acceleration lim
 (consecutive profiles 1/rate apart); and the orientation's share of the motion: the same
 positions timed with the orientation held at the pass's nominal one (no pitch, no roll).
 
+Each plan twice: as the planner made it (today's default), and fitted to the robot
+(``fit_to_robot``, kinematics-aware: each pass smoothed until its motion takes at most 2 × the
+sensor's time, within 3 % of the planned distance error and 5 % of its orientation and
+incidence errors, 1 % of its strip coverage), with the scan metrics of each (the full noisy
+evaluation, seed 0) and their changes. Where the fitted plan misses the 2 × target, the
+trade-off: every pass smoothed over one width, its motion against the metrics.
+
 Plans: the pen holder on the UR3e at its default part pose and the drone on the UR5 where
 examples/drone.py puts it (a UR3e loses poses of the drone wherever tried), with the default
 planner (rolling); the door on the UR10 (the paper's two-DOF plan, at the benchmark's fixture:
@@ -18,12 +25,15 @@ rolled, it crosses wrist singularities there; docs/results.md).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from _common import machine
 
 import inspectsdk as isk
 from inspectsdk.plan import Plan
 from inspectsdk.robot import load_robot
+from inspectsdk.robot_fit import SMOOTHING_MM, fit_to_robot
 from inspectsdk.timing import time_parameterize
 
 NEAR_ACC = 0.9  # where an acceleration limit binds (time_parameterize uses 98 % of it)
@@ -50,6 +60,59 @@ def translation_only(plan: Plan) -> Plan:
             replace(tr, T_part_sensor=T, pitch_rad=np.zeros_like(tr.pitch_rad), roll_rad=None)
         )
     return Plan(tuple(trajs), plan.sensor, plan.planner + " (translation only)")
+
+
+def scan_motion(plan: Plan, robot, T_base_part: np.ndarray) -> tuple[float, float]:
+    """(the passes' motion, the sensor's time) of a plan on a robot [s]."""
+    joints = robot.solve(plan, T_base_part, workers=None)
+    tr = time_parameterize(joints, robot, plan.sensor, workers=None)
+    motion = sum(float(np.ptp(tr.t[tr.pass_index == k])) for k in range(len(plan)))
+    floor = sum((len(t) - 1) / plan.sensor.max_profile_rate_hz for t in plan)
+    return motion, floor
+
+
+def metrics_line(m) -> str:
+    return (
+        f"distance MAE {m.distance_mae_mm:.3f} mm, incidence MAE {m.incidence_mae_deg:.3f}°, "
+        f"orientation MAE {m.orientation_mae_deg:.3f}°, strip coverage {m.coverage:.1%}, "
+        f"surface coverage {m.surface_coverage:.1%}"
+    )
+
+
+def fitted(name, part, plan, robot, T_bp, tradeoff: bool) -> None:
+    """The kinematics-aware plan against the plan as made; the trade-off curve."""
+    base = isk.evaluate(part, plan, plan.sensor, seed=0)
+    t0 = time.perf_counter()
+    fit = fit_to_robot(plan, robot, part, T_bp, workers=None)
+    took = time.perf_counter() - t0
+    m = isk.evaluate(part, fit, plan.sensor, seed=0)
+    motion, floor = scan_motion(fit, robot, T_bp)
+    widths = sorted({tr.fit.smoothing_mm for tr in fit})
+    ok = motion / floor <= 2
+    d = m.distance_mae_mm / base.distance_mae_mm - 1
+    i = m.incidence_mae_deg / base.incidence_mae_deg - 1
+    o = m.orientation_mae_deg / base.orientation_mae_deg - 1
+    quality = d <= 0.03 and i <= 0.05 and o <= 0.05
+    print(
+        f"{name} kinematics-aware on the {robot.description.name}: scan motion {motion:.2f} s, "
+        f"floor {floor:.2f} s, ratio {motion / floor:.2f} (target <= 2: "
+        f"{'met' if ok else 'NOT met'}); fitted in {took:.1f} s, smoothing {widths} mm; "
+        f"{metrics_line(m)}; vs as planned: distance {d:+.1%}, incidence {i:+.1%}, "
+        f"orientation {o:+.1%} (targets +3 %, +5 %, +5 %: {'met' if quality else 'NOT met'}), "
+        f"strip coverage {m.coverage - base.coverage:+.1%}, surface coverage "
+        f"{m.surface_coverage - base.surface_coverage:+.1%}"
+    )
+    if ok or not tradeoff:
+        return
+    print(f"  trade-off, {name}: every pass smoothed over one width (no error bounds)")
+    for w in SMOOTHING_MM:
+        one = fit_to_robot(
+            plan, robot, part, T_bp, time_factor=1.0001, smoothing_mm=(w,),
+            distance_slack=1e9, angle_slack=1e9, cover_slack=1.0, workers=None,
+        )  # fmt: skip
+        mw = isk.evaluate(part, one, plan.sensor, seed=0)
+        mo, fl = scan_motion(one, robot, T_bp)
+        print(f"    {w:4g} mm: ratio {mo / fl:.2f}; {metrics_line(mw)}")
 
 
 def report(name: str, plan: Plan, robot, T_base_part: np.ndarray) -> None:
@@ -124,12 +187,15 @@ def main() -> None:
             f"{m.incidence_mae_deg:.3f}°, orientation MAE {m.orientation_mae_deg:.3f}°"
         )
         report(name, plan, robot, T_bp)
+        fitted(name, part, plan, robot, T_bp, tradeoff=True)
     from robot import door_on_fixture
 
     door = isk.parts.car_door()
     plan = isk.plan_passes(door, isk.default_passes(door, sensor), sensor, policy="paper")
     print("car_door (paper, two-DOF):")
-    report("car_door", plan, load_robot("ur10"), door_on_fixture(0.8, 0.2))
+    ur10, T_door = load_robot("ur10"), door_on_fixture(0.8, 0.2)
+    report("car_door", plan, ur10, T_door)
+    fitted("car_door", door, plan, ur10, T_door, tradeoff=False)
 
 
 if __name__ == "__main__":

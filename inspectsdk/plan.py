@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -21,11 +22,14 @@ class SensorTrajectory:
         profile_index: (n,) int index of each profile along the pass.
         scan_pass: The pass this trajectory scans.
         status: "complete", or why the planner stopped early: "blind" (no points for
-            several profiles), "out_of_workspace", "step_cap".
+            several profiles), "out_of_workspace", "step_cap", "housing"; "unreachable":
+            poses the robot cannot take were kept out of it (``fit`` says which).
         fallback_steps: Steps at which the planner acted with its blind recovery
             because the profile before them had no points (``plan_passes(blind_fallback=)``).
         roll_rad: (n,) roll about y_s, about the laser line's centre, relative to the pitched
             pose [rad] (``plan_passes(roll=True)``); zeros by default.
+        fit: How :func:`~inspectsdk.robot_fit.fit_to_robot` fitted this pass to a robot (a
+            :class:`~inspectsdk.robot_fit.PassFit`); None for a plan not fitted.
     """
 
     T_part_sensor: np.ndarray
@@ -35,6 +39,7 @@ class SensorTrajectory:
     status: str = "complete"
     fallback_steps: int = 0
     roll_rad: np.ndarray = None  # type: ignore[assignment]  # zeros, set in __post_init__
+    fit: Any = None
 
     def __post_init__(self) -> None:
         if self.roll_rad is None:

@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -110,6 +111,8 @@ def plan_passes(
     progress: bool = False,
     roll: bool | None = None,
     housing_margin_m: float | None = HOUSING_MARGIN_M,
+    robot: Any = None,
+    T_base_part: np.ndarray | None = None,
 ) -> Plan:
     """Plan sensor trajectories along each pass.
 
@@ -151,6 +154,13 @@ def plan_passes(
         housing_margin_m: A pass stops (status "housing") at the first pose at which the
             sensor housing (:attr:`SensorSpec.housing_box`) would come closer than this to
             the part, as over a feature taller than the depth of field; None: no check.
+        robot: Plan for this :class:`~inspectsdk.robot.Robot` (kinematics-aware): the plan is
+            fitted to it with :func:`~inspectsdk.robot_fit.fit_to_robot` (poses it cannot
+            take kept out, status "unreachable"; each pass smoothed until its motion is
+            near the sensor's time, within the scan's error bounds). None: the plan knows
+            no robot.
+        T_base_part: The part's pose in the robot's base frame; the description's default
+            by default.
 
     The closed-loop planners run all passes together, one simulator call per step.
 
@@ -181,7 +191,13 @@ def plan_passes(
             _housing_stop(part, t, k, sensor, housing_margin_m) for k, t in enumerate(trajs)
         )
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
-    return Plan(trajs, sensor, str(name))
+    plan = Plan(trajs, sensor, str(name))
+    if robot is None:
+        return plan
+    from .robot_fit import fit_to_robot
+
+    T_bp = robot.description.T_base_part if T_base_part is None else T_base_part
+    return fit_to_robot(plan, robot, part, T_bp)
 
 
 def _housing_stop(

@@ -294,6 +294,24 @@ def time_parameterize(
     return replace(traj, collisions=report)
 
 
+def pass_motion_s(
+    q: np.ndarray, robot: Robot, sensor: SensorSpec | None = None, limit_margin: float = 0.98
+) -> float:
+    """The motion time [s] of one scan pass through joint positions ``q`` (n, dof), from rest
+    to rest, timed as :func:`time_parameterize` times it."""
+    sensor = sensor or SensorSpec()
+    d = robot.description
+    q = np.asarray(q, dtype=float)
+    if len(q) < 2:
+        return 0.0
+    vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin
+    gridpoints, sd, c = _solve_segment(
+        q, 0, sensor.max_profile_rate_hz, vmax, amax, d.velocity, d.acceleration
+    )
+    ds = np.diff(gridpoints)
+    return float(np.sum(2 * ds / np.maximum(sd[1:] + sd[:-1], 1e-12))) * c
+
+
 def _solve_segment(
     wp: np.ndarray,
     k: int,

@@ -174,6 +174,20 @@ def build_parser() -> argparse.ArgumentParser:
         "program then starts with a warning)",
     )
     plan.add_argument(
+        "--no-robot-fit",
+        action="store_true",
+        help="with --robot: keep the plan as the planner made it (by default it is fitted to "
+        "the robot: poses it cannot take kept out, each pass smoothed until the motion "
+        "takes at most --time-factor × the sensor's time, within the scan's error bounds)",
+    )
+    plan.add_argument(
+        "--time-factor",
+        type=float,
+        default=2.0,
+        help="the robot fit's aim: each pass's motion at most this × the sensor's time "
+        "(its profiles at the maximum profile rate; default 2)",
+    )
+    plan.add_argument(
         "--no-compare",
         action="store_true",
         help="report the chosen policy only (no feedback/straight baselines)",

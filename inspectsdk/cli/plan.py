@@ -49,6 +49,7 @@ STOP_REASONS = {
     "step_cap": "the planner reached its step cap before the end of the pass",
     "housing": "the sensor housing would have touched the part (a feature under the sensor "
     "taller than its depth of field)",
+    "unreachable": "the robot cannot take some of its poses; they are kept out",
 }
 
 
@@ -107,6 +108,12 @@ def _stop_summary(plan: Plan) -> list[str]:
         if tr.status == "complete":
             continue
         p = tr.scan_pass
+        if tr.fit is not None and tr.fit.kept_out:
+            lines.append(
+                f"pass {k}: the robot cannot take {tr.fit.kept_out_text()} of its "
+                f"{tr.fit.profiles} profiles; kept out"
+            )
+            continue
         u = float((tr.T_part_sensor[-1, :3, 3] - np.asarray(p.start)) @ p.direction)
         lines.append(
             f"pass {k} stopped after {len(tr)} profiles, {1e3 * u:.0f} of "
@@ -154,12 +161,37 @@ def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
     return found
 
 
+def _fitted(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> Plan:
+    """The plan fitted to the robot at the job's part pose, each pass's fit printed."""
+    from ..robot_fit import fit_to_robot
+
+    assert job.T_base_part is not None
+    fitted = fit_to_robot(
+        plan, job.robot, part, job.T_base_part, time_factor=args.time_factor, workers=None
+    )
+    fits = [tr.fit for tr in fitted]
+    motion, floor = sum(f.motion_s for f in fits), sum(f.floor_s for f in fits)
+    planned = [f.planned_motion_s for f in fits]
+    before = ""
+    if all(t is not None for t in planned):
+        before = f" (as planned {sum(t for t in planned if t is not None):.1f} s)"
+    print(
+        f"  fitted to the {args.robot}: scan motion {motion:.1f} s{before}, {motion / floor:.2f} × "
+        f"the sensor's {floor:.1f} s (--no-robot-fit keeps the plan as planned)"
+    )
+    for k, f in enumerate(fits):
+        if len(fits) <= 12 or f.ratio > args.time_factor or f.kept_out:
+            print(f"    pass {k}: {f}")
+    return fitted
+
+
 def _solve_and_time(
-    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace, found: Any
+    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace, found: Any, reuse: bool
 ) -> tuple[Any, Any]:
     """IK along the plan, toppra timing and the collision check of the timed motion (the
-    placement search's own, where it chose the pose); raises if any pose is unreachable."""
-    if found is not None:
+    placement search's own, where it chose the pose and ``reuse``: the plan is the one it
+    timed); raises if any pose is unreachable."""
+    if found is not None and reuse:
         traj, collisions = found.best.trajectory, found.best.collisions
     else:
         joints = job.robot.solve(plan, job.T_base_part, workers=None)
@@ -232,6 +264,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     found = None
     if job.robot is not None and job.T_base_part is None and complete:
         found = _placed(job, part, plan, args)  # before the scan is scored: fails fast
+    fit = job.robot is not None and job.T_base_part is not None and not args.no_robot_fit
+    if fit:
+        planned, plan = plan, _fitted(job, part, plan, args)
+        if args.part_pose and any(t.status == "unreachable" for t in plan):
+            print(_nearest(job, part, planned, args).strip())
     metrics = evaluate(
         part,
         plan,
@@ -250,7 +287,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print("  the scan has no valid point: check the part's --units and the passes")
     traj = collisions = None
     if job.robot is not None and not incomplete:
-        traj, collisions = _solve_and_time(job, part, plan, args, found)
+        traj, collisions = _solve_and_time(job, part, plan, args, found, reuse=not fit)
     label = policy_label(args.policy)
     results = {label: (plan, metrics)}
     if not args.no_report and not args.no_compare:
