@@ -180,9 +180,7 @@ def fit_to_robot(
             continue
         kept.append(tr)
     if not kept:
-        raise ReachError(
-            "plan", f"the {robot.description.name} takes no pass of it at this part pose"
-        )
+        raise ReachError(robot.description.name, "takes no pass of the plan at this part pose")
     name = f"{plan.planner}, fitted to the {robot.description.name}"
     return Plan(tuple(kept), plan.sensor, name)
 
@@ -209,6 +207,7 @@ def _fit_pass(
         return robot.solve(one, T_base_part, T_flange_sensor, workers=1)[0]
 
     jp = solve(tr)
+    planned_n = len(tr)
     kept_out: tuple[tuple[int, int, str], ...] = ()
     planned_s = None
     if jp.ok:
@@ -244,7 +243,7 @@ def _fit_pass(
                 best_s, best_sigma, best, quality = t, sigma, cand, q
             if t <= time_factor * floor:
                 break
-    fit = PassFit(best_sigma, best_s, planned_s, floor, planned_q, quality, kept_out, len(tr))
+    fit = PassFit(best_sigma, best_s, planned_s, floor, planned_q, quality, kept_out, planned_n)
     return replace(best, fit=fit)
 
 
@@ -347,9 +346,9 @@ def _poses(tr: SensorTrajectory, u, h, pitch, roll, lateral, d, up, W_d: float) 
 
 def _smoothed(tr: SensorTrajectory, sigma_m: float, W_d: float) -> SensorTrajectory:
     """``tr`` with each pose's advance, height, pitch and roll smoothed along the pass: a
-    Gaussian over ``sigma_m`` of the pass's mean profile step, edges held. The profiles stay
-    where the planner spread them (it dwells where the surface needs more views), less their
-    zig-zag."""
+    Gaussian over ``sigma_m`` of the pass's mean profile step (edges repeated), the advance
+    then stretched back to start and end where the pass did. The profiles stay where the
+    planner spread them (it dwells where the surface needs more views), less their zig-zag."""
     from scipy.ndimage import gaussian_filter1d
 
     u, h, lateral, d, up = _frame(tr, W_d)
@@ -358,5 +357,7 @@ def _smoothed(tr: SensorTrajectory, sigma_m: float, W_d: float) -> SensorTraject
     u2, h2, pitch, roll = (
         gaussian_filter1d(x, s, mode="nearest") for x in (u, h, tr.pitch_rad, tr.roll_rad)
     )
+    if u2[-1] != u2[0]:  # the pass starts and ends where it did
+        u2 = u[0] + (u2 - u2[0]) * (u[-1] - u[0]) / (u2[-1] - u2[0])
     T = _poses(tr, u2, h2, pitch, roll, lateral, d, up, W_d)
     return replace(tr, T_part_sensor=T, pitch_rad=pitch, roll_rad=roll)
