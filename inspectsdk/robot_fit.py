@@ -86,6 +86,17 @@ class PassFit:
         """Motion time over the sensor's time."""
         return self.motion_s / self.floor_s if self.floor_s > 0 else math.inf
 
+    def summary(self) -> dict[str, Any]:
+        """The fit as plain numbers and lists (for metrics.json)."""
+        return {
+            "smoothing_mm": self.smoothing_mm,
+            "motion_s": self.motion_s,
+            "planned_motion_s": self.planned_motion_s,
+            "floor_s": self.floor_s,
+            "profiles": self.profiles,
+            "kept_out": [list(r) for r in self.kept_out],
+        }
+
     def kept_out_text(self) -> str:
         """The kept-out runs, as "profiles 0-41 (out of reach), …"."""
         return ", ".join(f"profiles {a}-{b} ({why})" for a, b, why in self.kept_out)

@@ -46,7 +46,10 @@ def test_plan_a_small_part_end_to_end(tmp_path):
         "errors.png",
     } <= names
     m = json.loads((out / "metrics.json").read_text())
-    assert m["planner"] == "feedback" and m["distance_mae_mm"] < 1.0 and m["robot"] == "ur3e"
+    assert m["planner"] == "feedback, fitted to the ur3e" and m["robot"] == "ur3e"
+    assert m["distance_mae_mm"] < 1.0
+    fit = m["robot_fit"][0]  # each pass's fit: as fast as the aim allows, nothing kept out
+    assert fit["motion_s"] <= fit["planned_motion_s"] and fit["kept_out"] == []
     csv = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     assert csv.shape[1] == 8
     assert "servoj(" in (out / "program.script").read_text()

@@ -165,10 +165,19 @@ def _fitted(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
     """The plan fitted to the robot at the job's part pose, each pass's fit printed."""
     from ..robot_fit import fit_to_robot
 
+    from ..robot.reach import ReachError
+
     assert job.T_base_part is not None
-    fitted = fit_to_robot(
-        plan, job.robot, part, job.T_base_part, time_factor=args.time_factor, workers=None
-    )
+    try:
+        fitted = fit_to_robot(
+            plan, job.robot, part, job.T_base_part, time_factor=args.time_factor, workers=None
+        )
+    except ReachError:
+        joints = job.robot.solve(plan, job.T_base_part, workers=None)
+        raise InspectError(
+            f"the plan is not reachable by the {args.robot} with the part "
+            f"at --part-pose:\n{joints.report()}{_nearest(job, part, plan, args)}"
+        ) from None
     fits = [tr.fit for tr in fitted]
     motion, floor = sum(f.motion_s for f in fits), sum(f.floor_s for f in fits)
     planned = [f.planned_motion_s for f in fits]
@@ -355,6 +364,8 @@ def _write_plan_outputs(
     if traj is not None:
         summary["robot"] = args.robot
         summary["motion_s"] = traj.duration_s
+    if any(t.fit is not None for t in plan):
+        summary["robot_fit"] = [t.fit.summary() for t in plan if t.fit is not None]
     if collisions is not None:
         summary["collisions"] = collisions.summary()
     if job.T_base_part is not None:

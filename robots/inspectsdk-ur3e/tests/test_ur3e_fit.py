@@ -42,4 +42,5 @@ def test_the_cli_fits_the_plan_to_the_robot_by_default(tmp_path, capsys):
     fit = json.loads((tmp_path / "fit" / "metrics.json").read_text())
     raw = json.loads((tmp_path / "raw" / "metrics.json").read_text())
     assert fit["planner"].endswith("fitted to the ur3e") and raw["planner"] == "default"
+    assert fit["robot_fit"][0]["smoothing_mm"] > 0 and "robot_fit" not in raw
     assert fit["motion_s"] < 0.7 * raw["motion_s"]
