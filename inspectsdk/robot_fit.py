@@ -357,18 +357,26 @@ def _poses(tr: SensorTrajectory, u, h, pitch, roll, lateral, d, up, W_d: float) 
 
 def _smoothed(tr: SensorTrajectory, sigma_m: float, W_d: float) -> SensorTrajectory:
     """``tr`` with each pose's advance, height, pitch and roll smoothed along the pass: a
-    Gaussian over ``sigma_m`` of the pass's mean profile step (edges repeated), the advance
-    then stretched back to start and end where the pass did. The profiles stay where the
-    planner spread them (it dwells where the surface needs more views), less their zig-zag."""
-    from scipy.ndimage import gaussian_filter1d
+    Gaussian over ``sigma_m`` of the pass's mean profile step (:func:`_gaussian`: the pass
+    starts and ends where it did). The profiles stay where the planner spread them (it
+    dwells where the surface needs more views), less their zig-zag."""
 
     u, h, lateral, d, up = _frame(tr, W_d)
     step = abs(u[-1] - u[0]) / max(len(u) - 1, 1)
     s = sigma_m / max(step, 1e-9)
-    u2, h2, pitch, roll = (
-        gaussian_filter1d(x, s, mode="nearest") for x in (u, h, tr.pitch_rad, tr.roll_rad)
-    )
-    if u2[-1] != u2[0]:  # the pass starts and ends where it did
-        u2 = u[0] + (u2 - u2[0]) * (u[-1] - u[0]) / (u2[-1] - u2[0])
+    u2, h2, pitch, roll = (_gaussian(x, s) for x in (u, h, tr.pitch_rad, tr.roll_rad))
     T = _poses(tr, u2, h2, pitch, roll, lateral, d, up, W_d)
     return replace(tr, T_part_sensor=T, pitch_rad=pitch, roll_rad=roll)
+
+
+def _gaussian(x: np.ndarray, sigma: float) -> np.ndarray:
+    """``x`` smoothed by a Gaussian of ``sigma`` samples, extended past each end by its point
+    reflection there: the ends keep their values and a straight run stays straight (on
+    more than 8 σ samples)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    pad = min(int(4 * sigma) + 1, len(x) - 1)
+    if pad < 1:
+        return x.copy()
+    ext = np.concatenate([2 * x[0] - x[pad:0:-1], x, 2 * x[-1] - x[-2 : -pad - 2 : -1]])
+    return gaussian_filter1d(ext, sigma, mode="nearest")[pad : pad + len(x)]

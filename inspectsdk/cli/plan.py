@@ -163,9 +163,8 @@ def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
 
 def _fitted(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> Plan:
     """The plan fitted to the robot at the job's part pose, each pass's fit printed."""
-    from ..robot_fit import fit_to_robot
-
     from ..robot.reach import ReachError
+    from ..robot_fit import fit_to_robot
 
     assert job.T_base_part is not None
     try:
