@@ -19,6 +19,7 @@ from .placement import find_placement
 from .plan import Plan, SensorTrajectory
 from .planner import plan_passes
 from .robot import check_reach, load_robot
+from .robot_fit import fit_to_robot
 from .scan import EnvConfig
 from .sensor import SensorSpec
 from .simulate import Profiles, simulate_profiles
@@ -43,6 +44,7 @@ __all__ = [
     "evaluate",
     "export",
     "find_placement",
+    "fit_to_robot",
     "load_part",
     "load_robot",
     "parts",
