@@ -48,8 +48,8 @@ class ScanCheck(NamedTuple):
     """A noise-free scan of a pass with a coarse line (:data:`CHECK_POINTS` points): what a
     fit compares."""
 
-    distance_mm: float  #: mean |distance error| over the points [mm]
-    orientation_deg: float  #: mean |orientation error| [deg]
+    distance_mm: float  #: mean absolute distance error over the points [mm]
+    orientation_deg: float  #: mean absolute orientation error [deg]
     incidence_deg: float  #: mean incidence [deg]
     seen: float  #: share of the profiles that see the part
     cells: int  #: 1 mm cells of the pass's strip that the points fall in

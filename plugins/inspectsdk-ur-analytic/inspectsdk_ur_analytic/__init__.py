@@ -15,6 +15,7 @@ frame); example-robot-data's UR5 and UR10 (ROS ``ur_description``) have ``base_l
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -74,11 +75,52 @@ class URAnalyticKinematics:
         if sols.size == 0:
             return None
         seed = np.asarray(q_seed, float)
-        q = np.remainder(sols - seed + math.pi, _TWO_PI)  # the nearest turn, as an offset
-        q += seed - math.pi
-        q[q > self._hi] -= _TWO_PI
-        q[q < self._lo] += _TWO_PI
-        ok = np.logical_and(q >= self._lo_tol, q <= self._hi_tol).all(axis=1)
-        cost = np.where(ok, np.abs(q - seed).sum(axis=1), math.inf)
-        best = int(cost.argmin())
-        return q[best] if ok[best] else None
+        q = np.empty(6)
+        found = _closest()(sols.reshape(-1, 6), seed, self._lo, self._hi, q)
+        return q if found else None
+
+
+def _closest_branch(sols, seed, lo, hi, out) -> bool:
+    """Into ``out``, the branch of ``sols`` (k, 6) within [lo, hi] (1e-12 of slack) closest
+    to ``seed`` in the sum of |Δq|, each joint at its turn nearest the seed, or the next turn
+    where that lies past a limit; whether there is one (NaN branches never are)."""
+    best_cost = math.inf
+    q = np.empty(6)
+    for b in range(sols.shape[0]):
+        cost = 0.0
+        inside = True
+        for j in range(6):
+            v = (sols[b, j] - seed[j] + math.pi) % _TWO_PI + seed[j] - math.pi
+            if v > hi[j]:
+                v -= _TWO_PI
+            if v < lo[j]:
+                v += _TWO_PI
+            if not (lo[j] - 1e-12 <= v <= hi[j] + 1e-12):  # NaN fails too
+                inside = False
+                break
+            q[j] = v
+            cost += abs(v - seed[j])
+        if inside and cost < best_cost:
+            best_cost = cost
+            out[:] = q
+    return best_cost < math.inf
+
+
+_COMPILED = None
+_LOCK = threading.Lock()
+
+
+def _closest():
+    """:func:`_closest_branch`, compiled with numba (cached on disk) at first use; the plain
+    function where numba is not installed."""
+    global _COMPILED
+    if _COMPILED is None:
+        with _LOCK:  # threads that ask at once wait for one import and one compilation
+            if _COMPILED is None:
+                try:
+                    import numba
+                except ImportError:
+                    _COMPILED = _closest_branch
+                else:
+                    _COMPILED = numba.njit(cache=True)(_closest_branch)
+    return _COMPILED

@@ -71,3 +71,30 @@ def test_the_contract_and_unknown_arms():
         check_kinematics(r.kinematics, r.description)
     with pytest.raises(ValueError, match="knows ur3e, ur5, ur10"):
         load_robot("panda", "ur-analytic")
+
+
+def test_the_compiled_branch_choice_is_the_plain_one():
+    """The numba kernel and the Python function it compiles choose the same branch; NaN
+    branches and branches past the limits are never chosen."""
+    from inspectsdk_ur_analytic import _closest, _closest_branch
+
+    rng = np.random.default_rng(3)
+    lo, hi = np.full(6, -2 * math.pi), np.full(6, 2 * math.pi)
+    lo[2], hi[2] = -0.5, 0.5  # a narrow elbow: many branches fall outside
+    found_any = missed_any = False
+    for _ in range(300):
+        sols = rng.uniform(-math.pi, math.pi, (8, 6))
+        sols[rng.random(8) < 0.2] = np.nan
+        seed = rng.uniform(-7, 7, 6)
+        a, b = np.zeros(6), np.zeros(6)
+        found = _closest_branch(sols, seed, lo, hi, a)
+        assert _closest()(sols, seed, lo, hi, b) == found
+        found_any |= found
+        missed_any |= not found
+        if found:
+            np.testing.assert_allclose(a, b, atol=1e-12)
+            assert np.all(a >= lo - 1e-12) and np.all(a <= hi + 1e-12)
+            turns = (a - sols) / (2 * math.pi)  # a branch, up to whole turns per joint
+            hit = np.all(np.abs(turns - np.round(turns)) < 1e-9, axis=1)
+            assert hit.any()
+    assert found_any and missed_any
