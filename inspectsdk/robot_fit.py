@@ -174,9 +174,9 @@ def fit_to_robot(
             raise ValueError(f"{name}={v!r}: use a share >= 0")
     slack = (distance_slack, angle_slack, angle_slack, cover_slack)
     settings = (T_base_part, T_flange_sensor, time_factor, tuple(smoothing_mm), slack)
-    jobs = [(tr, k) for k, tr in enumerate(plan)]
+    jobs = [(tr,) for tr in plan]
     fitted = parallel_map(
-        lambda tr, k: _fit_pass(tr, k, plan, robot, part, *settings),
+        lambda tr: _fit_pass(tr, plan, robot, part, *settings),
         jobs,
         workers_for(workers, len(jobs)),
     )
@@ -198,7 +198,6 @@ def fit_to_robot(
 
 def _fit_pass(
     tr: SensorTrajectory,
-    k: int,
     plan: Plan,
     robot: Any,
     part: Any,
@@ -230,9 +229,10 @@ def _fit_pass(
         tr = tr.take(slice(a, b), status="unreachable")
         jp = solve(tr)
         if not jp.ok:  # the run's first pose, solved afresh, lands elsewhere: keep what solves
-            a2, b2, _ = _longest_run(len(tr), jp.failures)
+            a2, b2, more = _longest_run(len(tr), jp.failures)
             if b2 - a2 < 2:
                 return None
+            kept_out = tuple(sorted([*kept_out, *((i + a, j + a, why) for i, j, why in more)]))
             tr = tr.take(slice(a2, b2))
             jp = solve(tr)
             if not jp.ok:
