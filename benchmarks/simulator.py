@@ -22,6 +22,35 @@ import inspectsdk as isk
 from inspectsdk import _plugins
 
 
+def pybullet_inputs(part, T, sensor, repeats: int) -> None:
+    """The same rays into ``rayTestBatch`` as numpy rows (the plugin's way) and as Python
+    lists (``.tolist()``, its way before), same process, same results checked."""
+    from inspectsdk.simulate import get_raycaster
+
+    caster = get_raycaster(part, "pybullet")
+    pb, client = caster._pb, caster._client
+    prof = isk.simulate_profiles(part, T, sensor)  # the primary rays' hits, for their ends
+    o = np.repeat(T[:, :3, 3], sensor.n_points, axis=0) - caster._offset
+    e = np.where(prof.valid.reshape(-1, 1), prof.points.reshape(-1, 3), o) - caster._offset
+    o, e = o[:16383], e[:16383] + 0.01 * (e[:16383] - o[:16383])  # one call, just past
+    ways = {"numpy rows": (lambda: (o, e)), "lists": (lambda: (o.tolist(), e.tolist()))}
+    times, results = {}, {}
+    for name, args in ways.items():
+        times[name] = median_time(
+            lambda a=args, name=name: results.__setitem__(
+                name, pb.rayTestBatch(*a(), numThreads=0, physicsClientId=client)
+            ),
+            repeats,
+        )
+    assert results["numpy rows"] == results["lists"]
+    n = len(o)
+    print(
+        f"pybullet rayTestBatch of {n} rays: numpy rows {n / times['numpy rows']:,.0f} rays/s, "
+        f"lists {n / times['lists']:,.0f} rays/s (x{times['lists'] / times['numpy rows']:.2f}; "
+        f"median of {repeats}, same results)"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--poses", type=int, default=1024)
@@ -112,6 +141,7 @@ def main() -> None:
             f"{'pybullet rayTestBatch, noise=off':<42} {m / t:8.0f} profiles/s "
             f"(median of {max(1, args.repeats // 2)}, {m} poses)"
         )
+        pybullet_inputs(door, T[:8], sensor, max(1, args.repeats // 2))
     else:
         print("pybullet: plugin not installed (pip install plugins/inspectsdk-pybullet)")
 

@@ -66,9 +66,9 @@ class PyBulletCaster:
         o = origins - self._offset
         e = ends - self._offset
         for i in range(0, n, MAX_RAYS_PER_CALL):
-            res = self._pb.rayTestBatch(
-                o[i : i + MAX_RAYS_PER_CALL].tolist(),
-                e[i : i + MAX_RAYS_PER_CALL].tolist(),
+            res = self._pb.rayTestBatch(  # numpy rows: PyBullet reads them without lists
+                np.ascontiguousarray(o[i : i + MAX_RAYS_PER_CALL]),
+                np.ascontiguousarray(e[i : i + MAX_RAYS_PER_CALL]),
                 numThreads=0,
                 physicsClientId=self._client,
             )
