@@ -15,6 +15,9 @@ incidence errors, 1 % of its strip coverage), with the scan metrics of each (the
 evaluation, seed 0) and their changes. Where the fitted plan misses the 2 × target, the
 trade-off: every pass smoothed over one width, its motion against the metrics.
 
+Then the same on four held-out procedural surfaces (``parts.random_surface``, seeds 101–104),
+each on the UR3e at its best placement.
+
 Plans: the pen holder on the UR3e at its default part pose and the drone on the UR5 where
 examples/drone.py puts it (a UR3e loses poses of the drone wherever tried), with the default
 planner (rolling); the door on the UR10 (the paper's two-DOF plan, at the benchmark's fixture:
@@ -115,6 +118,35 @@ def fitted(name, part, plan, robot, T_bp, tradeoff: bool) -> None:
         print(f"    {w:4g} mm: ratio {mo / fl:.2f}; {metrics_line(mw)}")
 
 
+def held_out(seeds=(101, 102, 103, 104)) -> None:
+    """The fit on procedural surfaces nobody tuned it on (``parts.random_surface``), the
+    default planner on the UR3e at each one's best placement."""
+    sensor, ur3e = isk.SensorSpec(), load_robot("ur3e")
+    for seed in seeds:
+        part = isk.parts.random_surface(np.random.default_rng(seed))
+        plan = isk.plan_passes(part, isk.default_passes(part, sensor), sensor)
+        best = isk.find_placement(plan, ur3e, part, sensor).best
+        if best is None:
+            print(f"random surface {seed}: no placement on the UR3e")
+            continue
+        fit = fit_to_robot(plan, ur3e, part, best.T_base_part)
+        rows = []
+        for p in (plan, fit):
+            m = isk.evaluate(part, p, sensor, seed=0)
+            motion, floor = scan_motion(p, ur3e, best.T_base_part)
+            e = (m.distance_mae_mm, m.orientation_mae_deg, m.incidence_mae_deg)
+            rows.append((motion, motion / floor, *e, m.surface_coverage))
+        a, b = rows
+        print(
+            f"random surface {seed} on the ur3e: motion {a[0]:.2f} -> {b[0]:.2f} s, ratio "
+            f"{a[1]:.2f} -> {b[1]:.2f}; distance MAE {a[2]:.3f} -> {b[2]:.3f} mm "
+            f"({b[2] / a[2] - 1:+.1%}), orientation {a[3]:.3f} -> {b[3]:.3f}° "
+            f"({b[3] / a[3] - 1:+.1%}), incidence {a[4]:.2f} -> {b[4]:.2f}° "
+            f"({b[4] / a[4] - 1:+.1%}), surface coverage {a[5]:.1%} -> {b[5]:.1%}; smoothing "
+            f"{sorted({t.fit.smoothing_mm for t in fit})} mm"
+        )
+
+
 def report(name: str, plan: Plan, robot, T_base_part: np.ndarray) -> None:
     sensor = plan.sensor
     d = robot.description
@@ -196,6 +228,7 @@ def main() -> None:
     ur10, T_door = load_robot("ur10"), door_on_fixture(0.8, 0.2)
     report("car_door", plan, ur10, T_door)
     fitted("car_door", door, plan, ur10, T_door, tradeoff=False)
+    held_out()
 
 
 if __name__ == "__main__":
