@@ -264,3 +264,11 @@ def test_plan_and_evaluate_on_the_pybullet_backend(tmp_path, capsys):
         ["evaluate", str(path), "--policy", "feedback", "--n-points", "64", "--backend", "pybullet"]
     )
     assert code == 0 and "pybullet" in capsys.readouterr().out
+
+
+def test_train_refuses_an_unknown_backend_before_training(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    assert main(["train", "--backend", "nope", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "nope" in err and "embree" in err
+    assert not (tmp_path / "run").exists()

@@ -98,6 +98,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             f"training needs the train extra: pip install 'inspectsdk[train]' ({exc})"
         ) from exc
     check_writable_file(Path(args.out) / "policy.json", "run folder")
+    _plugins.require("inspectsdk.simulators", args.backend, "simulator")
     cfg = TrainConfig()
     try:
         if args.timesteps:
@@ -108,6 +109,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             cfg = replace(cfg, selection=args.selection)
         if args.roll:
             cfg = replace(cfg, env=replace(cfg.env, roll=True))
+        if args.backend != cfg.backend:
+            cfg = replace(cfg, backend=args.backend)
     except ValueError as exc:
         raise InspectError(str(exc)) from exc
     path = train(cfg, args.out, progress=True, evaluate_parts=not args.no_eval)

@@ -247,6 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="train with the roll: actions (dy, dz, dtheta, dphi), surfaces shaped across too",
     )
+    tr.add_argument(
+        "--backend",
+        default="embree",
+        help="the ray caster the training and its checkpoint selection scan with: embree "
+        "(built in) or an installed inspectsdk.simulators plugin (pybullet)",
+    )
     tr.add_argument("--no-eval", action="store_true", help="skip measuring the built-in parts")
     tr.set_defaults(func=cmd_train)
     pp = sub.add_parser("parts", help="list or export the built-in parts")

@@ -37,6 +37,8 @@ class TrainConfig:
             "none" (the final model).
         env: The task settings; the shipped run hides the sensor position, looks 5 mm ahead
             and holds the median depth (docs/method.md, Deviations).
+        backend: The ray caster the training and the checkpoint selection scan with:
+            "embree" (built in) or an installed ``inspectsdk.simulators`` plugin ("pybullet").
     """
 
     total_timesteps: int = 300_000
@@ -58,6 +60,7 @@ class TrainConfig:
     base: str = "preview"
     zero_at_rest: bool = True
     selection: str = "metrics"
+    backend: str = "embree"
     env: EnvConfig = field(
         default_factory=lambda: EnvConfig(
             observe_position=False, preview_m=0.005, depth_statistic="median"

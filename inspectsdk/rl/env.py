@@ -40,6 +40,7 @@ class ProfilometerEnv(gym.Env):
         part: Part | None = None,
         residual: bool = False,
         base: Controller | None = None,
+        backend: str = "embree",
     ):
         super().__init__()
         self.sensor = sensor or SensorSpec()
@@ -49,6 +50,7 @@ class ProfilometerEnv(gym.Env):
         self.fixed_part = part
         self.residual = residual
         self.base = base or feedback(self.sensor, self.config)
+        self.backend = backend
         dim = obs_dim(self.config)
         self._obs = np.zeros(dim, np.float32)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
@@ -74,6 +76,7 @@ class ProfilometerEnv(gym.Env):
             [centre_pass(part)],
             self.sensor,
             self.config,
+            backend=self.backend,
             seed=int(self.np_random.integers(2**31)),
         )
         self._obs = self._scan.reset()[0]

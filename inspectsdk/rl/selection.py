@@ -79,14 +79,19 @@ def validation_surfaces(
 
 
 def validation_reward(
-    policy: Any, surfaces: list, sensor: SensorSpec, cfg: EnvConfig, seed: int = 0
+    policy: Any,
+    surfaces: list,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    seed: int = 0,
+    backend: str = "embree",
 ) -> dict[str, float]:
     """Deterministic episodes of ``policy`` (obs → action) on each surface's centre pass:
     the mean reward per step over all of them (failures at their penalty) and the share of
     episodes that fail. Noise as in training."""
     total, steps, failed = 0.0, 0, 0
     for k, part in enumerate(surfaces):
-        scan = BatchScan(part, [centre_pass(part)], sensor, cfg, seed=seed + k)
+        scan = BatchScan(part, [centre_pass(part)], sensor, cfg, backend=backend, seed=seed + k)
         obs = scan.reset()
         while True:
             obs, r, term, trunc, info = scan.step(np.asarray(policy(obs), np.float64))
@@ -105,6 +110,7 @@ def validation_metrics(
     cfg: EnvConfig,
     n_points: int | None = None,
     pitch_smoothing: float = 0.0,
+    backend: str = "embree",
 ) -> dict[str, float]:
     """The scan metrics of ``policy`` on :func:`validation_surfaces`: each surface's centre
     pass planned (noise-free observations, as ``plan_passes`` plans, with its blind
@@ -129,9 +135,10 @@ def validation_metrics(
             config=cfg,
             pitch_smoothing=pitch_smoothing,
             roll=cfg.roll,
+            backend=backend,
         )
         trajectories.append(plan[0])
-        m = evaluate(part, plan, scan_sensor, seed=k)
+        m = evaluate(part, plan, scan_sensor, seed=k, backend=backend)
         d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
         a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
         i_sum += float(np.abs(m.incidence_rad.astype(np.float64)).sum())
@@ -178,6 +185,7 @@ def select_checkpoint(
     cfg: EnvConfig,
     by: str = "metrics",
     reference: Any = None,
+    backend: str = "embree",
 ) -> dict[str, Any]:
     """Score the run's checkpoints and final model on :func:`validation_surfaces` and pick
     one; the controller ``reference`` (a policy; by default the feedback controller on
@@ -194,7 +202,7 @@ def select_checkpoint(
     under the roll the incidence MAE stands for the orientation's, and the surfaces have
     shapes across the pass.
     ``by="reward"``: the best mean reward per step (:func:`validation_reward`, the
-    paper's objective)."""
+    paper's objective). Every scan goes through the ray caster ``backend``."""
     if by not in ("metrics", "reward"):
         raise ValueError(f"select_checkpoint(by={by!r}): use 'metrics' or 'reward'")
     run = Path(run_dir)
@@ -207,17 +215,21 @@ def select_checkpoint(
     feedback_policy = control.feedback(sensor, cfg) if reference is None else reference
     if by == "reward":
         scores = {
-            str(c.relative_to(run)): validation_reward(SB3Policy(c), surfaces, sensor, cfg)
+            str(c.relative_to(run)): validation_reward(
+                SB3Policy(c), surfaces, sensor, cfg, backend=backend
+            )
             for c in candidates
         }
         best = max(scores, key=lambda c: scores[c]["reward_per_step"])
-        feedback = validation_reward(feedback_policy, surfaces, sensor, cfg)
+        feedback = validation_reward(feedback_policy, surfaces, sensor, cfg, backend=backend)
         return {"by": by, "scores": scores, "selected": best, "feedback": feedback}
     n = SELECTION_RAYS
-    feedback = validation_metrics(feedback_policy, surfaces, sensor, cfg, n_points=n)
+    feedback = validation_metrics(
+        feedback_policy, surfaces, sensor, cfg, n_points=n, backend=backend
+    )
     scores = {}
     for c in candidates:
-        m = validation_metrics(SB3Policy(c), surfaces, sensor, cfg, n_points=n)
+        m = validation_metrics(SB3Policy(c), surfaces, sensor, cfg, n_points=n, backend=backend)
         m["worst_ratio"] = max(
             m["distance_mae_mm"] / feedback["distance_mae_mm"],
             m[angle] / feedback[angle],

@@ -39,6 +39,7 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
             cfg.surface_length_m,
             residual=cfg.residual,
             base=base_controller(cfg, sensor),
+            backend=cfg.backend,
         )
         wrapped = Monitor(env, str(monitor_dir / f"env{rank}"), info_keywords=("success",))
         wrapped.reset(seed=cfg.seed + rank)
@@ -130,7 +131,12 @@ def train(
     if config.selection != "none":
         t1 = time.perf_counter()
         selection = select_checkpoint(
-            out, sensor, config.env, config.selection, selection_reference(config, sensor)
+            out,
+            sensor,
+            config.env,
+            config.selection,
+            selection_reference(config, sensor),
+            backend=config.backend,
         )
         meta["training"]["selection_seconds"] = time.perf_counter() - t1
         meta["selection"] = selection

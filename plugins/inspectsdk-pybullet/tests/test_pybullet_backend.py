@@ -45,3 +45,30 @@ def test_large_mesh_is_split_into_shapes():
     t_b, _, _ = caster.first_hit(o, d)
     t_e, _, _ = isk.simulate.get_raycaster(door).first_hit(o, d)
     np.testing.assert_allclose(t_b, t_e, atol=1e-6)
+
+
+def test_the_training_env_and_its_selection_scan_with_pybullet():
+    """An episode of the training environment, and the selection's scores, with the
+    PyBullet caster: the same steps as with Embree, to float32's precision."""
+    from inspectsdk.rl import ProfilometerEnv
+    from inspectsdk.rl.selection import validation_metrics, validation_reward
+
+    part = isk.parts.training_piece()
+    sensor = isk.SensorSpec(n_points=64)
+    runs = {}
+    for backend in ("embree", "pybullet"):
+        env = ProfilometerEnv(sensor, part=part, backend=backend)
+        obs, _ = env.reset(seed=3)
+        trace = [obs]
+        for _ in range(40):
+            obs, *_ = env.step(env.base(obs[None])[0])
+            trace.append(obs)
+        assert env._scan._caster.name == backend
+        runs[backend] = np.array(trace)
+    np.testing.assert_allclose(runs["pybullet"], runs["embree"], atol=1e-4)
+    policy = isk.control.feedback(sensor)
+    cfg = isk.EnvConfig()
+    reward = {b: validation_reward(policy, [part], sensor, cfg, backend=b) for b in runs}
+    assert abs(reward["pybullet"]["reward_per_step"] - reward["embree"]["reward_per_step"]) < 1e-3
+    m = validation_metrics("feedback", [part], sensor, cfg, backend="pybullet")
+    assert m["complete"] == 1.0 and m["distance_mae_mm"] < 0.5
