@@ -61,8 +61,10 @@ def test_shipped_default_policy_and_its_record():
     from inspectsdk.rl import TrainConfig
 
     meta = json.loads(DEFAULT_POLICY.with_suffix(".json").read_text())
-    # produced by the project's training command with the shipped config
-    assert set(meta["train_config"]) == set(asdict(TrainConfig()))
+    # produced by the project's training command with the shipped config (the ray caster,
+    # a setting added since, is the default's: Embree, the only one training had then)
+    fields, recorded = set(asdict(TrainConfig())), set(meta["train_config"])
+    assert recorded <= fields and fields - recorded <= {"backend"}
     assert TrainConfig.from_dict(meta["train_config"]) == TrainConfig()
     # the sensor it was trained with is the default one (the housing, a collision outline
     # added since, is the default's too)
