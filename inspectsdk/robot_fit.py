@@ -65,7 +65,8 @@ class PassFit:
         planned_motion_s: Its motion as planned [s]; None where the robot could not take
             every planned pose.
         floor_s: The sensor's time: the profiles at its maximum rate [s].
-        planned_check, check: The pass's :class:`ScanCheck` as planned and as fitted.
+        planned_check, check: The pass's :class:`ScanCheck` as planned and as fitted; None
+            where it needed no smoothing (none was judged).
         kept_out: (first, last, reason) runs of planned profiles the robot cannot take (out
             of reach, no IK solution within the joint limits, a configuration jump), kept out
             of the pass: the pass keeps its longest run of poses the robot takes.
@@ -217,30 +218,22 @@ def _fit_pass(
         return robot.solve(one, T_base_part, T_flange_sensor, workers=1)[0]
 
     jp = solve(tr)
-    planned_n = len(tr)
-    kept_out: tuple[tuple[int, int, str], ...] = ()
-    planned_s = None
-    if jp.ok:
-        planned_s = pass_motion_s(jp.q, robot, sensor)
-    else:
-        a, b, kept_out = _longest_run(len(tr), jp.failures)
+    planned_n, start = len(tr), 0
+    planned_s = pass_motion_s(jp.q, robot, sensor) if jp.ok else None
+    kept_out: list[tuple[int, int, str]] = []
+    while not jp.ok:  # cut to the longest run it takes; its first pose, solved afresh, may
+        a, b, runs = _longest_run(len(tr), jp.failures)  # land elsewhere: cut again
         if b - a < 2:
             return None
+        kept_out += [(i + start, j + start, why) for i, j, why in runs]
+        start += a
         tr = tr.take(slice(a, b), status="unreachable")
         jp = solve(tr)
-        if not jp.ok:  # the run's first pose, solved afresh, lands elsewhere: keep what solves
-            a2, b2, more = _longest_run(len(tr), jp.failures)
-            if b2 - a2 < 2:
-                return None
-            kept_out = tuple(sorted([*kept_out, *((i + a, j + a, why) for i, j, why in more)]))
-            tr = tr.take(slice(a2, b2))
-            jp = solve(tr)
-            if not jp.ok:
-                return None
     floor = (len(tr) - 1) / sensor.max_profile_rate_hz
     best_s, best_sigma, best = pass_motion_s(jp.q, robot, sensor), 0.0, tr
-    planned_q = quality = _quality(part, tr, sensor)
+    planned_q = quality = None
     if best_s > time_factor * floor:
+        planned_q = quality = _quality(part, tr, sensor)
         for sigma in widths:
             cand = _smoothed(tr, sigma * 1e-3, sensor.working_distance_m)
             q = _quality(part, cand, sensor)
@@ -254,7 +247,8 @@ def _fit_pass(
                 best_s, best_sigma, best, quality = t, sigma, cand, q
             if t <= time_factor * floor:
                 break
-    fit = PassFit(best_sigma, best_s, planned_s, floor, planned_q, quality, kept_out, planned_n)
+    runs = tuple(sorted(kept_out))
+    fit = PassFit(best_sigma, best_s, planned_s, floor, planned_q, quality, runs, planned_n)
     return replace(best, fit=fit)
 
 

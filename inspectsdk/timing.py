@@ -136,6 +136,13 @@ def _refined(
     return np.unique(np.round(np.concatenate([grid, extra]), 12))  # midpoints may coincide
 
 
+def _gridpoint_times(gridpoints: np.ndarray, sd: np.ndarray) -> np.ndarray:
+    """The instant of each gridpoint [s] for path velocities ``sd`` there, the path
+    acceleration constant between them."""
+    dt = 2 * np.diff(gridpoints) / np.maximum(sd[1:] + sd[:-1], 1e-12)
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
 class _ConstAccel:
     """toppra's ``ParametrizeConstAccel`` (constant path acceleration between gridpoints),
     evaluated vectorised: toppra's own evaluates sample by sample in Python, which dominated
@@ -143,10 +150,8 @@ class _ConstAccel:
 
     def __init__(self, path, gridpoints: np.ndarray, sd: np.ndarray):
         self._path, self.gridpoints, self.sd = path, gridpoints, sd
-        ds = np.diff(gridpoints)
-        self._u = 0.5 * (sd[1:] ** 2 - sd[:-1] ** 2) / ds
-        dt = 2 * ds / np.maximum(sd[1:] + sd[:-1], 1e-12)
-        self.times = np.concatenate([[0.0], np.cumsum(dt)])
+        self._u = 0.5 * (sd[1:] ** 2 - sd[:-1] ** 2) / np.diff(gridpoints)
+        self.times = _gridpoint_times(gridpoints, sd)
         self.duration = float(self.times[-1])
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -308,8 +313,7 @@ def pass_motion_s(
     gridpoints, sd, c = _solve_segment(
         q, 0, sensor.max_profile_rate_hz, vmax, amax, d.velocity, d.acceleration
     )
-    ds = np.diff(gridpoints)
-    return float(np.sum(2 * ds / np.maximum(sd[1:] + sd[:-1], 1e-12))) * c
+    return float(_gridpoint_times(gridpoints, sd)[-1]) * c
 
 
 def _solve_segment(

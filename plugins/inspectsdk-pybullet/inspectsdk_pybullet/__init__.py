@@ -67,8 +67,8 @@ class PyBulletCaster:
         e = ends - self._offset
         for i in range(0, n, MAX_RAYS_PER_CALL):
             res = self._pb.rayTestBatch(  # numpy rows: PyBullet reads them without lists
-                np.ascontiguousarray(o[i : i + MAX_RAYS_PER_CALL]),
-                np.ascontiguousarray(e[i : i + MAX_RAYS_PER_CALL]),
+                o[i : i + MAX_RAYS_PER_CALL],
+                e[i : i + MAX_RAYS_PER_CALL],
                 numThreads=0,
                 physicsClientId=self._client,
             )

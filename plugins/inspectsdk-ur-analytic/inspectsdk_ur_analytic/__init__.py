@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import threading
+from functools import lru_cache
 
 import numpy as np
 
@@ -106,21 +107,17 @@ def _closest_branch(sols, seed, lo, hi, out) -> bool:
     return best_cost < math.inf
 
 
-_COMPILED = None
-_LOCK = threading.Lock()
+_COMPILE_LOCK = threading.Lock()
 
 
+@lru_cache(maxsize=1)
 def _closest():
     """:func:`_closest_branch`, compiled with numba (cached on disk) at first use; the plain
-    function where numba is not installed."""
-    global _COMPILED
-    if _COMPILED is None:
-        with _LOCK:  # threads that ask at once wait for one import and one compilation
-            if _COMPILED is None:
-                try:
-                    import numba
-                except ImportError:
-                    _COMPILED = _closest_branch
-                else:
-                    _COMPILED = numba.njit(cache=True)(_closest_branch)
-    return _COMPILED
+    function where numba is not installed. Threads that ask at once wait for one import and
+    one compilation."""
+    with _COMPILE_LOCK:
+        try:
+            import numba
+        except ImportError:
+            return _closest_branch
+        return numba.njit(cache=True)(_closest_branch)
