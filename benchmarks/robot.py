@@ -218,7 +218,7 @@ def collision_timing(robot, traj, part, T_bp, sensor, table_z_m, what: str) -> N
         f"samples (median of 3, 2 workers; {report.queries:,} exact distance queries; "
         f"target <= 2 s: {'met' if dt <= 2 else 'NOT met'}); "
         f"{'clear' if report.ok else f'{len(report.hits)} hits'}, closest "
-        f"{1e3 * min(report.clearance_m.values()):.1f} mm"
+        f"{report.smallest_text()}"
     )
 
 

@@ -238,12 +238,14 @@ def cover(kind: str, size: tuple[float, ...], vertices: np.ndarray | None):
         return np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), rad
     if kind == "box":
         ext, T = np.asarray(size, float), np.eye(4)
-    else:  # a mesh: its oriented bounding box
-        import trimesh
-
+    else:  # a mesh: a box along its principal axes
         assert vertices is not None
-        T_inv, ext = trimesh.bounds.oriented_bounds(vertices)
-        T = np.linalg.inv(T_inv)
+        v = np.asarray(vertices, float)
+        principal = np.linalg.eigh(np.cov((v - v.mean(axis=0)).T))[1]
+        local = v @ principal
+        lo, hi = local.min(axis=0), local.max(axis=0)
+        ext, T = hi - lo, np.eye(4)
+        T[:3, :3], T[:3, 3] = principal, principal @ (0.5 * (lo + hi))
     n = np.maximum(1, np.ceil(ext / max(ext.min(), 1e-3)).astype(int))
     cell = ext / n
     axes = [(np.arange(k) + 0.5) * c - e / 2 for k, c, e in zip(n, cell, ext, strict=True)]

@@ -14,6 +14,7 @@ mm) is taken as safe when both are.
 from __future__ import annotations
 
 import itertools
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,6 +46,9 @@ def _is_trajectory(x: Any) -> bool:
 MARGIN_M = 0.01
 #: Poses whose bounding-sphere bound is within this of the margin get the finer bound [m].
 NEAR_M = 0.05
+#: Beyond the margin plus NEAR_M from a mesh of more triangles than this, a pass's clearance
+#: is reported as the bound the check found, not refined to the exact distance.
+LARGE_FACES = 50_000
 #: Inside a hit, the check queries every this many poses and counts the poses between as
 #: hits: a hit's end is known to this many poses, on the safe side.
 HIT_STRIDE = 25
@@ -107,8 +111,11 @@ class CollisionReport:
             clear. ``check_collisions(every_pose=True)``: the exact smallest over all poses.
         closest: Per pass, the (shape, obstacle) of that clearance.
         margin_m: The clearance margin [m].
-        queries: Distance queries made.
+        queries: Exact distance queries made.
         obstacles: The obstacles checked.
+        exact: Per pass, whether its clearance is the exact distance at the pose found (not
+            where the check kept a lower bound: beyond the margin plus :data:`NEAR_M` from a
+            mesh of over :data:`LARGE_FACES` triangles).
     """
 
     hits: tuple[Hit, ...]
@@ -117,10 +124,24 @@ class CollisionReport:
     margin_m: float
     queries: int
     obstacles: tuple[str, ...] = field(default=())
+    exact: dict[int, bool] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
         return not self.hits
+
+    def smallest(self) -> tuple[float, bool]:
+        """The smallest clearance over the passes [m], and whether it is exact (not a
+        bound); (inf, True) where nothing was checked."""
+        if not self.clearance_m:
+            return float("inf"), True
+        k = min(self.clearance_m, key=self.clearance_m.__getitem__)
+        return self.clearance_m[k], self.exact.get(k, True)
+
+    def smallest_text(self) -> str:
+        """:meth:`smallest` as text: "42.0 mm", or ">= 60.3 mm" for a bound."""
+        c, exact = self.smallest()
+        return f"{'' if exact else '>= '}{1e3 * c:.1f} mm"
 
     def report(self, most: int = 12) -> str:
         """Human-readable: the hits, then the clearance per pass."""
@@ -134,8 +155,10 @@ class CollisionReport:
         for k in sorted(self.clearance_m):
             where = "moves between passes" if k < 0 else f"pass {k}"
             shape, obstacle = self.closest[k]
+            at_least = "" if self.exact.get(k, True) else ">= "
             lines.append(
-                f"  {where}: closest {1e3 * self.clearance_m[k]:.1f} mm ({shape} to the {obstacle})"
+                f"  {where}: closest {at_least}{1e3 * self.clearance_m[k]:.1f} mm "
+                f"({shape} to the {obstacle})"
             )
         return "\n".join(lines)
 
@@ -147,6 +170,7 @@ class CollisionReport:
             "hits": [h.__dict__ for h in self.hits],
             "clearance_m": {str(k): v for k, v in sorted(self.clearance_m.items())},
             "closest": {str(k): list(v) for k, v in sorted(self.closest.items())},
+            "exact": {str(k): self.exact.get(k, True) for k in sorted(self.clearance_m)},
         }
 
 
@@ -170,7 +194,28 @@ class CollisionScene:
         d = robot.description
         if d.chain is None:
             raise CollisionError(d.name, "has no collision geometry (its description has no chain)")
-        self.chain = chain = d.chain
+        meshes = [(name, m) for name, m in (("part", part), ("fixture", fixture)) if m is not None]
+        # the meshes' surface bounds on a thread (the KD-tree lets the interpreter go) while
+        # this one builds the robot's shapes and the meshes' BVHs (coal holds it)
+        with ThreadPoolExecutor(1) as pool:
+            bounds = [
+                pool.submit(_coal.SurfaceBound, np.asarray(m.vertices, float), m.faces)
+                for _, m in meshes
+            ]
+            self._build_shapes(d.chain, sensor, T_flange_sensor)
+            bvhs = [_coal.mesh(np.asarray(m.vertices, float), m.faces) for _, m in meshes]
+            # (name, coal shape, mesh, bound)
+            self.obstacles: list[tuple] = [
+                (name, bvh, m, b.result())
+                for (name, m), bvh, b in zip(meshes, bvhs, bounds, strict=True)
+            ]
+        if table_z_m is not None:
+            z = float(table_z_m)
+            self.obstacles.append(("table", _coal.halfspace_below(z), None, z))
+
+    def _build_shapes(self, chain, sensor: SensorSpec, T_flange_sensor: np.ndarray) -> None:
+        """The robot's coal shapes, the housing's, and the spheres that bound them."""
+        self.chain = chain
         links = chain.links
         size, T_sensor_box = sensor.housing_box
         T_flange_box = T_flange_sensor @ T_sensor_box
@@ -191,16 +236,6 @@ class CollisionScene:
         self.cover = {s.name: _coal.cover(s.kind, s.size, s.vertices) for s in chain.shapes}
         self.cover[HOUSING] = _coal.cover("box", size, None)
         self.sphere = {name: _coal.sphere(*c) for name, c in self.cover.items()}
-        self.obstacles: list[tuple] = []  # (name, coal shape, mesh, bound)
-        for name, m in (("part", part), ("fixture", fixture)):
-            if m is None:
-                continue
-            v = np.asarray(m.vertices, float)
-            bound = _coal.SurfaceBound(v, m.faces)
-            self.obstacles.append((name, _coal.mesh(v, m.faces), m, bound))
-        if table_z_m is not None:
-            z = float(table_z_m)
-            self.obstacles.append(("table", _coal.halfspace_below(z), None, z))
         self.kinds = {s.name: (s.kind, s.size, s.vertices) for s in chain.shapes}
         self.kinds[HOUSING] = ("box", size, None)
 
@@ -249,10 +284,13 @@ class CollisionScene:
     def check(
         self, q: np.ndarray, T_base_part: np.ndarray, margin_m: float, every: bool, refine=16
     ):
-        """(pair hits [(shape, obstacle, [(i, d)])], clearance, its pair, queries) along q
-        with the part at T_base_part. The clearance is refined by up to ``refine`` exact
-        queries at the poses of the smallest bounds (exact once the smallest value is; not
-        where there are hits, whose clearance is found already)."""
+        """(pair hits [(shape, obstacle, [(i, d)])], clearance, its pair, queries, whether the
+        clearance is exact) along q with the part at T_base_part. The clearance is refined by
+        up to ``refine`` exact queries at the poses of the smallest bounds (exact once the
+        smallest value is; not where there are hits, whose clearance is found already), and
+        for a mesh of over :data:`LARGE_FACES` triangles only while the smallest bound is
+        within the margin plus :data:`NEAR_M` (beyond it a query costs the most and the
+        bound says enough)."""
         poses = self.chain.link_poses(q)
         T_part_base = np.linalg.inv(T_base_part)
         dq = np.abs(np.diff(q, axis=0))
@@ -281,7 +319,8 @@ class CollisionScene:
             for i, dh in hits:  # certified hits between queries
                 if not is_exact[i]:
                     used[i] = min(used[i], dh)
-            seen.append((name, oname, used, is_exact, Ts, exact))
+            large = mesh is not None and len(mesh.faces) > LARGE_FACES
+            seen.append((name, oname, used, is_exact, Ts, dist, large))
             if hits:
                 out.append((name, oname, hits))
         for _ in range(0 if out else refine):  # the smallest bound, until it is exact
@@ -289,20 +328,21 @@ class CollisionScene:
                 ((k, int(np.argmin(t[2]))) for k, t in enumerate(seen)),
                 key=lambda ki: seen[ki[0]][2][ki[1]],
             )
-            name, oname, used, is_exact, Ts, exact = seen[k]
-            if is_exact[i]:
+            name, oname, used, is_exact, Ts, dist, large = seen[k]
+            if is_exact[i] or (large and dist.far(i)):
                 break
-            used[i], is_exact[i] = exact(Ts[i]), True
+            used[i], is_exact[i] = dist.exact(Ts[i]), True
             queries += 1
         k = int(np.argmin([t[2].min() for t in seen]))
-        return out, float(seen[k][2].min()), (seen[k][0], seen[k][1]), queries
+        i = int(np.argmin(seen[k][2]))
+        return out, float(seen[k][2][i]), (seen[k][0], seen[k][1]), queries, bool(seen[k][3][i])
 
 
 class _Clearance:
     """i → the clearance of one shape to one mesh obstacle at pose i of a path, as cheaply
-    as it can be settled against the margin: the scene's sphere bound, then coal's yes/no test
-    within the margin plus :data:`NEAR_M`, then coal's distance (every pose: the distance
-    itself). Fills ``used`` (the value at each pose asked) and ``is_exact``."""
+    as it can be settled against the margin: the scene's sphere bound, then coal's distance
+    (every pose: the distance itself). Fills ``used`` (the value at each pose asked) and
+    ``is_exact``."""
 
     def __init__(self, scene, name, Ts, shape, obstacle, bound, used, is_exact, margin_m, every):
         self.scene, self.name, self.Ts, self.bound = scene, name, Ts, bound
@@ -318,11 +358,17 @@ class _Clearance:
             used[i] = self.scene.bound(self.name, self.Ts[i], self.bound, m)
             if used[i] >= m:
                 return float(used[i])
-            if not self.within(self.Ts[i], m + NEAR_M):
-                used[i] = m + NEAR_M
-                return float(used[i])
         used[i], self.is_exact[i] = self.exact(self.Ts[i]), True
         return float(used[i])
+
+    def far(self, i: int) -> bool:
+        """Whether pose i is at least the margin plus :data:`NEAR_M` from the mesh (coal's
+        yes/no test; recorded as that bound)."""
+        far = self.margin_m + NEAR_M
+        if self.is_exact[i] or self.within(self.Ts[i], far):
+            return bool(self.used[i] >= far)
+        self.used[i] = max(float(self.used[i]), far)
+        return True
 
 
 def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts: np.ndarray):
@@ -429,17 +475,18 @@ def _report(
     clearance: dict[int, float] = {}
     closest: dict[int, tuple[str, str]] = {}
     queries = 0
-    for (k, _, idx, t), (pair_hits, best, pair, n) in zip(segments, results, strict=True):
+    exact: dict[int, bool] = {}
+    for (k, _, idx, t), (pair_hits, best, pair, n, is_exact) in zip(segments, results, strict=True):
         queries += n
         if best < clearance.get(k, np.inf):
-            clearance[k], closest[k] = best, pair
+            clearance[k], closest[k], exact[k] = best, pair, is_exact
         for shape, obstacle, h in pair_hits:
             for a, b, dist in _runs(h):
                 ts = None if t is None else float(t[a])
                 hits.append(Hit(k, int(idx[a]), int(idx[b]), ts, shape, obstacle, dist))
     hits.sort(key=lambda h: (h.pass_index < 0, h.pass_index, h.first))
     names = tuple(o[0] for o in scene.obstacles)
-    return CollisionReport(tuple(hits), clearance, closest, float(margin_m), queries, names)
+    return CollisionReport(tuple(hits), clearance, closest, float(margin_m), queries, names, exact)
 
 
 def _joint_segments(joints: JointPaths) -> list[tuple[int, np.ndarray, np.ndarray, None]]:

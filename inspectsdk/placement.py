@@ -100,9 +100,9 @@ class Placement:
     def __str__(self) -> str:
         where = f"x {self.x_m:+.3f} m, y {self.y_m:+.3f} m, yaw {math.degrees(self.yaw_rad):+.0f}°"
         if self.ok:
-            c = min(self.collisions.clearance_m.values()) if self.collisions else float("nan")
+            c = self.collisions.smallest_text() if self.collisions else "unknown"
             return (
-                f"{where}: motion {self.motion_s:.2f} s, clearance {1e3 * c:.0f} mm, "
+                f"{where}: motion {self.motion_s:.2f} s, clearance {c}, "
                 f"manipulability {self.manipulability:.3f}"
             )
         if self.failure:

@@ -150,6 +150,37 @@ def test_the_surface_bound_is_a_lower_bound():
     assert (near - b).max() < 0.006
 
 
+def test_the_spheres_that_cover_a_mesh_shape_hold_it():
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(300, 3)) * (0.2, 0.04, 0.03)  # a long, thin hull at an angle
+    v = v @ trimesh.transformations.random_rotation_matrix(rng.random(3))[:3, :3].T
+    hull = trimesh.Trimesh(v).convex_hull
+    centres, r = _coal.cover("convex", (), hull.vertices)
+    points = np.concatenate([hull.vertices, hull.sample(2000, seed=4)])
+    # every point of the hull, its surface's included, lies in one of the spheres
+    assert (np.linalg.norm(points[:, None] - centres[None], axis=2).min(axis=1) <= r).all()
+    assert r < 0.5 * hull.bounding_sphere.primitive.radius  # finer than one sphere
+
+
+def test_far_from_a_large_mesh_the_clearance_is_a_bound_and_said_so(monkeypatch):
+    from inspectsdk import collision
+
+    robot, part = toy_robot(), box_part()
+    q = path(sweep(0.3, 0.3))  # the housing 0.25 m above the top: beyond margin + NEAR_M
+    every = check_collisions(robot, q, part, table_z_m=None, every_pose=True)
+    exact = check_collisions(robot, q, part, table_z_m=None)
+    assert exact.exact[0] and exact.clearance_m[0] == pytest.approx(every.clearance_m[0])
+    monkeypatch.setattr(collision, "LARGE_FACES", 10)  # the box counts as a large mesh
+    bound = check_collisions(robot, q, part, table_z_m=None)
+    assert bound.ok and not bound.exact[0]
+    m = collision.MARGIN_M + collision.NEAR_M
+    assert m <= bound.clearance_m[0] <= every.clearance_m[0]  # a lower bound, far enough
+    assert ">= " in bound.report() and ">= " not in exact.report()
+    assert bound.summary()["exact"] == {"0": False}
+    assert bound.smallest() == (bound.clearance_m[0], False)
+    assert bound.smallest_text().startswith(">= ")
+
+
 def test_bad_input_is_refused_with_a_clear_error():
     robot, part = toy_robot(), box_part()
     with pytest.raises(CollisionError, match="margin"):

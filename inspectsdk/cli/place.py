@@ -48,7 +48,8 @@ def cmd_place(args: argparse.Namespace) -> int:
             "part_pose": p.part_pose_argument,
             "T_base_part": p.T_base_part.tolist(),
             "motion_s": p.motion_s,
-            "clearance_m": min(p.collisions.clearance_m.values()) if p.collisions else None,
+            "clearance_m": p.collisions.smallest()[0] if p.collisions else None,
+            "clearance_exact": p.collisions.smallest()[1] if p.collisions else None,
             "manipulability": p.manipulability,
             "reachable": p.reachable,
         }

@@ -386,7 +386,10 @@ def _write_plan_outputs(
                 extra["collision check"] = collisions.report().splitlines()[0]
                 for k, c in sorted(collisions.clearance_m.items()):
                     where = "moves" if k < 0 else f"pass {k}"
-                    extra[f"clearance, {where}"] = f"{1e3 * c:.1f} mm ({collisions.closest[k][0]})"
+                    at_least = "" if collisions.exact.get(k, True) else ">= "
+                    extra[f"clearance, {where}"] = (
+                        f"{at_least}{1e3 * c:.1f} mm ({collisions.closest[k][0]})"
+                    )
             figures = []
             if found is not None:
                 title = "Where the part can go (placement search)"
