@@ -272,3 +272,19 @@ def test_train_refuses_an_unknown_backend_before_training(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "nope" in err and "embree" in err
     assert not (tmp_path / "run").exists()
+
+
+def test_train_seeds_are_checked_before_training(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    run = str(tmp_path / "run")
+    with pytest.raises(SystemExit) as exc:  # argparse: not a list of distinct seeds
+        main(["train", "--seeds", "0,0", "--out", run])
+    assert exc.value.code == 2 and "distinct" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # one seed or several, not both
+        main(["train", "--seed", "1", "--seeds", "0,1", "--out", run])
+    capsys.readouterr()
+    assert main(["train", "--seeds", "0,1", "--selection", "none", "--out", run]) == 2
+    assert "selection" in capsys.readouterr().err
+    assert main(["train", "--no-ray", "--out", run]) == 2  # --no-ray goes with --seeds
+    assert "--seeds" in capsys.readouterr().err
+    assert not (tmp_path / "run" / "seed0").exists()

@@ -352,3 +352,46 @@ def test_a_run_with_the_roll_exports_four_actions(tmp_path):
     part = isk.parts.random_surface(np.random.default_rng(0), 0.2, across="tilt")
     plan = isk.plan_passes(part, [isk.centre_pass(part)], policy=str(onnx_path))
     assert plan.planner == str(onnx_path) and np.abs(plan[0].roll_rad).max() > np.radians(15)
+
+
+@pytest.mark.slow  # two PPO runs on a local Ray
+def test_seeds_on_a_local_ray_pick_by_the_selection_rule(tmp_path):
+    pytest.importorskip("ray")
+    from inspectsdk.rl import TrainConfig, train_seeds
+
+    cfg = TrainConfig(
+        total_timesteps=256,
+        n_envs=1,
+        n_steps=128,
+        batch_size=64,
+        n_epochs=1,
+        checkpoint_every=256,
+        selection="reward",
+    )
+    out = tmp_path / "sweep"
+    out.mkdir()
+    (out / "seed2").write_text("in the way")  # seed 2's run cannot make its folder
+    onnx = train_seeds(cfg, [0, 1, 2], out, evaluate_parts=False, use_ray=True, workers=2)
+    runs = json.loads((out / "runs.json").read_text())
+    assert [r["seed"] for r in runs["runs"]] == [0, 1, 2]
+    failed = runs["runs"][2]
+    assert "error" in failed and "seed2" in failed["error"]  # reported; the others done
+    done = runs["runs"][:2]
+    for r in done:  # each run is a whole run: its own files and its selection's pick
+        meta = json.loads((tmp_path / "sweep" / f"seed{r['seed']}" / "policy.json").read_text())
+        assert meta["seed"] == r["seed"] and meta["selection"]["selected"] == r["selected"]
+        assert r["score"] == meta["selection"]["scores"][r["selected"]]
+    best = max(done, key=lambda r: r["score"]["reward_per_step"])
+    assert runs["picked"] == f"seed{best['seed']}"
+    picked = out / runs["picked"]
+    assert onnx.read_bytes() == (picked / "policy.onnx").read_bytes()
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["picked_from"] == {"runs": "runs.json", "run": runs["picked"]}
+    assert (out / meta["exported"]).is_file()  # the picked checkpoint, from OUT
+    from inspectsdk.scan import obs_dim
+
+    assert np.isfinite(OnnxPolicy(onnx)(np.zeros((1, obs_dim(cfg.env)), np.float32))).all()
+    with pytest.raises(ValueError, match="selection"):
+        train_seeds(TrainConfig(selection="none"), [0, 1], tmp_path / "none")
+    with pytest.raises(ValueError, match="distinct"):
+        train_seeds(cfg, [1, 1], tmp_path / "twice")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -113,9 +114,44 @@ def cmd_train(args: argparse.Namespace) -> int:
             cfg = replace(cfg, backend=args.backend)
     except ValueError as exc:
         raise InspectError(str(exc)) from exc
-    path = train(cfg, args.out, progress=True, evaluate_parts=not args.no_eval)
-    print(f"wrote {path} and {path.with_suffix('.json')}")
+    if args.seeds is None:
+        if args.address or args.no_ray:
+            raise InspectError("--address and --no-ray go with --seeds")
+        path = train(cfg, args.out, progress=True, evaluate_parts=not args.no_eval)
+        print(f"wrote {path} and {path.with_suffix('.json')}")
+        return EXIT_OK
+    from ..rl import train_seeds
+
+    try:
+        path = train_seeds(
+            cfg,
+            args.seeds,
+            args.out,
+            evaluate_parts=not args.no_eval,
+            use_ray=False if args.no_ray else None,
+            address=args.address,
+        )
+    except ValueError as exc:
+        raise InspectError(str(exc)) from exc
+    except RuntimeError as exc:
+        raise InspectError(f"train --seeds: {exc}") from exc
+    runs = json.loads((Path(args.out) / "runs.json").read_text())
+    for r in runs["runs"]:
+        mark = "picked" if Path(r["dir"]).name == runs["picked"] else ""
+        what = r.get("error") or f"{r['selected']} {_score_text(r['score'])}"
+        print(f"  seed {r['seed']:<4} {what}  {mark}")
+    print(f"wrote {path} and {path.with_suffix('.json')} (from {runs['picked']}); runs.json")
     return EXIT_OK
+
+
+def _score_text(score: dict) -> str:
+    """A run's selection score in a few words."""
+    if "reward_per_step" in score:
+        return f"reward/step {score['reward_per_step']:.4f}"
+    return (
+        f"complete {100 * score['complete']:.0f}%, worst ratio {score['worst_ratio']:.3f}"
+        f"{'' if score['smooth'] else ', jittery'}"
+    )
 
 
 def cmd_parts(args: argparse.Namespace) -> int:

@@ -144,6 +144,17 @@ def count(low: int) -> Callable[[str], int]:
     return parse
 
 
+def seed_list(text: str) -> list[int]:
+    """An argparse type: distinct integers >= 0, comma-separated ("0,1,2")."""
+    try:
+        seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        seeds = [-1]
+    if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"want distinct integers >= 0 like 0,1,2, got {text!r}")
+    return seeds
+
+
 def robot_argument(args: argparse.Namespace) -> Any:
     """--robot and --kinematics, checked, as a loaded :class:`~inspectsdk.robot.Robot`."""
     from .. import _plugins

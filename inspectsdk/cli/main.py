@@ -36,6 +36,7 @@ from .common import (
     EXIT_TERMINATED,
     MAX_PROFILES,
     count,
+    seed_list,
     sigma,
 )
 from .place import cmd_place
@@ -236,7 +237,14 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("train", help="train a PPO policy with the shipped config")
     tr.add_argument("--out", default="runs/default", help="run folder (default runs/default)")
     tr.add_argument("--timesteps", type=count(1), help="override total timesteps")
-    tr.add_argument("--seed", type=count(0), default=None, help="override the seed (>= 0)")
+    seeds = tr.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=count(0), default=None, help="override the seed (>= 0)")
+    seeds.add_argument(
+        "--seeds",
+        type=seed_list,
+        help="train once per seed (0,1,2) into OUT/seed<k>/, as Ray tasks where Ray is "
+        "installed, and copy the run the held-out selection rule picks to OUT/",
+    )
     tr.add_argument(
         "--selection",
         help="override how the exported checkpoint is chosen on held-out surfaces: metrics, "
@@ -254,6 +262,11 @@ def build_parser() -> argparse.ArgumentParser:
         "(built in) or an installed inspectsdk.simulators plugin (pybullet)",
     )
     tr.add_argument("--no-eval", action="store_true", help="skip measuring the built-in parts")
+    tr.add_argument(
+        "--address",
+        help="with --seeds: the Ray cluster to join (default: RAY_ADDRESS, else a local Ray)",
+    )
+    tr.add_argument("--no-ray", action="store_true", help="with --seeds: one run after another")
     tr.set_defaults(func=cmd_train)
     pp = sub.add_parser("parts", help="list or export the built-in parts")
     pp.add_argument("action", choices=["list", "export"])

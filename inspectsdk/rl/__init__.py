@@ -4,10 +4,12 @@ stable-baselines3, onnx); ``import inspectsdk.rl`` registers ``inspectsdk/Profil
 
     from inspectsdk.rl import TrainConfig, train
     train(TrainConfig(seed=2), "runs/mine")
+    train_seeds(TrainConfig(), [0, 1, 2], "runs/sweep")  # as Ray tasks where Ray is installed
 """
 
 from .config import SELECTIONS, TrainConfig, base_controller
 from .env import ENV_ID, ProfilometerEnv, register
+from .seeds import train_seeds
 from .train import train
 
 register()
@@ -20,4 +22,5 @@ __all__ = [
     "base_controller",
     "register",
     "train",
+    "train_seeds",
 ]
