@@ -11,7 +11,8 @@
    door standing on its fixture (its orientation and height kept, its position and a turn
    about z searched) on the UR10: time, placements searched, the best.
 4. Collision checking (``check_collisions``) of the door's whole timed trajectory on the
-   UR10 at the best placement found (or the fixture pose of 2. if none works), 2 workers.
+   UR10 at the best placement found (or the fixture pose of 2. if none works), 2 workers:
+   the part's first check (its coal BVH and surface bound built), and a check after.
 
 Targets: <= 50 µs per pose with the pinocchio plugin; <= 30 µs cold with the analytic one;
 <= 2 s for the whole door's IK and timing, and for its collision check; <= 30 s for the pen
@@ -203,20 +204,29 @@ def placement_and_collisions(direction_arg: str) -> None:
 
 
 def collision_timing(robot, traj, part, T_bp, sensor, table_z_m, what: str) -> None:
-    """check_collisions of a whole timed trajectory: median of 3, 2 workers."""
+    """check_collisions of a whole timed trajectory, 2 workers: the part's first check (its
+    coal BVH and surface bound built) and a check after (them kept), median of 3 each."""
+    from inspectsdk import collision
     from inspectsdk.collision import check_collisions
 
-    runs, report = [], None
+    times: dict[str, list[float]] = {"first": [], "after": []}
+    report = None
     for _ in range(3):
-        t0 = time.perf_counter()
-        report = check_collisions(robot, traj, part, T_bp, sensor, table_z_m=table_z_m, workers=2)
-        runs.append(time.perf_counter() - t0)
+        for when in ("first", "after"):
+            if when == "first":
+                collision._MODELS.clear()
+            t0 = time.perf_counter()
+            report = check_collisions(
+                robot, traj, part, T_bp, sensor, table_z_m=table_z_m, workers=2
+            )
+            times[when].append(time.perf_counter() - t0)
     assert report is not None
-    dt = statistics.median(runs)
+    first, after = (statistics.median(times[k]) for k in ("first", "after"))
     print(
-        f"collision check, {what}: {dt:.2f} s for {len(traj.t):,} "
-        f"samples (median of 3, 2 workers; {report.queries:,} exact distance queries; "
-        f"target <= 2 s: {'met' if dt <= 2 else 'NOT met'}); "
+        f"collision check, {what}: {first:.2f} s for {len(traj.t):,} samples, the part's "
+        f"first (its collision model built), {after:.2f} s after (median of 3 each, 2 workers; "
+        f"{report.queries:,} exact distance queries; target <= 2 s: first "
+        f"{'met' if first <= 2 else 'NOT met'}, after {'met' if after <= 2 else 'NOT met'}); "
         f"{'clear' if report.ok else f'{len(report.hits)} hits'}, closest "
         f"{report.smallest_text()}"
     )

@@ -9,8 +9,14 @@ correction at the set point (``TrainConfig.zero_at_rest``); where the exported p
 rest; and what it costs the robot on the pen holder (profiles, pitch jitter, UR3e
 motion time). Target (issue 3): <= 15 min on 2 cores.
 
+``--speed``: the training's steps per second beside SB3's PPO on a trivial environment of the
+same spaces, the same PPO settings and envs, in the same run (one process, DummyVecEnv; and
+in subprocesses, SubprocVecEnv as the training's): N steps each (16 384 by default), median
+over ``--repeats``. Target (issue 21): >= 0.6 of the one-process trivial figure.
+
     python benchmarks/training.py [--out runs/benchmark] [--timesteps N]
     python benchmarks/training.py --report runs/default   # print an earlier run's figures
+    python benchmarks/training.py --speed [--timesteps N] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from inspectsdk.rl.selection import (
     validation_metrics,
     validation_surfaces,
 )
+from inspectsdk.rl.train import ppo_settings
 from inspectsdk.scan import EnvConfig
 from inspectsdk.sensor import SensorSpec
 
@@ -40,7 +47,12 @@ def main() -> None:
     ap.add_argument("--timesteps", type=int, default=0)
     ap.add_argument("--report", help="print the figures of an earlier run folder instead")
     ap.add_argument("--roll", action="store_true", help="the shipped config with the roll")
+    ap.add_argument("--speed", action="store_true", help="steps/s beside a trivial env's")
+    ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args()
+    if args.speed:
+        speed(args.timesteps or 16384, args.repeats)
+        return
     run = Path(args.report or args.out)
     if args.report:
         meta = json.loads((run / "policy.json").read_text())
@@ -139,6 +151,71 @@ def main() -> None:
         )
     position_probe(run / "policy.onnx")
     motion_cost(run / "policy.onnx")
+
+
+def speed(steps: int, repeats: int) -> None:
+    """--speed: see the module's docstring."""
+    import statistics
+    import tempfile
+    import time
+
+    import gymnasium as gym
+    import numpy as np
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from inspectsdk.scan import action_dim, obs_dim
+
+    cfg = replace(TrainConfig(), total_timesteps=steps, selection="none")
+    dims = obs_dim(cfg.env), action_dim(cfg.env)
+
+    class Trivial(gym.Env):
+        """The training env's spaces; zero observations, zero reward, 1 000-step episodes."""
+
+        observation_space = gym.spaces.Box(-1.0, 1.0, (dims[0],), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (dims[1],), np.float32)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            self.t = 0
+            return np.zeros(dims[0], np.float32), {}
+
+        def step(self, action):
+            self.t += 1
+            return np.zeros(dims[0], np.float32), 0.0, self.t >= 1000, False, {}
+
+    def trivial(vec) -> float:
+        torch.set_num_threads(1)
+        venv = vec([Trivial for _ in range(cfg.n_envs)])
+        model = PPO("MlpPolicy", venv, **ppo_settings(cfg))
+        t0 = time.perf_counter()
+        model.learn(steps)
+        dt = time.perf_counter() - t0
+        venv.close()
+        return steps / dt
+
+    print(f"machine: {machine()}")
+    runs: dict[str, list[float]] = {"ours": [], "trivial, one process": [], "trivial, subprocs": []}
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = train(cfg, tmp, progress=False, evaluate_parts=False)
+            meta = json.loads(path.with_suffix(".json").read_text())
+            runs["ours"].append(meta["training"]["steps_per_second"])
+        runs["trivial, one process"].append(trivial(DummyVecEnv))
+        runs["trivial, subprocs"].append(trivial(SubprocVecEnv))
+    med = {k: statistics.median(v) for k, v in runs.items()}
+    print(
+        f"training speed, {cfg.n_envs} envs, {steps} steps, median of {repeats}: ours "
+        f"{med['ours']:.0f} steps/s (SubprocVecEnv); trivial env {med['trivial, one process']:.0f} "
+        f"steps/s in one process, {med['trivial, subprocs']:.0f} in subprocesses"
+    )
+    ratio = med["ours"] / med["trivial, one process"]
+    print(
+        f"ratio to the one-process trivial env {ratio:.2f} (target >= 0.6: "
+        f"{'met' if ratio >= 0.6 else 'NOT met'}); to the subprocess one "
+        f"{med['ours'] / med['trivial, subprocs']:.2f}"
+    )
 
 
 def motion_cost(path: Path) -> None:

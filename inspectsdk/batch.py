@@ -140,38 +140,24 @@ def _on_ray(
     address: str | None,
     workers: int | None,
 ) -> list[PartResult]:
+    from . import _ray
+
     try:
-        import ray
+        with _ray.session(address, workers, "batch") as ray:
+            task = ray.remote(num_cpus=1, max_retries=0)(plan_one)
+            refs = [
+                task.remote(p, n, str(out.resolve()), list(plan_args))
+                for p, n in zip(parts, names, strict=True)
+            ]
+            results = []
+            for p, n, ref in zip(parts, names, refs, strict=True):
+                try:
+                    results.append(ray.get(ref))
+                except Exception as exc:  # a worker that died: reported, the batch goes on
+                    results.append(PartResult(n, p, out / n, 1, 0.0, {}, f"ray: {exc}"))
+            return results
     except ImportError as exc:
-        raise InspectError("batch on Ray needs ray: pip install 'inspectsdk[scale]'") from exc
-    address = address or os.environ.get("RAY_ADDRESS")
-    started = not ray.is_initialized()
-    if started:
-        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-        if address:
-            kwargs["address"] = address
-        else:
-            kwargs["num_cpus"] = workers or os.cpu_count() or 1
-        # one task per CPU: each keeps to one thread of numpy and Embree
-        threads = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-        kwargs["runtime_env"] = {"env_vars": threads}
-        ray.init(**kwargs)
-    try:
-        task = ray.remote(num_cpus=1, max_retries=0)(plan_one)
-        refs = [
-            task.remote(p, n, str(out.resolve()), list(plan_args))
-            for p, n in zip(parts, names, strict=True)
-        ]
-        results = []
-        for p, n, ref in zip(parts, names, refs, strict=True):
-            try:
-                results.append(ray.get(ref))
-            except Exception as exc:  # a worker that died: reported, the batch goes on
-                results.append(PartResult(n, p, out / n, 1, 0.0, {}, f"ray: {exc}"))
-        return results
-    finally:
-        if started:
-            ray.shutdown()
+        raise InspectError(str(exc)) from exc
 
 
 def write_summary(out: Path, results: Sequence[PartResult]) -> None:

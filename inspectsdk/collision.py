@@ -14,6 +14,7 @@ mm) is taken as safe when both are.
 from __future__ import annotations
 
 import itertools
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
@@ -178,7 +179,9 @@ class CollisionScene:
     """The robot's collision shapes (the sensor housing on its flange) and the obstacles, in
     coal, built once and checked at any placement of the part:
     ``CollisionScene(robot, part, sensor, T_flange_sensor, table_z_m, fixture)``, then
-    :meth:`check` (what :func:`check_collisions` and the placement search call)."""
+    :meth:`check` (what :func:`check_collisions` and the placement search call). A mesh's
+    coal BVH and surface bound are built once and kept while it lives unchanged (a car
+    door's: 0.6–0.9 s to build, 250 MB kept)."""
 
     def __init__(
         self,
@@ -195,20 +198,9 @@ class CollisionScene:
         if d.chain is None:
             raise CollisionError(d.name, "has no collision geometry (its description has no chain)")
         meshes = [(name, m) for name, m in (("part", part), ("fixture", fixture)) if m is not None]
-        # the meshes' surface bounds on a thread (the KD-tree lets the interpreter go) while
-        # this one builds the robot's shapes and the meshes' BVHs (coal holds it)
-        with ThreadPoolExecutor(1) as pool:
-            bounds = [
-                pool.submit(_coal.SurfaceBound, np.asarray(m.vertices, float), m.faces)
-                for _, m in meshes
-            ]
-            self._build_shapes(d.chain, sensor, T_flange_sensor)
-            bvhs = [_coal.mesh(np.asarray(m.vertices, float), m.faces) for _, m in meshes]
-            # (name, coal shape, mesh, bound)
-            self.obstacles: list[tuple] = [
-                (name, bvh, m, b.result())
-                for (name, m), bvh, b in zip(meshes, bvhs, bounds, strict=True)
-            ]
+        self._build_shapes(d.chain, sensor, T_flange_sensor)
+        # (name, coal shape, mesh, bound)
+        self.obstacles: list[tuple] = [(name, *_mesh_model(m)) for name, m in meshes]
         if table_z_m is not None:
             z = float(table_z_m)
             self.obstacles.append(("table", _coal.halfspace_below(z), None, z))
@@ -369,6 +361,27 @@ class _Clearance:
             return bool(self.used[i] >= far)
         self.used[i] = max(float(self.used[i]), far)
         return True
+
+
+#: Each mesh's coal BVH and surface bound, kept while the mesh lives and is unchanged (its
+#: hash: trimesh's, of its vertices and faces), as trimesh keeps a mesh's ray caster.
+_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _mesh_model(m: trimesh.Trimesh) -> tuple[Any, trimesh.Trimesh, _coal.SurfaceBound]:
+    """(coal BVH, the mesh, its surface bound) of a mesh obstacle, built once per mesh: the
+    bound on a thread (the KD-tree lets the interpreter go) while coal builds the BVH."""
+    key = hash(m)
+    kept = _MODELS.get(m)
+    if kept is not None and kept[0] == key:
+        return kept[1], m, kept[2]
+    v = np.asarray(m.vertices, float)
+    with ThreadPoolExecutor(1) as pool:
+        bound = pool.submit(_coal.SurfaceBound, v, m.faces)
+        bvh = _coal.mesh(v, m.faces)
+        model = (key, bvh, bound.result())
+    _MODELS[m] = model
+    return bvh, m, model[2]
 
 
 def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts: np.ndarray):

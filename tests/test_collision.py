@@ -181,6 +181,22 @@ def test_far_from_a_large_mesh_the_clearance_is_a_bound_and_said_so(monkeypatch)
     assert bound.smallest_text().startswith(">= ")
 
 
+def test_a_mesh_model_is_built_once_and_again_when_the_mesh_changes():
+    from inspectsdk import collision
+
+    robot, part = toy_robot(), box_part()
+    q = path(sweep(0.15, 0.15))
+    first = check_collisions(robot, q, part, table_z_m=None)
+    bvh = collision._MODELS[part][1]
+    again = check_collisions(robot, q, part, table_z_m=None)
+    assert collision._MODELS[part][1] is bvh  # kept
+    assert again.clearance_m == first.clearance_m
+    part.vertices[:, 2] += 0.02  # the top 20 mm higher: a new model, a new answer
+    moved = check_collisions(robot, q, part, table_z_m=None)
+    assert collision._MODELS[part][1] is not bvh
+    assert moved.clearance_m[0] == pytest.approx(first.clearance_m[0] - 0.02, abs=1e-6)
+
+
 def test_bad_input_is_refused_with_a_clear_error():
     robot, part = toy_robot(), box_part()
     with pytest.raises(CollisionError, match="margin"):

@@ -139,24 +139,9 @@ def _on_ray(
     address: str | None,
     workers: int | None,
 ) -> list[dict[str, Any]]:
-    try:
-        import ray
-    except ImportError as exc:
-        msg = "training seeds on Ray needs ray: pip install 'inspectsdk[scale]'"
-        raise ImportError(msg) from exc
-    address = address or os.environ.get("RAY_ADDRESS")
-    started = not ray.is_initialized()
-    if started:
-        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-        if address:
-            kwargs["address"] = address
-        else:
-            kwargs["num_cpus"] = workers or os.cpu_count() or 1
-        # a run's CPUs go to its envs: one thread each of numpy, torch and the speckle
-        threads = ("OMP", "OPENBLAS", "MKL", "NUMBA")
-        kwargs["runtime_env"] = {"env_vars": {f"{t}_NUM_THREADS": "1" for t in threads}}
-        ray.init(**kwargs)
-    try:
+    from .. import _ray
+
+    with _ray.session(address, workers, "training seeds") as ray:
         cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
         refs = [
             ray.remote(num_cpus=min(c.n_envs, cpus), max_retries=0)(_guarded).remote(
@@ -171,9 +156,6 @@ def _on_ray(
             except Exception as exc:  # a worker that died: reported, the sweep goes on
                 records.append({"seed": c.seed, "dir": str(d.resolve()), "error": f"ray: {exc}"})
         return records
-    finally:
-        if started:
-            ray.shutdown()
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:

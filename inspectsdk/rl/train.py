@@ -48,6 +48,29 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
     return thunk
 
 
+def ppo_settings(config: TrainConfig) -> dict[str, Any]:
+    """SB3 PPO's keyword arguments for a run of ``config`` (on the CPU, quiet)."""
+    import torch
+
+    return {
+        "learning_rate": config.learning_rate,
+        "n_steps": config.n_steps,
+        "batch_size": config.batch_size,
+        "n_epochs": config.n_epochs,
+        "gamma": config.gamma,
+        "gae_lambda": config.gae_lambda,
+        "clip_range": config.clip_range,
+        "seed": config.seed,
+        "device": "cpu",
+        "policy_kwargs": {
+            "net_arch": list(config.net_arch),
+            "activation_fn": torch.nn.Tanh,
+            "log_std_init": config.log_std_init,
+        },
+        "verbose": 0,
+    }
+
+
 def train(
     cfg: TrainConfig | None = None,
     out_dir: str | Path = "runs/default",
@@ -83,25 +106,7 @@ def train(
         def _on_training_end(self) -> None:
             self.bar.close()
 
-    model = PPO(
-        "MlpPolicy",
-        venv,
-        learning_rate=config.learning_rate,
-        n_steps=config.n_steps,
-        batch_size=config.batch_size,
-        n_epochs=config.n_epochs,
-        gamma=config.gamma,
-        gae_lambda=config.gae_lambda,
-        clip_range=config.clip_range,
-        seed=config.seed,
-        device="cpu",
-        policy_kwargs={
-            "net_arch": list(config.net_arch),
-            "activation_fn": torch.nn.Tanh,
-            "log_std_init": config.log_std_init,
-        },
-        verbose=0,
-    )
+    model = PPO("MlpPolicy", venv, **ppo_settings(config))
     ckpt = CheckpointCallback(
         max(config.checkpoint_every // config.n_envs, 1),
         str(out / "checkpoints"),

@@ -91,19 +91,15 @@ _COMPILE_LOCK = threading.Lock()
 def _compiled():
     """The numba kernel of :func:`perlin3` (:func:`_perlin3_compiled`), compiled (and cached
     on disk) at first use; None where numba is not installed. Threads that simulate at once
-    wait for one import and one compilation."""
+    wait for one import and one compilation. One thread per call: numba's parallel loop was
+    no faster on 2 cores at any size (2 048 to 524 288 points), and in the training's 8 env
+    processes its threads cut the steps per second to a third."""
     with _COMPILE_LOCK:
         try:
             import numba
         except ImportError:
             return None
-        global prange
-        prange = numba.prange
-        return numba.njit(parallel=True, cache=True)(_perlin3_compiled)
-
-
-#: ``range`` in numpy; numba's parallel ``prange`` once :func:`_compiled` has run.
-prange = range
+        return numba.njit(cache=True)(_perlin3_compiled)
 
 
 def _perlin3_compiled(points, perm, gx, gy, gz):  # compiled by _compiled
@@ -111,7 +107,7 @@ def _perlin3_compiled(points, perm, gx, gy, gz):  # compiled by _compiled
     m = points.shape[0]
     out = np.empty(m, np.float32)
     six, fifteen, ten = np.float32(6), np.float32(15), np.float32(10)
-    for n in prange(m):
+    for n in range(m):
         px, py, pz = points[n, 0], points[n, 1], points[n, 2]
         cx, cy, cz = np.floor(px), np.floor(py), np.floor(pz)
         fx, fy, fz = np.float32(px - cx), np.float32(py - cy), np.float32(pz - cz)

@@ -1,0 +1,39 @@
+"""A Ray session for the batch and the seed sweep: the cluster at an address (or
+``RAY_ADDRESS``), else a local Ray, stopped afterwards where this started it."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+#: Each task keeps to one thread of these (a task's CPUs go to its own processes).
+_THREADS = ("OMP", "OPENBLAS", "MKL", "NUMBA")
+
+
+@contextmanager
+def session(address: str | None, workers: int | None, what: str) -> Iterator[Any]:
+    """``with session(address, workers, "batch") as ray:``, ray initialised: joined to
+    ``address`` (or ``RAY_ADDRESS``), else a local Ray with ``workers`` CPUs (all by
+    default). Raises ImportError naming ``what`` where Ray is not installed."""
+    try:
+        import ray
+    except ImportError as exc:
+        raise ImportError(f"{what} on Ray needs ray: pip install 'inspectsdk[scale]'") from exc
+    address = address or os.environ.get("RAY_ADDRESS")
+    started = not ray.is_initialized()
+    if started:
+        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        if address:
+            kwargs["address"] = address
+        else:
+            kwargs["num_cpus"] = workers or os.cpu_count() or 1
+        env = {f"{t}_NUM_THREADS": "1" for t in _THREADS}
+        kwargs["runtime_env"] = {"env_vars": env}
+        ray.init(**kwargs)
+    try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
