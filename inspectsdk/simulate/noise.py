@@ -91,15 +91,16 @@ _COMPILE_LOCK = threading.Lock()
 def _compiled():
     """The numba kernel of :func:`perlin3` (:func:`_perlin3_compiled`), compiled (and cached
     on disk) at first use; None where numba is not installed. Threads that simulate at once
-    wait for one import and one compilation. One thread per call: numba's parallel loop was
-    no faster on 2 cores at any size (2 048 to 524 288 points), and in the training's 8 env
-    processes its threads cut the steps per second to a third."""
+    wait for one import and one compilation. Serial, without the interpreter's lock: the
+    simulator's threads run it side by side, and a process that scans alone (each of the
+    training's env processes) starts no threads (numba's parallel loop there cut the
+    training to a third)."""
     with _COMPILE_LOCK:
         try:
             import numba
         except ImportError:
             return None
-        return numba.njit(cache=True)(_perlin3_compiled)
+        return numba.njit(cache=True, nogil=True)(_perlin3_compiled)
 
 
 def _perlin3_compiled(points, perm, gx, gy, gz):  # compiled by _compiled
