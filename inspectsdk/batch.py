@@ -110,20 +110,25 @@ def run_batch(
             if set, else a local Ray with ``workers`` CPUs (all by default).
 
     Raises:
-        InspectError: no parts, a ``--out`` among ``plan_args``, or Ray asked for and not
-            installed.
+        InspectError: no parts, a ``--out`` among ``plan_args``, Ray asked for (or an
+            ``address``) and not installed, or an ``address`` with ``use_ray=False``.
     """
     if not parts:
         raise InspectError("batch: give at least one part")
     if any(a == "--out" or a.startswith("--out=") for a in plan_args):
         raise InspectError("batch: each part's --out is OUT/<name>; give OUT, not --out")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     names = job_names(parts)
     if use_ray is None:
         import importlib.util
 
         use_ray = importlib.util.find_spec("ray") is not None
+    if address and not use_ray:
+        raise InspectError(
+            f"batch: --address {address}: joining a Ray cluster needs Ray (pip install "
+            "'inspectsdk[scale]'), and not --no-ray"
+        )
+    out.mkdir(parents=True, exist_ok=True)
     if use_ray:
         results = _on_ray(parts, names, out, plan_args, address, workers)
     else:

@@ -53,3 +53,15 @@ def test_the_batch_command(three_parts, tmp_path, capsys):
     with pytest.raises(InspectError, match="give OUT, not --out"):
         run_batch(three_parts[:1], tmp_path / "x", ["--out", "elsewhere"], use_ray=False)
     assert job_names(["a.stl", "b/a.stl", "pen_holder"]) == ["a", "a_2", "pen_holder"]
+
+
+def test_an_address_without_ray_is_refused_before_anything(tmp_path, monkeypatch):
+    import importlib.util
+
+    find = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "ray" else find(n))
+    with pytest.raises(InspectError, match="needs Ray"):  # Ray not installed, as it seems
+        run_batch(["pen_holder"], tmp_path / "b", PLAN, address="ray://head:10001")
+    with pytest.raises(InspectError, match="--no-ray"):
+        run_batch(["pen_holder"], tmp_path / "c", PLAN, use_ray=False, address="auto")
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()

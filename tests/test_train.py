@@ -395,3 +395,6 @@ def test_seeds_on_a_local_ray_pick_by_the_selection_rule(tmp_path):
         train_seeds(TrainConfig(selection="none"), [0, 1], tmp_path / "none")
     with pytest.raises(ValueError, match="distinct"):
         train_seeds(cfg, [1, 1], tmp_path / "twice")
+    with pytest.raises(ValueError, match="no-ray"):
+        train_seeds(cfg, [0, 1], tmp_path / "here", use_ray=False, address="auto")
+    assert not (tmp_path / "here").exists()

@@ -46,8 +46,8 @@ def train_seeds(
             most the cluster's.
 
     Raises:
-        ValueError: no seeds, a seed twice or below 0, or ``cfg.selection == "none"`` (the
-            runs are compared by their selection's scores).
+        ValueError: no seeds, a seed twice or below 0, ``cfg.selection == "none"`` (the
+            runs are compared by their selection's scores), or an ``address`` without Ray.
         RuntimeError: every run failed (a run that fails is recorded in ``runs.json`` with
             its error, and the others are picked from).
     """
@@ -61,14 +61,17 @@ def train_seeds(
         )
     sensor = sensor or SensorSpec()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     jobs = [(replace(cfg, seed=s), out / f"seed{s}") for s in seeds]
     if use_ray is None:
         import importlib.util
 
         use_ray = importlib.util.find_spec("ray") is not None
-        if address and not use_ray:
-            raise ValueError(f"address {address!r}: joining a Ray cluster needs ray installed")
+    if address and not use_ray:
+        raise ValueError(
+            f"address {address!r}: joining a Ray cluster needs Ray installed, and not "
+            "use_ray=False (--no-ray)"
+        )
+    out.mkdir(parents=True, exist_ok=True)
     if use_ray:
         records = _on_ray(jobs, sensor, address, workers)
     else:
