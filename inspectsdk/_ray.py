@@ -12,6 +12,22 @@ from typing import Any
 _THREADS = ("OMP", "OPENBLAS", "MKL", "NUMBA")
 
 
+def wanted(use_ray: bool | None, address: str | None) -> bool:
+    """Whether to run on Ray: ``use_ray``, or where it is None, whether Ray is installed.
+    Raises ValueError for an ``address`` that cannot be joined (no Ray, or ``use_ray=False``:
+    ``--no-ray``)."""
+    if use_ray is None:
+        import importlib.util
+
+        use_ray = importlib.util.find_spec("ray") is not None
+    if address and not use_ray:
+        raise ValueError(
+            f"address {address!r}: joining a Ray cluster needs Ray (pip install "
+            "'inspectsdk[scale]'), and not --no-ray"
+        )
+    return use_ray
+
+
 @contextmanager
 def session(address: str | None, workers: int | None, what: str) -> Iterator[Any]:
     """``with session(address, workers, "batch") as ray:``, ray initialised: joined to

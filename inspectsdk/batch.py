@@ -119,15 +119,12 @@ def run_batch(
         raise InspectError("batch: each part's --out is OUT/<name>; give OUT, not --out")
     out = Path(out)
     names = job_names(parts)
-    if use_ray is None:
-        import importlib.util
+    from . import _ray
 
-        use_ray = importlib.util.find_spec("ray") is not None
-    if address and not use_ray:
-        raise InspectError(
-            f"batch: --address {address}: joining a Ray cluster needs Ray (pip install "
-            "'inspectsdk[scale]'), and not --no-ray"
-        )
+    try:
+        use_ray = _ray.wanted(use_ray, address)
+    except ValueError as exc:
+        raise InspectError(f"batch: {exc}") from exc
     out.mkdir(parents=True, exist_ok=True)
     if use_ray:
         results = _on_ray(parts, names, out, plan_args, address, workers)

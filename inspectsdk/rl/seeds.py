@@ -62,15 +62,9 @@ def train_seeds(
     sensor = sensor or SensorSpec()
     out = Path(out_dir)
     jobs = [(replace(cfg, seed=s), out / f"seed{s}") for s in seeds]
-    if use_ray is None:
-        import importlib.util
+    from .. import _ray
 
-        use_ray = importlib.util.find_spec("ray") is not None
-    if address and not use_ray:
-        raise ValueError(
-            f"address {address!r}: joining a Ray cluster needs Ray installed, and not "
-            "use_ray=False (--no-ray)"
-        )
+    use_ray = _ray.wanted(use_ray, address)
     out.mkdir(parents=True, exist_ok=True)
     if use_ray:
         records = _on_ray(jobs, sensor, address, workers)
