@@ -139,10 +139,15 @@ class CollisionReport:
         k = min(self.clearance_m, key=self.clearance_m.__getitem__)
         return self.clearance_m[k], self.exact.get(k, True)
 
+    def clearance_text(self, k: int) -> str:
+        """Pass k's clearance as text: "42.0 mm", or ">= 60.3 mm" for a bound."""
+        return f"{'' if self.exact.get(k, True) else '>= '}{1e3 * self.clearance_m[k]:.1f} mm"
+
     def smallest_text(self) -> str:
-        """:meth:`smallest` as text: "42.0 mm", or ">= 60.3 mm" for a bound."""
-        c, exact = self.smallest()
-        return f"{'' if exact else '>= '}{1e3 * c:.1f} mm"
+        """:meth:`smallest` as text (:meth:`clearance_text`); "none checked" for no pass."""
+        if not self.clearance_m:
+            return "none checked"
+        return self.clearance_text(min(self.clearance_m, key=self.clearance_m.__getitem__))
 
     def report(self, most: int = 12) -> str:
         """Human-readable: the hits, then the clearance per pass."""
@@ -156,11 +161,7 @@ class CollisionReport:
         for k in sorted(self.clearance_m):
             where = "moves between passes" if k < 0 else f"pass {k}"
             shape, obstacle = self.closest[k]
-            at_least = "" if self.exact.get(k, True) else ">= "
-            lines.append(
-                f"  {where}: closest {at_least}{1e3 * self.clearance_m[k]:.1f} mm "
-                f"({shape} to the {obstacle})"
-            )
+            lines.append(f"  {where}: closest {self.clearance_text(k)} ({shape} to the {obstacle})")
         return "\n".join(lines)
 
     def summary(self) -> dict:

@@ -384,12 +384,10 @@ def _write_plan_outputs(
                 extra["placement"] = f"{found.best} (searched {found.searched})"
             if collisions is not None:
                 extra["collision check"] = collisions.report().splitlines()[0]
-                for k, c in sorted(collisions.clearance_m.items()):
+                for k in sorted(collisions.clearance_m):
                     where = "moves" if k < 0 else f"pass {k}"
-                    at_least = "" if collisions.exact.get(k, True) else ">= "
-                    extra[f"clearance, {where}"] = (
-                        f"{at_least}{1e3 * c:.1f} mm ({collisions.closest[k][0]})"
-                    )
+                    text = collisions.clearance_text(k)
+                    extra[f"clearance, {where}"] = f"{text} ({collisions.closest[k][0]})"
             figures = []
             if found is not None:
                 title = "Where the part can go (placement search)"
