@@ -34,14 +34,40 @@ def mesh(vertices: np.ndarray, faces: np.ndarray):
     return m
 
 
-def convex(vertices: np.ndarray):
-    """A coal convex shape: the convex hull of the vertices."""
+def hull(vertices: np.ndarray):
+    """The convex hull of the vertices, a trimesh (the shape :func:`convex` builds)."""
     import trimesh
 
-    hull = trimesh.Trimesh(np.asarray(vertices, float)).convex_hull
-    m = mesh(hull.vertices, hull.faces)
+    return trimesh.Trimesh(np.asarray(vertices, float)).convex_hull
+
+
+def convex(vertices: np.ndarray):
+    """A coal convex shape: the convex hull of the vertices."""
+    h = hull(vertices)
+    m = mesh(h.vertices, h.faces)
     m.buildConvexRepresentation(False)
     return m.convex
+
+
+def smallest_piece(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """The smallest, over a mesh's connected pieces, of the longest side of the piece's
+    bounding box [m]: a convex shape narrower than this cannot hold a whole piece."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    v, f = np.asarray(vertices, float), np.asarray(faces)
+    if len(f) == 0:
+        return float("inf")
+    n = len(v)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
+    graph = coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(n, n))
+    k, label = connected_components(graph, directed=False)
+    used = np.unique(f.ravel())
+    lo, hi = np.full((k, 3), np.inf), np.full((k, 3), -np.inf)
+    np.minimum.at(lo, label[used], v[used])
+    np.maximum.at(hi, label[used], v[used])
+    pieces = np.isfinite(lo[:, 0])
+    return float((hi - lo)[pieces].max(axis=1).min())
 
 
 def primitive(kind: str, size: tuple[float, ...], vertices: np.ndarray | None = None):
@@ -67,19 +93,32 @@ def halfspace_below(z: float):
 
 class Distance:
     """Distances from one moving shape to one fixed obstacle: ``d(T)`` for the shape at
-    pose T (4, 4) in the obstacle's frame [m]; negative: they overlap by that much."""
+    pose T (4, 4) in the obstacle's frame [m]; negative: they overlap by that much.
 
-    def __init__(self, shape, obstacle):
+    ``surface``: a BVH of a convex shape's boundary triangles, asked first. Where no piece
+    of the obstacle lies wholly inside the shape (the caller's to know), the distance
+    between the two surfaces is the shape's own while they do not touch, and far cheaper
+    to find for a long shape beside a large mesh: the shape's own query bounds it by one
+    box at every node of the mesh's tree, the surface's by its own tree. Where the
+    surfaces touch, the shape's own query gives the depth."""
+
+    def __init__(self, shape, obstacle, surface=None):
         c = coal()
-        self._shape, self._obstacle = shape, obstacle
+        self._shape, self._obstacle, self._surface = shape, obstacle, surface
         self._req, self._res = c.DistanceRequest(), c.DistanceResult()
         self._eye = c.Transform3s()
         self._tf = c.Transform3s
         self._distance = c.distance
 
     def __call__(self, T: np.ndarray) -> float:
-        self._res.clear()
         tf = self._tf(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+        if self._surface is not None:
+            self._res.clear()
+            args = (self._surface, tf, self._obstacle, self._eye, self._req, self._res)
+            d = float(self._distance(*args))
+            if d > 0:
+                return d
+        self._res.clear()
         args = (self._shape, tf, self._obstacle, self._eye, self._req, self._res)
         return float(self._distance(*args))
 
@@ -106,6 +145,30 @@ class Within:
         return bool(self._collide(*args))
 
 
+def surface_points(
+    vertices: np.ndarray, faces: np.ndarray, max_edge_m: float
+) -> tuple[np.ndarray, float]:
+    """(points (p, 3), slack [m]): a mesh's vertices and a barycentric grid on each face
+    longer than ``max_edge_m``, and how far a point of a face can lie from the nearest of
+    them (the longest edge left, or the grid's, over √3)."""
+    v, f = np.asarray(vertices, float), np.asarray(faces)
+    tri = v[f]
+    edges = tri[:, [1, 2, 0]] - tri
+    longest = np.sqrt(np.einsum("fkd,fkd->fk", edges, edges).max(axis=1, initial=0.0))
+    steps = np.ceil(longest / max_edge_m).astype(int)
+    points = [v]
+    for n in np.unique(steps[longest > max_edge_m]):
+        t = tri[steps == n]
+        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+        keep = i + j <= n
+        a, b = i[keep] / n, j[keep] / n
+        w = np.column_stack([1 - a - b, a, b])  # barycentric grid, edges <= max_edge
+        points.append(np.einsum("pk,fkd->fpd", w, t).reshape(-1, 3))
+    short = longest[longest <= max_edge_m]
+    slack = max(float(short.max(initial=0.0)), max_edge_m if len(points) > 1 else 0.0)
+    return np.concatenate(points), slack / np.sqrt(3.0)
+
+
 class SurfaceBound:
     """Cheap lower bounds on the distance from spheres to a mesh's surface: the distance from
     a sphere's centre to the nearest of the surface's points (its vertices, and a grid on each
@@ -114,30 +177,35 @@ class SurfaceBound:
     surface the bound is ``reach_m`` less the radius."""
 
     def __init__(
-        self, vertices: np.ndarray, faces: np.ndarray, max_edge_m: float = 0.01, reach_m=0.2
+        self,
+        vertices: np.ndarray,
+        faces: np.ndarray,
+        max_edge_m: float = 0.01,
+        reach_m: float = 0.2,
+        pool=None,
     ):
+        """``pool``: an executor to build the KD-tree on (it lets the interpreter go, so
+        other work goes on beside it); :meth:`wait` for it, or the first bound asked does."""
         from scipy.spatial import cKDTree
 
-        v, f = np.asarray(vertices, float), np.asarray(faces)
-        tri = v[f]
-        longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1, initial=0.0)
-        points = [v]
-        for n in np.unique(np.ceil(longest[longest > max_edge_m] / max_edge_m).astype(int)):
-            t = tri[np.ceil(longest / max_edge_m).astype(int) == n]
-            i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
-            keep = i + j <= n
-            a, b = i[keep] / n, j[keep] / n
-            w = np.column_stack([1 - a - b, a, b])  # barycentric grid, edges <= max_edge
-            points.append(np.einsum("pk,fkd->fpd", w, t).reshape(-1, 3))
-        short = longest[longest <= max_edge_m]
-        self.slack_m = max(float(short.max(initial=0.0)), max_edge_m if len(points) > 1 else 0.0)
-        self.slack_m /= np.sqrt(3.0)
+        points, self.slack_m = surface_points(vertices, faces, max_edge_m)
         self.reach_m = float(reach_m)
-        self._tree = cKDTree(np.concatenate(points))
+        self._building = None if pool is None else pool.submit(cKDTree, points)
+        self._tree = cKDTree(points) if pool is None else None
+
+    def wait(self) -> SurfaceBound:
+        """The bound, its KD-tree built."""
+        if self._building is not None:
+            self._tree, self._building = self._building.result(), None
+        return self
+
+    def tree(self):
+        """The KD-tree of the surface's points."""
+        return self.wait()._tree
 
     def __call__(self, centres: np.ndarray, radius: float) -> np.ndarray:
         """(n,) lower bounds on the distance from spheres (n, 3) of this radius [m]."""
-        d = self._tree.query(centres, distance_upper_bound=self.reach_m + self.slack_m)[0]
+        d = self.tree().query(centres, distance_upper_bound=self.reach_m + self.slack_m)[0]
         return np.minimum(d, self.reach_m + self.slack_m) - self.slack_m - radius
 
 

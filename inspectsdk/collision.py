@@ -200,11 +200,11 @@ class CollisionScene:
             raise CollisionError(d.name, "has no collision geometry (its description has no chain)")
         meshes = [(name, m) for name, m in (("part", part), ("fixture", fixture)) if m is not None]
         self._build_shapes(d.chain, sensor, T_flange_sensor)
-        # (name, coal shape, mesh, bound)
+        # (name, coal shape, mesh, bound, its smallest piece [m])
         self.obstacles: list[tuple] = [(name, *_mesh_model(m)) for name, m in meshes]
         if table_z_m is not None:
             z = float(table_z_m)
-            self.obstacles.append(("table", _coal.halfspace_below(z), None, z))
+            self.obstacles.append(("table", _coal.halfspace_below(z), None, z, np.inf))
 
     def _build_shapes(self, chain, sensor: SensorSpec, T_flange_sensor: np.ndarray) -> None:
         """The robot's coal shapes, the housing's, and the spheres that bound them."""
@@ -226,6 +226,13 @@ class CollisionScene:
         ]
         box = _coal.primitive("box", size)
         self.shapes.append((HOUSING, len(links) - 1, T_flange_box, box, arms[links[-1]]))
+        # a mesh link's hull as triangles, and its diameter: see _coal.Distance's surface
+        self.surface = {}
+        for s in chain.shapes:
+            if s.kind == "mesh":
+                h = _coal.hull(s.vertices)
+                diameter = float(np.linalg.norm(h.vertices[:, None] - h.vertices, axis=2).max())
+                self.surface[s.name] = (_coal.mesh(h.vertices, h.faces), diameter)
         self.cover = {s.name: _coal.cover(s.kind, s.size, s.vertices) for s in chain.shapes}
         self.cover[HOUSING] = _coal.cover("box", size, None)
         self.sphere = {name: _coal.sphere(*c) for name, c in self.cover.items()}
@@ -289,7 +296,7 @@ class CollisionScene:
         dq = np.abs(np.diff(q, axis=0))
         out, queries = [], 0
         seen = []  # per pair: (name, obstacle name, used, exact mask, Ts, coal distance)
-        for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, bound) in self.pairs():
+        for (name, li, T_ls, shape, arms), (oname, obstacle, mesh, bound, piece) in self.pairs():
             Ts = poses[:, li] @ T_ls  # base frame: the table's
             travel = np.concatenate([[0.0], np.cumsum(self.steps(name, Ts, dq @ arms))])
             if oname == "table":  # exact, at every pose: the shape's lowest point
@@ -299,9 +306,10 @@ class CollisionScene:
                 Ts = T_part_base @ Ts  # the part's frame: the part's and the fixture's
                 used = np.full(len(Ts), np.inf)
                 is_exact = np.zeros(len(Ts), bool)
-            dist = _Clearance(
-                self, name, Ts, shape, obstacle, bound, used, is_exact, margin_m, every
-            )
+            surface, diameter = self.surface.get(name, (None, np.inf))
+            # the hull's triangles stand for it where no piece of the mesh fits inside it
+            exact = _coal.Distance(shape, obstacle, surface if diameter < piece else None)
+            dist = _Clearance(self, name, Ts, exact, bound, used, is_exact, margin_m, every)
             _, hits = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
             exact = dist.exact
             if mesh is not None and _inside(mesh, Ts[0][:3, 3]):
@@ -337,11 +345,11 @@ class _Clearance:
     (every pose: the distance itself). Fills ``used`` (the value at each pose asked) and
     ``is_exact``."""
 
-    def __init__(self, scene, name, Ts, shape, obstacle, bound, used, is_exact, margin_m, every):
+    def __init__(self, scene, name, Ts, exact, bound, used, is_exact, margin_m, every):
         self.scene, self.name, self.Ts, self.bound = scene, name, Ts, bound
         self.used, self.is_exact, self.margin_m, self.every = used, is_exact, margin_m, every
-        self.exact = _coal.Distance(shape, obstacle)
-        self.within = _coal.Within(shape, obstacle)
+        self.exact = exact
+        self.within = _coal.Within(exact._shape, exact._obstacle)
 
     def __call__(self, i: int) -> float:
         used, m = self.used, self.margin_m
@@ -369,20 +377,22 @@ class _Clearance:
 _MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _mesh_model(m: trimesh.Trimesh) -> tuple[Any, trimesh.Trimesh, _coal.SurfaceBound]:
-    """(coal BVH, the mesh, its surface bound) of a mesh obstacle, built once per mesh: the
-    bound on a thread (the KD-tree lets the interpreter go) while coal builds the BVH."""
+def _mesh_model(m: trimesh.Trimesh) -> tuple[Any, trimesh.Trimesh, _coal.SurfaceBound, float]:
+    """(coal BVH, the mesh, its surface bound, its smallest piece [m]) of a mesh obstacle,
+    built once per mesh: the bound's KD-tree on a thread (it lets the interpreter go) while
+    coal builds the BVH."""
     key = hash(m)
     kept = _MODELS.get(m)
     if kept is not None and kept[0] == key:
-        return kept[1], m, kept[2]
+        return kept[1], m, kept[2], kept[3]
     v = np.asarray(m.vertices, float)
-    with ThreadPoolExecutor(1) as pool:
-        bound = pool.submit(_coal.SurfaceBound, v, m.faces)
+    with ThreadPoolExecutor(1) as pool:  # coal holds the interpreter: its BVH comes last
+        bound = _coal.SurfaceBound(v, m.faces, pool=pool)
+        piece = _coal.smallest_piece(v, m.faces)
         bvh = _coal.mesh(v, m.faces)
-        model = (key, bvh, bound.result())
+        model = (key, bvh, bound.wait(), piece)
     _MODELS[m] = model
-    return bvh, m, model[2]
+    return bvh, m, model[2], model[3]
 
 
 def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts: np.ndarray):

@@ -136,6 +136,49 @@ def test_coal_distance_agrees_with_brute_force_mesh_to_mesh():
         assert d == pytest.approx(b, abs=1e-3)  # within the points' spacing
 
 
+def long_hull(seed: int) -> trimesh.Trimesh:
+    """A long, thin convex hull at a random angle (a link's shape)."""
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(300, 3)) * (0.2, 0.04, 0.03)
+    v = v @ trimesh.transformations.random_rotation_matrix(rng.random(3))[:3, :3].T
+    return trimesh.Trimesh(v).convex_hull
+
+
+def test_a_convex_shapes_surface_gives_its_distance_and_its_depth():
+    hull = long_hull(5)
+    plate = trimesh.creation.box((1.0, 1.0, 0.01))
+    plate = plate.subdivide().subdivide().subdivide()  # a dense, large obstacle
+    shape, obstacle = _coal.convex(hull.vertices), _coal.mesh(plate.vertices, plate.faces)
+    plain = _coal.Distance(shape, obstacle)
+    fast = _coal.Distance(shape, obstacle, _coal.mesh(hull.vertices, hull.faces))
+    rng = np.random.default_rng(6)
+    d = []
+    for _ in range(40):
+        T = trimesh.transformations.random_rotation_matrix(rng.random(3))
+        T[:3, 3] = [*rng.uniform(-0.2, 0.2, 2), rng.uniform(0.0, 0.6)]
+        d.append((plain(T), fast(T)))
+    d = np.array(d)
+    assert (d[:, 0] > 0).sum() >= 10 and (d[:, 0] < 0).sum() >= 5  # apart and overlapping
+    np.testing.assert_allclose(d[:, 1], d[:, 0], atol=1e-7)  # the depth where they overlap
+
+
+def test_a_piece_small_enough_to_lie_inside_a_shape_is_not_missed():
+    """A surface query sees no piece wholly inside the shape: the check asks it only where
+    every piece of the obstacle is longer than the shape is wide."""
+    hull = long_hull(7)
+    tiny = trimesh.creation.box((0.004, 0.004, 0.004))  # inside the hull, at its centre
+    tiny.apply_translation(hull.vertices.mean(axis=0) - tiny.centroid)
+    plate = trimesh.creation.box((1.0, 1.0, 0.01))
+    plate.apply_translation((0.0, 0.0, -0.5))
+    both = trimesh.util.concatenate([plate, tiny])
+    assert _coal.smallest_piece(both.vertices, both.faces) == pytest.approx(0.004)
+    assert _coal.smallest_piece(plate.vertices, plate.faces) == pytest.approx(1.0)
+    shape, obstacle = _coal.convex(hull.vertices), _coal.mesh(both.vertices, both.faces)
+    surface = _coal.mesh(hull.vertices, hull.faces)
+    assert _coal.Distance(shape, obstacle)(np.eye(4)) < 0  # the shape holds the cube
+    assert _coal.Distance(shape, obstacle, surface)(np.eye(4)) > 0  # its surface does not
+
+
 def test_the_surface_bound_is_a_lower_bound():
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.1)  # ~16 mm edges: split
     bound = _coal.SurfaceBound(sphere.vertices, sphere.faces, max_edge_m=0.005)

@@ -56,3 +56,39 @@ def test_a_cb_series_program_runs_at_125_hz(tmp_path):
     t = [float(ln.split("], ")[1][:-1]) for ln in text.splitlines() if ln.startswith("  step(")]
     ticks = text.count("  tick(")
     assert len(t) + ticks == len(waypoints(tr, 5e-5 - 5e-6)) - 1 and min(t) >= 1 / 125 - 1e-4
+
+
+def test_a_mesh_link_is_checked_against_small_and_large_pieces():
+    """The UR10's links are convex meshes: a cube small enough to lie inside the upper arm,
+    beside a plate far away, is a hit (the check asks the link itself, not its surface); a
+    long bar through the arm is a hit at the depth the link's own query gives."""
+    from inspectsdk import _coal
+    from inspectsdk.collision import check_collisions
+    from inspectsdk.part import from_arrays
+    from inspectsdk.robot import JointPath, JointPaths
+    from inspectsdk.testing import box_part
+
+    robot = load_robot("ur10", "pinocchio")
+    d = robot.description
+    q = np.array(d.home)[None].repeat(3, axis=0)
+    T_link = d.chain.link_poses(q[:1])[0]
+    shape = next(s for s in d.chain.shapes if s.link == "upper_arm_link")
+    T = T_link[d.chain.links.index("upper_arm_link")] @ shape.origin
+    centre = T[:3, :3] @ shape.vertices.mean(axis=0) + T[:3, 3]
+    jp = JointPaths(
+        (JointPath(q, np.ones(3, bool), (), 0, np.arange(3)),), "ur10", np.eye(4), d.T_flange_sensor
+    )
+    tiny = box_part((0.004, 0.004, 0.004), centre)
+    plate = box_part((1.0, 1.0, 0.01), centre + np.array([3.0, 0.0, 0.0]))
+    both = from_arrays(
+        np.concatenate([tiny.vertices, plate.vertices]),
+        np.concatenate([tiny.faces, plate.faces + len(tiny.vertices)]),
+        name="cube and plate",
+    )
+    report = check_collisions(robot, jp, both, table_z_m=None)
+    assert ("upper_arm_link", "part") in {(h.shape, h.obstacle) for h in report.hits}
+    bar = box_part((2.0, 0.02, 0.02), centre)  # longer than the arm is wide
+    report = check_collisions(robot, jp, bar, table_z_m=None, every_pose=True)
+    depth = min(h.distance_m for h in report.hits if h.shape == "upper_arm_link")
+    own = _coal.Distance(_coal.convex(shape.vertices), _coal.mesh(bar.vertices, bar.faces))
+    assert depth < 0 and depth == pytest.approx(own(T), abs=1e-9)
