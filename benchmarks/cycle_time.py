@@ -15,13 +15,15 @@ incidence errors, 1 % of its strip coverage), with the scan metrics of each (the
 evaluation, seed 0) and their changes. Where the fitted plan misses the 2 × target, the
 trade-off: every pass smoothed over one width, its motion against the metrics.
 
+Plans: the pen holder on the UR3e at its default part pose and the drone on the UR5 where
+examples/drone.py puts it, with the default planner (rolling); the door on the UR10 (the
+paper's two-DOF plan, at the benchmark's fixture: rolled, it crosses wrist singularities
+there; docs/results.md). Then the pen holder and the drone at the placement search's best
+pose (``find_placement``, what ``inspectsdk plan --robot`` uses when no pose is given): the
+pen holder and the drone on the UR3e, the drone on the UR5.
+
 Then the same on four held-out procedural surfaces (``parts.random_surface``, seeds 101–104),
 each on the UR3e at its best placement.
-
-Plans: the pen holder on the UR3e at its default part pose and the drone on the UR5 where
-examples/drone.py puts it (a UR3e loses poses of the drone wherever tried), with the default
-planner (rolling); the door on the UR10 (the paper's two-DOF plan, at the benchmark's fixture:
-rolled, it crosses wrist singularities there; docs/results.md).
 
     python benchmarks/cycle_time.py
 """
@@ -228,7 +230,26 @@ def main() -> None:
     ur10, T_door = load_robot("ur10"), door_on_fixture(0.8, 0.2)
     report("car_door", plan, ur10, T_door)
     fitted("car_door", door, plan, ur10, T_door, tradeoff=False)
+    at_best_placement(sensor, ur3e)
     held_out()
+
+
+def at_best_placement(sensor, ur3e) -> None:
+    """The fitted plan at the placement search's best pose, per part and robot."""
+    for name, robot in (
+        ("pen_holder", ur3e),
+        ("drone_body", ur3e),
+        ("drone_body", load_robot("ur5")),
+    ):
+        part = isk.parts.get(name)
+        plan = isk.plan_passes(part, isk.default_passes(part, sensor), sensor)
+        best = isk.find_placement(plan, robot, part, sensor).best
+        where = f"{name} at the best placement on the {robot.description.name}"
+        if best is None:
+            print(f"{where}: none found")
+            continue
+        print(f"{where}: {best}")
+        fitted(name, part, plan, robot, best.T_base_part, tradeoff=True)
 
 
 if __name__ == "__main__":
