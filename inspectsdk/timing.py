@@ -19,12 +19,6 @@ from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
 
-#: Profile steps of run-up before each pass and of run-out after it (see
-#: :func:`time_parameterize`): enough for the arms here to reach scan speed (the pen
-#: holder's fitted pass on the UR3e: 1.32 s from rest at its first profile, 1.17 s with 10
-#: steps, 1.16 s with 25 or more).
-RUN_UP = 25
-
 
 class TimingError(SubjectError, RuntimeError):
     """A segment of a trajectory cannot be timed."""
@@ -208,18 +202,12 @@ def time_parameterize(
     workers: int | None = 1,
     part: Any = None,
     table_z_m: float | None = 0.0,
-    run_up: int = RUN_UP,
 ) -> JointTrajectory:
     """Time every scan pass and the moves between them.
 
     Scan passes go through their IK solutions with consecutive profiles at least
-    1/max_profile_rate apart; each pass starts from rest ``run_up`` profile steps before its
-    first profile and stops as far after its last (its steps at each end continued in a
-    straight line in joint space, shorter where a joint limit comes first; 0: none), so
-    that its profiles are taken at speed; the samples of the run-up and run-out are moves
-    (``pass_index`` -1), the pass's span its profiles. Moves between passes retract
-    ``retract_m`` along the sensor's axis, transfer, and approach, in joint space.
-    Everything stops at rest between segments.
+    1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
+    axis, transfer, and approach, in joint space. Everything stops at rest between segments.
     Limits are used at ``limit_margin`` of their value so that sampling between toppra's
     gridpoints stays inside them. The motion is sampled at ``rate_hz``, by default the
     robot's controller rate (:attr:`~inspectsdk.robot.RobotDescription.control_rate_hz`).
@@ -242,25 +230,21 @@ def time_parameterize(
     if not joints.ok:
         raise TimingError("plan", "the joint paths have unreachable poses:\n" + joints.report())
     vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin
-    # per segment: (waypoints, pass or -1, profile-rate bound, (first, last) profile waypoint)
-    segments: list[tuple[np.ndarray, int, float | None, tuple[int, int]]] = []
+    segments: list[tuple[np.ndarray, int, float | None]] = []
     for k, jp in enumerate(joints):
-        wp, first = _with_run_up(jp.q, d.lower, d.upper, run_up)
-        if segments:
-            q_end = segments[-1][0][-1]
-            move = _transition(joints, robot, q_end, wp[0], retract_m, transition_points)
-            segments.append((move, -1, None, (0, 0)))
-        segments.append((wp, k, sensor.max_profile_rate_hz, (first, first + len(jp.q) - 1)))
+        if k > 0:
+            segments.append((_transition(joints, robot, k, retract_m, transition_points), -1, None))
+        segments.append((jp.q, k, sensor.max_profile_rate_hz))
     segments = [s for s in segments if len(s[0]) >= 2]
 
-    def job(wp: np.ndarray, k: int, rate: float | None, _profiles):
+    def job(wp: np.ndarray, k: int, rate: float | None):
         return _solve_segment(wp, k, rate, vmax, amax, d.velocity, d.acceleration)
 
     # toppra in the workers; the sampling here (the samples would cost more to send back)
     solved = parallel_map(job, segments, workers_for(workers, len(segments)))
     timed = [
         _sample_segment(wp, rate, sol, rate_hz)
-        for (wp, _, rate, _), sol in zip(segments, solved, strict=True)
+        for (wp, _, rate), sol in zip(segments, solved, strict=True)
     ]
     ts: list[np.ndarray] = []
     qs: list[np.ndarray] = []
@@ -271,22 +255,17 @@ def time_parameterize(
     pq: list[np.ndarray] = []
     pp: list[np.ndarray] = []
     t0 = 0.0
-    for (wp, k, _, (a, b)), (t, q, qd, qdd, t_wp, dur) in zip(segments, timed, strict=True):
+    for (wp, k, _), (t, q, qd, qdd, t_wp, dur) in zip(segments, timed, strict=True):
         first = 1 if ts else 0  # a segment starts at rest where the previous one stopped
         ts.append(t0 + t[first:])
         qs.append(q[first:])
         qds.append(qd[first:])
         qdds.append(qdd[first:])
-        label = np.full(len(t), k)
+        passes.append(np.full(len(t) - first, k))
         if k >= 0:
-            pt.append(t0 + t_wp[a : b + 1])
-            pq.append(wp[a : b + 1])
-            pp.append(np.full(b + 1 - a, k))
-            # the run-up and run-out are moves; the pass's samples span its profiles
-            lo = np.searchsorted(t, t_wp[a] + 1e-9, side="right") - 1
-            hi = np.searchsorted(t, t_wp[b] - 1e-9, side="left")
-            label[:lo] = label[hi + 1 :] = -1
-        passes.append(label[first:])
+            pt.append(t0 + t_wp)
+            pq.append(wp)
+            pp.append(np.full(len(wp), k))
         t0 += dur
     traj = JointTrajectory(
         np.concatenate(ts),
@@ -321,51 +300,20 @@ def time_parameterize(
 
 
 def pass_motion_s(
-    q: np.ndarray,
-    robot: Robot,
-    sensor: SensorSpec | None = None,
-    limit_margin: float = 0.98,
-    run_up: int = RUN_UP,
+    q: np.ndarray, robot: Robot, sensor: SensorSpec | None = None, limit_margin: float = 0.98
 ) -> float:
-    """The motion time [s] of one scan pass through joint positions ``q`` (n, dof), from its
-    first profile to its last, timed as :func:`time_parameterize` times it (with its
-    run-up and run-out)."""
+    """The motion time [s] of one scan pass through joint positions ``q`` (n, dof), from rest
+    to rest, timed as :func:`time_parameterize` times it."""
     sensor = sensor or SensorSpec()
     d = robot.description
     q = np.asarray(q, dtype=float)
     if len(q) < 2:
         return 0.0
-    wp, a = _with_run_up(q, d.lower, d.upper, run_up)
     vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin
     gridpoints, sd, c = _solve_segment(
-        wp, 0, sensor.max_profile_rate_hz, vmax, amax, d.velocity, d.acceleration
+        q, 0, sensor.max_profile_rate_hz, vmax, amax, d.velocity, d.acceleration
     )
-    t_wp = np.interp(np.linspace(0.0, 1.0, len(wp)), gridpoints, _gridpoint_times(gridpoints, sd))
-    return float(t_wp[a + len(q) - 1] - t_wp[a]) * c
-
-
-def _with_run_up(
-    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, steps: int, ends: int = 5
-) -> tuple[np.ndarray, int]:
-    """(waypoints, index of the pass's first pose among them): a pass's joint positions
-    (n, dof) with up to ``steps`` waypoints before and after it, its mean step over the
-    ``ends`` steps at each end continued in a straight line, as many as stay within the
-    joint limits."""
-    n = len(q)
-    if steps <= 0 or n < 2:
-        return q, 0
-    w = min(ends, n - 1)
-
-    def line(q0: np.ndarray, step: np.ndarray) -> np.ndarray:
-        k = np.arange(1, steps + 1)[:, None]
-        ext = q0 + k * step
-        inside = np.all((ext >= lower) & (ext <= upper), axis=1)
-        m = steps if inside.all() else int(np.argmin(inside))
-        return ext[:m]
-
-    before = line(q[0], (q[0] - q[w]) / w)[::-1]
-    after = line(q[-1], (q[-1] - q[-1 - w]) / w)
-    return np.concatenate([before, q, after]), len(before)
+    return float(_gridpoint_times(gridpoints, sd)[-1]) * c
 
 
 def _solve_segment(
@@ -408,19 +356,12 @@ def _sample_segment(
     return t, q[:, :dof], qd[:, :dof] / c, qdd[:, :dof] / c**2, t_wp * c, dur
 
 
-def _transition(
-    joints: JointPaths,
-    robot: Robot,
-    q_end: np.ndarray,
-    q_start: np.ndarray,
-    retract_m: float,
-    n: int,
-):
-    """Joint waypoints from where a pass stops (q_end) to where the next starts (q_start):
-    retract along the sensor axis, transfer, approach; straight lines in joint space
-    between them."""
+def _transition(joints: JointPaths, robot: Robot, k: int, retract_m: float, n: int):
+    """Joint waypoints from the end of pass k-1 to the start of pass k: retract along the
+    sensor axis, transfer, approach; straight lines in joint space between them."""
     kin = robot.kinematics
     T_fs = joints.T_flange_sensor
+    q_end, q_start = joints[k - 1].q[-1], joints[k].q[0]
     keys = [q_end]
     for q in (q_end, q_start):
         T = kin.forward(q) @ T_fs

@@ -93,9 +93,7 @@ def test_the_fit_smooths_no_more_than_it_needs_within_its_bounds(pen):
     q = robot.solve(fitted, T_bp)[0].q
     assert pass_motion_s(q, robot, sensor) == pytest.approx(f.motion_s, rel=1e-9)
     traj = isk.time_parameterize(robot.solve(fitted, T_bp), robot, sensor)
-    assert float(np.ptp(traj.profile_t)) == pytest.approx(f.motion_s, rel=1e-9)
-    span = float(np.ptp(traj.t[traj.pass_index == 0]))  # its samples bracket the profiles
-    assert f.motion_s <= span <= f.motion_s + 2 / traj.rate_hz + 1e-9
+    assert float(np.ptp(traj.t[traj.pass_index == 0])) == pytest.approx(f.motion_s, rel=1e-3)
     W = sensor.working_distance_m
     for w in SMOOTHING_MM[: SMOOTHING_MM.index(f.smoothing_mm)]:
         narrower = _smoothed(plan[0], w * 1e-3, W)

@@ -54,29 +54,6 @@ def test_profile_rate_and_exact_profile_poses(timed):
     assert np.all(np.diff(tr.t) > 0)
 
 
-def test_passes_run_up_to_speed_before_their_first_profile(timed):
-    robot, joints, tr, sensor = timed
-    d = robot.description
-    for k in (0, 1):
-        t = tr.profile_t[tr.profile_pass == k]
-        scan = np.flatnonzero(tr.pass_index == k)
-        # the pass's samples bracket its profiles; the run-up before and run-out after
-        # are moves, within the joint limits
-        assert tr.t[scan[0]] <= t[0] < tr.t[scan[0]] + 1 / tr.rate_hz
-        assert tr.t[scan[-1]] - 1 / tr.rate_hz < t[-1] <= tr.t[scan[-1]]
-        assert tr.pass_index[scan[0] - 1] == -1 and tr.pass_index[scan[-1] + 1] == -1
-        assert np.all((tr.q >= d.lower - 1e-12) & (tr.q <= d.upper + 1e-12))
-        # at speed at the first and last profile, not at rest
-        assert np.linalg.norm(tr.qd[scan[0]]) > 0.1 * np.abs(tr.qd[scan]).max()
-        assert np.linalg.norm(tr.qd[scan[-1]]) > 0.1 * np.abs(tr.qd[scan]).max()
-    still = time_parameterize(joints, robot, sensor, rate_hz=2000, run_up=0)
-    for k in (0, 1):  # from rest at the first profile: the profiles take longer
-        a, b = (x.profile_t[x.profile_pass == k] for x in (tr, still))
-        assert np.ptp(a) < np.ptp(b)
-    assert still.pass_index[0] == 0 and np.abs(still.qd[0]).max() == 0.0
-    assert tr.pass_index[0] == -1  # the first pass's run-up: the trajectory starts with it
-
-
 def test_profile_rate_binds_on_a_slow_sensor(timed):
     robot, joints, _, _ = timed
     slow = isk.SensorSpec(max_profile_rate_hz=20.0)
