@@ -207,6 +207,7 @@ def evaluate(
         disable=not progress,
         leave=False,
     )
+    scans = _Scans(part, items, sensor, backend, noise, seed)
     for k, (T, scan_pass) in enumerate(items):
         d, a = scan_pass.direction, scan_pass.approach_unit
         x = np.cross(d, a)
@@ -216,23 +217,18 @@ def evaluate(
         nw = max(1, int(np.ceil(2 * half / cell)))
         counts = np.zeros(nu * nw, dtype=np.int64)
         centroid_u = np.full(len(T), np.nan)
-        for b0 in range(0, len(T), _BLOCK_POSES):
-            Tb = T[b0 : b0 + _BLOCK_POSES]
-            prof = simulate_profiles(
-                part, Tb, sensor, backend=backend, noise=noise, seed=seed + 1_000_003 * k + b0
-            )
+        for b0, Tb, prof in scans.of(k):
             v = prof.valid
             ed_b = (prof.depth[v] - sensor.working_distance_m).astype(np.float32)
             R = Tb[:, :3, :3]
-            n_s = np.einsum("bji,bkj->bki", R, prof.normals)
+            n_s = prof.normals @ R  # each normal in its sensor frame: R^T n
             nv = n_s[v]  # the valid points' normals in the sensor frame: the angles of those
             ea_b = np.arctan2(nv[:, 1], -nv[:, 2]).astype(np.float32)
             e_d.append(ed_b)
             e_a.append(ea_b)
             e_i.append(np.arccos(np.clip(-nv[:, 2], -1.0, 1.0)).astype(np.float32))
             e_x.append(np.arctan2(nv[:, 0], -nv[:, 2]).astype(np.float32))
-            rel = prof.points - start
-            u, w = rel @ d, rel @ x
+            u, w = prof.points @ d - start @ d, prof.points @ x - start @ x
             cnt = v.sum(axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
                 centroid_u[b0 : b0 + len(Tb)] = np.where(v, u, 0.0).sum(axis=1) / cnt
@@ -269,6 +265,7 @@ def evaluate(
         m = counts.reshape(nu, nw).copy()
         m[~on_part.reshape(nu, nw) & (m == 0)] = -1
         maps.append(m)
+    scans.close()
     bar.close()
     ed = np.concatenate(e_d) if e_d else np.zeros(0, np.float32)
     ea = np.concatenate(e_a) if e_a else np.zeros(0, np.float32)
@@ -281,6 +278,14 @@ def evaluate(
 
     def stat(fn, arr: np.ndarray, scale: float) -> float:
         return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
+
+    def mae_median(arr: np.ndarray, scale: float, absolute: bool = True) -> tuple[float, float]:
+        """(mean of |arr| (of arr where not ``absolute``), median), scaled: one float64 copy."""
+        if not len(arr):
+            return float("nan"), float("nan")
+        x = arr.astype(np.float64)
+        mean = float(np.abs(x).mean() if absolute else x.mean())
+        return mean * scale, float(np.median(x)) * scale
 
     cloud_points = _join(cloud["p"], np.float32, (3,))
     # points closer along the line than a quarter of the profile spacing add (almost) nothing
@@ -297,15 +302,18 @@ def evaluate(
     )
     if n_pts == 0:
         log.warning("the scan has no valid point: every metric is NaN")
+    deg = 180 / np.pi
+    distance, orientation = mae_median(ed, 1e3), mae_median(ea, deg)
+    incidence, across = mae_median(inc, deg, absolute=False), mae_median(ex, deg)
     return Metrics(
-        distance_mae_mm=stat(lambda e: np.abs(e).mean(), ed, 1e3),
-        distance_median_mm=stat(np.median, ed, 1e3),
-        orientation_mae_deg=stat(lambda e: np.abs(e).mean(), ea, 180 / np.pi),
-        orientation_median_deg=stat(np.median, ea, 180 / np.pi),
-        incidence_mae_deg=stat(np.mean, inc, 180 / np.pi),
-        incidence_median_deg=stat(np.median, inc, 180 / np.pi),
-        across_tilt_mae_deg=stat(lambda e: np.abs(e).mean(), ex, 180 / np.pi),
-        across_tilt_median_deg=stat(np.median, ex, 180 / np.pi),
+        distance_mae_mm=distance[0],
+        distance_median_mm=distance[1],
+        orientation_mae_deg=orientation[0],
+        orientation_median_deg=orientation[1],
+        incidence_mae_deg=incidence[0],
+        incidence_median_deg=incidence[1],
+        across_tilt_mae_deg=across[0],
+        across_tilt_median_deg=across[1],
         spacing_mean_mm=stat(np.mean, sp, 1e3),
         spacing_std_mm=stat(np.std, sp, 1e3),
         spacing_within_50pct=stat(lambda s: np.mean(np.abs(s - opt) <= 0.5 * opt), sp, 1.0),
@@ -328,6 +336,47 @@ def evaluate(
         density_maps=tuple(maps),
         coverage_map=cov,
     )
+
+
+class _Scans:
+    """The plan's profiles, block by block (:data:`_BLOCK_POSES` poses): each block simulated
+    on a thread while the one before is scored (the scoring holds one core; the simulator's
+    threads use what is left). Each block's noise seed is its own: the profiles do not
+    depend on the order. ``of(k)``: (first pose, poses, profiles) of pass k's blocks, in
+    order, the passes taken in turn."""
+
+    def __init__(self, part, items, sensor, backend, noise: bool, seed: int):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._blocks = [
+            (k, b0, T[b0 : b0 + _BLOCK_POSES])
+            for k, (T, _) in enumerate(items)
+            for b0 in range(0, len(T), _BLOCK_POSES)
+        ]
+        self._args = (part, sensor, backend, noise, seed)
+        self._pool = ThreadPoolExecutor(1)
+        self._next = 0
+        self._ahead = self._submit(0)
+
+    def _scan(self, i: int):
+        part, sensor, backend, noise, seed = self._args
+        k, b0, Tb = self._blocks[i]
+        s = seed + 1_000_003 * k + b0
+        return simulate_profiles(part, Tb, sensor, backend=backend, noise=noise, seed=s)
+
+    def _submit(self, i: int):
+        return self._pool.submit(self._scan, i) if i < len(self._blocks) else None
+
+    def of(self, k: int):
+        while self._next < len(self._blocks) and self._blocks[self._next][0] == k:
+            _, b0, Tb = self._blocks[self._next]
+            prof = self._ahead.result()
+            self._next += 1
+            self._ahead = self._submit(self._next)
+            yield b0, Tb, prof
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _join(parts: list[np.ndarray], dtype: type, shape: tuple[int, ...] = ()) -> np.ndarray:
