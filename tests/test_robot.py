@@ -8,7 +8,7 @@ import pytest
 import inspectsdk as isk
 from inspectsdk.errors import PluginNotFoundError
 from inspectsdk.robot import RobotDescription, RobotDescriptionError, load_robot
-from inspectsdk.robot.ik import JointPath, JointPaths, _ranges
+from inspectsdk.robot.ik import JointPath, JointPaths, _ranges, _turned
 from inspectsdk.testing import toy_robot
 
 URDF = """<robot name="two">
@@ -77,6 +77,26 @@ def test_ik_along_a_plan_reaches_every_pose():
     for i in range(0, len(plan[0]), 7):
         got = robot.kinematics.forward(joints[0].q[i]) @ T_fs
         np.testing.assert_allclose(got, T_bp @ plan[0].T_part_sensor[i], atol=1e-9)
+
+
+def test_passes_are_turned_by_whole_turns_to_start_near_the_last_end():
+    lower, upper = np.array([-2 * np.pi, -np.pi, -1.0]), np.array([2 * np.pi, np.pi, 1.0])
+    revolute = np.array([True, True, False])  # the third joint prismatic [m]
+    a = np.array([[0.0, 0.0, 0.0], [0.4, 3.0, 0.5]])
+    b = np.array([[np.nan] * 3, [-3.3, -2.9, -0.5], [-3.0, -2.8, -0.4]])
+    c = np.array([[-3.1, 0.0, 0.0], [-2.0, 0.0, 0.0]])
+    out = _turned([a, b, c], lower, upper, revolute)
+    np.testing.assert_array_equal(out[0], a)  # the first pass as solved (near home)
+    assert np.isnan(out[1][0]).all()  # unsolved stays unsolved
+    # joint 0: -3.3 + 2π = 2.98 is 2.58 from 0.4 (3.7 unturned), and the pass fits its range;
+    # the next pass follows it: -3.1 + 2π = 3.18 is 0.2 from where it ends (-3.0 + 2π)
+    np.testing.assert_allclose(out[1][1:, 0], b[1:, 0] + 2 * np.pi)
+    np.testing.assert_allclose(out[2][:, 0], c[:, 0] + 2 * np.pi)
+    # joint 1: +2π leaves its range (±π) though it would be nearer; joint 2 is prismatic
+    np.testing.assert_array_equal(out[1][1:, 1:], b[1:, 1:])
+    np.testing.assert_array_equal(out[2][:, 1:], c[:, 1:])
+    # one pass alone: as it is
+    np.testing.assert_array_equal(_turned([b], lower, upper, revolute)[0], b)
 
 
 def test_poses_out_of_reach_are_reported_by_index():

@@ -111,6 +111,9 @@ class Robot:
         branch (the home pose by default), then follows its poses in order, each seeded by
         extrapolating the last two solutions. The passes are independent, so ``workers``
         processes can share them (``None``: every core); the result does not depend on it.
+        Then each pass after the first is turned by whole turns on the revolute joints whose
+        range allows it (the same poses) to start as near as it can to where the pass before
+        ended: the moves between passes are shorter.
 
         Args:
             plan: The sensor trajectories (part frame).
@@ -139,8 +142,10 @@ class Robot:
             jobs,
             workers_for(workers, len(jobs)),
         )
+        turning = np.array([u != "m" for u in d.joint_units] if d.joint_units else [True] * d.dof)
+        qs = _turned([q for q, _ in results], d.lower, d.upper, turning)
         paths = []
-        for (q, failures), traj, (_, _, k) in zip(results, plan, jobs, strict=True):
+        for q, (_, failures), traj, (_, _, k) in zip(qs, results, plan, jobs, strict=True):
             if failures:
                 log.warning("pass %d: %d of %d poses failed IK", k, len(failures), len(q))
             paths.append(
@@ -207,6 +212,43 @@ class Robot:
             if sol is not None and (cost := float(np.abs(sol - home).sum())) < best_cost:
                 best, best_cost = sol, cost
         return best
+
+
+def _turned(
+    qs: list[np.ndarray], lower: np.ndarray, upper: np.ndarray, revolute: np.ndarray
+) -> list[np.ndarray]:
+    """The passes' joint positions (each (n, dof), NaN where unsolved), shifted by whole
+    turns (2π) on revolute joints, as far as the joint limits allow each whole pass: per
+    joint, the turns that make the least total rotation over the moves from each pass's
+    last solved pose to the next one's first (a shortest path over the passes; no turn
+    where that is as short). The first pass stays as solved: nearest the home pose."""
+    turns = 2 * math.pi * np.arange(-2, 3)
+    solved = [np.isfinite(q).all(axis=1) for q in qs]
+    k = [i for i, ok in enumerate(solved) if ok.any()]
+    if len(k) < 2:
+        return list(qs)
+    shift = np.zeros((len(qs), qs[0].shape[1]))
+    for a in np.flatnonzero(revolute):
+        # per pass: which turns fit, and the joint's first and last solved value
+        fits = []
+        for i in k:
+            q = qs[i][solved[i], a]
+            fits.append((q.min() + turns >= lower[a]) & (q.max() + turns <= upper[a]))
+        first = [qs[i][solved[i], a][0] for i in k]
+        last = [qs[i][solved[i], a][-1] for i in k]
+        cost = np.where(turns == 0, 0.0, np.inf)  # the first pass as solved (near home)
+        back = []
+        for j in range(1, len(k)):
+            step = np.abs((first[j] + turns)[:, None] - (last[j - 1] + turns)[None, :])
+            total = step + cost[None, :]
+            back.append(np.argmin(total, axis=1))
+            cost = total.min(axis=1) + np.where(fits[j], 0.0, np.inf) + 1e-9 * (turns != 0)
+        t = int(np.argmin(cost))
+        for j in range(len(k) - 1, -1, -1):
+            shift[k[j], a] = turns[t]
+            if j:
+                t = int(back[j - 1][t])
+    return [q + sh for q, sh in zip(qs, shift, strict=True)]
 
 
 def _ranges(idx: list[int], most: int = 6) -> str:

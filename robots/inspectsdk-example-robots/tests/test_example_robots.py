@@ -1,5 +1,7 @@
 """The UR5, UR10 and Panda read from example-robot-data's URDFs, and the UR10 on the car door."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -92,3 +94,40 @@ def test_a_mesh_link_is_checked_against_small_and_large_pieces():
     depth = min(h.distance_m for h in report.hits if h.shape == "upper_arm_link")
     own = _coal.Distance(_coal.convex(shape.vertices), _coal.mesh(bar.vertices, bar.faces))
     assert depth < 0 and depth == pytest.approx(own(T), abs=1e-9)
+
+
+def test_the_doors_passes_are_turned_to_shorten_the_moves(monkeypatch):
+    """On the door's raster the UR10's wrist 1 comes out of each pass's own IK search 3.6 rad
+    from where the pass before ended; a whole turn on it makes that 2.7 rad: the same poses,
+    and no joint turns further over the moves between passes than unturned."""
+    pytest.importorskip("inspectsdk_pinocchio", reason="the pinocchio kinematics plugin")
+    from inspectsdk.robot import ik
+
+    door = isk.parts.car_door()
+    sensor = isk.SensorSpec(n_points=64)
+    plan = isk.plan_passes(door, isk.boustrophedon(door, sensor)[:3], sensor, policy="straight")
+    T_bp = np.eye(4)
+    T_bp[:3, :3] = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    T_bp[:3, 3] = [0.8, 0.0, 0.2]
+    robot = load_robot("ur10")
+    turned = robot.solve(plan, T_bp)
+    monkeypatch.setattr(ik, "_turned", lambda qs, *args: qs)
+    as_solved = robot.solve(plan, T_bp)
+    assert turned.ok and as_solved.ok
+
+    def moves(j):
+        return np.array([np.abs(b.q[0] - a.q[-1]) for a, b in itertools.pairwise(j.paths)])
+
+    # per joint, the turning over both moves: no more, and on wrist 1 (6.7 rad) 0.8 less
+    assert (moves(turned).sum(axis=0) <= moves(as_solved).sum(axis=0) + 1e-9).all()
+    assert moves(turned).sum() < moves(as_solved).sum() - 0.5
+    for a, b in zip(turned, as_solved, strict=True):  # whole turns: the same poses
+        turns = (a.q - b.q) / (2 * np.pi)
+        np.testing.assert_allclose(turns, np.round(turns), atol=1e-12)
+        T_fs = robot.description.T_flange_sensor
+        for i in (0, len(a.q) - 1):
+            np.testing.assert_allclose(
+                robot.kinematics.forward(a.q[i]) @ T_fs,
+                robot.kinematics.forward(b.q[i]) @ T_fs,
+                atol=1e-9,
+            )
