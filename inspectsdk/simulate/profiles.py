@@ -165,16 +165,17 @@ class _ChunkWork:
         with np.errstate(invalid="ignore"):
             cand = hit & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)
             cand &= -np.einsum("ij,ij->i", normal, d) >= self.cos_max
-        idx = np.flatnonzero(cand)
         cam = o + R @ s.camera_position_sensor  # (m, 3)
-        v = cam[idx // N] - p[idx]
+        every = bool(cand.all())  # where every ray is a candidate: no gathers (the same values)
+        idx = np.arange(m * N) if every else np.flatnonzero(cand)
+        p_c = p if every else p[idx]
+        v = (cam[:, None, :] - p.reshape(m, N, 3)).reshape(-1, 3) if every else cam[idx // N] - p_c
         dist = np.linalg.norm(v, axis=1)
         u = v / dist[:, None]
-        see = np.einsum("ij,ij->i", normal[idx], u) >= self.cos_max
-        idx, u, dist = idx[see], u[see], dist[see]
-        blocked = self.caster.occluded(
-            p[idx] + _CAMERA_RAY_EPS_M * u, u, dist - 2 * _CAMERA_RAY_EPS_M
-        )
+        see = np.einsum("ij,ij->i", normal if every else normal[idx], u) >= self.cos_max
+        if not see.all():
+            idx, u, dist, p_c = idx[see], u[see], dist[see], p_c[see]
+        blocked = self.caster.occluded(p_c + _CAMERA_RAY_EPS_M * u, u, dist - 2 * _CAMERA_RAY_EPS_M)
         valid = np.zeros(m * N, dtype=bool)
         valid[idx[~blocked]] = True
         if self.noise:
