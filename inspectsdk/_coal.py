@@ -100,11 +100,12 @@ class Distance:
     between the two surfaces is the shape's own while they do not touch, and far cheaper
     to find for a long shape beside a large mesh: the shape's own query bounds it by one
     box at every node of the mesh's tree, the surface's by its own tree. Where the
-    surfaces touch, the shape's own query gives the depth."""
+    surfaces touch, the shape's own query gives the depth. ``shape``, ``obstacle``: the two
+    coal geometries."""
 
     def __init__(self, shape, obstacle, surface=None):
         c = coal()
-        self._shape, self._obstacle, self._surface = shape, obstacle, surface
+        self.shape, self.obstacle, self._surface = shape, obstacle, surface
         self._req, self._res = c.DistanceRequest(), c.DistanceResult()
         self._eye = c.Transform3s()
         self._tf = c.Transform3s
@@ -114,12 +115,12 @@ class Distance:
         tf = self._tf(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
         if self._surface is not None:
             self._res.clear()
-            args = (self._surface, tf, self._obstacle, self._eye, self._req, self._res)
+            args = (self._surface, tf, self.obstacle, self._eye, self._req, self._res)
             d = float(self._distance(*args))
             if d > 0:
                 return d
         self._res.clear()
-        args = (self._shape, tf, self._obstacle, self._eye, self._req, self._res)
+        args = (self.shape, tf, self.obstacle, self._eye, self._req, self._res)
         return float(self._distance(*args))
 
 

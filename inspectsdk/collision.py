@@ -349,7 +349,7 @@ class _Clearance:
         self.scene, self.name, self.Ts, self.bound = scene, name, Ts, bound
         self.used, self.is_exact, self.margin_m, self.every = used, is_exact, margin_m, every
         self.exact = exact
-        self.within = _coal.Within(exact._shape, exact._obstacle)
+        self.within = _coal.Within(exact.shape, exact.obstacle)
 
     def __call__(self, i: int) -> float:
         used, m = self.used, self.margin_m
