@@ -131,13 +131,17 @@ class CollisionReport:
     def ok(self) -> bool:
         return not self.hits
 
+    def _closest_pass(self) -> int | None:
+        """The pass of the smallest clearance; None where nothing was checked."""
+        if not self.clearance_m:
+            return None
+        return min(self.clearance_m, key=self.clearance_m.__getitem__)
+
     def smallest(self) -> tuple[float, bool]:
         """The smallest clearance over the passes [m], and whether it is exact (not a
         bound); (inf, True) where nothing was checked."""
-        if not self.clearance_m:
-            return float("inf"), True
-        k = min(self.clearance_m, key=self.clearance_m.__getitem__)
-        return self.clearance_m[k], self.exact.get(k, True)
+        k = self._closest_pass()
+        return (float("inf"), True) if k is None else (self.clearance_m[k], self.exact.get(k, True))
 
     def clearance_text(self, k: int) -> str:
         """Pass k's clearance as text: "42.0 mm", or ">= 60.3 mm" for a bound."""
@@ -145,9 +149,8 @@ class CollisionReport:
 
     def smallest_text(self) -> str:
         """:meth:`smallest` as text (:meth:`clearance_text`); "none checked" for no pass."""
-        if not self.clearance_m:
-            return "none checked"
-        return self.clearance_text(min(self.clearance_m, key=self.clearance_m.__getitem__))
+        k = self._closest_pass()
+        return "none checked" if k is None else self.clearance_text(k)
 
     def report(self, most: int = 12) -> str:
         """Human-readable: the hits, then the clearance per pass."""
@@ -311,7 +314,6 @@ class CollisionScene:
             exact = _coal.Distance(shape, obstacle, surface if diameter < piece else None)
             dist = _Clearance(self, name, Ts, exact, bound, used, is_exact, margin_m, every)
             _, hits = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
-            exact = dist.exact
             if mesh is not None and _inside(mesh, Ts[0][:3, 3]):
                 used[0] = min(used[0], -abs(exact(Ts[0])))  # wholly inside a closed mesh
                 hits = [(0, float(used[0])), *(h for h in hits if h[0] != 0)]

@@ -43,18 +43,7 @@ def cmd_place(args: argparse.Namespace) -> int:
         table_z_m=args.table_z,
     )
     print(found.report(most=args.top))
-    rows = [
-        {
-            "part_pose": p.part_pose_argument,
-            "T_base_part": p.T_base_part.tolist(),
-            "motion_s": p.motion_s,
-            "clearance_m": p.collisions.smallest()[0] if p.collisions else None,
-            "clearance_exact": p.collisions.smallest()[1] if p.collisions else None,
-            "manipulability": p.manipulability,
-            "reachable": p.reachable,
-        }
-        for p in found.working
-    ]
+    rows = [_row(p) for p in found.working]
     with out.staging() as stage:
         (stage / "placements.json").write_text(
             dumps({"robot": robot.description.name, "searched": found.searched, "working": rows})
@@ -67,3 +56,17 @@ def cmd_place(args: argparse.Namespace) -> int:
     best = found.best
     print(f"best: --part-pose {best.part_pose_argument}")
     return EXIT_OK
+
+
+def _row(p) -> dict:
+    """A working placement as placements.json lists it."""
+    clearance, exact = p.collisions.smallest() if p.collisions else (None, None)
+    return {
+        "part_pose": p.part_pose_argument,
+        "T_base_part": p.T_base_part.tolist(),
+        "motion_s": p.motion_s,
+        "clearance_m": clearance,
+        "clearance_exact": exact,
+        "manipulability": p.manipulability,
+        "reachable": p.reachable,
+    }

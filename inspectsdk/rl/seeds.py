@@ -21,6 +21,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ..outputs import atomic_path, atomic_write
 from ..sensor import SensorSpec
 from .config import TrainConfig
 
@@ -80,9 +81,8 @@ def train_seeds(
         )
     chosen = Path(done[_pick(cfg.selection, done)]["dir"])
     for name in ("policy.onnx", "policy.json"):
-        tmp = out / f".{name}.tmp"
-        shutil.copyfile(chosen / name, tmp)
-        tmp.replace(out / name)
+        with atomic_path(out / name) as tmp:
+            shutil.copyfile(chosen / name, tmp)
     meta = json.loads((out / "policy.json").read_text())
     meta["exported"] = f"{chosen.name}/{meta['exported']}"
     meta["picked_from"] = {"runs": "runs.json", "run": chosen.name}
@@ -156,6 +156,4 @@ def _on_ray(
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
-    tmp.replace(path)
+    atomic_write(path, lambda f: f.write(json.dumps(data, indent=2, default=float) + "\n"))
