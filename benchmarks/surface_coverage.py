@@ -9,7 +9,9 @@ the laser's and the camera's lines of sight are clear and the housing has room. 
 a part are scored on that same region (``surface_coverage(points, views)``):
 ``cov`` is its covered share. Also: passes, profiles, distance and incidence MAE of the
 whole scan (default planner, full-resolution noisy scan, seed 0), planning seconds (layout +
-plan_passes), and for the coverage plan what stays uncovered and why.
+plan_passes), ``on shared``: the distance MAE of the cloud points (every 8th ray) that lie
+within the coverage radius of the default scan's cloud, the error on the surface both
+layouts scanned, and for the coverage plan what stays uncovered and why.
 
 Target (issue 18): plan_coverage >= 95 % of the region, distance MAE no worse than the
 default passes'.
@@ -30,14 +32,31 @@ import numpy as np
 from _common import machine
 
 from inspectsdk import SensorSpec, evaluate, parts, plan_coverage, plan_passes
-from inspectsdk.coverage import surface_coverage
+from inspectsdk.coverage import coverage_radius_m, surface_coverage
 from inspectsdk.coverage_passes import candidate_views, part_heading_deg
 from inspectsdk.passes import default_passes
 
 HELD_OUT_SEED = 20_261_217
 
 
-def row(name: str, part, sensor: SensorSpec, layout: str) -> str:
+def shared_mae_mm(m, default) -> float:
+    """Distance MAE [mm] of the scan ``m``'s cloud points that lie within the coverage radius
+    of a point of the ``default`` scan's cloud: the error on the surface both scanned."""
+    from scipy.spatial import cKDTree
+
+    if len(default.cloud_points) == 0 or len(m.cloud_points) == 0:
+        return float("nan")
+    r = coverage_radius_m(SensorSpec())
+    dist, _ = cKDTree(default.cloud_points).query(
+        m.cloud_points, distance_upper_bound=r, workers=-1
+    )
+    near = np.isfinite(dist)
+    return float(1e3 * np.abs(m.cloud_distance_errors_m[near]).mean()) if near.any() else np.nan
+
+
+def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
+    """The table's line for one part and layout, and the evaluation (``default``: the
+    default layout's evaluation, for the error on the surface both scanned)."""
     t0 = time.perf_counter()
     passes = plan_coverage(part, sensor) if layout == "coverage" else default_passes(part, sensor)
     plan = plan_passes(part, passes, sensor)
@@ -51,11 +70,12 @@ def row(name: str, part, sensor: SensorSpec, layout: str) -> str:
         f"{name:<18}{layout:<10}{len(passes):>7}{m.n_profiles:>9}{100 * cov.share:>8.1f}%"
         f"{1e4 * cov.region_m2:>10.1f}{m.distance_mae_mm:>10.3f}{m.incidence_mae_deg:>10.2f}"
         f"{stopped:>8}{t_plan:>8.1f}s"
+        f"{shared_mae_mm(m, m if default is None else default):>10.3f}"
     )
     if layout == "coverage":
         why = [f"{r} {100 * a / cov.region_m2:.1f}%" for r, a in cov.uncovered_m2.items() if a > 0]
         line += "\n" + " " * 18 + "uncovered: " + ("; ".join(why) or "none")
-    return line
+    return line, m
 
 
 def main() -> None:
@@ -68,7 +88,7 @@ def main() -> None:
     print(f"# coverage, {machine()}")
     print(
         f"{'part':<18}{'passes':<10}{'passes':>7}{'profiles':>9}{'cov':>9}{'cm²':>10}"
-        f"{'dist MAE':>10}{'inc MAE':>10}{'stopped':>8}{'plan':>9}"
+        f"{'dist MAE':>10}{'inc MAE':>10}{'stopped':>8}{'plan':>9}{'on shared':>10}"
     )
     shapes = []
     for kind in parts.CLOSED_SHAPES:
@@ -77,8 +97,9 @@ def main() -> None:
             shapes.append((f"{kind} {k}", parts.closed_shape(rng, kind)))
     builtin = [(n, parts.get(n)) for n in args.parts.split(",") if n]
     for name, part in shapes + builtin:
-        for layout in ("default", "coverage"):
-            print(row(name, part, sensor, layout), flush=True)
+        line, default = row(name, part, sensor, "default")
+        print(line, flush=True)
+        print(row(name, part, sensor, "coverage", default)[0], flush=True)
 
 
 if __name__ == "__main__":

@@ -264,7 +264,7 @@ def _raster(
                 u0, u1 = u0 - short / 2, u1 + short / 2
             base = vi * c + top * up
             standoff = vi * c + (float(h[run].mean()) + sensor.working_distance_m) * up
-            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a))
+            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip")
             out.append((p, standoff + u0 * d, standoff + u1 * d, view))
     return out
 

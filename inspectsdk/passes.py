@@ -13,6 +13,10 @@ from .sensor import SensorSpec
 from .simulate import get_raycaster
 
 Vec3 = tuple[float, float, float]
+#: Where a pass starts and ends (:attr:`Pass.ends`): its line's centre, or its whole strip.
+PASS_ENDS = ("centre", "strip")
+#: Lanes across the line's width that find a ``"strip"`` pass's ends.
+END_LANES = 21
 
 
 def _vec3(value: object, what: str) -> Vec3:
@@ -32,11 +36,17 @@ class Pass:
     The laser-line centre travels from ``start`` to ``end``; the sensor looks along
     ``approach`` (its nominal optical axis, straight down by default). Only the components of
     ``start`` and ``end`` across ``approach`` fix the path: the planner finds the surface.
+
+    ``ends`` says where along it a closed-loop planner starts and stops: ``"centre"`` (the
+    paper's) where the line's centre first and last meets the part, ``"strip"`` where any of
+    the laser line's width does (a pass over a patch whose ends the line's edge reaches
+    first, as :func:`~inspectsdk.coverage_passes.plan_coverage` lays them).
     """
 
     start: Vec3
     end: Vec3
     approach: Vec3 = (0.0, 0.0, -1.0)
+    ends: str = "centre"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _vec3(self.start, "start"))
@@ -49,6 +59,8 @@ class Pass:
             raise PassError(
                 None, f"start {self.start} and end {self.end} coincide across the approach axis"
             )
+        if self.ends not in PASS_ENDS:
+            raise PassError(None, f"ends must be one of {PASS_ENDS}, got {self.ends!r}")
 
     @property
     def approach_unit(self) -> np.ndarray:
@@ -80,7 +92,7 @@ class Pass:
 
     def reversed(self) -> Pass:
         """The same line travelled the other way."""
-        return Pass(self.end, self.start, self.approach)
+        return Pass(self.end, self.start, self.approach, self.ends)
 
 
 def _top_height(part: Part, approach: np.ndarray) -> float:

@@ -24,6 +24,7 @@ def test_pass_frame_is_right_handed():
         ({"start": (0, 0), "end": (1, 0, 0)}, "start must be 3 finite"),
         ({"start": (0, 0, 0), "end": (0, 0, 1)}, "coincide across the approach"),
         ({"start": (0, 0, 0), "end": (1, 0, 0), "approach": (0, 0, 0)}, "non-zero"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "ends": "edge"}, "ends must be one of"),
     ],
 )
 def test_bad_pass(kwargs, words):
@@ -63,6 +64,46 @@ def test_boustrophedon_clips_to_the_part_under_each_strip():
     assert len(passes) == 2
     lengths = sorted(p.length_m for p in passes)
     assert lengths[0] == pytest.approx(0.2, abs=2e-3) and lengths[1] == pytest.approx(0.6, abs=2e-3)
+
+
+def _diamond():
+    """A 100 x 100 mm plate turned 45° about Z (its corners on the axes), top at z = 0.02."""
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    m = trimesh.creation.box(extents=(0.1, 0.1, 0.02))
+    m.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 4, (0, 0, 1)))
+    m.apply_translation((0, 0, 0.01))
+    return from_arrays(m.vertices, m.faces, name="diamond")
+
+
+@pytest.mark.parametrize(("ends", "half_span"), [("centre", 0.0707 - 0.03), ("strip", 0.0707)])
+def test_a_pass_starts_and_ends_where_its_centre_or_its_strip_meets_the_part(ends, half_span):
+    """A pass along X, 30 mm off the diamond's centre: its centre line crosses the top over
+    |x| <= 40.7 mm, its 100 mm wide strip (y from -20 to 80 mm) over |x| <= 70.7 mm. The
+    closed loop scans from one end to the other, and the strip-ended pass covers the top."""
+    part = _diamond()
+    p = isk.Pass((-0.1, 0.03, 0.05), (0.1, 0.03, 0.05), ends=ends)
+    assert p.reversed().ends == ends
+    (t,) = isk.plan_passes(part, [p], policy="feedback")
+    assert t.status == "complete"
+    x = t.T_part_sensor[:, 0, 3]
+    assert x[0] == pytest.approx(-half_span + 0.003, abs=0.002)  # EnvConfig.start_inset_m
+    assert x[-1] == pytest.approx(half_span, abs=0.004)
+    # the top's share under the strip (y >= -20 mm): all but a corner of 50.7 mm² legs
+    under = 1 - 0.0507**2 / 0.1**2
+    share = isk.evaluate(part, (t,), region=select_top(part)).surface_coverage
+    if ends == "strip":
+        assert share == pytest.approx(under, abs=0.02)
+    else:  # |x| <= 40.7 mm of it
+        assert share < under - 0.15
+
+
+def select_top(part):
+    from inspectsdk.coverage import select_faces
+
+    return select_faces(part, normal=(0, 0, 1), angle_deg=1.0)
 
 
 def test_bad_overlap():

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import PassError
 from ..part import Part
-from ..passes import Pass, strip_heights
+from ..passes import END_LANES, Pass, strip_heights
 from ..sensor import SensorSpec
 from ..simulate import get_raycaster
 from ..simulate.profiles import _simulate
@@ -57,14 +57,17 @@ class BatchScan:
         self.u_end = np.zeros(n)
         h_start = np.zeros(n)
         for i, p in enumerate(self.passes):
-            s, h = strip_heights(self.part, p, self.sensor, lanes=1)
-            ok = np.isfinite(h[:, 0])
+            lanes = 1 if p.ends == "centre" else END_LANES
+            s, h = strip_heights(self.part, p, self.sensor, lanes=lanes)
+            ok = np.isfinite(h).any(axis=1)
             if not ok.any():
                 raise PassError(i, f"from {p.start} to {p.end} does not cross the part")
             k = min(np.searchsorted(s, s[ok][0] + self.config.start_inset_m), len(s) - 1)
             k = k if ok[k] else int(np.flatnonzero(ok)[0])
             self.u0[i], self.u_end[i] = s[k], s[ok][-1]
-            h_start[i] = h[k, 0]
+            # the centre's height; where the centre misses the part, the lanes' median
+            mid = h[k, lanes // 2]
+            h_start[i] = mid if np.isfinite(mid) else float(np.nanmedian(h[k]))
             # measure heights from the start's ground level along up
             self.origin[i] = self.origin[i] - self.up[i] * (self.origin[i] @ self.up[i])
         self.u = self.u0.copy()
