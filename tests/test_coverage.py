@@ -161,6 +161,7 @@ def test_the_cube_top_and_every_side_is_covered(cube_scan):
     assert passes.seen_share == pytest.approx(1.0, abs=1e-3)
     assert passes.region_m2 == pytest.approx(5 * 0.15**2, rel=0.01)
     assert all(t.status == "complete" for t in plan)
+    assert all(p.ends == "strip" for p in passes)  # each runs to where its strip leaves the face
     cov = m.coverage_map
     assert cov.region_m2 == pytest.approx(5 * 0.15**2, rel=0.01)
     assert m.surface_coverage >= 0.95
