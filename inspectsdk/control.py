@@ -239,13 +239,21 @@ def hold_advance(
     return dy, pitch
 
 
-def recovery_action(obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig) -> np.ndarray:
+def recovery_action(
+    obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig, near: np.ndarray | None = None
+) -> np.ndarray:
     """(n, m) actions for scans whose last profile saw nothing (the planner's blind
     fallback): the controller's advance and approach, and the pitch (and roll) turned back
     towards the pass's nominal orientation at up to the full rate — with no points, the
-    nominal orientation is the best guess of the surface normal."""
+    nominal orientation is the best guess of the surface normal.
+
+    ``near`` (n,) marks the scans whose rays met the part only nearer than the measuring
+    range (the planner knows the part; the state, as the paper's, reads a blind profile as
+    far): those back away along the optical axis at the full rate instead."""
     obs = np.asarray(obs, np.float64)
     a = Controller(sensor, cfg).linear(obs)
+    if near is not None:
+        a[np.asarray(near, dtype=bool), 1] = -1.0
     theta = obs[:, 3] * cfg.pitch_limit_rad
     a[:, 2] = np.clip(-theta / cfg.step_limits[2], -1.0, 1.0)
     if cfg.roll:

@@ -19,6 +19,7 @@ import numpy as np
 from .coverage import RegionError, SurfaceSamples, across_axes, region_views
 from .part import Part
 from .passes import Pass
+from .scan.config import EnvConfig
 from .sensor import SensorSpec
 from .simulate import get_raycaster
 
@@ -26,6 +27,9 @@ from .simulate import get_raycaster
 TILTS_DEG = (0.0, 30.0, 60.0, 75.0, 90.0)
 #: Azimuths of each tilted candidate view, evenly spaced.
 AZIMUTHS = 8
+#: How far the planner rolls to level the line by default [deg]
+#: (:attr:`~inspectsdk.scan.EnvConfig.roll_limit_rad`).
+ROLL_LIMIT_DEG = math.degrees(EnvConfig.roll_limit_rad)
 
 
 def candidate_views(
@@ -132,6 +136,7 @@ def plan_coverage(
     spacing_m: float = 3e-3,
     max_samples: int = 40_000,
     gap_m: float | None = None,
+    roll_limit_deg: float | None = ROLL_LIMIT_DEG,
 ) -> CoveragePasses:
     """Passes that cover ``region`` of ``part``.
 
@@ -155,6 +160,10 @@ def plan_coverage(
             where more than ``max_samples`` would be needed.
         gap_m: A pass is split where its patch has a gap longer than this along it (half
             the line's width by default).
+        roll_limit_deg: The planner levels the laser line by rolling up to this far
+            (``plan_passes`` rolls by default, :attr:`~inspectsdk.scan.EnvConfig.roll_limit_rad`):
+            a patch's scan direction then counts only the tilt across the line that the roll
+            leaves. None: for a planner that does not roll (``roll=False``, ``"paper"``).
 
     Raises:
         RegionError: the region selects no face, or no candidate view sees any of it.
@@ -162,6 +171,8 @@ def plan_coverage(
     sensor = sensor or SensorSpec()
     if not 0.0 <= overlap < 1.0:
         raise ValueError(f"overlap must lie in [0, 1), got {overlap!r}")
+    if roll_limit_deg is not None and not 0.0 <= roll_limit_deg <= 90.0:
+        raise ValueError(f"roll_limit_deg must lie in [0, 90] or be None, got {roll_limit_deg!r}")
     if views is None:
         views = candidate_views(turn_deg=part_heading_deg(part))
     views = np.atleast_2d(np.asarray(views, dtype=np.float64))
@@ -208,7 +219,9 @@ def plan_coverage(
     for j in chosen:
         patch = samples.take(assign == j)
         if len(patch):
-            segments += _raster(part, patch, views[j], sensor, overlap, margin_m, gap_m, j)
+            segments += _raster(
+                part, patch, views[j], sensor, overlap, margin_m, gap_m, j, roll_limit_deg
+            )
     order, air = _order(segments, sensor.working_distance_m)
     passes = tuple(segments[k][0] for k in order)
     return CoveragePasses(
@@ -231,15 +244,18 @@ def _raster(
     margin_m: float,
     gap_m: float | None,
     view: int,
+    roll_limit_deg: float | None = None,
 ) -> list[tuple[Pass, np.ndarray, np.ndarray, int]]:
     """One view's raster over its patch: (pass, start and end at the standoff, view) each."""
-    width = sensor.line_width_m
+    line = sensor.line_width_m
+    d, shrink = _patch_direction(patch, a, sensor, line, line * (1.0 - overlap), roll_limit_deg)
+    # a rolled line lies along the surface: its footprint, seen along a, is narrower
+    width = line * shrink
     spacing = width * (1.0 - overlap)
-    d = _patch_direction(patch, a, sensor, width, spacing)
     c = np.cross(d, a)
     up = -a
-    gap = width / 2 if gap_m is None else gap_m
-    min_length = 0.4 * width
+    gap = line / 2 if gap_m is None else gap_m
+    min_length = 0.4 * line
     u, v, h = patch.points @ d, patch.points @ c, patch.points @ up
     span = float(v.max() - v.min())
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
@@ -301,27 +317,66 @@ def _patch_direction(
     sensor: SensorSpec,
     width: float,
     spacing: float,
+    roll_limit_deg: float | None = None,
     step_deg: float = 15.0,
     slack: float = 0.02,
-) -> np.ndarray:
-    """The scan direction of a patch's raster: the slopes along the passes, as
+) -> tuple[np.ndarray, float]:
+    """The scan direction of a patch's raster, and the share of the line's width its
+    footprint spans across the passes, seen along ``a`` (1 without roll; ``cos`` of the
+    levelled tilt, area-weighted, with it): the slopes along the passes, as
     :func:`~inspectsdk.passes.raster_direction` puts them (least area-weighted mean
     ``|tan|`` of the across-line tilt), and among the directions within ``slack`` of the
-    least, the one that needs the fewest passes (on a flat patch: along its long side)."""
-    e1, e2 = across_axes(a)
-    n, w = patch.normals, patch.area_m2
+    least, the one that needs the fewest passes (on a flat patch: along its long side).
+
+    With ``roll_limit_deg`` the planner rolls to level each line: the tilt counted is then
+    what is left across one line's footprint (the patch's samples within one sample spacing
+    along the pass and one line width across it) once its mean, up to the roll limit, is
+    levelled — the surface's curvature across the line, not its slope; the passes are
+    then counted with the narrower footprint. The candidates start from the horizontal
+    across ``a`` (a wall's level direction)."""
+    e1, e2 = _level_axes(a)
+    n, w, pts = patch.normals, patch.area_m2, patch.points
     cos_up = n @ -a
     ok = cos_up > math.cos(sensor.max_incidence_rad)
+    n, w, pts, cos_up = n[ok], w[ok], pts[ok], cos_up[ok]
     rows = []
     for phi in np.radians(np.arange(0.0, 180.0 - 1e-9, step_deg)):
         d = math.cos(phi) * e1 + math.sin(phi) * e2
         c = np.cross(d, a)
-        cost = float((np.abs(n[ok] @ c) / cos_up[ok] * w[ok]).sum() / max(w[ok].sum(), 1e-12))
+        tilt = np.arctan2(n @ c, cos_up)
+        shrink = 1.0
+        if roll_limit_deg is not None and len(tilt):
+            _, cell = np.unique(
+                np.stack(
+                    [np.floor(pts @ d / patch.spacing_m), np.floor((pts @ c) / width)], axis=1
+                ),
+                axis=0,
+                return_inverse=True,
+            )
+            cell = cell.reshape(-1)
+            mean = np.bincount(cell, w * tilt) / np.bincount(cell, w)
+            lim = math.radians(roll_limit_deg)
+            level = np.clip(mean, -lim, lim)[cell]
+            tilt = tilt - level
+            shrink = float((np.cos(level) * w).sum() / max(w.sum(), 1e-12))
+        cost = float((np.abs(np.tan(tilt)) * w).sum() / max(w.sum(), 1e-12))
         span = float(np.ptp(patch.points @ c))
-        passes = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
-        rows.append((cost, passes, d))
+        step = spacing * shrink
+        passes = max(1, math.ceil(max(span - width * shrink, 0.0) / step - 1e-6) + 1)
+        rows.append((cost, passes, d, shrink))
     least = min(r[0] for r in rows)
-    return min((r for r in rows if r[0] <= least + slack), key=lambda r: (r[1], r[0]))[2]
+    pick = min((r for r in rows if r[0] <= least + slack), key=lambda r: (r[1], r[0]))
+    return pick[2], pick[3]
+
+
+def _level_axes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors completing the unit ``a`` to a right-handed frame, the first
+    horizontal where ``a`` is not vertical (:func:`~inspectsdk.coverage.across_axes`)."""
+    if math.hypot(a[0], a[1]) < 1e-6:
+        return across_axes(a)
+    e1 = np.cross(a, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(a, e1)
 
 
 def _order(

@@ -137,8 +137,9 @@ def plan_passes(
             moves; ``benchmarks/planning.py`` measures it).
         blind_fallback: While the last profile saw no points, act with
             :func:`~inspectsdk.control.recovery_action` instead of the policy: advance and
-            approach as the controller does, and pitch back towards the nominal orientation
-            (a blind state says nothing about the surface). Applies to every closed-loop
+            approach as the controller does (back away where the part lies nearer than the
+            measuring range), and pitch back towards the nominal orientation (a blind state
+            says nothing about the surface). Applies to every closed-loop
             policy; each trajectory counts its ``fallback_steps``.
         pitch_smoothing: σ, in profiles, of the Gaussian that smooths each closed-loop
             pass's pitch once it is planned (:func:`smooth_pitch`; 0: the policy's own
@@ -267,7 +268,7 @@ def _closed_loop(
     backend: str,
     config: EnvConfig,
     seed: int,
-    fallback: Callable[[np.ndarray], np.ndarray] | None = None,
+    fallback: Callable[..., np.ndarray] | None = None,
     progress: bool = False,
 ) -> tuple[SensorTrajectory, ...]:
     from tqdm import tqdm
@@ -315,7 +316,7 @@ def _closed_loop(
         if fallback is not None:
             blind = ~scan.seen[active]
             if blind.any():
-                action[blind] = fallback(obs[active[blind]])
+                action[blind] = fallback(obs[active[blind]], near=scan.near[active[blind]])
                 fallback_steps[active[blind]] += 1
         obs[active], _, term, trunc, info = scan.step(action, active)
         log_idx.append(active)

@@ -219,3 +219,33 @@ def test_closed_shapes_are_closed_and_rest_on_the_table(kind):
     assert np.allclose(p.bounds[:, :2].mean(axis=0), 0.0, atol=1e-9)
     with pytest.raises(ValueError, match="closed_shape"):
         parts.closed_shape(np.random.default_rng(0), "torus")
+
+
+def test_a_standing_cylinder_is_scanned_around_with_the_line_rolled_along_it():
+    """The planner rolls to level the line, so a side's tilt across the line costs nothing
+    and its curvature does: the side passes run around the cylinder (the line along its
+    straight generators), and the scan's distance error drops several times against
+    passes laid for a planner that does not roll, planned without the roll."""
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    m = trimesh.creation.cylinder(radius=0.035, height=0.12, sections=96)
+    m.apply_translation((0, 0, 0.06))
+    cyl = from_arrays(m.vertices, m.faces, name="cylinder")
+    rolled = isk.plan_coverage(cyl, SENSOR)
+    flat = isk.plan_coverage(cyl, SENSOR, roll_limit_deg=None)
+    side = [p for p in rolled if p.approach[2] > -0.99]
+    assert side and all(abs(p.direction[2]) < 1e-9 for p in side)
+    assert any(abs(p.direction[2]) > 0.3 for p in flat if p.approach[2] > -0.99)
+    m_rolled = isk.evaluate(cyl, isk.plan_passes(cyl, rolled, SENSOR), cloud_stride=16)
+    m_flat = isk.evaluate(cyl, isk.plan_passes(cyl, flat, SENSOR, roll=False), cloud_stride=16)
+    assert m_rolled.surface_coverage >= 0.95
+    assert m_rolled.distance_mae_mm < 0.5
+    assert m_rolled.distance_mae_mm < 0.25 * m_flat.distance_mae_mm
+
+
+def test_bad_roll_limit():
+    box = box_part((0.1, 0.1, 0.05), (0.0, 0.0, 0.025))
+    with pytest.raises(ValueError, match="roll_limit_deg"):
+        isk.plan_coverage(box, SENSOR, roll_limit_deg=-5.0)

@@ -216,6 +216,29 @@ def test_recovery_action_turns_the_pitch_back_to_nominal():
     )
 
 
+def test_a_blind_profile_too_near_backs_away():
+    """A profile that sees nothing because the part lies nearer than the measuring range is
+    told apart from one that sees nothing beyond it (both read as far in the state), and the
+    planner's fallback backs away from the near one at the full rate."""
+    from inspectsdk.control import recovery_action
+
+    cfg, sensor = EnvConfig(noise=False), isk.SensorSpec()
+    box = box_part()
+    scan = BatchScan(box, [isk.centre_pass(box)] * 3, sensor, cfg)
+    obs = scan.reset()
+    assert scan.seen.all() and not scan.near.any()
+    # 10 mm from the top (range 70-130 mm), at W_d, 20 mm beyond the range
+    scan.h[:] = np.array([0.010, sensor.working_distance_m, sensor.depth_max_m + 0.02])
+    scan.sense(np.arange(3))
+    np.testing.assert_array_equal(scan.seen, [False, True, False])
+    np.testing.assert_array_equal(scan.near, [True, False, False])
+    obs = scan.observation()
+    a = recovery_action(obs, sensor, cfg, near=scan.near)
+    assert a[0, 1] == -1.0  # back away along the optical axis
+    assert a[2, 1] == 1.0  # approach: the part is beyond the range
+    np.testing.assert_allclose(a[1:], recovery_action(obs[1:], sensor, cfg))
+
+
 def _ramp_part(angle_deg: float = 20.0):
     """Flat at 50 mm for x < 0, then rising along +X at ``angle_deg`` to x = 0.1 m, then flat;
     extruded across Y (the laser line's direction on a pass along X)."""

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .. import _plugins
-from ..coverage_passes import plan_coverage
+from ..coverage_passes import ROLL_LIMIT_DEG, plan_coverage
 from ..errors import InspectError
 from ..export import export
 from ..metrics import Metrics, evaluate
@@ -73,7 +73,10 @@ def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequenc
     elif along is not None:
         raise InspectError(f"--direction sets --passes boustrophedon or centre, not {args.passes}")
     elif args.passes == "coverage":
-        laid = plan_coverage(part, sensor, overlap=args.overlap)
+        rolls = not getattr(args, "no_roll", False) and args.policy not in ("paper", "straight")
+        laid = plan_coverage(
+            part, sensor, overlap=args.overlap, roll_limit_deg=ROLL_LIMIT_DEG if rolls else None
+        )
         print(f"{part.name}: coverage passes: " + laid.report().replace("\n", "\n  "))
         passes = laid
     else:

@@ -78,6 +78,9 @@ class BatchScan:
         self.beta = np.zeros(n)
         self.prev_c = np.full(n, np.nan)
         self.blind = np.zeros(n, dtype=np.int64)
+        #: the last profile saw no point, and some of its rays met the part nearer than
+        #: the measuring range
+        self.near = np.zeros(n, dtype=bool)
         self.steps = np.zeros(n, dtype=np.int64)
         self.max_steps = (
             np.ceil(
@@ -142,6 +145,9 @@ class BatchScan:
         self.centroid[idx] = np.where(seen, c, self.centroid[idx])
         self.prev_c[idx] = np.where(seen, c, prev)
         self.blind[idx] = np.where(seen, 0, self.blind[idx] + 1)
+        with np.errstate(invalid="ignore"):
+            close = (prof.depth < self.sensor.depth_min_m).any(axis=1)
+        self.near[idx] = ~seen & close
         if self.config.preview_m > 0:
             self._preview(idx, T)
 
