@@ -181,9 +181,8 @@ def view_cosines(
     lies on its line of sight back along it (the laser's), nor on its line to the camera for
     one at least of 8 camera positions around the optical axis (the scan direction, which
     sets the camera's side, is free). ``clear``: in sight, and the sensor can come close
-    enough: with the sample at the far end of the depth of field, no part of the part lies
-    behind the window within the housing's depth, over a disc of the housing's half length
-    (any pass direction), and the disc stays above the floor (:func:`housing_fits`;
+    enough: with the sample at the far end of the depth of field, the housing has room in
+    one of four turns about the axis and stays above the floor (:func:`housing_fits`;
     ``floor_z_m``, part frame z [m], the part's lowest point by default).
     """
     a = np.atleast_2d(np.asarray(approaches, dtype=np.float64))
@@ -249,24 +248,39 @@ def housing_fits(
     floor_z_m: float | None = None,
 ) -> np.ndarray:
     """(m,) for each point: with the sensor looking along ``approach`` and the point at the
-    far end of its depth of field, no part of the part lies behind the window plane, within
-    the housing's depth, over a disc of radius half the housing's length about the optical
-    axis (9 rays each: the centre and 8 on the rim), and the disc lies above the floor
-    (z = ``floor_z_m``, the part's lowest point by default)."""
+    far end of its depth of field, the housing (:attr:`SensorSpec.housing_box`) has room in
+    one at least of four turns about the optical axis (the scan direction, which turns it,
+    is free): along 5 × 5 lines over its footprint no part of the part lies behind the
+    window within the housing's depth, nor does the line start inside it (the first surface
+    behind is a back face), and the box stays above the floor (z = ``floor_z_m``,
+    the part's lowest point by default)."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
     e1, e2 = across_axes(a)
-    r = sensor.housing_length_m / 2
-    ring = [(0.0, 0.0)] + [(r * math.cos(t), r * math.sin(t)) for t in np.arange(8) * math.pi / 4]
-    offsets = np.asarray([u * e1 + v * e2 for u, v in ring])  # (9, 3)
-    window = points - a * sensor.depth_max_m  # (m, 3)
-    o = (window[:, None, :] + offsets[None]).reshape(-1, 3)
-    d = np.broadcast_to(-a, o.shape)
-    hit = get_raycaster(part, "embree").occluded(o, d, np.full(len(o), sensor.housing_depth_m))
+    caster = get_raycaster(part, "embree")
     floor = part.bounds[0, 2] if floor_z_m is None else floor_z_m
-    below = (window[:, None, 2] + offsets[None, :, 2]).min(axis=1) < floor
-    return ~hit.reshape(len(points), len(ring)).any(axis=1) & ~below
+    window = points - a * sensor.depth_max_m  # (m, 3)
+    gx = np.linspace(-0.5, 0.5, 5) * sensor.housing_length_m
+    gy = sensor.housing_offset_m + np.linspace(-0.5, 0.5, 5) * sensor.housing_width_m
+    fits = np.zeros(len(points), dtype=bool)
+    for k in range(4):  # the next turn only where all so far failed
+        todo = np.flatnonzero(~fits)
+        if todo.size == 0:
+            break
+        turn = k * math.pi / 2
+        y = math.cos(turn) * e1 + math.sin(turn) * e2
+        x = np.cross(y, a)
+        offsets = (gx[:, None, None] * x + gy[None, :, None] * y).reshape(-1, 3)  # (25, 3)
+        o = (window[todo, None, :] + offsets[None]).reshape(-1, 3)
+        back = np.broadcast_to(-a, o.shape)
+        t, _, n = caster.first_hit(o, back)
+        with np.errstate(invalid="ignore"):  # a surface within the depth, or inside the part
+            inside = np.isfinite(t) & (np.einsum("ij,ij->i", n, back) > 0)
+        hit = ((t <= sensor.housing_depth_m) | inside).reshape(len(todo), len(offsets))
+        low = window[todo, None, 2] + offsets[None, :, 2] + min(0.0, -a[2] * sensor.housing_depth_m)
+        fits[todo] = ~hit.any(axis=1) & (low.min(axis=1) >= floor)
+    return fits
 
 
 def region_views(
@@ -470,6 +484,8 @@ def _reasons(
         u, w = rel @ d, rel @ x
         strip = (np.abs(w) <= half) & (u >= 0) & (u <= scan_pass.length_m)  # type: ignore[attr-defined]
         sel, u = sel[strip], u[strip]
+        if sel.size and len(T) == 0:  # the pass stopped before its first profile
+            best[sel] = np.maximum(best[sel], 4)
         if sel.size == 0 or len(T) == 0:
             continue
         pu = (T[:, :3, 3] - start) @ d

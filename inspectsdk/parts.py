@@ -291,7 +291,7 @@ def random_surface(
 
 
 #: The kinds of :func:`closed_shape`.
-CLOSED_SHAPES = ("box", "cylinder", "blob")
+CLOSED_SHAPES = ("box", "cylinder", "blob", "cup")
 
 
 def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
@@ -299,7 +299,10 @@ def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
     planning: "box" (sides 80–300 mm, turned about Z by up to 90°), "cylinder" (Ø 60–160 mm,
     60–200 mm long, standing or lying along a random horizontal axis), or "blob" (a sphere
     squashed to 120–300 × 100–250 × 60–160 mm and dented and bulged by 6 smooth random
-    Gaussian bumps, its lowest 5 % pressed flat to stand on)."""
+    Gaussian bumps, its lowest 5 % pressed flat to stand on), or "cup" (a thin-walled cup,
+    Ø 60–140 mm at its base, its mouth 0.8–1.2 times that, 60–180 mm tall, walls 3–6 mm,
+    standing open side up or lying open to a random horizontal side: an inside seen only
+    through its mouth)."""
     if kind not in CLOSED_SHAPES:
         raise ValueError(f"closed_shape(kind={kind!r}): use one of {CLOSED_SHAPES}")
     if kind == "box":
@@ -314,6 +317,26 @@ def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
             m.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [1, 0, 0]))
             m.apply_transform(
                 trimesh.transformations.rotation_matrix(rng.uniform(0, math.pi), [0, 0, 1])
+            )
+    elif kind == "cup":
+        r0, h = rng.uniform(30, 70), rng.uniform(60, 180)
+        r1, wall, floor = r0 * rng.uniform(0.8, 1.2), rng.uniform(3, 6), rng.uniform(4, 8)
+        t = np.linspace(0.0, h, 48)
+        r_out = r0 + (r1 - r0) * t / h
+        inner = t >= floor
+        prof = np.concatenate(
+            [
+                [[0.0, 0.0]],
+                np.stack([r_out, t], 1),
+                np.stack([r_out[inner][::-1] - wall, t[inner][::-1]], 1),
+                [[0.0, floor]],
+            ]
+        )
+        m = trimesh.creation.revolve(prof * MM, sections=128)
+        if rng.random() < 0.5:  # lying on its side
+            m.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [0, 1, 0]))
+            m.apply_transform(
+                trimesh.transformations.rotation_matrix(rng.uniform(0, 2 * math.pi), [0, 0, 1])
             )
     else:
         m = trimesh.creation.icosphere(subdivisions=4)

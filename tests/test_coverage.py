@@ -110,6 +110,23 @@ def test_uncovered_reasons_beyond_the_limit_and_occluded():
     assert seen.region_m2 < part.area_faces[select_faces(part, normal=(0, 0, 1))].sum()
 
 
+def test_a_pass_that_stopped_before_its_first_profile(plate):
+    """The strip of a pass with no profile is "after the pass stopped", not "between
+    passes"; the plate's top beyond the strip stays between passes."""
+    p = isk.Pass((-0.15, 0.0, 0.05), (0.15, 0.0, 0.05))
+    cov = surface_coverage(
+        plate,
+        np.zeros((0, 3)),
+        [(0, 0, -1)],
+        SENSOR,
+        region=_top(plate),
+        trajectories=[(np.zeros((0, 4, 4)), p)],
+    )
+    stopped, between = (cov.uncovered_m2[r] for r in ("after the pass stopped", "between passes"))
+    assert stopped == pytest.approx(0.3 * SENSOR.line_width_m, rel=0.03)
+    assert between == pytest.approx(0.3 * 0.2 - 0.3 * SENSOR.line_width_m, rel=0.03)
+
+
 def test_the_housing_needs_room():
     """From the side, a point 10 mm above the floor leaves no room for the housing below
     it; one 80 mm up does; from above, both fit."""
@@ -118,6 +135,21 @@ def test_the_housing_needs_room():
     assert housing_fits(part, pts, np.array([-1.0, 0, 0]), SENSOR).tolist() == [False, True]
     top = np.array([[0.0, 0.0, 0.2], [0.05, 0.05, 0.2]])
     assert housing_fits(part, top, np.array([0, 0, -1.0]), SENSOR).all()
+
+
+@pytest.mark.parametrize(("width", "fits"), [(0.11, False), (0.2, True)])
+def test_the_housing_box_needs_room_in_a_pit(width, fits):
+    """The floor of a pit 250 mm deep seen from above, at the far end of the depth of
+    field: the housing's window is then 120 mm down the pit. A pit 110 mm wide holds a disc
+    of the housing's half length but not its 100 x 140 mm footprint (offset 20 mm towards
+    the camera) in any turn; one 200 mm wide holds it."""
+    h = width / 2
+    xs = np.array([-0.3, -h - 1e-3, -h, h, h + 1e-3, 0.3])
+    zs = np.full((6, 6), 0.3)
+    zs[2:4, 2:4] = 0.05
+    pit = isk.part.from_arrays(*parts.heightfield_solid(xs, xs, zs), name="pit")
+    floor = np.array([[0.0, 0.0, 0.05]])
+    assert housing_fits(pit, floor, np.array([0, 0, -1.0]), SENSOR).tolist() == [fits]
 
 
 def test_bad_regions(plate):
