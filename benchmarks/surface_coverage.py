@@ -1,5 +1,5 @@
 """Surface coverage of today's default passes and of plan_coverage, on the built-in parts and
-on held-out procedural closed shapes (box, cylinder, blob; ``parts.closed_shape``).
+on held-out procedural closed shapes (box, cylinder, blob, cup; ``parts.closed_shape``).
 
 The region is what the sensor can see within its limits from any candidate view
 (``coverage_passes.candidate_views``: top, tilted 30/60/75° and level, 8 azimuths each,

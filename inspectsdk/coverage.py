@@ -250,10 +250,10 @@ def housing_fits(
     """(m,) for each point: with the sensor looking along ``approach`` and the point at the
     far end of its depth of field, the housing (:attr:`SensorSpec.housing_box`) has room in
     one at least of four turns about the optical axis (the scan direction, which turns it,
-    is free): along 5 × 5 lines over its footprint no part of the part lies behind the
-    window within the housing's depth, nor does the line start inside it (the first surface
-    behind is a back face), and the box stays above the floor (z = ``floor_z_m``,
-    the part's lowest point by default)."""
+    is free): along 3 × 3 lines over its footprint (corners, edges, centre) no part of the
+    part lies behind the window within the housing's depth, nor does the line start inside
+    it (the first surface behind is a back face), and the box stays above the floor
+    (z = ``floor_z_m``, the part's lowest point by default)."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
@@ -261,8 +261,8 @@ def housing_fits(
     caster = get_raycaster(part, "embree")
     floor = part.bounds[0, 2] if floor_z_m is None else floor_z_m
     window = points - a * sensor.depth_max_m  # (m, 3)
-    gx = np.linspace(-0.5, 0.5, 5) * sensor.housing_length_m
-    gy = sensor.housing_offset_m + np.linspace(-0.5, 0.5, 5) * sensor.housing_width_m
+    gx = np.linspace(-0.5, 0.5, 3) * sensor.housing_length_m
+    gy = sensor.housing_offset_m + np.linspace(-0.5, 0.5, 3) * sensor.housing_width_m
     fits = np.zeros(len(points), dtype=bool)
     for k in range(4):  # the next turn only where all so far failed
         todo = np.flatnonzero(~fits)
@@ -271,7 +271,7 @@ def housing_fits(
         turn = k * math.pi / 2
         y = math.cos(turn) * e1 + math.sin(turn) * e2
         x = np.cross(y, a)
-        offsets = (gx[:, None, None] * x + gy[None, :, None] * y).reshape(-1, 3)  # (25, 3)
+        offsets = (gx[:, None, None] * x + gy[None, :, None] * y).reshape(-1, 3)  # (9, 3)
         o = (window[todo, None, :] + offsets[None]).reshape(-1, 3)
         back = np.broadcast_to(-a, o.shape)
         t, _, n = caster.first_hit(o, back)
