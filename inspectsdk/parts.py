@@ -297,7 +297,7 @@ CLOSED_SHAPES = ("box", "cylinder", "blob", "cup")
 def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
     """A procedural closed solid resting on z = 0, centred on x = y = 0, for coverage
     planning: "box" (sides 80–300 mm, turned about Z by up to 90°), "cylinder" (Ø 60–160 mm,
-    60–200 mm long, standing or lying along a random horizontal axis), or "blob" (a sphere
+    60–200 mm long, standing or lying along a random horizontal axis), "blob" (a sphere
     squashed to 120–300 × 100–250 × 60–160 mm and dented and bulged by 6 smooth random
     Gaussian bumps, its lowest 5 % pressed flat to stand on), or "cup" (a thin-walled cup,
     Ø 60–140 mm at its base, its mouth 0.8–1.2 times that, 60–180 mm tall, walls 3–6 mm,
