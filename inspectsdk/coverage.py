@@ -484,9 +484,10 @@ def _reasons(
         u, w = rel @ d, rel @ x
         strip = (np.abs(w) <= half) & (u >= 0) & (u <= scan_pass.length_m)  # type: ignore[attr-defined]
         sel, u = sel[strip], u[strip]
-        if sel.size and len(T) == 0:  # the pass stopped before its first profile
+        if len(T) == 0:  # the pass stopped before its first profile
             best[sel] = np.maximum(best[sel], 4)
-        if sel.size == 0 or len(T) == 0:
+            continue
+        if sel.size == 0:
             continue
         pu = (T[:, :3, 3] - start) @ d
         lo, hi = pu.min(), pu.max()

@@ -220,6 +220,13 @@ def _housing_stop(
     return traj.take(slice(0, first), status="housing")
 
 
+def rolls(policy: object, roll: bool | None = None) -> bool:
+    """Whether :func:`plan_passes` with this ``policy`` and ``roll`` rolls the sensor: every
+    closed-loop planner unless ``roll`` is False, but ``"paper"`` (the paper's two-DOF
+    task) and ``"straight"``."""
+    return roll is not False and not (isinstance(policy, str) and policy in ("paper", "straight"))
+
+
 def _policy_and_config(
     policy: str | Path | Callable[[np.ndarray], np.ndarray],
     sensor: SensorSpec,
@@ -230,7 +237,7 @@ def _policy_and_config(
     paper = isinstance(policy, str) and policy == "paper"
     if paper and roll:
         raise PolicyError("paper", "is the paper's two-DOF task: it has no roll (use 'default')")
-    want_roll = not paper if roll is None else roll
+    want_roll = rolls(policy, roll)
     base = replace(config, roll=False) if config is not None and config.roll else config
     fn = load_policy(policy, sensor, base)
     trained = getattr(fn, "env_config", None)  # a policy file's environment

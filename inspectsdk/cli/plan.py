@@ -21,7 +21,7 @@ from ..outputs import OutputFolder, dumps
 from ..part import Part
 from ..passes import Pass, boustrophedon, centre_pass, default_passes
 from ..placement import find_placement
-from ..planner import Plan, plan_passes
+from ..planner import Plan, plan_passes, rolls
 from ..policy import load_policy
 from ..report import write_report
 from ..robot import check_reach, check_reach_anywhere
@@ -73,9 +73,9 @@ def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequenc
     elif along is not None:
         raise InspectError(f"--direction sets --passes boustrophedon or centre, not {args.passes}")
     elif args.passes == "coverage":
-        rolls = not getattr(args, "no_roll", False) and args.policy not in ("paper", "straight")
+        rolled = rolls(args.policy, False if getattr(args, "no_roll", False) else None)
         laid = plan_coverage(
-            part, sensor, overlap=args.overlap, roll_limit_deg=ROLL_LIMIT_DEG if rolls else None
+            part, sensor, overlap=args.overlap, roll_limit_deg=ROLL_LIMIT_DEG if rolled else None
         )
         print(f"{part.name}: coverage passes: " + laid.report().replace("\n", "\n  "))
         passes = laid
