@@ -33,6 +33,11 @@ class MultipleBodiesWarning(InspectWarning):
     """A part mesh holds several separate bodies, scanned as one part."""
 
 
+class FacesTurnedWarning(InspectWarning):
+    """Faces of a part mesh wound against their neighbours, or a closed body whose normals
+    pointed into it, were turned: the simulator sees a face only from its front."""
+
+
 class PolicyRangeWarning(InspectWarning):
     """A policy returned actions outside [-1, 1]; they were clipped."""
 

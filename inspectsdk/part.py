@@ -19,6 +19,7 @@ from .errors import (
     DegenerateFacesWarning,
     DegenerateMeshError,
     EmptyMeshError,
+    FacesTurnedWarning,
     MeshError,
     MultipleBodiesWarning,
     NonFiniteMeshError,
@@ -161,8 +162,97 @@ def _build(
     if not keep.all():
         part.remove_unreferenced_vertices()
     part.name = name
+    _orient_faces(part, source)
     _warn_on_shape(part, source, units)
     return part
+
+
+def outward_flips(mesh: trimesh.Trimesh) -> tuple[np.ndarray, int, int]:
+    """(m,) bool: the faces to turn so that every edge two faces share runs opposite ways in
+    them (each connected surface keeps the orientation of the larger share of its area),
+    and so that each closed body's normals point out of it; how many faces were wound
+    against their surface; and how many closed bodies were inside out.
+
+    A laser or camera ray meets a face only from its front (the side its normal points to):
+    a face wound against its neighbours is invisible from outside."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    faces = np.asarray(mesh.faces)
+    n = len(faces)
+    adj = np.asarray(mesh.face_adjacency)
+    edge = np.asarray(mesh.face_adjacency_edges)
+    nxt = np.roll(faces, -1, axis=1)
+
+    def forward(f: np.ndarray) -> np.ndarray:  # the shared edge runs a -> b in face f
+        return ((faces[f] == edge[:, :1]) & (nxt[f] == edge[:, 1:])).any(axis=1)
+
+    # parity 1: the two faces run the shared edge the same way (one must turn)
+    parity = (forward(adj[:, 0]) == forward(adj[:, 1])).astype(np.int8)
+    n_comp, label = connected_components(
+        coo_matrix((np.ones(len(adj)), (adj[:, 0], adj[:, 1])), shape=(n, n)), directed=False
+    )
+    flip = np.zeros(n, dtype=bool)
+    if parity.any():
+        # one breadth-first tree over every surface, from a root tied to each one's first face
+        first = np.unique(label, return_index=True)[1]
+        rows = np.concatenate([adj[:, 0], adj[:, 1], np.full(n_comp, n)])
+        cols = np.concatenate([adj[:, 1], adj[:, 0], first])
+        g = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + 1, n + 1)).tocsr()
+        order, pred = breadth_first_order(g, n, directed=True, return_predecessors=True)
+        par = coo_matrix(
+            (np.concatenate([parity, parity]) + 1, (rows[: 2 * len(adj)], cols[: 2 * len(adj)])),
+            shape=(n, n),
+        ).tocsr()
+        order = order[1:]
+        step = np.zeros(n, dtype=bool)
+        inner = pred[order] != n
+        step[order[inner]] = np.asarray(par[pred[order[inner]], order[inner]]).ravel() == 2
+        s = np.zeros(n + 1, dtype=bool)
+        p = np.where(pred[order] == n, n, pred[order])
+        for v, u in zip(order.tolist(), p.tolist(), strict=True):
+            s[v] = s[u] ^ step[v]
+        flip = s[:n]
+        area = mesh.area_faces
+        turned = np.bincount(label, area * flip, n_comp) > 0.5 * np.bincount(label, area, n_comp)
+        flip ^= turned[label]
+    wound = int(flip.sum())
+    # closed bodies (no edge of theirs on one face only) whose volume comes out negative
+    open_edge = trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1)
+    closed = np.ones(n_comp, dtype=bool)
+    closed[np.unique(label[np.asarray(open_edge, dtype=np.int64) // 3])] = False
+    tri = np.asarray(mesh.triangles)
+    vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) * np.where(flip, -1, 1)
+    inside_out = closed & (np.bincount(label, vol, n_comp) < 0)
+    flip ^= inside_out[label]
+    return flip, wound, int(inside_out.sum())
+
+
+def _orient_faces(part: Part, source: str) -> None:
+    """Turn the faces :func:`outward_flips` names, with a :class:`FacesTurnedWarning`."""
+    if part.is_winding_consistent and part.is_watertight and part.body_count == 1:
+        tri = np.asarray(part.triangles)
+        if np.einsum("ij,ij->", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) > 0:
+            return  # one closed body, its normals out
+    flip, wound, inside_out = outward_flips(part)
+    if not flip.any():
+        return
+    faces = np.asarray(part.faces).copy()
+    faces[flip] = faces[flip][:, ::-1]
+    part.faces = faces
+    why = []
+    if wound:
+        why.append(f"{wound} of {len(faces)} faces were wound against their neighbours")
+    if inside_out:
+        why.append(
+            f"{inside_out} closed bod{'y was' if inside_out == 1 else 'ies were'} inside out"
+        )
+    warnings.warn(
+        f"Part {source!r}: {' and '.join(why)}; turned them (the simulator sees a face only "
+        "from its front).",
+        FacesTurnedWarning,
+        stacklevel=4,
+    )
 
 
 def validate_mesh(vertices: np.ndarray, faces: np.ndarray, source: str) -> None:

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from inspectsdk import load_part
+from inspectsdk import SensorSpec, load_part, plan_coverage
 from inspectsdk.errors import (
     DegenerateFacesWarning,
     DegenerateMeshError,
     EmptyMeshError,
+    FacesTurnedWarning,
     MeshError,
     MultipleBodiesWarning,
     NonFiniteMeshError,
@@ -16,6 +17,7 @@ from inspectsdk.errors import (
     UnitsWarning,
     UnsupportedFormatError,
 )
+from inspectsdk.part import from_arrays
 
 
 def write(tmp_path, mesh, name):
@@ -134,3 +136,52 @@ def test_unknown_units(tmp_path):
     path = write(tmp_path, trimesh.creation.box(), "b.stl")
     with pytest.raises(MeshError, match="unknown units 'furlong'"):
         load_part(path, units="furlong")
+
+
+def test_an_inside_out_box_is_turned_out_and_can_be_planned(tmp_path):
+    box = trimesh.creation.box(extents=(120.0, 90.0, 60.0))
+    box.apply_translation([0.0, 0.0, 30.0])
+    box.invert()  # every normal into the box: the simulator would see none of it
+    path = write(tmp_path, box, "inside_out.stl")
+    with pytest.warns(FacesTurnedWarning, match=r"inside_out\.stl.*1 closed body was inside out"):
+        part = load_part(path)
+    assert part.volume == pytest.approx(120 * 90 * 60 * 1e-9)
+    out = part.triangles_center - part.centroid
+    assert (np.einsum("ij,ij->i", part.face_normals, out) > 0).all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        passes = plan_coverage(part, SensorSpec())  # no face faced a view before
+    assert passes.seen_share > 0.99
+
+
+def test_faces_wound_against_their_neighbours_are_turned_back():
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
+    faces = sphere.faces.copy()
+    faces[::3] = faces[::3, ::-1]
+    with pytest.warns(FacesTurnedWarning, match=r"427 of 1280 faces were wound against"):
+        part = from_arrays(sphere.vertices, faces, "mixed")
+    assert part.is_winding_consistent
+    np.testing.assert_array_equal(part.faces, sphere.faces)
+
+
+def test_an_open_sheet_keeps_the_side_most_of_it_faces():
+    x, y = np.meshgrid(np.linspace(0.0, 0.1, 11), np.linspace(0.0, 0.1, 11))
+    vertices = np.stack([x, y, np.zeros_like(x)], axis=-1).reshape(-1, 3)
+    k = (np.arange(10)[:, None] * 11 + np.arange(10)[None, :]).reshape(-1)
+    faces = np.concatenate([np.stack([k, k + 1, k + 11], 1), np.stack([k + 1, k + 12, k + 11], 1)])
+    flip = np.random.default_rng(0).random(len(faces)) < 0.4
+    faces[flip] = faces[flip, ::-1]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        part = from_arrays(vertices, faces, "sheet")
+    turned = [w for w in caught if issubclass(w.category, FacesTurnedWarning)]
+    assert len(turned) == 1 and f"{flip.sum()} of 200 faces" in str(turned[0].message)
+    assert (part.face_normals[:, 2] > 0.999).all()  # up, as 60 % of it faced
+
+
+def test_a_well_wound_mesh_is_left_as_it_is():
+    box = trimesh.creation.box(extents=(0.1, 0.08, 0.05))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FacesTurnedWarning)
+        part = from_arrays(box.vertices, box.faces, "box")
+    np.testing.assert_array_equal(part.faces, box.faces)
