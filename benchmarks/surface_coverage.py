@@ -1,5 +1,6 @@
 """Surface coverage of today's default passes and of plan_coverage, on the built-in parts and
-on held-out procedural closed shapes (box, cylinder, blob, cup; ``parts.closed_shape``).
+on held-out procedural closed shapes (box, cylinder, blob, cup, pocket, bracket;
+``parts.closed_shape``).
 
 The region is what the sensor can see within its limits from any candidate view
 (``coverage_passes.candidate_views``: top, tilted 30/60/75° and level, 8 azimuths each,
@@ -20,7 +21,7 @@ The procedural shapes are drawn from their own seed; the layout's settings were 
 seeds 0-1 of each kind (``--tune``), never on the held-out ones.
 
     python benchmarks/surface_coverage.py [--parts pen_holder,drone_body,car_door] [--shapes 3]
-        [--tune]
+        [--kinds box,cylinder,...] [--tune]
 """
 
 from __future__ import annotations
@@ -82,6 +83,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", default="pen_holder,drone_body,car_door")
     ap.add_argument("--shapes", type=int, default=3, help="held-out shapes of each kind")
+    ap.add_argument("--kinds", default=",".join(parts.CLOSED_SHAPES), help="shape kinds")
     ap.add_argument("--tune", action="store_true", help="the tuning shapes (seeds 0-1) instead")
     args = ap.parse_args()
     sensor = SensorSpec()
@@ -91,7 +93,7 @@ def main() -> None:
         f"{'dist MAE':>10}{'inc MAE':>10}{'stopped':>8}{'plan':>9}{'on shared':>10}"
     )
     shapes = []
-    for kind in parts.CLOSED_SHAPES:
+    for kind in (k for k in args.kinds.split(",") if k):
         for k in range(2 if args.tune else args.shapes):
             rng = np.random.default_rng(k if args.tune else [HELD_OUT_SEED, k])
             shapes.append((f"{kind} {k}", parts.closed_shape(rng, kind)))

@@ -240,7 +240,11 @@ def hold_advance(
 
 
 def recovery_action(
-    obs: np.ndarray, sensor: SensorSpec, cfg: EnvConfig, near: np.ndarray | None = None
+    obs: np.ndarray,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    near: np.ndarray | None = None,
+    hold: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n, m) actions for scans whose last profile saw nothing (the planner's blind
     fallback): the controller's advance and approach, and the pitch (and roll) turned back
@@ -249,11 +253,15 @@ def recovery_action(
 
     ``near`` (n,) marks the scans whose rays met the part only nearer than the measuring
     range (the planner knows the part; the state, as the paper's, reads a blind profile as
-    far): those back away along the optical axis at the full rate instead."""
+    far): those back away along the optical axis at the full rate instead. ``hold`` (n,)
+    marks the scans that have seen nothing yet and started at the standoff from the surface
+    their pass is for (:attr:`~inspectsdk.passes.Pass.surface_m`): those hold their height."""
     obs = np.asarray(obs, np.float64)
     a = Controller(sensor, cfg).linear(obs)
     if near is not None:
         a[np.asarray(near, dtype=bool), 1] = -1.0
+    if hold is not None:
+        a[np.asarray(hold, dtype=bool), 1] = 0.0
     theta = obs[:, 3] * cfg.pitch_limit_rad
     a[:, 2] = np.clip(-theta / cfg.step_limits[2], -1.0, 1.0)
     if cfg.roll:

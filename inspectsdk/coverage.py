@@ -250,19 +250,11 @@ def housing_fits(
     """(m,) for each point: with the sensor looking along ``approach`` and the point at the
     far end of its depth of field, the housing (:attr:`SensorSpec.housing_box`) has room in
     one at least of four turns about the optical axis (the scan direction, which turns it,
-    is free): along 3 × 3 lines over its footprint (corners, edges, centre) no part of the
-    part lies behind the window within the housing's depth, nor does the line start inside
-    it (the first surface behind is a back face), and the box stays above the floor
-    (z = ``floor_z_m``, the part's lowest point by default)."""
+    is free; :func:`housing_clear`)."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
     e1, e2 = across_axes(a)
-    caster = get_raycaster(part, "embree")
-    floor = part.bounds[0, 2] if floor_z_m is None else floor_z_m
-    window = points - a * sensor.depth_max_m  # (m, 3)
-    gx = np.linspace(-0.5, 0.5, 3) * sensor.housing_length_m
-    gy = sensor.housing_offset_m + np.linspace(-0.5, 0.5, 3) * sensor.housing_width_m
     fits = np.zeros(len(points), dtype=bool)
     for k in range(4):  # the next turn only where all so far failed
         todo = np.flatnonzero(~fits)
@@ -270,17 +262,71 @@ def housing_fits(
             break
         turn = k * math.pi / 2
         y = math.cos(turn) * e1 + math.sin(turn) * e2
-        x = np.cross(y, a)
-        offsets = (gx[:, None, None] * x + gy[None, :, None] * y).reshape(-1, 3)  # (9, 3)
-        o = (window[todo, None, :] + offsets[None]).reshape(-1, 3)
-        back = np.broadcast_to(-a, o.shape)
-        t, _, n = caster.first_hit(o, back)
-        with np.errstate(invalid="ignore"):  # a surface within the depth, or inside the part
-            inside = np.isfinite(t) & (np.einsum("ij,ij->i", n, back) > 0)
-        hit = ((t <= sensor.housing_depth_m) | inside).reshape(len(todo), len(offsets))
-        low = window[todo, None, 2] + offsets[None, :, 2] + min(0.0, -a[2] * sensor.housing_depth_m)
-        fits[todo] = ~hit.any(axis=1) & (low.min(axis=1) >= floor)
+        fits[todo] = housing_clear(part, points[todo], a, y, sensor, sensor.depth_max_m, floor_z_m)
     return fits
+
+
+def housing_clear(
+    part: Part,
+    points: np.ndarray,
+    approach: np.ndarray,
+    y: np.ndarray,
+    sensor: SensorSpec,
+    depth_m: float,
+    floor_z_m: float | None = None,
+    margin_m: float = 0.0,
+) -> np.ndarray:
+    """(m,) for each point: with the sensor looking along the unit ``approach``, its scan
+    direction (y_s) along the unit ``y`` and the point ``depth_m`` ahead of it, the housing
+    (:attr:`SensorSpec.housing_box`) has room: no part of the part lies on 3 × 3 lines
+    through the housing's depth (corners, edges and centre of its footprint), nor does such
+    a line start inside the part (the first surface behind the window is a back face), nor
+    does a surface cross the window's four edges or its two middle lines (a wall thinner
+    than the footprint's grid); and
+    the box stays above the floor (z = ``floor_z_m``, the part's lowest point by default).
+    ``margin_m``: the box grown by this on every side."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    a = np.asarray(approach, dtype=np.float64)
+    caster = get_raycaster(part, "embree")
+    floor = part.bounds[0, 2] if floor_z_m is None else floor_z_m
+    window = points - a * (depth_m - margin_m)  # (m, 3)
+    L, W, D, off = (
+        sensor.housing_length_m + 2 * margin_m,
+        sensor.housing_width_m + 2 * margin_m,
+        sensor.housing_depth_m + 2 * margin_m,
+        sensor.housing_offset_m,
+    )
+    gx = np.linspace(-0.5, 0.5, 3) * L
+    gy = off + np.linspace(-0.5, 0.5, 3) * W
+    x = np.cross(y, a)
+    offsets = (gx[:, None, None] * x + gy[None, :, None] * y).reshape(-1, 3)  # (9, 3)
+    o = (window[:, None, :] + offsets[None]).reshape(-1, 3)
+    back = np.broadcast_to(-a, o.shape)
+    t, _, n = caster.first_hit(o, back)
+    with np.errstate(invalid="ignore"):  # a surface within the depth, or inside the part
+        inside = np.isfinite(t) & (np.einsum("ij,ij->i", n, back) > 0)
+    hit = ((t <= D) | inside).reshape(len(points), len(offsets)).any(axis=1)
+    # lines across the window: along x at its two long sides and its middle, along y at its
+    # two short sides and its middle (where the lines through the depth found nothing)
+    starts, dirs, lengths = [], [], []
+    for yy in (off - W / 2, off, off + W / 2):
+        starts.append(-L / 2 * x + yy * y)
+        dirs.append(x)
+        lengths.append(L)
+    for xx in (-L / 2, 0.0, L / 2):
+        starts.append(xx * x + (off - W / 2) * y)
+        dirs.append(y)
+        lengths.append(W)
+    todo = np.flatnonzero(~hit)
+    if todo.size:
+        k = len(starts)
+        o = (window[todo, None, :] + np.asarray(starts)[None]).reshape(-1, 3)
+        dv = np.ascontiguousarray(np.broadcast_to(np.asarray(dirs)[None], (todo.size, k, 3)))
+        t, _, _ = caster.first_hit(o, dv.reshape(-1, 3))
+        hit[todo] = (t.reshape(todo.size, k) <= np.asarray(lengths)[None]).any(axis=1)
+    corners = window[:, None, 2] + offsets[None, :, 2] + min(0.0, -a[2] * D)
+    return ~hit & (corners.min(axis=1) >= floor)
 
 
 def region_views(

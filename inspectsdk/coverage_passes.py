@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coverage import RegionError, SurfaceSamples, across_axes, region_views
+from .coverage import RegionError, SurfaceSamples, across_axes, housing_clear, region_views
 from .part import Part
 from .passes import Pass
+from .planner import HOUSING_MARGIN_M
 from .scan.config import EnvConfig
 from .sensor import SensorSpec
 from .simulate import get_raycaster
@@ -30,6 +31,11 @@ AZIMUTHS = 8
 #: How far the planner rolls to level the line by default [deg]
 #: (:attr:`~inspectsdk.scan.EnvConfig.roll_limit_rad`).
 ROLL_LIMIT_DEG = math.degrees(EnvConfig.roll_limit_rad)
+#: The room the layout leaves around the housing [m]: the planner's margin
+#: (:func:`~inspectsdk.plan_passes`' ``housing_margin_m``) and 2 mm.
+ROOM_M = HOUSING_MARGIN_M + 0.002
+#: A laid pass: the pass, its start and end at the standoff, and its view.
+Segment = tuple[Pass, np.ndarray, np.ndarray, int]
 
 
 def candidate_views(
@@ -215,10 +221,9 @@ def plan_coverage(
     look = np.where(clear[:, chosen], cos[:, chosen], -np.inf)
     assign = np.asarray(chosen)[np.argmax(look, axis=1)]
     assign[~seen_chosen] = -1
-    segments: list[tuple[Pass, np.ndarray, np.ndarray, int]] = []
+    segments: list[Segment] = []
     for j in chosen:
-        patch = samples.take(assign == j)
-        if len(patch):
+        for patch in _layers(samples.take(assign == j), views[j], sensor):
             segments += _raster(
                 part, patch, views[j], sensor, overlap, margin_m, gap_m, j, roll_limit_deg
             )
@@ -235,6 +240,56 @@ def plan_coverage(
     )
 
 
+def _layers(patch: SurfaceSamples, a: np.ndarray, sensor: SensorSpec) -> list[SurfaceSamples]:
+    """A view's patch in the layers one raster each can follow: its connected pieces
+    (samples in touching cells of twice their spacing), taken in order of their height
+    along the view and grouped while a group's heights (each piece's median) stay within
+    half the depth of field. A pocket's floor and its rim, seen from above, are two rasters:
+    a line over both would hold the rim at the standoff and leave the floor beyond the
+    range."""
+    if len(patch) < 2:
+        return [patch] if len(patch) else []
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    cell = np.floor(patch.points / (2.0 * patch.spacing_m)).astype(np.int64)
+    cell -= cell.min(axis=0)
+    dims = cell.max(axis=0) + 2
+    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+    keys, of = np.unique(key, return_inverse=True)
+    of = of.reshape(-1)
+    rows, cols = [], []
+    for off in np.stack(np.meshgrid(*[[-1, 0, 1]] * 3, indexing="ij"), -1).reshape(-1, 3):
+        if tuple(off) <= (0, 0, 0):  # each pair of touching cells once
+            continue
+        nb = keys + (off[0] * dims[1] + off[1]) * dims[2] + off[2]
+        j = np.minimum(np.searchsorted(keys, nb), len(keys) - 1)
+        ok = keys[j] == nb
+        rows.append(np.flatnonzero(ok))
+        cols.append(j[ok])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    n, piece = connected_components(
+        coo_matrix((np.ones(len(r)), (r, c)), shape=(len(keys), len(keys))), directed=False
+    )
+    if n == 1:
+        return [patch]
+    label = piece[of]
+    h = patch.points @ -a
+    order = np.lexsort((h, label))
+    start = np.searchsorted(label[order], np.arange(n))
+    count = np.bincount(label, minlength=n)
+    med = h[order[start + count // 2]]  # each piece's (upper) median
+    group = np.zeros(n, dtype=np.int64)
+    g, lo = 0, None
+    for k in np.argsort(med):
+        if lo is None or med[k] - lo > sensor.measuring_range_m / 2:
+            g, lo = (g + 1 if lo is not None else 0), med[k]
+        group[k] = g
+    if g == 0:
+        return [patch]
+    return [patch.take(group[label] == i) for i in range(g + 1)]
+
+
 def _raster(
     part: Part,
     patch: SurfaceSamples,
@@ -245,10 +300,12 @@ def _raster(
     gap_m: float | None,
     view: int,
     roll_limit_deg: float | None = None,
-) -> list[tuple[Pass, np.ndarray, np.ndarray, int]]:
-    """One view's raster over its patch: (pass, start and end at the standoff, view) each."""
+) -> list[Segment]:
+    """One view's raster over its patch, its passes as :data:`Segment` s."""
     line = sensor.line_width_m
-    d, shrink = _patch_direction(patch, a, sensor, line, line * (1.0 - overlap), roll_limit_deg)
+    d, shrink = _patch_direction(
+        patch, a, sensor, line, line * (1.0 - overlap), roll_limit_deg, part=part
+    )
     # a rolled line lies along the surface: its footprint, seen along a, is narrower
     width = line * shrink
     spacing = width * (1.0 - overlap)
@@ -260,6 +317,7 @@ def _raster(
     span = float(v.max() - v.min())
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
     v0 = 0.5 * (v.max() + v.min()) - 0.5 * spacing * (n - 1)
+    mid = 0.5 * (v.max() + v.min())
     top = float((part.vertices @ up).max())
     patch_faces = np.unique(patch.faces)
     out = []
@@ -268,10 +326,18 @@ def _raster(
         inside = np.flatnonzero(np.abs(v - vi) <= width / 2)
         if inside.size == 0:
             continue
+        moved = _room_across(part, patch.points[inside], d, c, a, vi, mid, width / 2, sensor)
+        if moved != vi:
+            vi = moved
+            inside = np.flatnonzero(np.abs(v - vi) <= width / 2)
+            if inside.size == 0:
+                continue
         order = inside[np.argsort(u[inside])]
         us = u[order]
         cuts = np.flatnonzero(np.diff(us) > gap) + 1
-        for run in np.split(order, cuts):
+        runs = np.split(order, cuts)
+        jump = sensor.measuring_range_m
+        for run in (r for g in runs for r in _depth_runs(g, u, h, patch.spacing_m, jump)):
             base_i = vi * c + (top + 0.01) * up
             u0, u1 = _on_patch(part, patch_faces, base_i, d, a, u[run], width / 2)
             u0, u1 = u0 - margin_m, u1 + margin_m
@@ -280,9 +346,63 @@ def _raster(
                 u0, u1 = u0 - short / 2, u1 + short / 2
             base = vi * c + top * up
             standoff = vi * c + (float(h[run].mean()) + sensor.working_distance_m) * up
-            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip")
+            ur, hr = u[run], h[run]
+            ends = (  # the patch's height over its first and last centimetre
+                float(np.median(hr[ur <= ur.min() + 0.01])),
+                float(np.median(hr[ur >= ur.max() - 0.01])),
+            )
+            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip", ends)
             out.append((p, standoff + u0 * d, standoff + u1 * d, view))
     return out
+
+
+def _depth_runs(
+    run: np.ndarray, u: np.ndarray, h: np.ndarray, step_m: float, jump_m: float
+) -> list[np.ndarray]:
+    """``run`` (sample ids sorted by their advance ``u``) split where the patch's height
+    ``h`` along the view jumps by more than ``jump_m`` from one ``step_m`` bin of ``u`` to
+    the next (its median): a wall and another one behind it, seen one after the other, are
+    two passes, each at its own standoff."""
+    b = np.floor((u[run] - u[run[0]]) / step_m).astype(np.int64)
+    _, inv = np.unique(b, return_inverse=True)
+    med = np.array([np.median(h[run][inv == k]) for k in range(int(inv.max()) + 1)])
+    cut = np.flatnonzero(np.abs(np.diff(med)) > jump_m) + 1
+    if cut.size == 0:
+        return [run]
+    label = np.searchsorted(cut, inv, side="right")
+    return [run[label == k] for k in range(cut.size + 1)]
+
+
+def _room_across(
+    part: Part,
+    pts: np.ndarray,
+    d: np.ndarray,
+    c: np.ndarray,
+    a: np.ndarray,
+    vi: float,
+    mid: float,
+    reach: float,
+    sensor: SensorSpec,
+    step_m: float = 5e-3,
+    checks: int = 200,
+) -> float:
+    """Where across the raster a pass over the samples ``pts`` has room for the housing at
+    the standoff all along it (``pts`` moved onto its line, the pass run either way along
+    ``d``): ``vi``, or the least move from it towards the patch's middle ``mid`` (up to
+    ``reach``, in ``step_m`` steps) that makes room — beside a tall wall the pass moves away
+    from it, its line's edge reaching as far towards it as the housing allows. ``vi`` where
+    no move makes room."""
+    if len(pts) > checks:
+        pts = pts[np.random.default_rng(0).choice(len(pts), checks, replace=False)]
+    W_d = sensor.working_distance_m
+    toward = 1.0 if mid >= vi else -1.0
+    for k in range(int(reach / step_m + 1e-6) + 1):
+        v = vi + toward * k * step_m
+        on = pts + np.outer(v - pts @ c, c)
+        room = housing_clear(part, on, a, d, sensor, W_d, -np.inf, ROOM_M)
+        if room.all() and housing_clear(part, on, a, -d, sensor, W_d, -np.inf, ROOM_M).all():
+            return v
+    return vi
 
 
 def _on_patch(
@@ -320,6 +440,9 @@ def _patch_direction(
     roll_limit_deg: float | None = None,
     step_deg: float = 15.0,
     slack: float = 0.02,
+    part: Part | None = None,
+    max_checks: int = 1500,
+    blocked_slack: float = 0.05,
 ) -> tuple[np.ndarray, float]:
     """The scan direction of a patch's raster, and the share of the line's width its
     footprint spans across the passes, seen along ``a`` (1 without roll; ``cos`` of the
@@ -333,16 +456,30 @@ def _patch_direction(
     along the pass and one line width across it) once its mean, up to the roll limit, is
     levelled — the surface's curvature across the line, not its slope; the passes are
     then counted with the narrower footprint. The candidates start from the horizontal
-    across ``a`` (a wall's level direction)."""
+    across ``a`` (a wall's level direction).
+
+    With ``part``, first of all the direction leaves the least of the patch's area where the
+    housing, at the standoff and turned by the scan direction (either way along it), has no
+    room (:func:`~inspectsdk.coverage.housing_clear`, on up to ``max_checks`` samples): by a
+    tall wall, passes along it rather than towards it."""
     e1, e2 = _level_axes(a)
     n, w, pts = patch.normals, patch.area_m2, patch.points
     cos_up = n @ -a
     ok = cos_up > math.cos(sensor.max_incidence_rad)
     n, w, pts, cos_up = n[ok], w[ok], pts[ok], cos_up[ok]
+    check = np.arange(len(pts))
+    if len(check) > max_checks:
+        check = np.sort(np.random.default_rng(0).choice(len(pts), max_checks, replace=False))
     rows = []
     for phi in np.radians(np.arange(0.0, 180.0 - 1e-9, step_deg)):
         d = math.cos(phi) * e1 + math.sin(phi) * e2
         c = np.cross(d, a)
+        blocked = 0.0
+        if part is not None and len(check):
+            W_d = sensor.working_distance_m
+            room = housing_clear(part, pts[check], a, d, sensor, W_d, -np.inf, ROOM_M)
+            room &= housing_clear(part, pts[check], a, -d, sensor, W_d, -np.inf, ROOM_M)
+            blocked = float(w[check][~room].sum() / max(w[check].sum(), 1e-12))
         tilt = np.arctan2(n @ c, cos_up)
         shrink = 1.0
         if roll_limit_deg is not None and len(tilt):
@@ -363,7 +500,8 @@ def _patch_direction(
         span = float(np.ptp(patch.points @ c))
         step = spacing * shrink
         passes = max(1, math.ceil(max(span - width * shrink, 0.0) / step - 1e-6) + 1)
-        rows.append((cost, passes, d, shrink))
+        rows.append((cost, passes, d, shrink, blocked))
+    rows = [r for r in rows if r[4] <= min(r[4] for r in rows) + blocked_slack]
     least = min(r[0] for r in rows)
     pick = min((r for r in rows if r[0] <= least + slack), key=lambda r: (r[1], r[0]))
     return pick[2], pick[3]
@@ -379,9 +517,7 @@ def _level_axes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e1, np.cross(a, e1)
 
 
-def _order(
-    segments: list[tuple[Pass, np.ndarray, np.ndarray, int]], lever_m: float
-) -> tuple[list[int], float]:
+def _order(segments: list[Segment], lever_m: float) -> tuple[list[int], float]:
     """A greedy nearest-neighbour tour over the passes, each run either way (reversing a
     pass in place): from the end of one, the nearest start of another, a turn of the approach
     counting as the arc of radius ``lever_m`` (W_d) the turn sweeps."""

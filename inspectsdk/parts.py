@@ -291,7 +291,7 @@ def random_surface(
 
 
 #: The kinds of :func:`closed_shape`.
-CLOSED_SHAPES = ("box", "cylinder", "blob", "cup")
+CLOSED_SHAPES = ("box", "cylinder", "blob", "cup", "pocket", "bracket")
 
 
 def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
@@ -302,7 +302,11 @@ def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
     Gaussian bumps, its lowest 5 % pressed flat to stand on), or "cup" (a thin-walled cup,
     Ø 60–140 mm at its base, its mouth 0.8–1.2 times that, 60–180 mm tall, walls 3–6 mm,
     standing open side up or lying open to a random horizontal side: an inside seen only
-    through its mouth)."""
+    through its mouth), "pocket" (a block 100–250 × 80–200 mm, 30–80 mm tall, with a
+    rectangular pocket inside walls 5–20 mm thick, its floor 5 mm up to 60 % of the height;
+    a housing or a tray) or "bracket" (an L: a plate 120–250 × 60–160 mm, 5–15 mm thick,
+    and at one end a wall 5–15 mm thick, 50–150 mm tall); the last two turned about Z by
+    up to 90°, their walls steep to 0.5 mm."""
     if kind not in CLOSED_SHAPES:
         raise ValueError(f"closed_shape(kind={kind!r}): use one of {CLOSED_SHAPES}")
     if kind == "box":
@@ -318,6 +322,28 @@ def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
             m.apply_transform(
                 trimesh.transformations.rotation_matrix(rng.uniform(0, math.pi), [0, 0, 1])
             )
+    elif kind in ("pocket", "bracket"):
+        lx = rng.uniform(100, 250) if kind == "pocket" else rng.uniform(120, 250)
+        ly = rng.uniform(80, 200) if kind == "pocket" else rng.uniform(60, 160)
+        if kind == "pocket":
+            height, rim = rng.uniform(30, 80), rng.uniform(5, 20)
+            floor_z = rng.uniform(5, 0.6 * height)
+
+            def axis(n: float) -> np.ndarray:
+                return np.array([0, rim, rim + 0.5, n - rim - 0.5, n - rim, n]) - n / 2
+
+            xs, ys = axis(lx), axis(ly)
+            z = np.full((6, 6), height)
+            z[2:4, 2:4] = floor_z
+        else:
+            plate, wall_h, wall_t = rng.uniform(5, 15), rng.uniform(50, 150), rng.uniform(5, 15)
+            xs = np.array([0, wall_t, wall_t + 0.5, lx]) - lx / 2
+            ys = np.array([-ly / 2, ly / 2])
+            z = np.array([[wall_h, wall_h], [wall_h, wall_h], [plate, plate], [plate, plate]])
+        m = trimesh.Trimesh(*heightfield_solid(xs * MM, ys * MM, z * MM))
+        m.apply_transform(
+            trimesh.transformations.rotation_matrix(rng.uniform(0, math.pi / 2), [0, 0, 1])
+        )
     elif kind == "cup":
         r0, h = rng.uniform(30, 70), rng.uniform(60, 180)
         r1, wall, floor = r0 * rng.uniform(0.8, 1.2), rng.uniform(3, 6), rng.uniform(4, 8)

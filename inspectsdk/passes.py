@@ -41,12 +41,18 @@ class Pass:
     paper's) where the line's centre first and last meets the part, ``"strip"`` where any of
     the laser line's width does (a pass over a patch whose ends the line's edge reaches
     first, as :func:`~inspectsdk.coverage_passes.plan_coverage` lays them).
+
+    ``surface_m`` (start, end): the heights along ``-approach`` [m, part frame] of the
+    surface the pass is for where it starts and where it ends; the planner starts at the
+    standoff from it rather than from the first surface under the line (a pocket's floor
+    behind its rim). None: from the surface under the line.
     """
 
     start: Vec3
     end: Vec3
     approach: Vec3 = (0.0, 0.0, -1.0)
     ends: str = "centre"
+    surface_m: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _vec3(self.start, "start"))
@@ -61,6 +67,13 @@ class Pass:
             )
         if self.ends not in PASS_ENDS:
             raise PassError(None, f"ends must be one of {PASS_ENDS}, got {self.ends!r}")
+        if self.surface_m is not None:
+            h = np.asarray(self.surface_m, dtype=np.float64)
+            if h.shape != (2,) or not np.isfinite(h).all():
+                raise PassError(
+                    None, f"surface_m must be 2 finite heights [m] or None, got {self.surface_m!r}"
+                )
+            object.__setattr__(self, "surface_m", (float(h[0]), float(h[1])))
 
     @property
     def approach_unit(self) -> np.ndarray:
@@ -92,7 +105,8 @@ class Pass:
 
     def reversed(self) -> Pass:
         """The same line travelled the other way."""
-        return Pass(self.end, self.start, self.approach, self.ends)
+        h = None if self.surface_m is None else self.surface_m[::-1]
+        return Pass(self.end, self.start, self.approach, self.ends, h)
 
 
 def _top_height(part: Part, approach: np.ndarray) -> float:

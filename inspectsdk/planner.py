@@ -281,7 +281,12 @@ def _closed_loop(
     from tqdm import tqdm
 
     name = policy_name(policy)
-    scan = BatchScan(part, passes, sensor, config, backend=backend, seed=seed)
+    # a pass may start where the camera cannot see its line yet (behind a pocket's rim):
+    # up to half a line width without a point before its first one
+    first_sight = math.ceil(0.5 * sensor.line_width_m / sensor.profile_spacing_m)
+    first_sight = max(first_sight, config.max_blind_steps)
+    scan = BatchScan(part, passes, sensor, config, backend, seed, first_sight)
+    known = np.array([p.surface_m is not None for p in passes])
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
     # per step: which passes moved, their new poses and pitches (assembled per pass at the end)
     log_idx, log_T = [np.arange(len(passes))], [scan.poses()]
@@ -323,7 +328,9 @@ def _closed_loop(
         if fallback is not None:
             blind = ~scan.seen[active]
             if blind.any():
-                action[blind] = fallback(obs[active[blind]], near=scan.near[active[blind]])
+                ids = active[blind]
+                hold = known[ids] & ~scan.sighted[ids]
+                action[blind] = fallback(obs[ids], near=scan.near[ids], hold=hold)
                 fallback_steps[active[blind]] += 1
         obs[active], _, term, trunc, info = scan.step(action, active)
         log_idx.append(active)

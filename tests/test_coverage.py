@@ -281,3 +281,96 @@ def test_bad_roll_limit():
     box = box_part((0.1, 0.1, 0.05), (0.0, 0.0, 0.025))
     with pytest.raises(ValueError, match="roll_limit_deg"):
         isk.plan_coverage(box, SENSOR, roll_limit_deg=-5.0)
+
+
+def _boxes(name, *boxes):
+    """A part of overlapping boxes ((size, centre) each; closed shells, not a union, as
+    many CAD exports are)."""
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    ms = []
+    for size, centre in boxes:
+        b = trimesh.creation.box(extents=size)
+        b.apply_translation(centre)
+        ms.append(b)
+    m = trimesh.util.concatenate(ms)
+    return from_arrays(m.vertices, m.faces, name=name)
+
+
+@pytest.fixture(scope="module")
+def tray():
+    """A 160 × 120 mm tray: a floor 10 mm thick and walls 10 mm thick, 50 mm tall — a pocket
+    40 mm deep, its floor 140 × 100 mm."""
+    walls = [((0.16, 0.01, 0.05), (0.0, y, 0.025)) for y in (0.055, -0.055)] + [
+        ((0.01, 0.12, 0.05), (x, 0.0, 0.025)) for x in (0.075, -0.075)
+    ]
+    return _boxes("tray", ((0.16, 0.12, 0.01), (0.0, 0.0, 0.005)), *walls)
+
+
+def test_a_pocket_floor_is_rastered_apart_from_its_rim_and_covered(tray):
+    """Seen from above, the floor lies 40 mm below the rim: a line over both holds the rim
+    at the standoff and leaves the floor beyond the range. The floor is its own raster, its
+    passes start at the floor's standoff (not the rim's, which the line meets first) and run
+    on where the rim hides the line from the camera at first."""
+    passes = isk.plan_coverage(tray, SENSOR)
+    floor_passes = [
+        p for p in passes
+        if p.approach[2] < -0.99 and p.surface_m is not None and max(p.surface_m) < 0.02
+    ]  # fmt: skip
+    assert floor_passes
+    plan = isk.plan_passes(tray, passes, SENSOR)
+    assert all(plan[passes.passes.index(p)].status == "complete" for p in floor_passes)
+    m = isk.evaluate(tray, plan, cloud_stride=8)
+    floor = select_faces(tray, normal=(0, 0, 1), box=((-0.069, -0.049, 0.0), (0.069, 0.049, 0.011)))
+    area = tray.area_faces[floor]
+    share = float((m.coverage_map.face_share[floor] * area).sum() / area.sum())
+    assert share > 0.9, share
+
+
+def test_passes_beside_a_tall_wall_run_along_it():
+    """An L bracket: a 200 × 80 mm plate and a wall 120 mm tall at one end. Passes over the
+    plate towards the wall would bring the housing (140 mm along the scan) against it: they
+    run along the wall, and the plate is covered up to where the housing allows."""
+    bracket = _boxes(
+        "bracket", ((0.2, 0.08, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.08, 0.12), (-0.095, 0, 0.06))
+    )
+    passes = isk.plan_coverage(bracket, SENSOR)
+    plate = [p for p in passes if p.approach[2] < -0.99 and p.surface_m and p.surface_m[0] < 0.02]
+    assert plate and all(abs(p.direction[0]) < 0.1 for p in plate)
+    plan = isk.plan_passes(bracket, passes, SENSOR)
+    assert all(plan[passes.passes.index(p)].status == "complete" for p in plate)
+    m = isk.evaluate(bracket, plan, cloud_stride=8)
+    assert m.surface_coverage > 0.95
+
+
+def test_a_thin_wall_between_the_housing_lines_is_found():
+    """A fin 4 mm thick, 120 mm tall, 30 mm beside the sensor's axis: between the lines
+    through the housing's depth (its footprint's middle and edges, 50 mm apart along the
+    line) but across the box's edges."""
+    from inspectsdk.coverage import housing_clear
+
+    fin = _boxes(
+        "fin", ((0.3, 0.2, 0.01), (0.0, 0.0, 0.005)), ((0.004, 0.2, 0.12), (0.03, 0, 0.06))
+    )
+    down, y = np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
+    pts = np.array([[0.0, 0.0, 0.01], [-0.03, 0.0, 0.01]])
+    assert housing_clear(fin, pts, down, y, SENSOR, SENSOR.working_distance_m).tolist() == [
+        False,
+        True,
+    ]
+
+
+def test_a_pass_splits_where_the_patch_jumps_in_depth():
+    """A view's samples along a pass: a wall, then 15 mm on a second wall 95 mm farther
+    along the view — two passes; a slope as steep as the incidence limit allows — one."""
+    from inspectsdk.coverage_passes import _depth_runs
+
+    u = np.arange(0.0, 0.1, 1e-3)
+    jump = np.where(np.arange(len(u)) < 50, 0.0, -0.095)
+    runs = _depth_runs(np.arange(len(u)), u, jump, 3e-3, SENSOR.measuring_range_m)
+    assert len(runs) == 2 and abs(len(runs[0]) - 50) <= 3  # at the 3 mm step of the jump
+    assert np.array_equal(np.concatenate(runs), np.arange(len(u)))
+    steep = -u * math.tan(SENSOR.max_incidence_rad)
+    assert len(_depth_runs(np.arange(len(u)), u, steep, 3e-3, SENSOR.measuring_range_m)) == 1

@@ -15,6 +15,30 @@ def test_pass_frame_is_right_handed():
     np.testing.assert_allclose(R[:, 2], [0, 0, -1])  # z_s: the approach
     assert p.length_m == pytest.approx(0.5)
     assert p.reversed().start == p.end
+    q = isk.Pass((0, 0, 0.1), (0.3, 0.4, 0.2), surface_m=(0.01, 0.03))
+    assert q.reversed().surface_m == (0.03, 0.01)
+
+
+def test_a_pass_starts_at_the_standoff_from_the_surface_it_is_for():
+    """A step 40 mm tall under the start of a pass over a plate: the planner starts at the
+    standoff from the step (the first surface under the line), or, given the plate's height,
+    from the plate."""
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+    from inspectsdk.scan import BatchScan
+
+    plate = trimesh.creation.box((0.3, 0.2, 0.02))
+    plate.apply_translation((0.0, 0.0, 0.01))
+    step = trimesh.creation.box((0.05, 0.2, 0.06))
+    step.apply_translation((-0.125, 0.0, 0.03))
+    m = trimesh.util.concatenate([plate, step])
+    both = from_arrays(m.vertices, m.faces, name="step")
+    W_d = isk.SensorSpec().working_distance_m
+    plain = isk.Pass((-0.14, 0.0, 0.1), (0.14, 0.0, 0.1))
+    given = isk.Pass((-0.14, 0.0, 0.1), (0.14, 0.0, 0.1), surface_m=(0.02, 0.02))
+    scan = BatchScan(both, [plain, given], isk.SensorSpec())
+    np.testing.assert_allclose(scan.h0, [0.06 + W_d, 0.02 + W_d], atol=1e-6)
 
 
 @pytest.mark.parametrize(
@@ -25,6 +49,8 @@ def test_pass_frame_is_right_handed():
         ({"start": (0, 0, 0), "end": (0, 0, 1)}, "coincide across the approach"),
         ({"start": (0, 0, 0), "end": (1, 0, 0), "approach": (0, 0, 0)}, "non-zero"),
         ({"start": (0, 0, 0), "end": (1, 0, 0), "ends": "edge"}, "ends must be one of"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "surface_m": (0.1,)}, "surface_m must be 2"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "surface_m": (0.1, np.inf)}, "surface_m must"),
     ],
 )
 def test_bad_pass(kwargs, words):

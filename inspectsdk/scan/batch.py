@@ -43,6 +43,9 @@ class BatchScan:
     config: EnvConfig = field(default_factory=EnvConfig)
     backend: str = "embree"
     seed: int = 0
+    #: Profiles in a row without a point a scan may take before its first point (a pass
+    #: that starts where the camera cannot see the line yet); None: ``max_blind_steps``.
+    first_sight_steps: int | None = None
 
     def __post_init__(self) -> None:
         self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
@@ -68,6 +71,9 @@ class BatchScan:
             # the centre's height; where the centre misses the part, the lanes' median
             mid = h[k, lanes // 2]
             h_start[i] = mid if np.isfinite(mid) else float(np.nanmedian(h[k]))
+            if p.surface_m is not None:  # the surface the pass is for, not the one it meets
+                f = (self.u0[i] - s[0]) / max(float(s[-1] - s[0]), 1e-12)
+                h_start[i] = (1.0 - f) * p.surface_m[0] + f * p.surface_m[1]
             # measure heights from the start's ground level along up
             self.origin[i] = self.origin[i] - self.up[i] * (self.origin[i] @ self.up[i])
         self.u = self.u0.copy()
@@ -78,6 +84,8 @@ class BatchScan:
         self.beta = np.zeros(n)
         self.prev_c = np.full(n, np.nan)
         self.blind = np.zeros(n, dtype=np.int64)
+        #: the scan has seen a point
+        self.sighted = np.zeros(n, dtype=bool)
         #: the last profile saw no point, and some of its rays met the part nearer than
         #: the measuring range
         self.near = np.zeros(n, dtype=bool)
@@ -145,6 +153,7 @@ class BatchScan:
         self.centroid[idx] = np.where(seen, c, self.centroid[idx])
         self.prev_c[idx] = np.where(seen, c, prev)
         self.blind[idx] = np.where(seen, 0, self.blind[idx] + 1)
+        self.sighted[idx] |= seen
         with np.errstate(invalid="ignore"):
             close = (prof.depth < self.sensor.depth_min_m).any(axis=1)
         self.near[idx] = ~seen & close
@@ -258,7 +267,12 @@ class BatchScan:
             r_phi = reward_roll(self.beta[idx], self.seen[idx], cfg)
             reward = reward + cfg.roll_weight * r_phi
         out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
-        blind = self.blind[idx] >= self.config.max_blind_steps
+        first = (
+            self.config.max_blind_steps
+            if self.first_sight_steps is None
+            else self.first_sight_steps
+        )
+        blind = self.blind[idx] >= np.where(self.sighted[idx], self.config.max_blind_steps, first)
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
         failed = (out_of_ws | blind) & ~success
         reward = np.where(failed, -self.config.failure_penalty, reward)
