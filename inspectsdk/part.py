@@ -367,9 +367,17 @@ def _warn_on_shape(part: Part, source: str, units: str | None) -> None:
             stacklevel=3,
         )
     if not part.is_watertight:
+        _, uses = np.unique(part.edges_sorted, axis=0, return_counts=True)
+        n_open, n_shared = int((uses == 1).sum()), int((uses > 2).sum())
+        what = [f"{n_open} open edge{'s' * (n_open != 1)}"] if n_open else []
+        if n_shared:
+            what.append(
+                f"{n_shared} edge{'s' * (n_shared != 1)} shared by more than two faces "
+                "(bodies that touch or overlap)"
+            )
         warnings.warn(
-            f"Part {source!r} is not watertight (open edges); camera occlusion and coverage "
-            "near the open edges may be unreliable.",
+            f"Part {source!r} is not watertight ({', '.join(what) or 'edges wound alike'}); "
+            "camera occlusion and coverage near those edges may be unreliable.",
             NotWatertightWarning,
             stacklevel=3,
         )

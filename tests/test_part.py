@@ -116,8 +116,19 @@ def test_not_watertight_warns(tmp_path):
     mesh = trimesh.creation.box(extents=(100.0, 100.0, 10.0))
     mesh.update_faces(np.arange(len(mesh.faces)) != 0)
     path = write(tmp_path, mesh, "open.stl")
-    with pytest.warns(NotWatertightWarning, match=r"open\.stl.*not watertight"):
+    with pytest.warns(NotWatertightWarning, match=r"open\.stl.*not watertight \(3 open edges\)"):
         load_part(path)
+
+
+def test_bodies_that_share_an_edge_are_told_apart_from_open_ones():
+    a = trimesh.creation.box(extents=(0.2, 0.08, 0.01))
+    b = trimesh.creation.box(extents=(0.01, 0.08, 0.12))
+    b.apply_translation([-0.095, 0.0, 0.055])  # an L: the wall stands on the plate's end
+    m = trimesh.util.concatenate([a, b])
+    with pytest.warns(NotWatertightWarning, match=r"shared by more than two faces") as caught:
+        from_arrays(m.vertices, m.faces, "bracket")
+    told = [str(w.message) for w in caught if issubclass(w.category, NotWatertightWarning)]
+    assert len(told) == 1 and "open edge" not in told[0]
 
 
 def test_kilometre_part_suggests_mm(tmp_path):
