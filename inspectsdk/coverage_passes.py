@@ -280,10 +280,11 @@ def _layers(patch: SurfaceSamples, a: np.ndarray, sensor: SensorSpec) -> list[Su
     count = np.bincount(label, minlength=n)
     med = h[order[start + count // 2]]  # each piece's (upper) median
     group = np.zeros(n, dtype=np.int64)
-    g, lo = 0, None
-    for k in np.argsort(med):
-        if lo is None or med[k] - lo > sensor.measuring_range_m / 2:
-            g, lo = (g + 1 if lo is not None else 0), med[k]
+    by_height = np.argsort(med)
+    g, lo = 0, med[by_height[0]]
+    for k in by_height:  # a new layer where a piece lies beyond half the range of its first
+        if med[k] - lo > sensor.measuring_range_m / 2:
+            g, lo = g + 1, med[k]
         group[k] = g
     if g == 0:
         return [patch]
@@ -458,10 +459,11 @@ def _patch_direction(
     then counted with the narrower footprint. The candidates start from the horizontal
     across ``a`` (a wall's level direction).
 
-    With ``part``, first of all the direction leaves the least of the patch's area where the
-    housing, at the standoff and turned by the scan direction (either way along it), has no
-    room (:func:`~inspectsdk.coverage.housing_clear`, on up to ``max_checks`` samples): by a
-    tall wall, passes along it rather than towards it."""
+    With ``part``, the candidates are first narrowed to those that leave within
+    ``blocked_slack`` of the least share of the patch's area where the housing, at the
+    standoff with :data:`ROOM_M` to spare and turned by the scan direction (either way
+    along it), has no room (:func:`~inspectsdk.coverage.housing_clear`, on up to
+    ``max_checks`` samples): by a tall wall, passes along it rather than towards it."""
     e1, e2 = _level_axes(a)
     n, w, pts = patch.normals, patch.area_m2, patch.points
     cos_up = n @ -a
