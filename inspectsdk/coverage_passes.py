@@ -87,7 +87,8 @@ class CoveragePasses(Sequence[Pass]):
             reason ("beyond the incidence limit" from every candidate view, "occluded" from
             every view it is within the limit of, "no room for the housing" from every
             view it is in sight of (:func:`~inspectsdk.coverage.view_cosines`), "no view
-            chosen" for it) [m²].
+            chosen" for it) [m²]. (Stretches where the housing has no room at W_d get no
+            pass: the scan's uncovered reasons count them "between passes".)
         air_m: Length of the straight moves between passes, end to start at the standoff [m].
     """
 
@@ -338,7 +339,9 @@ def _raster(
         cuts = np.flatnonzero(np.diff(us) > gap) + 1
         runs = np.split(order, cuts)
         jump = sensor.measuring_range_m
-        for run in (r for g in runs for r in _depth_runs(g, u, h, patch.spacing_m, jump)):
+        runs = [r for g in runs for r in _depth_runs(g, u, h, patch.spacing_m, jump)]
+        runs = [r for g in runs for r in _roomy_runs(part, patch, g, d, c, a, vi, sensor, gap)]
+        for run in runs:
             base_i = vi * c + (top + 0.01) * up
             u0, u1 = _on_patch(part, patch_faces, base_i, d, a, u[run], width / 2)
             u0, u1 = u0 - margin_m, u1 + margin_m
@@ -372,6 +375,44 @@ def _depth_runs(
         return [run]
     label = np.searchsorted(cut, inv, side="right")
     return [run[label == k] for k in range(cut.size + 1)]
+
+
+def _roomy_runs(
+    part: Part,
+    patch: SurfaceSamples,
+    run: np.ndarray,
+    d: np.ndarray,
+    c: np.ndarray,
+    a: np.ndarray,
+    vi: float,
+    sensor: SensorSpec,
+    gap: float,
+    checks: int = 400,
+) -> list[np.ndarray]:
+    """``run`` (sample ids sorted along ``d``) without the stretches where the housing, at
+    W_d over the samples moved onto the pass's line (run either way), has no room: the
+    planner stops a pass at its first collision, so a pass over such a stretch is cut there
+    and goes on after it (pieces shorter than ``gap`` dropped)."""
+    pts = patch.points[run]
+    pick = np.arange(len(run))
+    if len(pick) > checks:
+        pick = np.sort(np.random.default_rng(0).choice(len(run), checks, replace=False))
+    on = pts[pick] + np.outer(vi - pts[pick] @ c, c)
+    W_d = sensor.working_distance_m
+    room = housing_clear(part, on, a, d, sensor, W_d, -np.inf, ROOM_M)
+    room &= housing_clear(part, on, a, -d, sensor, W_d, -np.inf, ROOM_M)
+    if room.all():
+        return [run]
+    if len(pick) == 1:
+        return []
+    # each sample takes the verdict of the nearest checked one along the pass
+    us = pts @ d
+    j = np.clip(np.searchsorted(us[pick], us), 1, len(pick) - 1)
+    near = np.where(np.abs(us - us[pick][j - 1]) <= np.abs(us - us[pick][j]), j - 1, j)
+    ok = room[near]
+    cut = np.flatnonzero(np.diff(ok.astype(np.int8))) + 1
+    pieces = zip(np.split(run, cut), np.split(ok, cut), np.split(us, cut), strict=True)
+    return [piece for piece, keep, along in pieces if keep[0] and np.ptp(along) >= gap]
 
 
 def _room_across(

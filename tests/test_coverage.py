@@ -321,7 +321,9 @@ def test_a_pocket_floor_is_rastered_apart_from_its_rim_and_covered(tray):
     ]  # fmt: skip
     assert floor_passes
     plan = isk.plan_passes(tray, passes, SENSOR)
-    assert all(plan[passes.passes.index(p)].status == "complete" for p in floor_passes)
+    # no pass stops: where the housing has no room at W_d (the inner walls from the tilted
+    # views) no pass is laid
+    assert [t.status for t in plan] == ["complete"] * len(plan)
     m = isk.evaluate(tray, plan, cloud_stride=8)
     floor = select_faces(tray, normal=(0, 0, 1), box=((-0.069, -0.049, 0.0), (0.069, 0.049, 0.011)))
     area = tray.area_faces[floor]
@@ -374,3 +376,22 @@ def test_a_pass_splits_where_the_patch_jumps_in_depth():
     assert np.array_equal(np.concatenate(runs), np.arange(len(u)))
     steep = -u * math.tan(SENSOR.max_incidence_rad)
     assert len(_depth_runs(np.arange(len(u)), u, steep, 3e-3, SENSOR.measuring_range_m)) == 1
+
+
+def test_a_pass_is_cut_where_the_housing_has_no_room():
+    """A plate 500 mm long with a wall 150 mm tall across its middle: the housing (140 mm
+    along the scan, 7 mm to spare) has no room over the plate within ~100 mm of the wall
+    either way along the pass, so a pass over the plate is two, one each side, clear of it."""
+    from inspectsdk.coverage import SurfaceSamples
+    from inspectsdk.coverage_passes import _roomy_runs
+
+    part = _boxes("wall", ((0.5, 0.2, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.2, 0.15), (0, 0, 0.075)))
+    x = np.linspace(-0.24, 0.24, 161)
+    pts = np.stack([x, np.zeros_like(x), np.full_like(x, 0.01)], axis=1)
+    normal = np.tile([0.0, 0.0, 1.0], (len(x), 1))
+    samples = SurfaceSamples(pts, normal, np.zeros(len(x), int), np.full(len(x), 1e-5), 3e-3)
+    down, d, c = np.array([0.0, 0, -1]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
+    pieces = _roomy_runs(part, samples, np.arange(len(x)), d, c, down, 0.0, SENSOR, 0.05)
+    assert len(pieces) == 2
+    assert x[pieces[0]].max() < -0.09 and x[pieces[1]].min() > 0.09
+    assert x[pieces[0]].min() == x[0] and x[pieces[1]].max() == x[-1]
