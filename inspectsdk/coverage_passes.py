@@ -318,8 +318,8 @@ def _raster(
     u, v, h = patch.points @ d, patch.points @ c, patch.points @ up
     span = float(v.max() - v.min())
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
-    v0 = 0.5 * (v.max() + v.min()) - 0.5 * spacing * (n - 1)
     mid = 0.5 * (v.max() + v.min())
+    v0 = mid - 0.5 * spacing * (n - 1)
     top = float((part.vertices @ up).max())
     patch_faces = np.unique(patch.faces)
     out = []
@@ -360,6 +360,17 @@ def _raster(
     return out
 
 
+def _room_both_ways(
+    part: Part, pts: np.ndarray, a: np.ndarray, d: np.ndarray, sensor: SensorSpec
+) -> np.ndarray:
+    """(m,) for each point: the housing has room (:data:`ROOM_M` to spare) with the sensor
+    at W_d from it looking along ``a``, the pass run either way along ``d``
+    (:func:`~inspectsdk.coverage.housing_clear`; the table not counted)."""
+    W_d = sensor.working_distance_m
+    room = housing_clear(part, pts, a, d, sensor, W_d, -np.inf, ROOM_M)
+    return room & housing_clear(part, pts, a, -d, sensor, W_d, -np.inf, ROOM_M)
+
+
 def _depth_runs(
     run: np.ndarray, u: np.ndarray, h: np.ndarray, step_m: float, jump_m: float
 ) -> list[np.ndarray]:
@@ -397,10 +408,7 @@ def _roomy_runs(
     pick = np.arange(len(run))
     if len(pick) > checks:
         pick = np.sort(np.random.default_rng(0).choice(len(run), checks, replace=False))
-    on = pts[pick] + np.outer(vi - pts[pick] @ c, c)
-    W_d = sensor.working_distance_m
-    room = housing_clear(part, on, a, d, sensor, W_d, -np.inf, ROOM_M)
-    room &= housing_clear(part, on, a, -d, sensor, W_d, -np.inf, ROOM_M)
+    room = _room_both_ways(part, pts[pick] + np.outer(vi - pts[pick] @ c, c), a, d, sensor)
     if room.all():
         return [run]
     if len(pick) == 1:
@@ -436,13 +444,10 @@ def _room_across(
     no move makes room."""
     if len(pts) > checks:
         pts = pts[np.random.default_rng(0).choice(len(pts), checks, replace=False)]
-    W_d = sensor.working_distance_m
     toward = 1.0 if mid >= vi else -1.0
     for k in range(int(reach / step_m + 1e-6) + 1):
         v = vi + toward * k * step_m
-        on = pts + np.outer(v - pts @ c, c)
-        room = housing_clear(part, on, a, d, sensor, W_d, -np.inf, ROOM_M)
-        if room.all() and housing_clear(part, on, a, -d, sensor, W_d, -np.inf, ROOM_M).all():
+        if _room_both_ways(part, pts + np.outer(v - pts @ c, c), a, d, sensor).all():
             return v
     return vi
 
@@ -519,9 +524,7 @@ def _patch_direction(
         c = np.cross(d, a)
         blocked = 0.0
         if part is not None and len(check):
-            W_d = sensor.working_distance_m
-            room = housing_clear(part, pts[check], a, d, sensor, W_d, -np.inf, ROOM_M)
-            room &= housing_clear(part, pts[check], a, -d, sensor, W_d, -np.inf, ROOM_M)
+            room = _room_both_ways(part, pts[check], a, d, sensor)
             blocked = float(w[check][~room].sum() / max(w[check].sum(), 1e-12))
         tilt = np.arctan2(n @ c, cos_up)
         shrink = 1.0

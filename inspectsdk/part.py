@@ -208,9 +208,8 @@ def outward_flips(mesh: trimesh.Trimesh) -> tuple[np.ndarray, int, int]:
         step = np.zeros(n, dtype=bool)
         inner = pred[order] != n
         step[order[inner]] = np.asarray(par[pred[order[inner]], order[inner]]).ravel() == 2
-        s = np.zeros(n + 1, dtype=bool)
-        p = np.where(pred[order] == n, n, pred[order])
-        for v, u in zip(order.tolist(), p.tolist(), strict=True):
+        s = np.zeros(n + 1, dtype=bool)  # s[n]: the root's, False
+        for v, u in zip(order.tolist(), pred[order].tolist(), strict=True):
             s[v] = s[u] ^ step[v]
         flip = s[:n]
         area = mesh.area_faces
@@ -221,18 +220,23 @@ def outward_flips(mesh: trimesh.Trimesh) -> tuple[np.ndarray, int, int]:
     open_edge = trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1)
     closed = np.ones(n_comp, dtype=bool)
     closed[np.unique(label[np.asarray(open_edge, dtype=np.int64) // 3])] = False
-    tri = np.asarray(mesh.triangles)
-    vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) * np.where(flip, -1, 1)
+    vol = _volumes6(mesh) * np.where(flip, -1, 1)
     inside_out = closed & (np.bincount(label, vol, n_comp) < 0)
     flip ^= inside_out[label]
     return flip, wound, int(inside_out.sum())
 
 
+def _volumes6(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(m,) six times each face's signed volume against the origin (they add up to six
+    times a closed body's volume: positive where its normals point out)."""
+    tri = np.asarray(mesh.triangles)
+    return np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
+
+
 def _orient_faces(part: Part, source: str) -> None:
     """Turn the faces :func:`outward_flips` names, with a :class:`FacesTurnedWarning`."""
     if part.is_winding_consistent and part.is_watertight and part.body_count == 1:
-        tri = np.asarray(part.triangles)
-        if np.einsum("ij,ij->", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) > 0:
+        if _volumes6(part).sum() > 0:
             return  # one closed body, its normals out
     flip, wound, inside_out = outward_flips(part)
     if not flip.any():

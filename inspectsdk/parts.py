@@ -323,9 +323,8 @@ def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
                 trimesh.transformations.rotation_matrix(rng.uniform(0, math.pi), [0, 0, 1])
             )
     elif kind in ("pocket", "bracket"):
-        lx = rng.uniform(100, 250) if kind == "pocket" else rng.uniform(120, 250)
-        ly = rng.uniform(80, 200) if kind == "pocket" else rng.uniform(60, 160)
         if kind == "pocket":
+            lx, ly = rng.uniform(100, 250), rng.uniform(80, 200)
             height, rim = rng.uniform(30, 80), rng.uniform(5, 20)
             floor_z = rng.uniform(5, 0.6 * height)
 
@@ -336,6 +335,7 @@ def closed_shape(rng: np.random.Generator, kind: str = "blob") -> Part:
             z = np.full((6, 6), height)
             z[2:4, 2:4] = floor_z
         else:
+            lx, ly = rng.uniform(120, 250), rng.uniform(60, 160)
             plate, wall_h, wall_t = rng.uniform(5, 15), rng.uniform(50, 150), rng.uniform(5, 15)
             xs = np.array([0, wall_t, wall_t + 0.5, lx]) - lx / 2
             ys = np.array([-ly / 2, ly / 2])

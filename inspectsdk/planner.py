@@ -331,7 +331,7 @@ def _closed_loop(
                 ids = active[blind]
                 hold = known[ids] & ~scan.sighted[ids]
                 action[blind] = fallback(obs[ids], near=scan.near[ids], hold=hold)
-                fallback_steps[active[blind]] += 1
+                fallback_steps[ids] += 1
         obs[active], _, term, trunc, info = scan.step(action, active)
         log_idx.append(active)
         log_T.append(scan.last_poses)  # step() simulated exactly these poses

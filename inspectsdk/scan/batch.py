@@ -86,6 +86,11 @@ class BatchScan:
         self.blind = np.zeros(n, dtype=np.int64)
         #: the scan has seen a point
         self.sighted = np.zeros(n, dtype=bool)
+        self._first_sight = (
+            self.config.max_blind_steps
+            if self.first_sight_steps is None
+            else self.first_sight_steps
+        )
         #: the last profile saw no point, and some of its rays met the part nearer than
         #: the measuring range
         self.near = np.zeros(n, dtype=bool)
@@ -267,12 +272,8 @@ class BatchScan:
             r_phi = reward_roll(self.beta[idx], self.seen[idx], cfg)
             reward = reward + cfg.roll_weight * r_phi
         out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
-        first = (
-            self.config.max_blind_steps
-            if self.first_sight_steps is None
-            else self.first_sight_steps
-        )
-        blind = self.blind[idx] >= np.where(self.sighted[idx], self.config.max_blind_steps, first)
+        limit = np.where(self.sighted[idx], self.config.max_blind_steps, self._first_sight)
+        blind = self.blind[idx] >= limit
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
         failed = (out_of_ws | blind) & ~success
         reward = np.where(failed, -self.config.failure_penalty, reward)
