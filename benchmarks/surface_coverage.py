@@ -55,6 +55,20 @@ def shared_mae_mm(m, default) -> float:
     return float(1e3 * np.abs(m.cloud_distance_errors_m[near]).mean()) if near.any() else np.nan
 
 
+def below_table(part, plan, sensor: SensorSpec, margin_m: float = 0.01) -> int:
+    """Passes of ``plan`` whose sensor housing comes within ``margin_m`` (the collision
+    check's margin) of the table, the plane of the part's lowest point: a robot program
+    of such a plan fails its collision check."""
+    size, T_box = sensor.housing_box
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    corners = np.c_[0.5 * signs * size, np.ones(8)] @ T_box.T  # (8, 4), sensor frame
+    floor = float(part.bounds[0, 2]) + margin_m
+    return sum(
+        bool(len(t) and (np.einsum("nj,kj->nk", t.T_part_sensor[:, 2], corners) < floor).any())
+        for t in plan
+    )
+
+
 def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
     """The table's line for one part and layout, and the evaluation (``default``: the
     default layout's evaluation, for the error on the surface both scanned)."""
@@ -70,7 +84,7 @@ def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
     line = (
         f"{name:<18}{layout:<10}{len(passes):>7}{m.n_profiles:>9}{100 * cov.share:>8.1f}%"
         f"{1e4 * cov.region_m2:>10.1f}{m.distance_mae_mm:>10.3f}{m.incidence_mae_deg:>10.2f}"
-        f"{stopped:>8}{t_plan:>8.1f}s"
+        f"{stopped:>8}{below_table(part, plan, sensor):>6}{t_plan:>8.1f}s"
         f"{shared_mae_mm(m, m if default is None else default):>10.3f}"
     )
     if layout == "coverage":
@@ -90,7 +104,7 @@ def main() -> None:
     print(f"# coverage, {machine()}")
     print(
         f"{'part':<18}{'passes':<10}{'passes':>7}{'profiles':>9}{'cov':>9}{'cm²':>10}"
-        f"{'dist MAE':>10}{'inc MAE':>10}{'stopped':>8}{'plan':>9}{'on shared':>10}"
+        f"{'dist MAE':>10}{'inc MAE':>10}{'stopped':>8}{'low':>6}{'plan':>9}{'on shared':>10}"
     )
     shapes = []
     for kind in (k for k in args.kinds.split(",") if k):

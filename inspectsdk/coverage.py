@@ -17,6 +17,7 @@ import numpy as np
 
 from .errors import SubjectError
 from .part import Part
+from .planner import FLOOR_MARGIN_M
 from .sensor import SensorSpec
 from .simulate import get_raycaster
 
@@ -246,15 +247,19 @@ def housing_fits(
     approach: np.ndarray,
     sensor: SensorSpec,
     floor_z_m: float | None = None,
+    floor_margin_m: float = FLOOR_MARGIN_M,
 ) -> np.ndarray:
     """(m,) for each point: with the sensor looking along ``approach`` and the point at the
     far end of its depth of field, the housing (:attr:`SensorSpec.housing_box`) has room in
     one at least of four turns about the optical axis (the scan direction, which turns it,
-    is free; :func:`housing_clear`)."""
+    is free; :func:`housing_clear`), and in that turn, with the point at the working
+    distance (where the planner holds it), the housing stays ``floor_margin_m`` above the
+    floor (z = ``floor_z_m``, the part's lowest point by default; :func:`housing_above`)."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
     e1, e2 = across_axes(a)
+    floor = (part.bounds[0, 2] if floor_z_m is None else floor_z_m) + floor_margin_m
     fits = np.zeros(len(points), dtype=bool)
     for k in range(4):  # the next turn only where all so far failed
         todo = np.flatnonzero(~fits)
@@ -262,8 +267,35 @@ def housing_fits(
             break
         turn = k * math.pi / 2
         y = math.cos(turn) * e1 + math.sin(turn) * e2
-        fits[todo] = housing_clear(part, points[todo], a, y, sensor, sensor.depth_max_m, floor_z_m)
+        above = housing_above(points[todo], a, y, sensor, sensor.working_distance_m, floor)
+        todo = todo[above]
+        fits[todo] = housing_clear(part, points[todo], a, y, sensor, sensor.depth_max_m, -np.inf)
     return fits
+
+
+def housing_above(
+    points: np.ndarray,
+    approach: np.ndarray,
+    y: np.ndarray,
+    sensor: SensorSpec,
+    depth_m: float,
+    floor_z_m: float,
+    margin_m: float = 0.0,
+) -> np.ndarray:
+    """(m,) for each point: with the sensor looking along the unit ``approach``, its scan
+    direction along the unit ``y`` and the point ``depth_m`` ahead of it, the housing
+    (grown by ``margin_m`` on every side) lies above z = ``floor_z_m``."""
+    a = np.asarray(approach, dtype=np.float64)
+    window = points - a * (depth_m - margin_m)
+    L, W, D = (
+        sensor.housing_length_m + 2 * margin_m,
+        sensor.housing_width_m + 2 * margin_m,
+        sensor.housing_depth_m + 2 * margin_m,
+    )
+    gy = sensor.housing_offset_m + np.array([-0.5, 0.5]) * W
+    x = np.cross(y, a)
+    low = -0.5 * L * abs(x[2]) + min(gy[0] * y[2], gy[1] * y[2]) + min(0.0, -a[2] * D)
+    return window[:, 2] + low >= floor_z_m
 
 
 def housing_clear(
@@ -325,8 +357,7 @@ def housing_clear(
         dv = np.ascontiguousarray(np.broadcast_to(np.asarray(dirs)[None], (todo.size, k, 3)))
         t, _, _ = caster.first_hit(o, dv.reshape(-1, 3))
         hit[todo] = (t.reshape(todo.size, k) <= np.asarray(lengths)[None]).any(axis=1)
-    corners = window[:, None, 2] + offsets[None, :, 2] + min(0.0, -a[2] * D)
-    return ~hit & (corners.min(axis=1) >= floor)
+    return ~hit & housing_above(points, a, y, sensor, depth_m, floor, margin_m)
 
 
 def region_views(
@@ -336,6 +367,7 @@ def region_views(
     sensor: SensorSpec,
     spacing_m: float,
     max_samples: int = MAX_SAMPLES,
+    floor_z_m: float | None = None,
 ) -> tuple[np.ndarray | None, SurfaceSamples, np.ndarray, np.ndarray, np.ndarray]:
     """The region's face ids (None for the default region), its samples
     (:func:`sample_surface`) and how each looks from each approach (:func:`view_cosines`);
@@ -354,6 +386,7 @@ def region_views(
         sensor,
         float(spacing_m),
         int(max_samples),
+        None if floor_z_m is None else float(floor_z_m),
     )
     memo = (
         part._cache["inspectsdk_region_views"] if "inspectsdk_region_views" in part._cache else None
@@ -363,7 +396,7 @@ def region_views(
         part._cache["inspectsdk_region_views"] = memo
     if key not in memo:
         samples = sample_surface(part, faces, spacing_m, max_samples=max_samples)
-        cos, sight, clear = view_cosines(part, samples, a, sensor)
+        cos, sight, clear = view_cosines(part, samples, a, sensor, floor_z_m)
         if faces is None:
             keep = np.asarray(clear.any(axis=1))
             samples, cos, sight, clear = samples.take(keep), cos[keep], sight[keep], clear[keep]

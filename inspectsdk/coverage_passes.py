@@ -16,10 +16,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coverage import RegionError, SurfaceSamples, across_axes, housing_clear, region_views
+from .coverage import (
+    RegionError,
+    SurfaceSamples,
+    across_axes,
+    housing_above,
+    housing_clear,
+    region_views,
+)
 from .part import Part
 from .passes import Pass
-from .planner import HOUSING_MARGIN_M
+from .planner import FLOOR_MARGIN_M, HOUSING_MARGIN_M
 from .scan.config import EnvConfig
 from .sensor import SensorSpec
 from .simulate import get_raycaster
@@ -79,7 +86,7 @@ class CoveragePasses(Sequence[Pass]):
 
     Attributes:
         passes: The passes, in order.
-        views: (k, 3) the approach directions chosen, in the order picked.
+        views: (k, 3) the approach directions the passes look along, in the order picked.
         view_of_pass: (n,) the view each pass looks along.
         region: The region's face ids (None: the default, what the candidate views see).
         region_m2: The region's area [m²].
@@ -87,8 +94,9 @@ class CoveragePasses(Sequence[Pass]):
             reason ("beyond the incidence limit" from every candidate view, "occluded" from
             every view it is within the limit of, "no room for the housing" from every
             view it is in sight of (:func:`~inspectsdk.coverage.view_cosines`), "no view
-            chosen" for it) [m²]. (Stretches where the housing has no room at W_d get no
-            pass: the scan's uncovered reasons count them "between passes".)
+            chosen" for it) [m²]. (Stretches where the housing, at W_d, has no room or
+            would come near the floor get no pass — a chosen view may get none: the scan's
+            uncovered reasons count them "between passes".)
         air_m: Length of the straight moves between passes, end to start at the standoff [m].
     """
 
@@ -144,6 +152,7 @@ def plan_coverage(
     max_samples: int = 40_000,
     gap_m: float | None = None,
     roll_limit_deg: float | None = ROLL_LIMIT_DEG,
+    floor_z_m: float | None = None,
 ) -> CoveragePasses:
     """Passes that cover ``region`` of ``part``.
 
@@ -171,6 +180,11 @@ def plan_coverage(
             (``plan_passes`` rolls by default, :attr:`~inspectsdk.scan.EnvConfig.roll_limit_rad`):
             a patch's scan direction then counts only the tilt across the line that the roll
             leaves. None: for a planner that does not roll (``roll=False``, ``"paper"``).
+        floor_z_m: The floor the part stands on (the table), as a part-frame height [m]; the
+            part's lowest point by default. No pass is laid where the housing, at the working
+            distance, would come closer to it than ``plan_passes``' floor margin
+            (:data:`~inspectsdk.planner.FLOOR_MARGIN_M`), and the region counts no sample
+            seen only so.
 
     Raises:
         RegionError: the region selects no face, or no candidate view sees any of it.
@@ -187,8 +201,9 @@ def plan_coverage(
         raise ValueError(f"views must be (k, 3) finite directions, got shape {views.shape}")
     views = views / np.linalg.norm(views, axis=1, keepdims=True)
     faces, samples, cos, sight, clear = region_views(
-        part, region, views, sensor, spacing_m, max_samples
+        part, region, views, sensor, spacing_m, max_samples, floor_z_m
     )
+    floor = (part.bounds[0, 2] if floor_z_m is None else float(floor_z_m)) + FLOOR_MARGIN_M
     within = cos >= math.cos(sensor.max_incidence_rad)
     if not clear.any():
         what = "its faces" if region is not None else "any face"
@@ -226,14 +241,15 @@ def plan_coverage(
     for j in chosen:
         for patch in _layers(samples.take(assign == j), views[j], sensor):
             segments += _raster(
-                part, patch, views[j], sensor, overlap, margin_m, gap_m, j, roll_limit_deg
+                part, patch, views[j], sensor, overlap, margin_m, gap_m, j, roll_limit_deg, floor
             )
     order, air = _order(segments, sensor.working_distance_m)
     passes = tuple(segments[k][0] for k in order)
+    used = [j for j in chosen if any(s[3] == j for s in segments)]  # a view may get no pass
     return CoveragePasses(
         passes=passes,
-        views=views[chosen],
-        view_of_pass=np.asarray([chosen.index(segments[k][3]) for k in order], dtype=np.int64),
+        views=views[used].reshape(-1, 3),
+        view_of_pass=np.asarray([used.index(segments[k][3]) for k in order], dtype=np.int64),
         region=faces,
         region_m2=total,
         unseen_m2=unseen,
@@ -302,11 +318,21 @@ def _raster(
     gap_m: float | None,
     view: int,
     roll_limit_deg: float | None = None,
+    floor_z_m: float = -np.inf,
 ) -> list[Segment]:
-    """One view's raster over its patch, its passes as :data:`Segment` s."""
+    """One view's raster over its patch, its passes as :data:`Segment` s; a pass is moved
+    and cut where the housing at the standoff would meet the part or come below
+    ``floor_z_m``."""
     line = sensor.line_width_m
     d, shrink = _patch_direction(
-        patch, a, sensor, line, line * (1.0 - overlap), roll_limit_deg, part=part
+        patch,
+        a,
+        sensor,
+        line,
+        line * (1.0 - overlap),
+        roll_limit_deg,
+        part=part,
+        floor_z_m=floor_z_m,
     )
     # a rolled line lies along the surface: its footprint, seen along a, is narrower
     width = line * shrink
@@ -328,7 +354,9 @@ def _raster(
         inside = np.flatnonzero(np.abs(v - vi) <= width / 2)
         if inside.size == 0:
             continue
-        moved = _room_across(part, patch.points[inside], d, c, a, vi, mid, width / 2, sensor)
+        moved = _room_across(
+            part, patch.points[inside], d, c, a, vi, mid, width / 2, sensor, floor_z_m
+        )
         if moved != vi:
             vi = moved
             inside = np.flatnonzero(np.abs(v - vi) <= width / 2)
@@ -340,7 +368,11 @@ def _raster(
         runs = np.split(order, cuts)
         jump = sensor.measuring_range_m
         runs = [r for g in runs for r in _depth_runs(g, u, h, patch.spacing_m, jump)]
-        runs = [r for g in runs for r in _roomy_runs(part, patch, g, d, c, a, vi, sensor, gap)]
+        runs = [
+            r
+            for g in runs
+            for r in _roomy_runs(part, patch, g, d, c, a, vi, sensor, gap, floor_z_m)
+        ]
         for run in runs:
             base_i = vi * c + (top + 0.01) * up
             u0, u1 = _on_patch(part, patch_faces, base_i, d, a, u[run], width / 2)
@@ -361,14 +393,24 @@ def _raster(
 
 
 def _room_both_ways(
-    part: Part, pts: np.ndarray, a: np.ndarray, d: np.ndarray, sensor: SensorSpec
+    part: Part,
+    pts: np.ndarray,
+    a: np.ndarray,
+    d: np.ndarray,
+    sensor: SensorSpec,
+    floor_z_m: float = -np.inf,
 ) -> np.ndarray:
     """(m,) for each point: the housing has room (:data:`ROOM_M` to spare) with the sensor
     at W_d from it looking along ``a``, the pass run either way along ``d``
-    (:func:`~inspectsdk.coverage.housing_clear`; the table not counted)."""
+    (:func:`~inspectsdk.coverage.housing_clear`), and stays above z = ``floor_z_m``
+    (:func:`~inspectsdk.coverage.housing_above`; no floor by default)."""
     W_d = sensor.working_distance_m
-    room = housing_clear(part, pts, a, d, sensor, W_d, -np.inf, ROOM_M)
-    return room & housing_clear(part, pts, a, -d, sensor, W_d, -np.inf, ROOM_M)
+    room = np.ones(len(pts), dtype=bool)
+    for y in (d, -d):
+        if np.isfinite(floor_z_m):
+            room &= housing_above(pts, a, y, sensor, W_d, floor_z_m)
+        room &= housing_clear(part, pts, a, y, sensor, W_d, -np.inf, ROOM_M)
+    return room
 
 
 def _depth_runs(
@@ -398,6 +440,7 @@ def _roomy_runs(
     vi: float,
     sensor: SensorSpec,
     gap: float,
+    floor_z_m: float = -np.inf,
     checks: int = 400,
 ) -> list[np.ndarray]:
     """``run`` (sample ids sorted along ``d``) without the stretches where the housing, at
@@ -408,7 +451,8 @@ def _roomy_runs(
     pick = np.arange(len(run))
     if len(pick) > checks:
         pick = np.sort(np.random.default_rng(0).choice(len(run), checks, replace=False))
-    room = _room_both_ways(part, pts[pick] + np.outer(vi - pts[pick] @ c, c), a, d, sensor)
+    on_line = pts[pick] + np.outer(vi - pts[pick] @ c, c)
+    room = _room_both_ways(part, on_line, a, d, sensor, floor_z_m)
     if room.all():
         return [run]
     if len(pick) == 1:
@@ -433,6 +477,7 @@ def _room_across(
     mid: float,
     reach: float,
     sensor: SensorSpec,
+    floor_z_m: float = -np.inf,
     step_m: float = 5e-3,
     checks: int = 200,
 ) -> float:
@@ -447,7 +492,7 @@ def _room_across(
     toward = 1.0 if mid >= vi else -1.0
     for k in range(int(reach / step_m + 1e-6) + 1):
         v = vi + toward * k * step_m
-        if _room_both_ways(part, pts + np.outer(v - pts @ c, c), a, d, sensor).all():
+        if _room_both_ways(part, pts + np.outer(v - pts @ c, c), a, d, sensor, floor_z_m).all():
             return v
     return vi
 
@@ -490,6 +535,7 @@ def _patch_direction(
     part: Part | None = None,
     max_checks: int = 1500,
     blocked_slack: float = 0.05,
+    floor_z_m: float = -np.inf,
 ) -> tuple[np.ndarray, float]:
     """The scan direction of a patch's raster, and the share of the line's width its
     footprint spans across the passes, seen along ``a`` (1 without roll; ``cos`` of the
@@ -524,7 +570,7 @@ def _patch_direction(
         c = np.cross(d, a)
         blocked = 0.0
         if part is not None and len(check):
-            room = _room_both_ways(part, pts[check], a, d, sensor)
+            room = _room_both_ways(part, pts[check], a, d, sensor, floor_z_m)
             blocked = float(w[check][~room].sum() / max(w[check].sum(), 1e-12))
         tilt = np.arctan2(n @ c, cos_up)
         shrink = 1.0

@@ -31,6 +31,9 @@ log = logging.getLogger(__name__)
 PITCH_SMOOTHING = 1.0
 #: The default clearance [m] the sensor housing keeps from the part while planning.
 HOUSING_MARGIN_M = 0.005
+#: The default clearance [m] the sensor housing keeps above the floor while planning: the
+#: collision check's margin (:data:`inspectsdk.collision.MARGIN_M`, 10 mm) and 5 mm more.
+FLOOR_MARGIN_M = 0.015
 
 
 def pose(position: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -111,6 +114,8 @@ def plan_passes(
     progress: bool = False,
     roll: bool | None = None,
     housing_margin_m: float | None = HOUSING_MARGIN_M,
+    floor_z_m: float | None = None,
+    floor_margin_m: float | None = FLOOR_MARGIN_M,
     robot: Any = None,
     T_base_part: np.ndarray | None = None,
 ) -> Plan:
@@ -155,6 +160,12 @@ def plan_passes(
         housing_margin_m: A pass stops (status "housing") at the first pose at which the
             sensor housing (:attr:`SensorSpec.housing_box`) would come closer than this to
             the part, as over a feature taller than the depth of field; None: no check.
+        floor_z_m: The floor the part stands on (the table), as a part-frame height [m]; the
+            part's lowest point by default.
+        floor_margin_m: The closed-loop planners hold their pitch and roll back towards the
+            pass's nominal orientation wherever the housing would come closer than this to
+            the floor (rolling to face a wall that rises from the table would put it below
+            the table top); None: the floor is not watched.
         robot: Plan for this :class:`~inspectsdk.robot.Robot` (kinematics-aware): the plan is
             fitted to it with :func:`~inspectsdk.robot_fit.fit_to_robot` (poses it cannot
             take kept out, status "unreachable"; each pass smoothed until its motion is
@@ -173,6 +184,12 @@ def plan_passes(
     if len(passes) == 0:
         raise PassError(None, "no passes given")
     check_pitch_smoothing(pitch_smoothing)  # before any planning
+    if floor_margin_m is not None and not (math.isfinite(floor_margin_m) and floor_margin_m >= 0):
+        raise ValueError(
+            f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
+        )
+    if floor_z_m is not None and not math.isfinite(floor_z_m):
+        raise ValueError(f"floor_z_m must be a finite height [m] or None, got {floor_z_m!r}")
     if isinstance(policy, str) and policy == "straight":
         trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
         name = "straight"
@@ -180,7 +197,15 @@ def plan_passes(
         fn, cfg = _policy_and_config(policy, sensor, config, roll)
         cfg = replace(cfg, noise=noise)
         fallback = partial(recovery_action, sensor=sensor, cfg=cfg) if blind_fallback else None
-        trajs = _closed_loop(part, passes, sensor, fn, backend, cfg, seed, fallback, progress)
+        floor = None
+        if floor_margin_m is not None:
+            floor = (
+                float(part.bounds[0, 2]) if floor_z_m is None else float(floor_z_m),
+                float(floor_margin_m),
+            )
+        trajs = _closed_loop(
+            part, passes, sensor, fn, backend, cfg, seed, fallback, progress, floor
+        )
         W_d = sensor.working_distance_m
         trajs = tuple(smooth_pitch(t, pitch_smoothing, W_d) for t in trajs)
         # the default, rolling, unmarked; a planner that would roll, told not to, marked
@@ -277,6 +302,7 @@ def _closed_loop(
     seed: int,
     fallback: Callable[..., np.ndarray] | None = None,
     progress: bool = False,
+    floor: tuple[float, float] | None = None,
 ) -> tuple[SensorTrajectory, ...]:
     from tqdm import tqdm
 
@@ -285,7 +311,10 @@ def _closed_loop(
     # up to half a line width without a point before its first one
     first_sight = math.ceil(0.5 * sensor.line_width_m / sensor.profile_spacing_m)
     first_sight = max(first_sight, config.max_blind_steps)
-    scan = BatchScan(part, passes, sensor, config, backend, seed, first_sight)
+    floor_z, floor_margin = (None, 0.0) if floor is None else floor
+    scan = BatchScan(
+        part, passes, sensor, config, backend, seed, first_sight, floor_z, floor_margin
+    )
     known = np.array([p.surface_m is not None for p in passes])
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
     # per step: which passes moved, their new poses and pitches (assembled per pass at the end)

@@ -195,8 +195,16 @@ def test_the_cube_top_and_every_side_is_covered(cube_scan):
     assert all(t.status == "complete" for t in plan)
     assert all(p.ends == "strip" for p in passes)  # each runs to where its strip leaves the face
     cov = m.coverage_map
-    assert cov.region_m2 == pytest.approx(5 * 0.15**2, rel=0.01)
+    # what the views of the passes see: the faces but for a band along the table that only
+    # views no pass was laid from see with the housing clear of the table
+    assert 0.9 * 5 * 0.15**2 < cov.region_m2 <= 5 * 0.15**2 + 1e-9
     assert m.surface_coverage >= 0.95
+    trajectories = [(t.T_part_sensor, t.scan_pass) for t in plan]
+    full = surface_coverage(
+        cube, m.cloud_points, candidate_views(), SENSOR, trajectories=trajectories
+    )
+    assert full.region_m2 == pytest.approx(5 * 0.15**2, rel=0.01)
+    assert full.share >= 0.95
     for n in ((0, 0, 1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)):
         faces = select_faces(cube, normal=n, angle_deg=1.0)
         area = cube.area_faces[faces]
@@ -257,7 +265,9 @@ def test_a_standing_cylinder_is_scanned_around_with_the_line_rolled_along_it():
     """The planner rolls to level the line, so a side's tilt across the line costs nothing
     and its curvature does: the side passes run around the cylinder (the line along its
     straight generators), and the scan's distance error drops several times against
-    passes laid for a planner that does not roll, planned without the roll."""
+    passes laid for a planner that does not roll, planned without the roll. The cylinder
+    stands on a post, the table far below (beside a table the housing leaves no room to roll
+    the line square to the lower band of its side), and is seen from tilted views only."""
     import trimesh
 
     from inspectsdk.part import from_arrays
@@ -265,13 +275,16 @@ def test_a_standing_cylinder_is_scanned_around_with_the_line_rolled_along_it():
     m = trimesh.creation.cylinder(radius=0.035, height=0.12, sections=96)
     m.apply_translation((0, 0, 0.06))
     cyl = from_arrays(m.vertices, m.faces, name="cylinder")
-    rolled = isk.plan_coverage(cyl, SENSOR)
-    flat = isk.plan_coverage(cyl, SENSOR, roll_limit_deg=None)
+    tilted = candidate_views(tilts_deg=(0.0, 30.0, 60.0))  # no level views: the roll matters
+    rolled = isk.plan_coverage(cyl, SENSOR, views=tilted, floor_z_m=-1.0)
+    flat = isk.plan_coverage(cyl, SENSOR, views=tilted, roll_limit_deg=None, floor_z_m=-1.0)
     side = [p for p in rolled if p.approach[2] > -0.99]
     assert side and all(abs(p.direction[2]) < 1e-9 for p in side)
     assert any(abs(p.direction[2]) > 0.3 for p in flat if p.approach[2] > -0.99)
-    m_rolled = isk.evaluate(cyl, isk.plan_passes(cyl, rolled, SENSOR), cloud_stride=16)
-    m_flat = isk.evaluate(cyl, isk.plan_passes(cyl, flat, SENSOR, roll=False), cloud_stride=16)
+    plan_rolled = isk.plan_passes(cyl, rolled, SENSOR, floor_z_m=-1.0)
+    plan_flat = isk.plan_passes(cyl, flat, SENSOR, roll=False, floor_z_m=-1.0)
+    m_rolled = isk.evaluate(cyl, plan_rolled, cloud_stride=16)
+    m_flat = isk.evaluate(cyl, plan_flat, cloud_stride=16)
     assert m_rolled.surface_coverage >= 0.95
     assert m_rolled.distance_mae_mm < 0.5
     assert m_rolled.distance_mae_mm < 0.25 * m_flat.distance_mae_mm
@@ -313,14 +326,15 @@ def test_a_pocket_floor_is_rastered_apart_from_its_rim_and_covered(tray):
     """Seen from above, the floor lies 40 mm below the rim: a line over both holds the rim
     at the standoff and leaves the floor beyond the range. The floor is its own raster, its
     passes start at the floor's standoff (not the rim's, which the line meets first) and run
-    on where the rim hides the line from the camera at first."""
-    passes = isk.plan_coverage(tray, SENSOR)
+    on where the rim hides the line from the camera at first. The tray stands on a
+    fixture, the table far below (the table's own limits: the tests below)."""
+    passes = isk.plan_coverage(tray, SENSOR, floor_z_m=-1.0)
     floor_passes = [
         p for p in passes
         if p.approach[2] < -0.99 and p.surface_m is not None and max(p.surface_m) < 0.02
     ]  # fmt: skip
     assert floor_passes
-    plan = isk.plan_passes(tray, passes, SENSOR)
+    plan = isk.plan_passes(tray, passes, SENSOR, floor_z_m=-1.0)
     # no pass stops: where the housing has no room at W_d (the inner walls from the tilted
     # views) no pass is laid
     assert [t.status for t in plan] == ["complete"] * len(plan)
@@ -334,14 +348,15 @@ def test_a_pocket_floor_is_rastered_apart_from_its_rim_and_covered(tray):
 def test_passes_beside_a_tall_wall_run_along_it():
     """An L bracket: a 200 × 80 mm plate and a wall 120 mm tall at one end. Passes over the
     plate towards the wall would bring the housing (140 mm along the scan) against it: they
-    run along the wall, and the plate is covered up to where the housing allows."""
+    run along the wall, and the plate is covered up to where the housing allows. On a
+    fixture, the table far below (beside the table: the tests below)."""
     bracket = _boxes(
         "bracket", ((0.2, 0.08, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.08, 0.12), (-0.095, 0, 0.06))
     )
-    passes = isk.plan_coverage(bracket, SENSOR)
+    passes = isk.plan_coverage(bracket, SENSOR, floor_z_m=-1.0)
     plate = [p for p in passes if p.approach[2] < -0.99 and p.surface_m and p.surface_m[0] < 0.02]
     assert plate and all(abs(p.direction[0]) < 0.1 for p in plate)
-    plan = isk.plan_passes(bracket, passes, SENSOR)
+    plan = isk.plan_passes(bracket, passes, SENSOR, floor_z_m=-1.0)
     assert all(plan[passes.passes.index(p)].status == "complete" for p in plate)
     m = isk.evaluate(bracket, plan, cloud_stride=8)
     assert m.surface_coverage > 0.95
@@ -395,3 +410,79 @@ def test_a_pass_is_cut_where_the_housing_has_no_room():
     assert len(pieces) == 2
     assert x[pieces[0]].max() < -0.09 and x[pieces[1]].min() > 0.09
     assert x[pieces[0]].min() == x[0] and x[pieces[1]].max() == x[-1]
+
+
+def _housing_low(plan, sensor=SENSOR):
+    """Per pass of ``plan``: the lowest part-frame height its sensor housing reaches."""
+    size, T_box = sensor.housing_box
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    corners = np.c_[0.5 * signs * size, np.ones(8)] @ T_box.T
+    return [float((t.T_part_sensor[:, 2] @ corners.T).min()) for t in plan]
+
+
+def test_the_planner_keeps_the_housing_above_the_table():
+    """A box 50 mm tall on the table, a pass along its side from a view tilted 60° from the
+    vertical: to face the side the planner would roll 30° and put the housing through the
+    table top. It holds the roll back so that the housing stays the floor margin above."""
+    from inspectsdk.planner import FLOOR_MARGIN_M
+
+    box = box_part((0.2, 0.1, 0.05), (0.0, 0.0, 0.025), name="low box")
+    a = np.array([0.0, math.sin(math.radians(60)), -math.cos(math.radians(60))])
+    # the line's centre on the side's middle (y = -0.05, z = 0.025), the pass along x
+    centre = np.array([0.0, -0.05, 0.025]) - a * SENSOR.working_distance_m
+    p = isk.Pass(tuple(centre + [-0.09, 0, 0]), tuple(centre + [0.09, 0, 0]), tuple(a))
+    free = isk.plan_passes(box, [p], SENSOR, floor_margin_m=None)[0]
+    held = isk.plan_passes(box, [p], SENSOR)[0]
+    assert free.status == held.status == "complete"
+    assert np.degrees(np.abs(free.roll_rad)).max() > 20  # it rolls to face the side
+    assert _housing_low([free])[0] < 0.0  # ... through the table top
+    assert _housing_low([held])[0] >= FLOOR_MARGIN_M - 2e-3  # the pitch smoothing's slack
+    assert np.abs(held.roll_rad).max() < np.abs(free.roll_rad).max()
+    m = isk.evaluate(box, isk.Plan((held,), SENSOR, "held"), cloud_stride=8)
+    assert m.n_points > 0.5 * len(held) * SENSOR.n_points / 8
+    with pytest.raises(ValueError, match="floor"):
+        isk.plan_passes(box, [p], SENSOR, floor_margin_m=-0.01)
+
+
+def test_coverage_passes_beside_the_table_keep_the_housing_above_it():
+    """The L bracket on the table: no pass of its coverage plan brings the housing within
+    the collision check's 10 mm of the table top (each did on two of its sides when the
+    layout and the planner knew no table), and most of it is still covered."""
+    from inspectsdk.collision import MARGIN_M
+
+    bracket = _boxes(
+        "bracket", ((0.2, 0.08, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.08, 0.12), (-0.095, 0, 0.06))
+    )
+    passes = isk.plan_coverage(bracket, SENSOR)
+    plan = isk.plan_passes(bracket, passes, SENSOR)
+    assert min(_housing_low(plan)) >= MARGIN_M
+    free = isk.plan_passes(bracket, isk.plan_coverage(bracket, SENSOR, floor_z_m=-1.0), SENSOR)
+    assert min(_housing_low(free)) < MARGIN_M
+    full = surface_coverage(
+        bracket,
+        isk.evaluate(bracket, plan, cloud_stride=8).cloud_points,
+        candidate_views(),
+        SENSOR,
+    )
+    assert full.share > 0.85, full.share
+
+
+def test_the_floor_test_of_the_housing():
+    """Looking straight down at a point 100 mm above the floor, the housing's window is at
+    200 mm; looking level at a point 60 mm up, the housing reaches 50 mm below it (its
+    100 mm length along the line, the line vertical) or 90 mm (its 140 mm width, off
+    centre by 20 mm, along the scan, the scan vertical)."""
+    from inspectsdk.coverage import housing_above
+
+    down, level = np.array([0.0, 0, -1]), np.array([1.0, 0, 0])
+    pt = np.array([[0.0, 0.0, 0.1]])
+    W_d = SENSOR.working_distance_m
+    assert housing_above(pt, down, np.array([1.0, 0, 0]), SENSOR, W_d, 0.1999)[0]
+    assert not housing_above(pt, down, np.array([1.0, 0, 0]), SENSOR, W_d, 0.2001)[0]
+    pt = np.array([[0.0, 0.0, 0.06]])
+    along = np.array([0.0, 1.0, 0.0])  # scan horizontal: the line vertical
+    assert housing_above(pt, level, along, SENSOR, W_d, 0.0099)[0]
+    assert not housing_above(pt, level, along, SENSOR, W_d, 0.0101)[0]
+    up = np.array([0.0, 0.0, 1.0])  # scan upwards: the box's width vertical, 20 mm lower
+    assert housing_above(pt, level, up, SENSOR, W_d, -0.0301)[0]
+    assert not housing_above(pt, level, up, SENSOR, W_d, -0.0299)[0]

@@ -46,6 +46,11 @@ class BatchScan:
     #: Profiles in a row without a point a scan may take before its first point (a pass
     #: that starts where the camera cannot see the line yet); None: ``max_blind_steps``.
     first_sight_steps: int | None = None
+    #: The floor (the table the part stands on) as a part-frame height [m]: the pitch and
+    #: roll are held back so that the housing (:attr:`SensorSpec.housing_box`) stays
+    #: ``floor_margin_m`` above it (:meth:`keep_above_floor`); None: no floor.
+    floor_z_m: float | None = None
+    floor_margin_m: float = 0.0
 
     def __post_init__(self) -> None:
         self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
@@ -112,6 +117,9 @@ class BatchScan:
         self.alpha_ahead = np.zeros(n)
         self.D_ahead = np.full(n, np.nan)
         self._preview_rays = replace(self.sensor, n_points=PREVIEW_RAYS).ray_directions_sensor
+        size, T_box = self.sensor.housing_box
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        self._housing_corners = (T_box[:3, :3] @ (0.5 * signs * size).T).T + T_box[:3, 3]
 
     # -- geometry ---------------------------------------------------------------------------
     def poses(self, idx: np.ndarray | None = None) -> np.ndarray:
@@ -126,6 +134,35 @@ class BatchScan:
         if self.config.roll:
             T = T @ roll_about_line(self.phi[idx], self.sensor.working_distance_m)
         return T
+
+    def housing_low(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """(k,) the part-frame height of the housing's lowest corner for scans ``idx``."""
+        T = self.poses(idx)
+        return (self._housing_corners @ T[:, 2, :3].T).min(axis=0) + T[:, 2, 3]
+
+    def keep_above_floor(self, idx: np.ndarray) -> None:
+        """Where the housing of a scan in ``idx`` would come closer to the floor than
+        ``floor_margin_m``, scale its pitch and roll towards the pass's nominal orientation
+        (by bisection, to 1/256) until it clears. A scan whose housing does not clear even
+        at the nominal orientation (a pass laid too low) keeps its own."""
+        if self.floor_z_m is None or len(idx) == 0:
+            return
+        low = self.floor_z_m + self.floor_margin_m
+        bad = idx[self.housing_low(idx) < low]
+        if bad.size == 0:
+            return
+        theta, phi = self.theta[bad].copy(), self.phi[bad].copy()
+        self.theta[bad], self.phi[bad] = 0.0, 0.0
+        can = self.housing_low(bad) >= low
+        self.theta[bad[~can]], self.phi[bad[~can]] = theta[~can], phi[~can]
+        bad, theta, phi = bad[can], theta[can], phi[can]
+        lo, hi = np.zeros(bad.size), np.ones(bad.size)
+        for _ in range(8):
+            mid = 0.5 * (lo + hi)
+            self.theta[bad], self.phi[bad] = mid * theta, mid * phi
+            ok = self.housing_low(bad) >= low
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        self.theta[bad], self.phi[bad] = lo * theta, lo * phi
 
     def sense(self, idx: np.ndarray) -> None:
         """Simulate the current profile of scans ``idx`` and update D, α, Δs, centroid."""
@@ -224,6 +261,7 @@ class BatchScan:
         if self.config.roll:  # level the line on the first profile's surface
             lim = self.config.roll_limit_rad
             self.phi = np.clip(-self.beta, -lim, lim)
+            self.keep_above_floor(idx)
             self.prev_c[:] = np.nan
             self.blind[:] = 0
             self.sense(idx)
@@ -260,6 +298,7 @@ class BatchScan:
         self.h[idx] += -dy * np.sin(th) - dz * np.cos(th)
         lim_t = self.config.pitch_limit_rad
         self.theta[idx] = np.clip(th + dth, -lim_t, lim_t)
+        self.keep_above_floor(idx)
         self.steps[idx] += 1
         self.sense(idx)
         r_d, r_t, r_s = reward_terms(
