@@ -17,7 +17,6 @@ import numpy as np
 
 from .errors import SubjectError
 from .part import Part
-from .planner import FLOOR_MARGIN_M
 from .sensor import SensorSpec
 from .simulate import get_raycaster
 
@@ -247,19 +246,15 @@ def housing_fits(
     approach: np.ndarray,
     sensor: SensorSpec,
     floor_z_m: float | None = None,
-    floor_margin_m: float = FLOOR_MARGIN_M,
 ) -> np.ndarray:
     """(m,) for each point: with the sensor looking along ``approach`` and the point at the
     far end of its depth of field, the housing (:attr:`SensorSpec.housing_box`) has room in
     one at least of four turns about the optical axis (the scan direction, which turns it,
-    is free; :func:`housing_clear`), and in that turn, with the point at the working
-    distance (where the planner holds it), the housing stays ``floor_margin_m`` above the
-    floor (z = ``floor_z_m``, the part's lowest point by default; :func:`housing_above`)."""
+    is free; :func:`housing_clear`)."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
     e1, e2 = across_axes(a)
-    floor = (part.bounds[0, 2] if floor_z_m is None else floor_z_m) + floor_margin_m
     fits = np.zeros(len(points), dtype=bool)
     for k in range(4):  # the next turn only where all so far failed
         todo = np.flatnonzero(~fits)
@@ -267,9 +262,7 @@ def housing_fits(
             break
         turn = k * math.pi / 2
         y = math.cos(turn) * e1 + math.sin(turn) * e2
-        above = housing_above(points[todo], a, y, sensor, sensor.working_distance_m, floor)
-        todo = todo[above]
-        fits[todo] = housing_clear(part, points[todo], a, y, sensor, sensor.depth_max_m, -np.inf)
+        fits[todo] = housing_clear(part, points[todo], a, y, sensor, sensor.depth_max_m, floor_z_m)
     return fits
 
 

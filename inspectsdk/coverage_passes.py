@@ -181,10 +181,11 @@ def plan_coverage(
             a patch's scan direction then counts only the tilt across the line that the roll
             leaves. None: for a planner that does not roll (``roll=False``, ``"paper"``).
         floor_z_m: The floor the part stands on (the table), as a part-frame height [m]; the
-            part's lowest point by default. No pass is laid where the housing, at the working
-            distance, would come closer to it than ``plan_passes``' floor margin
-            (:data:`~inspectsdk.planner.FLOOR_MARGIN_M`), and the region counts no sample
-            seen only so.
+            part's lowest point by default. Scan directions are chosen, passes moved and cut
+            so that the housing at the working distance stays ``plan_passes``' floor margin
+            (:data:`~inspectsdk.planner.FLOOR_MARGIN_M`) above it; what that leaves out
+            the scan's uncovered reasons count "between passes". (The region's own housing
+            test keeps the housing above the floor at the far end of the depth of field.)
 
     Raises:
         RegionError: the region selects no face, or no candidate view sees any of it.

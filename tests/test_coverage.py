@@ -417,7 +417,7 @@ def _housing_low(plan, sensor=SENSOR):
     size, T_box = sensor.housing_box
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
     corners = np.c_[0.5 * signs * size, np.ones(8)] @ T_box.T
-    return [float((t.T_part_sensor[:, 2] @ corners.T).min()) for t in plan]
+    return [float((t.T_part_sensor[:, 2] @ corners.T).min()) for t in plan if len(t)]
 
 
 def test_the_planner_keeps_the_housing_above_the_table():
@@ -430,7 +430,8 @@ def test_the_planner_keeps_the_housing_above_the_table():
     a = np.array([0.0, math.sin(math.radians(60)), -math.cos(math.radians(60))])
     # the line's centre on the side's middle (y = -0.05, z = 0.025), the pass along x
     centre = np.array([0.0, -0.05, 0.025]) - a * SENSOR.working_distance_m
-    p = isk.Pass(tuple(centre + [-0.09, 0, 0]), tuple(centre + [0.09, 0, 0]), tuple(a))
+    along = np.array([0.09, 0.0, 0.0])
+    p = isk.Pass(tuple(centre - along), tuple(centre + along), tuple(a))
     free = isk.plan_passes(box, [p], SENSOR, floor_margin_m=None)[0]
     held = isk.plan_passes(box, [p], SENSOR)[0]
     assert free.status == held.status == "complete"
