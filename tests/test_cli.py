@@ -288,3 +288,19 @@ def test_train_seeds_are_checked_before_training(tmp_path, capsys):
     assert main(["train", "--no-ray", "--out", run]) == 2  # --no-ray goes with --seeds
     assert "--seeds" in capsys.readouterr().err
     assert not (tmp_path / "run" / "seed0").exists()
+
+
+def test_the_table_in_the_part_frame():
+    """``--table-z`` and an upright ``--part-pose`` put the table's plane in the part frame
+    for the planner and the layout; a tilted pose leaves it at the part's lowest point."""
+    from scipy.spatial.transform import Rotation
+
+    from inspectsdk.cli.plan import floor_z
+
+    T = np.eye(4)
+    T[:3, 3] = (0.4, -0.1, 0.05)
+    T[:3, :3] = Rotation.from_euler("z", 30, degrees=True).as_matrix()
+    assert floor_z(0.02, T) == pytest.approx(-0.03)
+    assert floor_z(0.0, None) is None
+    T[:3, :3] = Rotation.from_euler("x", 20, degrees=True).as_matrix()
+    assert floor_z(0.0, T) is None

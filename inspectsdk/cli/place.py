@@ -18,7 +18,7 @@ from .common import (
     robot_argument,
     sensor_argument,
 )
-from .plan import _passes
+from .plan import _passes, floor_z
 
 
 def cmd_place(args: argparse.Namespace) -> int:
@@ -27,11 +27,12 @@ def cmd_place(args: argparse.Namespace) -> int:
     name = Path(args.part).stem if Path(args.part).suffix else args.part
     out = OutputFolder(args.out or f"out/{name}-place", force=args.force)
     part = load_part_argument(args.part, args.units, args.force_size)
-    passes = _passes(args, part, sensor)
-    check_reach_anywhere(robot, part, passes, sensor)
-    plan = plan_passes(part, passes, sensor, policy=args.policy, progress=True)
-    print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({plan.planner})")
     T_start = part_pose(args.part_pose, robot.description.T_base_part) if args.part_pose else None
+    floor = floor_z(args.table_z, T_start)
+    passes = _passes(args, part, sensor, floor)
+    check_reach_anywhere(robot, part, passes, sensor)
+    plan = plan_passes(part, passes, sensor, policy=args.policy, progress=True, floor_z_m=floor)
+    print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({plan.planner})")
     found = find_placement(
         plan,
         robot,

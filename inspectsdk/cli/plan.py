@@ -63,7 +63,18 @@ class _PlanJob:
     T_base_part: np.ndarray | None
 
 
-def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequence[Pass]:
+def floor_z(table_z_m: float, T_base_part: np.ndarray | None) -> float | None:
+    """The table top as a part-frame height, where ``--part-pose`` stands the part upright
+    (its z up) on it; None otherwise: the plane of the part's lowest point."""
+    T = T_base_part
+    if T is None or not np.allclose(np.asarray(T)[:3, 2], (0.0, 0.0, 1.0), atol=1e-6):
+        return None
+    return float(table_z_m - np.asarray(T)[2, 3])
+
+
+def _passes(
+    args: argparse.Namespace, part: Part, sensor: SensorSpec, floor_z_m: float | None = None
+) -> Sequence[Pass]:
     along = direction(args.direction)
     passes: Sequence[Pass]
     if args.passes == "boustrophedon":
@@ -75,7 +86,11 @@ def _passes(args: argparse.Namespace, part: Part, sensor: SensorSpec) -> Sequenc
     elif args.passes == "coverage":
         rolled = rolls(args.policy, False if getattr(args, "no_roll", False) else None)
         laid = plan_coverage(
-            part, sensor, overlap=args.overlap, roll_limit_deg=ROLL_LIMIT_DEG if rolled else None
+            part,
+            sensor,
+            overlap=args.overlap,
+            roll_limit_deg=ROLL_LIMIT_DEG if rolled else None,
+            floor_z_m=floor_z_m,
         )
         print(f"{part.name}: coverage passes: " + laid.report().replace("\n", "\n  "))
         passes = laid
@@ -250,7 +265,8 @@ def _mark_colliding(path: Path, hits: int) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     job = _check_plan_arguments(args)
     part = load_part_argument(args.part, args.units, args.force_size, args.step_tolerance)
-    passes = _passes(args, part, job.sensor)
+    floor = floor_z(args.table_z, job.T_base_part)
+    passes = _passes(args, part, job.sensor, floor)
     if job.robot is not None and job.T_base_part is not None:
         check_reach(job.robot, part, passes, job.T_base_part, job.sensor)
     elif job.robot is not None:
@@ -265,6 +281,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         pitch_smoothing=smooth,
         progress=True,
         roll=roll,
+        floor_z_m=floor,
     )
     along = ", ".join(f"{v:g}" for v in np.round(passes[0].direction, 3) + 0.0)
     print(
@@ -312,6 +329,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     backend=args.backend,
                     pitch_smoothing=smooth,
                     roll=roll,
+                    floor_z_m=floor,
                 )
                 m_other = evaluate(
                     part, p_other, job.sensor, seed=args.seed, progress=True, backend=args.backend
