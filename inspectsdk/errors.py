@@ -56,6 +56,9 @@ class SubjectError(InspectError):
         setattr(self, self.subject_attr, subject)
         super().__init__(f"{self.label} {subject!r}: {problem}")
 
+    def __reduce__(self):  # picklable: errors cross process pools
+        return (type(self), (self.subject, self.problem))
+
 
 class MeshError(SubjectError, ValueError):
     """A mesh could not be used: the source and what is wrong with it."""
@@ -88,6 +91,9 @@ class SensorSpecError(InspectError, ValueError):
         self.requirement = requirement
         super().__init__(f"SensorSpec.{field} = {value!r} is invalid: {requirement}")
 
+    def __reduce__(self):
+        return (type(self), (self.field, self.value, self.requirement))
+
 
 class PassError(InspectError, ValueError):
     """A scan pass is malformed or does not cross the part."""
@@ -98,6 +104,9 @@ class PassError(InspectError, ValueError):
         where = "Pass" if pass_index is None else f"Pass {pass_index}"
         super().__init__(f"{where}: {problem}")
 
+    def __reduce__(self):
+        return (type(self), (self.pass_index, self.problem))
+
 
 class PoseError(InspectError, ValueError):
     """Sensor poses are malformed (shape, NaN, not a rigid transform)."""
@@ -106,6 +115,9 @@ class PoseError(InspectError, ValueError):
         self.name = name
         self.problem = problem
         super().__init__(f"{name}: {problem}")
+
+    def __reduce__(self):
+        return (type(self), (self.name, self.problem))
 
 
 class PluginNotFoundError(InspectError, LookupError):
@@ -126,4 +138,8 @@ class PluginNotFoundError(InspectError, LookupError):
             msg += f" Did you mean: {', '.join(close)}?"
         if hint:
             msg += f" {hint}"
+        self._init = (group, name, self.available, hint, what)
         super().__init__(msg)
+
+    def __reduce__(self):
+        return (type(self), self._init)
