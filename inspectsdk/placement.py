@@ -363,13 +363,17 @@ def _path_length(joints) -> float:
 
 def _final(p, plan, robot, scene, sensor, margin_m, workers):
     """A screened placement solved in full, timed and checked."""
+    from .timing import TimingError
     from .timing import time_parameterize as timing
 
     joints = robot.solve(plan, p.T_base_part, workers=workers)
     if not joints.ok:
         bad = sum(len(jp.failures) for jp in joints)
         return replace(p, failure=f"{bad} of {plan.n_profiles} poses not reached in full")
-    traj = timing(joints, robot, sensor, workers=workers)
+    try:
+        traj = timing(joints, robot, sensor, workers=workers)
+    except TimingError as e:  # this placement's motion cannot be timed: the next one
+        return replace(p, failure=f"not timed: {e}")
     report = scene.check_path(traj, p.T_base_part, margin_m, workers=workers)
     failure = "" if report.ok else f"collides: {report.hits[0]}"
     return replace(p, motion_s=traj.duration_s, collisions=report, failure=failure, trajectory=traj)

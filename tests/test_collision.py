@@ -286,3 +286,27 @@ def test_find_placement_on_the_toy_arm():
     assert "--part-pose" not in found.report()  # the report lists placements, not CLI flags
     with pytest.raises(PlacementError, match="yaws"):
         find_placement(plan, robot, part, sensor, yaws=0)
+
+
+def test_a_placement_whose_motion_cannot_be_timed_is_a_failed_finalist(monkeypatch):
+    """toppra may find a move infeasible at one placement (an instance that is not
+    controllable): that finalist fails with the reason, the search goes on to the next."""
+    import inspectsdk.timing as timing
+    from inspectsdk.placement import find_placement
+
+    robot, part = toy_robot(reach_m=0.6), box_part((0.2, 0.1, 0.05), (0.0, 0.0, 0.025))
+    sensor = SensorSpec(n_points=64)
+    plan = plan_passes(part, [centre_pass(part)], sensor, policy="feedback")
+    real, calls = timing.time_parameterize, []
+
+    def first_fails(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise timing.TimingError("move between passes", "toppra found no feasible one")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(timing, "time_parameterize", first_fails)
+    found = find_placement(plan, robot, part, sensor, step_m=0.2, yaws=2, finalists=2)
+    failed = [p for p in found if p.failure.startswith("not timed: ")]
+    assert len(failed) == 1 and "toppra" in failed[0].failure
+    assert found.best is not None and found.best.ok
