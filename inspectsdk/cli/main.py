@@ -64,7 +64,9 @@ def _robot_arguments(p: argparse.ArgumentParser) -> None:
         "--table-z",
         type=float,
         default=0.0,
-        help="height of the table top in the robot base frame [m], an obstacle (default 0)",
+        help="height of the table top in the robot base frame [m], an obstacle (default 0); "
+        "the planner keeps the sensor housing above it (under an upright --part-pose; else "
+        "above the part's lowest point)",
     )
 
 
