@@ -231,10 +231,15 @@ def time_parameterize(
         raise TimingError("plan", "the joint paths have unreachable poses:\n" + joints.report())
     vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin
     segments: list[tuple[np.ndarray, int, float | None]] = []
+    last = None  # the last pass with a pose (a pass that stopped at once has none)
     for k, jp in enumerate(joints):
-        if k > 0:
-            segments.append((_transition(joints, robot, k, retract_m, transition_points), -1, None))
+        if len(jp.q) == 0:
+            continue
+        if last is not None:
+            move = _transition(joints, robot, last, k, retract_m, transition_points)
+            segments.append((move, -1, None))
         segments.append((jp.q, k, sensor.max_profile_rate_hz))
+        last = k
     segments = [s for s in segments if len(s[0]) >= 2]
 
     def job(wp: np.ndarray, k: int, rate: float | None):
@@ -356,12 +361,12 @@ def _sample_segment(
     return t, q[:, :dof], qd[:, :dof] / c, qdd[:, :dof] / c**2, t_wp * c, dur
 
 
-def _transition(joints: JointPaths, robot: Robot, k: int, retract_m: float, n: int):
-    """Joint waypoints from the end of pass k-1 to the start of pass k: retract along the
-    sensor axis, transfer, approach; straight lines in joint space between them."""
+def _transition(joints: JointPaths, robot: Robot, k_from: int, k: int, retract_m: float, n: int):
+    """Joint waypoints from the end of pass ``k_from`` to the start of pass k: retract along
+    the sensor axis, transfer, approach; straight lines in joint space between them."""
     kin = robot.kinematics
     T_fs = joints.T_flange_sensor
-    q_end, q_start = joints[k - 1].q[-1], joints[k].q[0]
+    q_end, q_start = joints[k_from].q[-1], joints[k].q[0]
     keys = [q_end]
     for q in (q_end, q_start):
         T = kin.forward(q) @ T_fs

@@ -28,3 +28,21 @@ def test_plan_solve_time_and_export_without_plugins(tmp_path):
     assert np.all(np.abs(traj.qd) <= robot.description.velocity * (1 + 1e-6))
     path = isk.export(traj, tmp_path / "scan.csv")
     assert path.read_text().splitlines()[0] == "t_s,x_m,y_m,z_m,yaw_rad,pitch_rad,roll_rad,pass"
+
+
+def test_a_pass_that_stopped_at_once_is_stepped_over():
+    """A pass with no pose (the planner stopped it at its first profile) between two
+    others: the move runs from the first to the third, and the timing has their poses."""
+    from inspectsdk.testing import box_part
+
+    part = box_part((0.2, 0.1, 0.05), (0.0, 0.0, 0.025))
+    sensor = isk.SensorSpec(n_points=64)
+    passes = [isk.Pass((-0.11, y, 0.05), (0.11, y, 0.05)) for y in (-0.03, 0.0, 0.03)]
+    plan = isk.plan_passes(part, passes, sensor, policy="feedback")
+    middle = plan[1].take(slice(0, 0), status="housing")
+    plan = isk.Plan((plan[0], middle, plan[2]), sensor, plan.planner)
+    robot = toy_robot()
+    joints = robot.solve(plan, robot.description.T_base_part)
+    traj = isk.time_parameterize(joints, robot, sensor)
+    assert set(np.unique(traj.pass_index)) == {-1, 0, 2}
+    assert np.all(np.abs(traj.qd) <= robot.description.velocity * (1 + 1e-6))
