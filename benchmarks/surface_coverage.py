@@ -59,12 +59,13 @@ def below_table(part, plan, sensor: SensorSpec, margin_m: float = 0.01) -> int:
     """Passes of ``plan`` whose sensor housing comes within ``margin_m`` (the collision
     check's margin) of the table, the plane of the part's lowest point: a robot program
     of such a plan fails its collision check."""
-    size, T_box = sensor.housing_box
-    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-    corners = np.c_[0.5 * signs * size, np.ones(8)] @ T_box.T  # (8, 4), sensor frame
     floor = float(part.bounds[0, 2]) + margin_m
+    corners = sensor.housing_corners
     return sum(
-        bool(len(t) and (np.einsum("nj,kj->nk", t.T_part_sensor[:, 2], corners) < floor).any())
+        bool(
+            len(t)
+            and (t.T_part_sensor[:, 2, :3] @ corners.T + t.T_part_sensor[:, 2, 3:] < floor).any()
+        )
         for t in plan
     )
 

@@ -142,6 +142,15 @@ class SensorSpec:
         return (self.housing_length_m, self.housing_width_m, self.housing_depth_m), T
 
     @cached_property
+    def housing_corners(self) -> np.ndarray:
+        """(8, 3) the corners of :attr:`housing_box` in the sensor frame [m] (read-only)."""
+        size, T = self.housing_box
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        corners = 0.5 * signs * np.asarray(size) + T[:3, 3]
+        corners.setflags(write=False)
+        return corners
+
+    @cached_property
     def camera_position_sensor(self) -> np.ndarray:
         """(3,) float: camera centre in the sensor frame [m]."""
         y = self.camera_side * self.working_distance_m * math.tan(self.triangulation_angle_rad)

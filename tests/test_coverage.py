@@ -414,10 +414,12 @@ def test_a_pass_is_cut_where_the_housing_has_no_room():
 
 def _housing_low(plan, sensor=SENSOR):
     """Per pass of ``plan``: the lowest part-frame height its sensor housing reaches."""
-    size, T_box = sensor.housing_box
-    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-    corners = np.c_[0.5 * signs * size, np.ones(8)] @ T_box.T
-    return [float((t.T_part_sensor[:, 2] @ corners.T).min()) for t in plan if len(t)]
+    c = sensor.housing_corners
+    return [
+        float((t.T_part_sensor[:, 2, :3] @ c.T + t.T_part_sensor[:, 2, 3:]).min())
+        for t in plan
+        if len(t)
+    ]
 
 
 def test_the_planner_keeps_the_housing_above_the_table():

@@ -117,9 +117,6 @@ class BatchScan:
         self.alpha_ahead = np.zeros(n)
         self.D_ahead = np.full(n, np.nan)
         self._preview_rays = replace(self.sensor, n_points=PREVIEW_RAYS).ray_directions_sensor
-        size, T_box = self.sensor.housing_box
-        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-        self._housing_corners = (T_box[:3, :3] @ (0.5 * signs * size).T).T + T_box[:3, 3]
 
     # -- geometry ---------------------------------------------------------------------------
     def poses(self, idx: np.ndarray | None = None) -> np.ndarray:
@@ -138,7 +135,7 @@ class BatchScan:
     def housing_low(self, idx: np.ndarray | None = None) -> np.ndarray:
         """(k,) the part-frame height of the housing's lowest corner for scans ``idx``."""
         T = self.poses(idx)
-        return (self._housing_corners @ T[:, 2, :3].T).min(axis=0) + T[:, 2, 3]
+        return (self.sensor.housing_corners @ T[:, 2, :3].T).min(axis=0) + T[:, 2, 3]
 
     def keep_above_floor(self, idx: np.ndarray) -> None:
         """Where the housing of a scan in ``idx`` would come closer to the floor than
