@@ -178,6 +178,13 @@ def test_compiled_speckle_equals_numpy_to_the_bit():
     assert compiled.dtype == np.float32
     assert np.array_equal(compiled, noise.perlin3_numpy(pts, perm))
     assert np.abs(compiled).max() <= 1.0 and compiled.std() > 0.1
+    # every octave's lattice coordinates made inside the kernel: numpy's float64 ones
+    freq, shifts = 2.0 ** np.arange(4) / 3e-4, rng.uniform(0, 256, (4, 3))
+    surface = (rng.random((20_000, 3)) - 0.5) * 0.4
+    fused = noise.octave_noise(surface, freq, shifts, perm)
+    lattice = (surface[None] * freq[:, None, None] + shifts[:, None, :]).reshape(-1, 3)
+    assert fused.shape == (4, 20_000)
+    assert np.array_equal(fused, noise.perlin3_numpy(lattice, perm).reshape(4, -1))
 
 
 def test_same_seed_same_scan_other_seed_differs(box):

@@ -49,14 +49,26 @@ _CORNERS = np.array([[i, j, k] for k in (0, 1) for j in (0, 1) for i in (0, 1)],
 def perlin3(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
     """Improved Perlin noise (Perlin 2002) at (m, 3) points; float32 values in about [-1, 1].
 
-    Compiled with numba where it is installed (:func:`_perlin3_compiled`: the same float32
+    Compiled with numba where it is installed (:func:`_octaves_compiled`: the same float32
     operations in the same order, so the same values to the bit), else numpy's
     :func:`perlin3_numpy`.
     """
     kernel = _compiled()
     if kernel is None:
         return perlin3_numpy(points, perm)
-    return kernel(np.ascontiguousarray(points, dtype=np.float64), perm, _GX, _GY, _GZ)
+    one = (np.ones(1), np.zeros((1, 3)))
+    return kernel(np.ascontiguousarray(points, dtype=np.float64), *one, perm, _GX, _GY, _GZ)[0]
+
+
+def octave_noise(points: np.ndarray, freq: np.ndarray, shifts: np.ndarray, perm: np.ndarray):
+    """(k, m) float32: :func:`perlin3` of each octave's lattice coordinates
+    ``points * freq[o] + shifts[o]`` of (m, 3) points, for k octaves."""
+    kernel = _compiled()
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    if kernel is None:
+        lattice = (points[None, :, :] * freq[:, None, None] + shifts[:, None, :]).reshape(-1, 3)
+        return perlin3_numpy(lattice, perm).reshape(len(freq), len(points))
+    return kernel(points, freq, shifts, perm, _GX, _GY, _GZ)
 
 
 def perlin3_numpy(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
@@ -89,7 +101,7 @@ _COMPILE_LOCK = threading.Lock()
 
 @lru_cache(maxsize=1)
 def _compiled():
-    """The numba kernel of :func:`perlin3` (:func:`_perlin3_compiled`), compiled (and cached
+    """The numba kernel of :func:`octave_noise` (:func:`_octaves_compiled`), compiled (and cached
     on disk) at first use; None where numba is not installed. Threads that simulate at once
     wait for one import and one compilation. Serial, without the interpreter's lock: the
     simulator's threads run it side by side, and a process that scans alone (each of the
@@ -100,40 +112,53 @@ def _compiled():
             import numba
         except ImportError:
             return None
-        return numba.njit(cache=True, nogil=True)(_perlin3_compiled)
+        return numba.njit(cache=True, nogil=True)(_octaves_compiled)
 
 
-def _perlin3_compiled(points, perm, gx, gy, gz):  # compiled by _compiled
-    """:func:`perlin3_numpy`, point by point: each float32 operation as numpy orders it."""
-    m = points.shape[0]
-    out = np.empty(m, np.float32)
+def _octaves_compiled(points, freq, shifts, perm, gx, gy, gz):  # compiled by _compiled
+    """:func:`octave_noise` point by point: numpy's float64 lattice coordinates, then each
+    float32 operation of :func:`perlin3_numpy` in numpy's order."""
+    k, m = freq.shape[0], points.shape[0]
+    out = np.empty((k, m), np.float32)
     six, fifteen, ten = np.float32(6), np.float32(15), np.float32(10)
-    for n in range(m):
-        px, py, pz = points[n, 0], points[n, 1], points[n, 2]
-        cx, cy, cz = np.floor(px), np.floor(py), np.floor(pz)
-        fx, fy, fz = np.float32(px - cx), np.float32(py - cy), np.float32(pz - cz)
-        x, y, z = np.int32(cx) & 255, np.int32(cy) & 255, np.int32(cz) & 255
-        a = perm[x] + y
-        b = perm[x + 1] + y
-        aa, ab, ba, bb = perm[a] + z, perm[a + 1] + z, perm[b] + z, perm[b + 1] + z
-        corners = (aa, ba, ab, bb, aa + 1, ba + 1, ab + 1, bb + 1)  # x fastest, as numpy's
-        g = np.empty(8, np.float32)
-        for c in range(8):
-            h = perm[corners[c]] & 15
-            dx = fx - np.float32(c & 1)
-            dy = fy - np.float32((c >> 1) & 1)
-            dz = fz - np.float32((c >> 2) & 1)
-            g[c] = gx[h] * dx + gy[h] * dy + gz[h] * dz
-        ux = fx * fx * fx * (fx * (fx * six - fifteen) + ten)
-        uy = fy * fy * fy * (fy * (fy * six - fifteen) + ten)
-        uz = fz * fz * fz * (fz * (fz * six - fifteen) + ten)
-        x00 = g[0] + ux * (g[1] - g[0])
-        x10 = g[2] + ux * (g[3] - g[2])
-        x01 = g[4] + ux * (g[5] - g[4])
-        x11 = g[6] + ux * (g[7] - g[6])
-        y0 = x00 + uy * (x10 - x00)
-        y1 = x01 + uy * (x11 - x01)
-        out[n] = y0 + uz * (y1 - y0)
+    for o in range(k):
+        f, sx, sy, sz = freq[o], shifts[o, 0], shifts[o, 1], shifts[o, 2]
+        for n in range(m):
+            px, py, pz = points[n, 0] * f + sx, points[n, 1] * f + sy, points[n, 2] * f + sz
+            cx, cy, cz = np.floor(px), np.floor(py), np.floor(pz)
+            fx, fy, fz = np.float32(px - cx), np.float32(py - cy), np.float32(pz - cz)
+            x, y, z = np.int32(cx) & 255, np.int32(cy) & 255, np.int32(cz) & 255
+            a = perm[x] + y
+            b = perm[x + 1] + y
+            aa, ab, ba, bb = perm[a] + z, perm[a + 1] + z, perm[b] + z, perm[b + 1] + z
+            # the 8 corners, x fastest (numpy's order): gradient · offset
+            ex, ey, ez = fx - np.float32(1), fy - np.float32(1), fz - np.float32(1)
+            h = perm[aa] & 15
+            g0 = gx[h] * fx + gy[h] * fy + gz[h] * fz
+            h = perm[ba] & 15
+            g1 = gx[h] * ex + gy[h] * fy + gz[h] * fz
+            h = perm[ab] & 15
+            g2 = gx[h] * fx + gy[h] * ey + gz[h] * fz
+            h = perm[bb] & 15
+            g3 = gx[h] * ex + gy[h] * ey + gz[h] * fz
+            h = perm[aa + 1] & 15
+            g4 = gx[h] * fx + gy[h] * fy + gz[h] * ez
+            h = perm[ba + 1] & 15
+            g5 = gx[h] * ex + gy[h] * fy + gz[h] * ez
+            h = perm[ab + 1] & 15
+            g6 = gx[h] * fx + gy[h] * ey + gz[h] * ez
+            h = perm[bb + 1] & 15
+            g7 = gx[h] * ex + gy[h] * ey + gz[h] * ez
+            ux = fx * fx * fx * (fx * (fx * six - fifteen) + ten)
+            uy = fy * fy * fy * (fy * (fy * six - fifteen) + ten)
+            uz = fz * fz * fz * (fz * (fz * six - fifteen) + ten)
+            x00 = g0 + ux * (g1 - g0)
+            x10 = g2 + ux * (g3 - g2)
+            x01 = g4 + ux * (g5 - g4)
+            x11 = g6 + ux * (g7 - g6)
+            y0 = x00 + uy * (x10 - x00)
+            y1 = x01 + uy * (x11 - x01)
+            out[o, n] = y0 + uz * (y1 - y0)
     return out
 
 
@@ -153,11 +178,8 @@ def speckle(
     if amplitude_m == 0 or len(points) == 0:
         return np.zeros(len(points))
     perm, shifts = _tables(seed, octaves)
-    m = len(points)
     freq = 2.0 ** np.arange(octaves) / correlation_m
-    # all octaves in one call: (octaves·m, 3) lattice coordinates
-    lattice = (points[None, :, :] * freq[:, None, None] + shifts[:, None, :]).reshape(-1, 3)
-    values = perlin3(lattice, perm).reshape(octaves, m)
+    values = octave_noise(points, freq, shifts, perm)
     w = persistence ** np.arange(octaves, dtype=np.float32)
     return amplitude_m * (w @ values) / w.sum()
 
