@@ -6,6 +6,7 @@ import logging
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -218,38 +219,18 @@ def evaluate(
         counts = np.zeros(nu * nw, dtype=np.int64)
         centroid_u = np.full(len(T), np.nan)
         for b0, Tb, prof in scans.of(k):
-            v = prof.valid
-            ed_b = (prof.depth[v] - sensor.working_distance_m).astype(np.float32)
-            R = Tb[:, :3, :3]
-            n_s = prof.normals @ R  # each normal in its sensor frame: R^T n
-            nv = n_s[v]  # the valid points' normals in the sensor frame: the angles of those
-            ea_b = np.arctan2(nv[:, 1], -nv[:, 2]).astype(np.float32)
-            e_d.append(ed_b)
-            e_a.append(ea_b)
-            e_i.append(np.arccos(np.clip(-nv[:, 2], -1.0, 1.0)).astype(np.float32))
-            e_x.append(np.arctan2(nv[:, 0], -nv[:, 2]).astype(np.float32))
-            u, w = prof.points @ d - start @ d, prof.points @ x - start @ x
-            cnt = v.sum(axis=1)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                centroid_u[b0 : b0 + len(Tb)] = np.where(v, u, 0.0).sum(axis=1) / cnt
-            iu = np.floor(u[v] / cell).astype(np.int64)
-            iw = np.floor((w[v] + half) / cell).astype(np.int64)
-            inside = (iu >= 0) & (iu < nu) & (iw >= 0) & (iw < nw)
-            counts += np.bincount(iu[inside] * nw + iw[inside], minlength=nu * nw)
-            if cloud_stride == 1:  # the cloud is every valid point: share the error arrays
-                sub = v
-                cloud["d"].append(ed_b)
-                cloud["a"].append(ea_b)
-            else:
-                sub = v.copy()
-                sub[:, np.arange(sensor.n_points) % cloud_stride != 0] = False
-                cloud["d"].append((prof.depth[sub] - sensor.working_distance_m).astype(np.float32))
-                cloud["a"].append(np.arctan2(n_s[..., 1], -n_s[..., 2])[sub].astype(np.float32))
-            cloud["p"].append(prof.points[sub].astype(np.float32))
-            cloud["n"].append(prof.normals[sub].astype(np.float32))
-            rows = np.broadcast_to(np.arange(b0, b0 + len(Tb))[:, None], sub.shape)[sub]
-            cloud["profile"].append(rows.astype(np.uint32))
-            cloud["pass"].append(np.full(len(rows), k, dtype=np.uint16))
+            errors, sub = _score_block(
+                prof, Tb, sensor, (d, x, start), (cell, nu, nw), cloud_stride, counts
+            )
+            centroid_u[b0 : b0 + len(Tb)] = errors["centroid_u"]
+            e_d.append(errors["d"])
+            e_a.append(errors["a"])
+            e_i.append(errors["i"])
+            e_x.append(errors["x"])
+            for key in ("p", "n", "d", "a"):
+                cloud[key].append(sub[key])
+            cloud["profile"].append(sub["profile"] + np.uint32(b0))
+            cloud["pass"].append(np.full(len(sub["profile"]), k, dtype=np.uint16))
             bar.update(len(Tb))
         n_profiles += len(T)
         cu = centroid_u[np.isfinite(centroid_u)]
@@ -336,6 +317,89 @@ def evaluate(
         density_maps=tuple(maps),
         coverage_map=cov,
     )
+
+
+def _score_block(prof, Tb, sensor: SensorSpec, frame, grid, cloud_stride: int, counts):
+    """Score one block of profiles of a pass in one compiled loop over its points.
+
+    ``frame``: the pass's (direction, across, start); ``grid``: its map's (cell [m], cells
+    along, cells across). Adds each valid point to its map cell in ``counts``. Returns the
+    valid points' errors ({"d", "a", "i", "x"}: float32 e_d [m], e_α, incidence and
+    across-tilt [rad]; "centroid_u": each profile's mean coordinate along the pass [m]) and
+    the cloud's points (the valid points of every ``cloud_stride``-th ray: {"p", "n", "d",
+    "a", "profile"}, profile counted from the block's first).
+    """
+    d, x, start = frame
+    cell, nu, nw = grid
+    v = prof.valid
+    n_valid, n_sub = int(v.sum()), int(v[:, ::cloud_stride].sum())
+    e: dict[str, np.ndarray] = {k: np.empty(n_valid, np.float32) for k in ("d", "a", "i", "x")}
+    e["centroid_u"] = np.empty(len(Tb))
+    shared = cloud_stride == 1  # the cloud is every valid point: share the error arrays
+    c: dict[str, np.ndarray] = {k: np.empty((n_sub, 3), np.float32) for k in ("p", "n")}
+    if shared:
+        c["d"], c["a"] = e["d"], e["a"]
+    else:
+        c["d"], c["a"] = np.empty(n_sub, np.float32), np.empty(n_sub, np.float32)
+    c["profile"] = np.empty(n_sub, np.uint32)
+    _block_kernel()(
+        prof.depth, prof.points, prof.normals, v, np.ascontiguousarray(Tb[:, :3, :3]),
+        sensor.working_distance_m, np.asarray(d, np.float64), np.asarray(x, np.float64),
+        float(np.dot(start, d)), float(np.dot(start, x)), cell, sensor.line_width_m / 2,
+        nu, nw, cloud_stride, shared, counts, e["centroid_u"], e["d"], e["a"], e["i"],
+        e["x"], c["p"], c["n"], c["d"], c["a"], c["profile"],
+    )  # fmt: skip
+    return e, c
+
+
+@lru_cache(maxsize=1)
+def _block_kernel():
+    """:func:`_block_loop` compiled (cached on disk), serial and without the interpreter's
+    lock: the simulator's threads scan the next block beside it."""
+    import numba
+
+    return numba.njit(cache=True, nogil=True)(_block_loop)
+
+
+def _block_loop(
+    depth, points, normals, valid, R, wd, d, x, sd, sx, cell, half, nu, nw, stride, shared,
+    counts, centroid, ed, ea, inc, ex, cp, cn, cd, ca, crow,
+):  # fmt: skip
+    """:func:`_score_block`'s loop, compiled by :func:`_block_kernel`."""
+    B, N = valid.shape
+    k = c = 0
+    for b in range(B):
+        su, cnt = 0.0, 0
+        for i in range(N):
+            if not valid[b, i]:
+                continue
+            n0, n1, n2 = normals[b, i, 0], normals[b, i, 1], normals[b, i, 2]
+            # the normal in the sensor frame: R^T n
+            s0 = n0 * R[b, 0, 0] + n1 * R[b, 1, 0] + n2 * R[b, 2, 0]
+            s1 = n0 * R[b, 0, 1] + n1 * R[b, 1, 1] + n2 * R[b, 2, 1]
+            s2 = n0 * R[b, 0, 2] + n1 * R[b, 1, 2] + n2 * R[b, 2, 2]
+            e_d = np.float32(depth[b, i] - wd)
+            e_a = np.float32(np.arctan2(s1, -s2))
+            ed[k], ea[k] = e_d, e_a
+            inc[k] = np.float32(np.arccos(min(max(-s2, -1.0), 1.0)))
+            ex[k] = np.float32(np.arctan2(s0, -s2))
+            k += 1
+            p0, p1, p2 = points[b, i, 0], points[b, i, 1], points[b, i, 2]
+            u = p0 * d[0] + p1 * d[1] + p2 * d[2] - sd
+            w = p0 * x[0] + p1 * x[1] + p2 * x[2] - sx
+            su += u
+            cnt += 1
+            iu, iw = np.floor(u / cell), np.floor((w + half) / cell)
+            if iu >= 0 and iu < nu and iw >= 0 and iw < nw:
+                counts[np.int64(iu) * nw + np.int64(iw)] += 1
+            if i % stride == 0:
+                cp[c, 0], cp[c, 1], cp[c, 2] = p0, p1, p2
+                cn[c, 0], cn[c, 1], cn[c, 2] = n0, n1, n2
+                if not shared:
+                    cd[c], ca[c] = e_d, e_a
+                crow[c] = b
+                c += 1
+        centroid[b] = su / cnt if cnt else np.nan
 
 
 class _Scans:

@@ -108,3 +108,44 @@ def test_incidence_sees_a_surface_tilted_across_the_line():
         noise=False,
     )
     assert m0.incidence_mae_deg == pytest.approx(0.0, abs=1e-4)
+
+
+@pytest.mark.parametrize("stride", [1, 8])
+def test_compiled_block_scoring_equals_numpy(stride):
+    """The compiled per-block scoring gives numpy's errors, map counts and cloud."""
+    from inspectsdk.metrics import _score_block
+
+    part, sensor = isk.parts.pen_holder(), isk.SensorSpec()
+    plan = isk.plan_passes(part, isk.default_passes(part, sensor), sensor, policy="straight")
+    T, p = plan[0].T_part_sensor[:100], plan[0].scan_pass
+    prof = isk.simulate_profiles(part, T, sensor, noise=True)
+    d, a, start = p.direction, p.approach_unit, np.asarray(p.start)
+    x = np.cross(d, a)
+    cell, half = 1e-3, sensor.line_width_m / 2
+    nu, nw = int(np.ceil(p.length_m / cell)), int(np.ceil(2 * half / cell))
+    counts = np.zeros(nu * nw, np.int64)
+    e, c = _score_block(prof, T, sensor, (d, x, start), (cell, nu, nw), stride, counts)
+
+    # numpy's
+    v = prof.valid
+    assert 0 < v.sum() < v.size  # misses and valid points both
+    n_s = prof.normals @ T[:, :3, :3]
+    nv = n_s[v]
+    assert np.array_equal(e["d"], (prof.depth[v] - sensor.working_distance_m).astype(np.float32))
+    assert np.array_equal(e["a"], np.arctan2(nv[:, 1], -nv[:, 2]).astype(np.float32))
+    assert np.array_equal(e["i"], np.arccos(np.clip(-nv[:, 2], -1, 1)).astype(np.float32))
+    assert np.array_equal(e["x"], np.arctan2(nv[:, 0], -nv[:, 2]).astype(np.float32))
+    u, w = prof.points @ d - start @ d, prof.points @ x - start @ x
+    with np.errstate(invalid="ignore", divide="ignore"):
+        centroid = np.where(v, u, 0.0).sum(axis=1) / v.sum(axis=1)
+    np.testing.assert_allclose(e["centroid_u"], centroid, rtol=1e-12, atol=1e-15)
+    iu, iw = np.floor(u[v] / cell).astype(int), np.floor((w[v] + half) / cell).astype(int)
+    inside = (iu >= 0) & (iu < nu) & (iw >= 0) & (iw < nw)
+    assert np.array_equal(counts, np.bincount(iu[inside] * nw + iw[inside], minlength=nu * nw))
+    sub = v.copy()
+    sub[:, np.arange(sensor.n_points) % stride != 0] = False
+    assert np.array_equal(c["p"], prof.points[sub].astype(np.float32))
+    assert np.array_equal(c["n"], prof.normals[sub].astype(np.float32))
+    assert np.array_equal(c["d"], (prof.depth[sub] - sensor.working_distance_m).astype(np.float32))
+    assert np.array_equal(c["a"], np.arctan2(n_s[..., 1], -n_s[..., 2])[sub].astype(np.float32))
+    assert np.array_equal(c["profile"], np.nonzero(sub)[0].astype(np.uint32))
