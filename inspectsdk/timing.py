@@ -374,6 +374,9 @@ def _transition(joints: JointPaths, robot: Robot, k_from: int, k: int, retract_m
         sol = kin.inverse(T @ np.linalg.inv(T_fs), q)
         keys.append(sol if sol is not None else q)
     keys.append(q_start)
+    # a retract out of reach keeps its pass's end: no segment of no length (toppra finds a
+    # path that stands still for a stretch not controllable)
+    keys = [q for i, q in enumerate(keys) if i == 0 or not np.array_equal(q, keys[i - 1])]
     out = [keys[0]]
     for a, b in itertools.pairwise(keys):
         s = np.linspace(0, 1, n)[1:, None]

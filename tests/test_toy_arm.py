@@ -46,3 +46,23 @@ def test_a_pass_that_stopped_at_once_is_stepped_over():
     traj = isk.time_parameterize(joints, robot, sensor)
     assert set(np.unique(traj.pass_index)) == {-1, 0, 2}
     assert np.all(np.abs(traj.qd) <= robot.description.velocity * (1 + 1e-6))
+
+
+def test_a_move_whose_retracts_are_out_of_reach_is_timed(monkeypatch):
+    """Where the retract poses have no IK solution the move runs straight from one pass's
+    end to the next one's start (a segment of no length made toppra fail)."""
+    part = isk.parts.pen_holder()
+    sensor = isk.SensorSpec(n_points=64)
+    there = isk.centre_pass(part)
+    plan = isk.plan_passes(part, [there, there.reversed()], sensor, policy="feedback")
+    robot = toy_robot()
+    joints = robot.solve(plan, robot.description.T_base_part)
+    assert joints.ok, joints.report()
+    monkeypatch.setattr(robot.kinematics, "inverse", lambda T, q0=None: None)
+    traj = isk.time_parameterize(joints, robot, sensor)
+    move = traj.q[traj.pass_index == -1]
+    assert len(move) > 2 and np.all(np.abs(traj.qd) <= robot.description.velocity * (1 + 1e-6))
+    # the move lies on the straight line in joint space between the two passes' ends
+    a, b = joints[0].q[-1], joints[1].q[0]
+    s = (move - a) @ (b - a) / ((b - a) @ (b - a))
+    np.testing.assert_allclose(move, a + s[:, None] * (b - a), atol=1e-6)
