@@ -175,7 +175,9 @@ class SurfaceBound:
     a sphere's centre to the nearest of the surface's points (its vertices, and a grid on each
     face longer than ``max_edge_m``; a KD-tree), less how far a point of a face can lie from
     the nearest of them (at most max_edge/√3), less the radius. Beyond ``reach_m`` from the
-    surface the bound is ``reach_m`` less the radius."""
+    surface the bound is ``reach_m`` less the radius. ``eps`` > 0: the nearest point found
+    only to within 1 + eps of its distance (far faster far above a dense surface, where
+    thousands are about as near), the bound divided by that."""
 
     def __init__(
         self,
@@ -184,13 +186,14 @@ class SurfaceBound:
         max_edge_m: float = 0.01,
         reach_m: float = 0.2,
         pool=None,
+        eps: float = 0.0,
     ):
         """``pool``: an executor to build the KD-tree on (it lets the interpreter go, so
         other work goes on beside it); :meth:`wait` for it, or the first bound asked does."""
         from scipy.spatial import cKDTree
 
         points, self.slack_m = surface_points(vertices, faces, max_edge_m)
-        self.reach_m = float(reach_m)
+        self.reach_m, self.eps = float(reach_m), float(eps)
         self._building = None if pool is None else pool.submit(cKDTree, points)
         self._tree = cKDTree(points) if pool is None else None
 
@@ -206,8 +209,10 @@ class SurfaceBound:
 
     def __call__(self, centres: np.ndarray, radius: float) -> np.ndarray:
         """(n,) lower bounds on the distance from spheres (n, 3) of this radius [m]."""
-        d = self.tree().query(centres, distance_upper_bound=self.reach_m + self.slack_m)[0]
-        return np.minimum(d, self.reach_m + self.slack_m) - self.slack_m - radius
+        eps = self.eps
+        far = self.reach_m + self.slack_m
+        d = self.tree().query(centres, eps=eps, distance_upper_bound=far * (1 + eps))[0]
+        return np.minimum(d / (1 + eps), far) - self.slack_m - radius
 
 
 def advance(
@@ -322,35 +327,55 @@ def cover(kind: str, size: tuple[float, ...], vertices: np.ndarray | None):
     return grid @ T[:3, :3].T + T[:3, 3], 0.5 * float(np.linalg.norm(cell))
 
 
+class HousingCheck:
+    """The sensor housing's (:attr:`SensorSpec.housing_box`) clearance to a part at sensor
+    poses: a cheap lower bound (:func:`covered_bound`) where that is enough, coal's exact
+    distance where it is not."""
+
+    def __init__(self, part, sensor, near_m: float = 0.05):
+        size, self.T_sensor_box = sensor.housing_box
+        self.exact = Distance(primitive("box", size), mesh(part.vertices, part.faces))
+        self.surface = SurfaceBound(part.vertices, part.faces, eps=0.2)
+        self.cover = cover("box", size, None)
+        self.sphere = sphere(*self.cover)
+        self.near_m = float(near_m)
+        #: a point of the box lies within this of the sensor's origin [m]
+        self.reach_m = float(np.linalg.norm(self.T_sensor_box[:3, 3] + self.sphere[0]))
+        self.reach_m += self.sphere[1]
+
+    def clearance(self, T_part_sensor: np.ndarray, margin_m: float) -> float:
+        """At the pose (4, 4): a lower bound on the clearance where it is at least
+        ``margin_m``, else the exact clearance [m] (negative: overlap)."""
+        Ts = T_part_sensor @ self.T_sensor_box
+        b = covered_bound(self.surface, Ts, self.sphere, self.cover, margin_m + self.near_m)
+        return b if b >= margin_m else self.exact(Ts)
+
+    def clear(self, T_part_sensor: np.ndarray, margin_m: float) -> np.ndarray:
+        """(k,) at each of the poses (k, 4, 4): the housing keeps ``margin_m`` from the part."""
+        return np.array([self.clearance(T, margin_m) >= margin_m for T in T_part_sensor], bool)
+
+
 def housing_clearance(
     part,
     T_part_sensor: np.ndarray,
     sensor,
     margin_m: float,
     near_m: float = 0.05,
+    check: HousingCheck | None = None,
 ) -> tuple[int | None, float]:
     """The first pose at which the sensor housing comes closer than ``margin_m`` to the part,
     along sensor poses (n, 4, 4) in the part frame, and that clearance; (None, the smallest
-    clearance found) where it stays clear."""
+    clearance found) where it stays clear. ``check``: the part's :class:`HousingCheck`
+    (built here by default)."""
     T = np.asarray(T_part_sensor, dtype=float)
     if len(T) == 0:
         return None, float("inf")
-    size, T_sensor_box = sensor.housing_box
-    exact = Distance(primitive("box", size), mesh(part.vertices, part.faces))
-    surface = SurfaceBound(part.vertices, part.faces)
-    box_cover = cover("box", size, None)
-    box_sphere = sphere(*box_cover)
+    check = HousingCheck(part, sensor, near_m) if check is None else check
     dp = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
-    Ts = T @ T_sensor_box
-    # a point of the box lies within this of the sensor's origin
-    reach = float(np.linalg.norm(T_sensor_box[:3, 3] + box_sphere[0])) + box_sphere[1]
-    travel = np.concatenate([[0.0], np.cumsum(dp + reach * turns(T[:-1, :3, :3], T[1:, :3, :3]))])
-
-    def dist(i: int) -> float:
-        b = covered_bound(surface, Ts[i], box_sphere, box_cover, margin_m + near_m)
-        return b if b >= margin_m else exact(Ts[i])
-
-    best, hits = advance(dist, travel, margin_m)
+    travel = np.concatenate(
+        [[0.0], np.cumsum(dp + check.reach_m * turns(T[:-1, :3, :3], T[1:, :3, :3]))]
+    )
+    best, hits = advance(lambda i: check.clearance(T[i], margin_m), travel, margin_m)
     if hits:
         return hits[0][0], hits[0][1]
     return None, best

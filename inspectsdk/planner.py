@@ -29,11 +29,15 @@ log = logging.getLogger(__name__)
 #: plan_passes' default pitch smoothing, σ in profiles (chosen on the held-out
 #: procedural surfaces, ``benchmarks/smoothing.py``).
 PITCH_SMOOTHING = 1.0
-#: The default clearance [m] the sensor housing keeps from the part while planning.
-HOUSING_MARGIN_M = 0.005
+#: The default clearance [m] the sensor housing keeps from the part while planning: the
+#: collision check's margin (:data:`inspectsdk.collision.MARGIN_M`, 10 mm) and 1 mm more.
+HOUSING_MARGIN_M = 0.011
 #: The default clearance [m] the sensor housing keeps above the floor while planning: the
 #: collision check's margin (:data:`inspectsdk.collision.MARGIN_M`, 10 mm) and 5 mm more.
 FLOOR_MARGIN_M = 0.015
+#: The closed-loop planners hold the housing this much farther from the part than the
+#: housing margin [m]: the slack the pitch smoothing after them takes.
+HOLD_SLACK_M = 0.002
 
 
 def pose(position: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -157,9 +161,11 @@ def plan_passes(
             itself. None (the default): every closed-loop planner rolls but ``"paper"``, the
             shipped policy in the paper's two-DOF task; False: none rolls. "straight" never
             rolls.
-        housing_margin_m: A pass stops (status "housing") at the first pose at which the
-            sensor housing (:attr:`SensorSpec.housing_box`) would come closer than this to
-            the part, as over a feature taller than the depth of field; None: no check.
+        housing_margin_m: The closed-loop planners hold their pitch and roll back towards
+            the pass's nominal orientation wherever the sensor housing
+            (:attr:`SensorSpec.housing_box`) would come closer than this to the part; a
+            pass stops (status "housing") at the first pose at which it still would, as
+            over a feature taller than the depth of field. None: no check.
         floor_z_m: The floor the part stands on (the table), as a part-frame height [m]; the
             part's lowest point by default.
         floor_margin_m: The closed-loop planners hold their pitch and roll back towards the
@@ -184,6 +190,7 @@ def plan_passes(
     if len(passes) == 0:
         raise PassError(None, "no passes given")
     check_pitch_smoothing(pitch_smoothing)  # before any planning
+    check = None  # the part's housing check, built once where it is asked for
     if floor_margin_m is not None and not (math.isfinite(floor_margin_m) and floor_margin_m >= 0):
         raise ValueError(
             f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
@@ -203,9 +210,12 @@ def plan_passes(
                 float(part.bounds[0, 2]) if floor_z_m is None else float(floor_z_m),
                 float(floor_margin_m),
             )
+        if housing_margin_m is not None:
+            check = _housing_check(part, sensor)
         trajs = _closed_loop(
-            part, passes, sensor, fn, backend, cfg, seed, fallback, progress, floor
-        )
+            part, passes, sensor, fn, backend, cfg, seed, fallback, progress, floor,
+            None if housing_margin_m is None else (check, housing_margin_m + HOLD_SLACK_M),
+        )  # fmt: skip
         W_d = sensor.working_distance_m
         trajs = tuple(smooth_pitch(t, pitch_smoothing, W_d) for t in trajs)
         # the default, rolling, unmarked; a planner that would roll, told not to, marked
@@ -213,8 +223,9 @@ def plan_passes(
         if not cfg.roll and name != "paper":
             name += " (no roll)"
     if housing_margin_m is not None:
+        check = _housing_check(part, sensor) if check is None else check
         trajs = tuple(
-            _housing_stop(part, t, k, sensor, housing_margin_m) for k, t in enumerate(trajs)
+            _housing_stop(part, t, k, sensor, housing_margin_m, check) for k, t in enumerate(trajs)
         )
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
     plan = Plan(trajs, sensor, str(name))
@@ -226,13 +237,20 @@ def plan_passes(
     return fit_to_robot(plan, robot, part, T_bp)
 
 
+def _housing_check(part: Part, sensor: SensorSpec):
+    """The part's :class:`~inspectsdk._coal.HousingCheck`."""
+    from ._coal import HousingCheck
+
+    return HousingCheck(part, sensor)
+
+
 def _housing_stop(
-    part: Part, traj: SensorTrajectory, k: int, sensor: SensorSpec, margin_m: float
+    part: Part, traj: SensorTrajectory, k: int, sensor: SensorSpec, margin_m: float, check
 ) -> SensorTrajectory:
     """The trajectory up to the first pose at which the housing would touch the part."""
     from ._coal import housing_clearance
 
-    first, _ = housing_clearance(part, traj.T_part_sensor, sensor, margin_m)
+    first, _ = housing_clearance(part, traj.T_part_sensor, sensor, margin_m, check=check)
     if first is None:
         return traj
     log.warning(
@@ -303,6 +321,7 @@ def _closed_loop(
     fallback: Callable[..., np.ndarray] | None = None,
     progress: bool = False,
     floor: tuple[float, float] | None = None,
+    housing: tuple[Any, float] | None = None,
 ) -> tuple[SensorTrajectory, ...]:
     from tqdm import tqdm
 
@@ -312,9 +331,11 @@ def _closed_loop(
     first_sight = math.ceil(0.5 * sensor.line_width_m / sensor.profile_spacing_m)
     first_sight = max(first_sight, config.max_blind_steps)
     floor_z, floor_margin = (None, 0.0) if floor is None else floor
+    check, margin = (None, 0.0) if housing is None else housing
     scan = BatchScan(
-        part, passes, sensor, config, backend, seed, first_sight, floor_z, floor_margin
-    )
+        part, passes, sensor, config, backend, seed, first_sight, floor_z, floor_margin,
+        check, margin,
+    )  # fmt: skip
     known = np.array([p.surface_m is not None for p in passes])
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
     # per step: which passes moved, their new poses and pitches (assembled per pass at the end)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -48,9 +49,14 @@ class BatchScan:
     first_sight_steps: int | None = None
     #: The floor (the table the part stands on) as a part-frame height [m]: the pitch and
     #: roll are held back so that the housing (:attr:`SensorSpec.housing_box`) stays
-    #: ``floor_margin_m`` above it (:meth:`keep_above_floor`); None: no floor.
+    #: ``floor_margin_m`` above it (:meth:`hold_back`); None: no floor.
     floor_z_m: float | None = None
     floor_margin_m: float = 0.0
+    #: The part's housing check (an :class:`inspectsdk._coal.HousingCheck`): the pitch and
+    #: roll are held back so that the housing keeps ``housing_margin_m`` from the part
+    #: (:meth:`hold_back`); None: the part is not watched.
+    housing_check: Any = None
+    housing_margin_m: float = 0.0
 
     def __post_init__(self) -> None:
         self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
@@ -137,27 +143,39 @@ class BatchScan:
         T = self.poses(idx)
         return (self.sensor.housing_corners @ T[:, 2, :3].T).min(axis=0) + T[:, 2, 3]
 
-    def keep_above_floor(self, idx: np.ndarray) -> None:
+    def housing_clear(self, idx: np.ndarray) -> np.ndarray:
+        """(k,) for scans ``idx``: the housing keeps ``floor_margin_m`` above the floor and
+        ``housing_margin_m`` from the part (where they are watched)."""
+        ok = np.ones(len(idx), dtype=bool)
+        if self.floor_z_m is not None:
+            ok &= self.housing_low(idx) >= self.floor_z_m + self.floor_margin_m
+        if self.housing_check is not None:
+            todo = np.flatnonzero(ok)
+            ok[todo] = self.housing_check.clear(self.poses(idx[todo]), self.housing_margin_m)
+        return ok
+
+    def hold_back(self, idx: np.ndarray) -> None:
         """Where the housing of a scan in ``idx`` would come closer to the floor than
-        ``floor_margin_m``, scale its pitch and roll towards the pass's nominal orientation
-        (by bisection, to 1/256) until it clears. A scan whose housing does not clear even
-        at the nominal orientation (a pass laid too low) keeps its own."""
-        if self.floor_z_m is None or len(idx) == 0:
+        ``floor_margin_m`` or to the part than ``housing_margin_m``
+        (:meth:`housing_clear`), scale its pitch and roll towards the pass's nominal
+        orientation (by bisection, to 1/256) until it clears. A scan whose housing does not
+        clear even at the nominal orientation (a pass laid too low, or too near a wall)
+        keeps its own."""
+        if (self.floor_z_m is None and self.housing_check is None) or len(idx) == 0:
             return
-        low = self.floor_z_m + self.floor_margin_m
-        bad = idx[self.housing_low(idx) < low]
+        bad = idx[~self.housing_clear(idx)]
         if bad.size == 0:
             return
         theta, phi = self.theta[bad].copy(), self.phi[bad].copy()
         self.theta[bad], self.phi[bad] = 0.0, 0.0
-        can = self.housing_low(bad) >= low
+        can = self.housing_clear(bad)
         self.theta[bad[~can]], self.phi[bad[~can]] = theta[~can], phi[~can]
         bad, theta, phi = bad[can], theta[can], phi[can]
         lo, hi = np.zeros(bad.size), np.ones(bad.size)
         for _ in range(8):
             mid = 0.5 * (lo + hi)
             self.theta[bad], self.phi[bad] = mid * theta, mid * phi
-            ok = self.housing_low(bad) >= low
+            ok = self.housing_clear(bad)
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         self.theta[bad], self.phi[bad] = lo * theta, lo * phi
 
@@ -258,7 +276,7 @@ class BatchScan:
         if self.config.roll:  # level the line on the first profile's surface
             lim = self.config.roll_limit_rad
             self.phi = np.clip(-self.beta, -lim, lim)
-            self.keep_above_floor(idx)
+            self.hold_back(idx)
             self.prev_c[:] = np.nan
             self.blind[:] = 0
             self.sense(idx)
@@ -295,7 +313,7 @@ class BatchScan:
         self.h[idx] += -dy * np.sin(th) - dz * np.cos(th)
         lim_t = self.config.pitch_limit_rad
         self.theta[idx] = np.clip(th + dth, -lim_t, lim_t)
-        self.keep_above_floor(idx)
+        self.hold_back(idx)
         self.steps[idx] += 1
         self.sense(idx)
         r_d, r_t, r_s = reward_terms(
