@@ -256,3 +256,60 @@ def test_unknown_backend_lists_installed(box):
     expect = r"'embre'.*Installed: .*embree.*Did you mean: embree"
     with pytest.raises(PluginNotFoundError, match=expect):
         isk.simulate_profiles(box, np.eye(4), backend="embre")
+
+
+def _numpy_profiles(part, T, sensor, seed):
+    """simulate_profiles' arithmetic in numpy, one chunk (noise on): the reference of the
+    compiled per-ray kernels."""
+    from inspectsdk.simulate.noise import speckle
+    from inspectsdk.simulate.profiles import _CAMERA_RAY_EPS_M
+    from inspectsdk.simulate.raycaster import get_raycaster
+
+    caster, s, (m, N) = get_raycaster(part), sensor, (len(T), sensor.n_points)
+    ds = s.ray_directions_sensor
+    R, o = T[:, :3, :3], T[:, :3, 3]
+    d = (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
+    orig = np.repeat(o, N, axis=0)
+    t, _, normal = caster.first_hit(orig, d)
+    hit = np.isfinite(t)
+    t_h = np.where(hit, t, np.nan)
+    depth = (t_h.reshape(m, N) * ds[:, 2]).reshape(-1)
+    p = orig + t_h[:, None] * d
+    cos_max = math.cos(s.max_incidence_rad)
+    with np.errstate(invalid="ignore"):
+        cand = hit & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)
+        cand &= -np.einsum("ij,ij->i", normal, d) >= cos_max
+    cam = o + R @ s.camera_position_sensor
+    idx = np.flatnonzero(cand)
+    v = cam[idx // N] - p[idx]
+    dist = np.linalg.norm(v, axis=1)
+    u = v / dist[:, None]
+    see = np.einsum("ij,ij->i", normal[idx], u) >= cos_max
+    idx, u, dist = idx[see], u[see], dist[see]
+    eps = _CAMERA_RAY_EPS_M
+    blocked = caster.occluded(p[idx] + eps * u, u, dist - 2 * eps)
+    valid = np.zeros(m * N, dtype=bool)
+    valid[idx[~blocked]] = True
+    vi = np.flatnonzero(valid)
+    rng = np.random.default_rng([seed, 0, 0])
+    dz = rng.normal(0.0, s.depth_noise_sigma_m, len(vi)) + speckle(
+        p[vi], s.speckle_amplitude_m, s.speckle_correlation_m, s.speckle_octaves,
+        s.speckle_persistence, seed,
+    )  # fmt: skip
+    depth[vi] += dz
+    p[vi] += (dz / np.tile(ds[:, 2], m)[vi])[:, None] * d[vi]
+    return depth.reshape(m, N), p.reshape(m, N, 3), valid.reshape(m, N)
+
+
+def test_compiled_rays_equal_numpy_to_the_bit():
+    """The per-ray kernels do numpy's float64 operations in numpy's order: the same scan
+    (tilted poses over the pen holder: misses, grazing rays, shadows and noise)."""
+    part, sensor = isk.parts.pen_holder(), isk.SensorSpec()
+    plan = isk.plan_passes(part, isk.default_passes(part, sensor), sensor)
+    T = plan[0].T_part_sensor[::10][:32]  # one chunk
+    got = isk.simulate_profiles(part, T, sensor, noise=True, seed=5)
+    depth, points, valid = _numpy_profiles(part, T, sensor, 5)
+    assert 0 < valid.sum() < valid.size
+    assert np.array_equal(got.valid, valid)
+    assert np.array_equal(got.depth, depth, equal_nan=True)
+    assert np.array_equal(got.points, points, equal_nan=True)

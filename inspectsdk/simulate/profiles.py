@@ -12,6 +12,7 @@ import trimesh
 
 from ..errors import PoseError
 from ..sensor import SensorSpec
+from ._kernels import kernels as _kernels
 from .noise import speckle
 from .raycaster import RayCaster, get_raycaster
 
@@ -148,6 +149,7 @@ class _ChunkWork:
         self.caster, self.sensor, self.T, self.out = caster, sensor, T, out
         self.noise, self.seed, self.stream = noise, seed, stream
         self.cos_max = math.cos(sensor.max_incidence_rad)
+        self.ds_z = np.ascontiguousarray(sensor.ray_directions_sensor[:, 2])
 
     def __call__(self, chunk: tuple[int, int]) -> None:
         i0, i1 = chunk
@@ -158,24 +160,13 @@ class _ChunkWork:
         d = (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
         orig = np.repeat(o, N, axis=0)
         t, face, normal = self.caster.first_hit(orig, d)
-        hit = np.isfinite(t)
-        t_h = np.where(hit, t, np.nan)
-        depth = (t_h.reshape(m, N) * ds[:, 2]).reshape(-1)
-        p = orig + t_h[:, None] * d
-        with np.errstate(invalid="ignore"):
-            cand = hit & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)
-            cand &= -np.einsum("ij,ij->i", normal, d) >= self.cos_max
         cam = o + R @ s.camera_position_sensor  # (m, 3)
-        every = bool(cand.all())  # where every ray is a candidate: no gathers (the same values)
-        idx = np.arange(m * N) if every else np.flatnonzero(cand)
-        p_c = p if every else p[idx]
-        v = (cam[:, None, :] - p.reshape(m, N, 3)).reshape(-1, 3) if every else cam[idx // N] - p_c
-        dist = np.linalg.norm(v, axis=1)
-        u = v / dist[:, None]
-        see = np.einsum("ij,ij->i", normal if every else normal[idx], u) >= self.cos_max
-        if not see.all():
-            idx, u, dist, p_c = idx[see], u[see], dist[see], p_c[see]
-        blocked = self.caster.occluded(p_c + _CAMERA_RAY_EPS_M * u, u, dist - 2 * _CAMERA_RAY_EPS_M)
+        depth, p, idx, c_o, c_u, c_len = _kernels().profile_rays(
+            np.ascontiguousarray(t, dtype=np.float64), np.ascontiguousarray(o), d,
+            np.ascontiguousarray(normal, dtype=np.float64), self.ds_z, cam, N, s.depth_min_m,
+            s.depth_max_m, self.cos_max, _CAMERA_RAY_EPS_M,
+        )  # fmt: skip
+        blocked = self.caster.occluded(c_o, c_u, c_len)
         valid = np.zeros(m * N, dtype=bool)
         valid[idx[~blocked]] = True
         if self.noise:
@@ -189,9 +180,8 @@ class _ChunkWork:
                 s.speckle_persistence,
                 self.seed,
             )
-            depth[vi] += dz
             # the measured point moves along its laser ray
-            p[vi] += (dz / np.tile(ds[:, 2], m)[vi])[:, None] * d[vi]
+            _kernels().move_along_rays(depth, p, d, vi, dz, self.ds_z, N)
         out.depth[i0:i1] = depth.reshape(m, N)
         out.points[i0:i1] = p.reshape(m, N, 3)
         out.normals[i0:i1] = normal.reshape(m, N, 3)

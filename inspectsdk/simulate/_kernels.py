@@ -1,0 +1,76 @@
+"""The simulator's per-ray arithmetic, compiled with numba: each float64 operation as the
+numpy code it replaces orders it (the same values to the bit), in one pass over the rays."""
+
+from __future__ import annotations
+
+import threading
+from functools import lru_cache
+from types import SimpleNamespace
+
+import numpy as np
+
+_LOCK = threading.Lock()
+
+
+@lru_cache(maxsize=1)
+def kernels() -> SimpleNamespace:
+    """The compiled kernels (cached on disk), serial and without the interpreter's lock:
+    the simulator's threads run them side by side. Threads that ask at once wait for one
+    compilation."""
+    with _LOCK:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True)
+        return SimpleNamespace(profile_rays=jit(profile_rays), move_along_rays=jit(move_along_rays))
+
+
+def profile_rays(t, o, d, normal, ds_z, cam, n_rays, depth_min, depth_max, cos_max, eps):
+    """One chunk's rays after their first hits: (depth (m,), points (m, 3), and for the
+    points the camera may see — hit, in the measuring range, within the incidence limit
+    of the laser and of the camera — their ray ids, the camera rays' origins (``eps`` off
+    the surface), directions and lengths). ``o`` (poses, 3): each pose's origin, ray k
+    from pose k // ``n_rays``; ``ds_z`` (n_rays,): each ray's z in the sensor frame;
+    ``cam`` (poses, 3): each pose's camera."""
+    m = t.shape[0]
+    depth = np.empty(m)
+    p = np.empty((m, 3))
+    idx = np.empty(m, np.int64)
+    c_o = np.empty((m, 3))
+    c_u = np.empty((m, 3))
+    c_len = np.empty(m)
+    c = 0
+    for k in range(m):
+        j = k // n_rays
+        tk = t[k] if np.isfinite(t[k]) else np.nan
+        depth[k] = tk * ds_z[k % n_rays]
+        p0 = o[j, 0] + tk * d[k, 0]
+        p1 = o[j, 1] + tk * d[k, 1]
+        p2 = o[j, 2] + tk * d[k, 2]
+        p[k, 0], p[k, 1], p[k, 2] = p0, p1, p2
+        if not (np.isfinite(t[k]) and depth[k] >= depth_min and depth[k] <= depth_max):
+            continue
+        if -(normal[k, 0] * d[k, 0] + normal[k, 1] * d[k, 1] + normal[k, 2] * d[k, 2]) < cos_max:
+            continue
+        v0, v1, v2 = cam[j, 0] - p0, cam[j, 1] - p1, cam[j, 2] - p2
+        dist = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        u0, u1, u2 = v0 / dist, v1 / dist, v2 / dist
+        if normal[k, 0] * u0 + normal[k, 1] * u1 + normal[k, 2] * u2 < cos_max:
+            continue
+        idx[c] = k
+        c_o[c, 0], c_o[c, 1], c_o[c, 2] = p0 + eps * u0, p1 + eps * u1, p2 + eps * u2
+        c_u[c, 0], c_u[c, 1], c_u[c, 2] = u0, u1, u2
+        c_len[c] = dist - 2 * eps
+        c += 1
+    return depth, p, idx[:c], c_o[:c], c_u[:c], c_len[:c]
+
+
+def move_along_rays(depth, p, d, vi, dz, ds_z, n_rays):
+    """Add depth errors ``dz`` to rays ``vi`` in place: each ray's depth, and its point
+    along its laser ray ``d`` (by dz over the ray's z ``ds_z`` in the sensor frame)."""
+    for j in range(vi.shape[0]):
+        k = vi[j]
+        depth[k] += dz[j]
+        f = dz[j] / ds_z[k % n_rays]
+        p[k, 0] += f * d[k, 0]
+        p[k, 1] += f * d[k, 1]
+        p[k, 2] += f * d[k, 2]
