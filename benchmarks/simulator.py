@@ -6,20 +6,66 @@ process). Targets (issue 2): >= 1500 profiles/s on 2 cores, and >= 0.5 of the ba
 
 Also the noisy throughput with the speckle's Perlin kernel in numpy (as where numba is
 missing) against the compiled kernel, and with ``--door-evaluation`` the car door's full
-evaluation (its 18-pass raster, straight planner) with each.
+evaluation (its 18-pass raster, straight planner) with each. With ``--baseline DIR`` (a
+checkout of an earlier release: ``git worktree add DIR REV``) the same evaluation in that
+release too, in a process of its own, taken in turns with this one's (medians of
+``--door-repeats``): the speed-up of the release against it on the same machine.
 
     python benchmarks/simulator.py [--poses 1024] [--repeats 5] [--door-evaluation]
+        [--baseline DIR] [--door-repeats 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
+import time
 
 import numpy as np
 from _common import machine, median_time
 
 import inspectsdk as isk
 from inspectsdk import _plugins
+
+#: The door's noisy evaluation, timed in whichever inspectsdk the path gives.
+_DOOR = """
+import time, inspectsdk as isk
+door, sensor = isk.parts.car_door(), isk.SensorSpec()
+full = isk.plan_passes(door, isk.default_passes(door, sensor), sensor, policy="straight")
+isk.evaluate(door, full[:1], sensor)  # warm: compiled kernels loaded
+t0 = time.perf_counter()
+m = isk.evaluate(door, full, sensor)
+print(time.perf_counter() - t0, full.n_profiles, m.distance_mae_mm, m.surface_coverage)
+"""
+
+
+def door_against(baseline: str, repeats: int) -> None:
+    """The door's evaluation in the release at ``baseline`` and in this one, each in a
+    process of its own, in turns; prints both medians, the ratio and that the figures
+    agree."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(isk.__file__)))
+    rev = subprocess.run(
+        ["git", "-C", baseline, "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+    runs: dict[str, list[list[str]]] = {"baseline": [], "this": []}
+    for _ in range(repeats):
+        for key, path in (("baseline", baseline), ("this", here)):
+            env = dict(os.environ, PYTHONPATH=os.path.abspath(path))
+            out = subprocess.run(
+                [sys.executable, "-c", _DOOR], env=env, capture_output=True, text=True, check=True
+            )
+            runs[key].append(out.stdout.split())
+    t = {k: float(np.median([float(r[0]) for r in v])) for k, v in runs.items()}
+    n, rev = runs["this"][0][1], rev or baseline
+    label = f"door evaluation ({n} profiles, noise on)"
+    print(f"{label}, release {rev}: {t['baseline']:.1f} s (median of {repeats})")
+    print(f"{label}, this release: {t['this']:.1f} s (median of {repeats})")
+    print(f"door evaluation: this release {t['baseline'] / t['this']:.2f}x faster than {rev}")
+    for key, r in runs.items():
+        d, c = float(r[0][2]), float(r[0][3])
+        print(f"  {key}: distance MAE {d:.4f} mm, surface coverage {c:.4f}")
 
 
 def pybullet_inputs(part, T, sensor, repeats: int) -> None:
@@ -58,6 +104,8 @@ def main() -> None:
     ap.add_argument(
         "--door-evaluation", action="store_true", help="time the door's full evaluation too"
     )
+    ap.add_argument("--baseline", help="a checkout of an earlier release to time the door in")
+    ap.add_argument("--door-repeats", type=int, default=2)
     args = ap.parse_args()
 
     sensor = isk.SensorSpec()
@@ -119,9 +167,10 @@ def main() -> None:
         f"target ratio >= 0.5: {'met' if best * bare / n >= 0.5 else 'NOT met'}"
     )
 
-    if args.door_evaluation:
-        import time
+    if args.baseline:
+        door_against(args.baseline, args.door_repeats)
 
+    if args.door_evaluation:
         full = isk.plan_passes(door, isk.default_passes(door, sensor), sensor, policy="straight")
         for label, kernel in (("numpy", lambda: None), ("compiled", compiled)):
             noise_module._compiled = kernel
