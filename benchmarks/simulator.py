@@ -37,7 +37,8 @@ full = isk.plan_passes(door, isk.default_passes(door, sensor), sensor, policy="s
 isk.evaluate(door, full[:1], sensor)  # warm: compiled kernels loaded
 t0 = time.perf_counter()
 m = isk.evaluate(door, full, sensor)
-print(time.perf_counter() - t0, full.n_profiles, m.distance_mae_mm, m.surface_coverage)
+dt = time.perf_counter() - t0
+print(dt, full.n_profiles, m.distance_mae_mm, getattr(m, "surface_coverage", "nan"), isk.__file__)
 """
 
 
@@ -52,11 +53,16 @@ def door_against(baseline: str, repeats: int) -> None:
     runs: dict[str, list[list[str]]] = {"baseline": [], "this": []}
     for _ in range(repeats):
         for key, path in (("baseline", baseline), ("this", here)):
-            env = dict(os.environ, PYTHONPATH=os.path.abspath(path))
-            out = subprocess.run(
-                [sys.executable, "-c", _DOOR], env=env, capture_output=True, text=True, check=True
-            )
+            # run in the checkout: its package first on the path (the editable one after it)
+            path = os.path.abspath(path)
+            env = dict(os.environ, PYTHONPATH=path)
+            cmd = [sys.executable, "-c", _DOOR]
+            out = subprocess.run(cmd, env=env, cwd=path, capture_output=True, text=True)
+            if out.returncode:
+                raise SystemExit(f"the door's evaluation in {path} failed:\n{out.stderr}")
             runs[key].append(out.stdout.split())
+            if runs[key][-1][-1] != os.path.join(path, "inspectsdk", "__init__.py"):
+                raise SystemExit(f"{path}: the evaluation imported {runs[key][-1][-1]}")
     t = {k: float(np.median([float(r[0]) for r in v])) for k, v in runs.items()}
     n, rev = runs["this"][0][1], rev or baseline
     label = f"door evaluation ({n} profiles, noise on)"

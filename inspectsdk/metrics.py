@@ -261,12 +261,12 @@ def evaluate(
         return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
 
     def mae_median(arr: np.ndarray, scale: float, absolute: bool = True) -> tuple[float, float]:
-        """(mean of |arr| (of arr where not ``absolute``), median), scaled: one float64 copy."""
+        """(mean of |arr| (of arr where not ``absolute``), median), scaled; summed in float64
+        without a float64 copy of the (float32) errors."""
         if not len(arr):
             return float("nan"), float("nan")
-        x = arr.astype(np.float64)
-        mean = float(np.abs(x).mean() if absolute else x.mean())
-        return mean * scale, float(np.median(x)) * scale
+        mean = float(np.mean(np.abs(arr) if absolute else arr, dtype=np.float64))
+        return mean * scale, median(arr) * scale
 
     cloud_points = _join(cloud["p"], np.float32, (3,))
     # points closer along the line than a quarter of the profile spacing add (almost) nothing
@@ -441,6 +441,20 @@ class _Scans:
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def median(arr: np.ndarray) -> float:
+    """np.median of a float array, as of its float64 copy (the middle value, or the mean of
+    the middle two in float64), from a partition of the array itself; NaN where it holds
+    NaN."""
+    n = len(arr)
+    if n == 0 or np.isnan(arr).any():
+        return float("nan")
+    k = n // 2
+    if n % 2:
+        return float(np.partition(arr, k)[k])
+    part = np.partition(arr, (k - 1, k))
+    return (float(part[k - 1]) + float(part[k])) / 2
 
 
 def _join(parts: list[np.ndarray], dtype: type, shape: tuple[int, ...] = ()) -> np.ndarray:

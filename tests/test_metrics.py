@@ -149,3 +149,14 @@ def test_compiled_block_scoring_equals_numpy(stride):
     assert np.array_equal(c["d"], (prof.depth[sub] - sensor.working_distance_m).astype(np.float32))
     assert np.array_equal(c["a"], np.arctan2(n_s[..., 1], -n_s[..., 2])[sub].astype(np.float32))
     assert np.array_equal(c["profile"], np.nonzero(sub)[0].astype(np.uint32))
+
+
+def test_median_equals_numpys_of_the_float64_copy():
+    from inspectsdk.metrics import median
+
+    rng = np.random.default_rng(4)
+    for n in (1, 2, 7, 1000, 1001):
+        x = rng.normal(size=n).astype(np.float32)
+        assert median(x) == float(np.median(x.astype(np.float64)))
+    assert math.isnan(median(np.array([1.0, np.nan, 2.0], np.float32)))
+    assert math.isnan(median(np.zeros(0, np.float32)))
