@@ -35,7 +35,14 @@ REASONS = (
     "after the pass stopped",  # in a pass's strip, beyond its last profile
     "out of the depth of field",  # in a pass's strip, outside the depth range at its profile
     "shadowed or grazing",  # in range: the laser's or camera's line blocked, or a grazing look
+    # between passes where no view in play has room for the housing with the point at the
+    # standoff (W_d, the planner's housing margin): no pass the planner follows gets there
+    "no room for the housing at the standoff",
 )
+#: A colour for each of :data:`REASONS`, for the reports' figures.
+REASON_COLOURS = (
+    "#7f7f7f", "#9467bd", "#8c564b", "#d62728", "#ff7f0e", "#e377c2", "#1f77b4", "#bcbd22",
+)  # fmt: skip
 
 
 class RegionError(SubjectError, ValueError):
@@ -246,11 +253,15 @@ def housing_fits(
     approach: np.ndarray,
     sensor: SensorSpec,
     floor_z_m: float | None = None,
+    depth_m: float | None = None,
+    margin_m: float = 0.0,
 ) -> np.ndarray:
     """(m,) for each point: with the sensor looking along ``approach`` and the point at the
-    far end of its depth of field, the housing (:attr:`SensorSpec.housing_box`) has room in
-    one at least of four turns about the optical axis (the scan direction, which turns it,
-    is free; :func:`housing_clear`)."""
+    far end of its depth of field (at ``depth_m`` where given), the housing
+    (:attr:`SensorSpec.housing_box`, grown by ``margin_m``) has room in one at least of four
+    turns about the optical axis (the scan direction, which turns it, is free;
+    :func:`housing_clear`)."""
+    depth = sensor.depth_max_m if depth_m is None else depth_m
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     a = approach / np.linalg.norm(approach)
@@ -262,7 +273,7 @@ def housing_fits(
             break
         turn = k * math.pi / 2
         y = math.cos(turn) * e1 + math.sin(turn) * e2
-        fits[todo] = housing_clear(part, points[todo], a, y, sensor, sensor.depth_max_m, floor_z_m)
+        fits[todo] = housing_clear(part, points[todo], a, y, sensor, depth, floor_z_m, margin_m)
     return fits
 
 
@@ -515,7 +526,7 @@ def surface_coverage(
         hit = np.bincount(samples.faces[covered], minlength=len(part.faces))
         has = tot > 0
         face_share[has] = hit[has] / tot[has]
-    reasons = _reasons(samples, ~covered, cos, sight, clear, a, sensor, trajectories)
+    reasons = _reasons(samples, ~covered, cos, sight, clear, a, sensor, trajectories, part)
     uncovered = {r: float(w[reasons == i].sum()) for i, r in enumerate(REASONS)}
     return SurfaceCoverage(
         share, radius, samples, covered, face_share, uncovered, region is None, reasons[~covered]
@@ -531,8 +542,11 @@ def _reasons(
     approaches: np.ndarray,
     sensor: SensorSpec,
     trajectories: Sequence[tuple[np.ndarray, object]],
+    part: Part | None = None,
 ) -> np.ndarray:
-    """Index into :data:`REASONS` for each sample (-1 where covered)."""
+    """Index into :data:`REASONS` for each sample (-1 where covered); with ``part``, the
+    samples between passes where no view in play has room for the housing at the standoff
+    are told apart."""
     out = np.full(len(samples), -1, dtype=np.int64)
     idx = np.flatnonzero(missed)
     if idx.size == 0:
@@ -574,4 +588,16 @@ def _reasons(
         code[run] = np.where(in_range, 6, 5)
         best[sel] = np.maximum(best[sel], code)
     out[idx] = np.where(out[idx] == 3, best, out[idx])
+    rest = np.flatnonzero(out == 3)
+    if part is not None and rest.size and len(trajectories):
+        from .planner import HOUSING_MARGIN_M
+
+        room = np.zeros(rest.size, dtype=bool)
+        for j, ap in enumerate(approaches):
+            sel = np.flatnonzero(~room & clear[rest, j])
+            room[sel] = housing_fits(
+                part, samples.points[rest[sel]], ap, sensor, None,
+                sensor.working_distance_m, HOUSING_MARGIN_M,
+            )  # fmt: skip
+        out[rest[~room]] = REASONS.index("no room for the housing at the standoff")
     return out

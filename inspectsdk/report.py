@@ -254,19 +254,15 @@ def fig_density(plan: Plan, m: Metrics, name: str, path: Path) -> None:
     plt.close(fig)
 
 
-#: Colours of the coverage figure: covered, then each reason of ``coverage.REASONS``.
-_REASON_COLOURS = ("#2e9e44", "#7f7f7f", "#9467bd", "#8c564b", "#d62728", "#ff7f0e", "#e377c2",
-                   "#1f77b4")  # fmt: skip
-
-
 def fig_coverage(part: Part, m: Metrics, name: str, path: Path, most: int = 60_000) -> None:
     """The part's surface, as its coverage samples: left, covered or uncovered and why;
     right, each face coloured by the mean absolute distance error of the scan points on it
     (grey: no point)."""
     from scipy.spatial import cKDTree
 
-    from .coverage import REASONS
+    from .coverage import REASON_COLOURS, REASONS
 
+    colours = ("#2e9e44", *REASON_COLOURS)  # covered, then each reason
     plt = _plt()
     cov = m.coverage_map
     s = cov.samples
@@ -282,7 +278,7 @@ def fig_coverage(part: Part, m: Metrics, name: str, path: Path, most: int = 60_0
         sel = reason[pick] == i - 1
         if sel.any():
             share = float(s.area_m2[reason == i - 1].sum() / max(cov.region_m2, 1e-12))
-            ax.scatter(*p[sel].T, s=0.5, c=_REASON_COLOURS[i], label=f"{label} {100 * share:.1f}%")
+            ax.scatter(*p[sel].T, s=0.5, c=colours[i], label=f"{label} {100 * share:.1f}%")
     ax.legend(loc="upper left", fontsize=7, markerscale=12)
     ax.set_title(f"Surface coverage {100 * cov.share:.1f}% ({name})", fontsize=10)
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")

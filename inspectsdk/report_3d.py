@@ -29,8 +29,6 @@ MAX_UNCOVERED = 20_000
 #: Sensor frames drawn along each pass.
 FRAMES_PER_PASS = 8
 
-_REASON_COLOURS = ("#7f7f7f", "#9467bd", "#8c564b", "#d62728", "#ff7f0e", "#e377c2", "#1f77b4")
-
 
 def plotlyjs() -> str:
     """plotly.js itself, to inline once in a page."""
@@ -203,7 +201,7 @@ def scene_figure(
             visible="legendonly",  # the part's colours first; a click shows the cloud
         )
     )
-    from .coverage import REASONS
+    from .coverage import REASON_COLOURS, REASONS
 
     missed = np.flatnonzero(~cov.covered)
     if len(missed) > MAX_UNCOVERED:
@@ -220,7 +218,7 @@ def scene_figure(
                     y=s.points[sel, 1] * mm,
                     z=s.points[sel, 2] * mm,
                     mode="markers",
-                    marker=dict(size=2.5, color=_REASON_COLOURS[r]),
+                    marker=dict(size=2.5, color=REASON_COLOURS[r]),
                     name=f"uncovered: {label} ({1e4 * area:.1f} cm²)",
                 )
             )
