@@ -193,7 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--no-compare",
         action="store_true",
-        help="report the chosen policy only (no feedback/straight baselines)",
+        help="the fast path: score the chosen policy only (the feedback and straight "
+        "baselines are each a full noisy scan of the part, as long as the plan's own)",
     )
     plan.set_defaults(func=cmd_plan)
     pl = sub.add_parser(
