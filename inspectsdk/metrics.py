@@ -6,10 +6,10 @@ import logging
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 
+from ._jit import compiled
 from .coverage import SurfaceCoverage, coverage_radius_m, select_faces, surface_coverage
 from .part import Part
 from .passes import Pass, surface_heights
@@ -342,7 +342,7 @@ def _score_block(prof, Tb, sensor: SensorSpec, frame, grid, cloud_stride: int, c
     else:
         c["d"], c["a"] = np.empty(n_sub, np.float32), np.empty(n_sub, np.float32)
     c["profile"] = np.empty(n_sub, np.uint32)
-    _block_kernel()(
+    compiled(_block_loop)(
         prof.depth, prof.points, prof.normals, v, np.ascontiguousarray(Tb[:, :3, :3]),
         sensor.working_distance_m, np.asarray(d, np.float64), np.asarray(x, np.float64),
         float(np.dot(start, d)), float(np.dot(start, x)), cell, sensor.line_width_m / 2,
@@ -352,20 +352,11 @@ def _score_block(prof, Tb, sensor: SensorSpec, frame, grid, cloud_stride: int, c
     return e, c
 
 
-@lru_cache(maxsize=1)
-def _block_kernel():
-    """:func:`_block_loop` compiled (cached on disk), serial and without the interpreter's
-    lock: the simulator's threads scan the next block beside it."""
-    import numba
-
-    return numba.njit(cache=True, nogil=True)(_block_loop)
-
-
 def _block_loop(
     depth, points, normals, valid, R, wd, d, x, sd, sx, cell, half, nu, nw, stride, shared,
     counts, centroid, ed, ea, inc, ex, cp, cn, cd, ca, crow,
 ):  # fmt: skip
-    """:func:`_score_block`'s loop, compiled by :func:`_block_kernel`."""
+    """:func:`_score_block`'s loop (compiled: :func:`inspectsdk._jit.compiled`)."""
     B, N = valid.shape
     k = c = 0
     for b in range(B):

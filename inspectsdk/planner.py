@@ -190,13 +190,14 @@ def plan_passes(
     if len(passes) == 0:
         raise PassError(None, "no passes given")
     check_pitch_smoothing(pitch_smoothing)  # before any planning
-    check = None  # the part's housing check, built once where it is asked for
     if floor_margin_m is not None and not (math.isfinite(floor_margin_m) and floor_margin_m >= 0):
         raise ValueError(
             f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
         )
     if floor_z_m is not None and not math.isfinite(floor_z_m):
         raise ValueError(f"floor_z_m must be a finite height [m] or None, got {floor_z_m!r}")
+    # the part's housing check, one for the planning and the stops after it
+    check = None if housing_margin_m is None else _housing_check(part, sensor)
     if isinstance(policy, str) and policy == "straight":
         trajs = tuple(straight_trajectory(part, p, sensor, i) for i, p in enumerate(passes))
         name = "straight"
@@ -210,8 +211,6 @@ def plan_passes(
                 float(part.bounds[0, 2]) if floor_z_m is None else float(floor_z_m),
                 float(floor_margin_m),
             )
-        if housing_margin_m is not None:
-            check = _housing_check(part, sensor)
         trajs = _closed_loop(
             part, passes, sensor, fn, backend, cfg, seed, fallback, progress, floor,
             None if housing_margin_m is None else (check, housing_margin_m + HOLD_SLACK_M),
@@ -223,7 +222,6 @@ def plan_passes(
         if not cfg.roll and name != "paper":
             name += " (no roll)"
     if housing_margin_m is not None:
-        check = _housing_check(part, sensor) if check is None else check
         trajs = tuple(
             _housing_stop(part, t, k, sensor, housing_margin_m, check) for k, t in enumerate(trajs)
         )

@@ -140,18 +140,18 @@ class BatchScan:
 
     def housing_low(self, idx: np.ndarray | None = None) -> np.ndarray:
         """(k,) the part-frame height of the housing's lowest corner for scans ``idx``."""
-        T = self.poses(idx)
-        return (self.sensor.housing_corners @ T[:, 2, :3].T).min(axis=0) + T[:, 2, 3]
+        return _lowest(self.sensor, self.poses(idx))
 
     def housing_clear(self, idx: np.ndarray) -> np.ndarray:
         """(k,) for scans ``idx``: the housing keeps ``floor_margin_m`` above the floor and
         ``housing_margin_m`` from the part (where they are watched)."""
+        T = self.poses(idx)
         ok = np.ones(len(idx), dtype=bool)
         if self.floor_z_m is not None:
-            ok &= self.housing_low(idx) >= self.floor_z_m + self.floor_margin_m
+            ok &= _lowest(self.sensor, T) >= self.floor_z_m + self.floor_margin_m
         if self.housing_check is not None:
             todo = np.flatnonzero(ok)
-            ok[todo] = self.housing_check.clear(self.poses(idx[todo]), self.housing_margin_m)
+            ok[todo] = self.housing_check.clear(T[todo], self.housing_margin_m)
         return ok
 
     def hold_back(self, idx: np.ndarray) -> None:
@@ -344,3 +344,8 @@ class BatchScan:
             "blind": blind,
         }
         return self.observation(idx), reward, terminated, truncated, info
+
+
+def _lowest(sensor: SensorSpec, T: np.ndarray) -> np.ndarray:
+    """(k,) the part-frame height of the housing's lowest corner at poses T (k, 4, 4)."""
+    return (sensor.housing_corners @ T[:, 2, :3].T).min(axis=0) + T[:, 2, 3]

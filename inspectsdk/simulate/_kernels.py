@@ -1,27 +1,10 @@
 """The simulator's per-ray arithmetic, compiled with numba: each float64 operation as the
-numpy code it replaces orders it (the same values to the bit), in one pass over the rays."""
+numpy code it replaces orders it (the same values to the bit), in one pass over the rays
+(compiled at first use: :func:`inspectsdk._jit.compiled`)."""
 
 from __future__ import annotations
 
-import threading
-from functools import lru_cache
-from types import SimpleNamespace
-
 import numpy as np
-
-_LOCK = threading.Lock()
-
-
-@lru_cache(maxsize=1)
-def kernels() -> SimpleNamespace:
-    """The compiled kernels (cached on disk), serial and without the interpreter's lock:
-    the simulator's threads run them side by side. Threads that ask at once wait for one
-    compilation."""
-    with _LOCK:
-        import numba
-
-        jit = numba.njit(cache=True, nogil=True)
-        return SimpleNamespace(profile_rays=jit(profile_rays), move_along_rays=jit(move_along_rays))
 
 
 def profile_rays(t, o, d, normal, ds_z, cam, n_rays, depth_min, depth_max, cos_max, eps):

@@ -6,10 +6,11 @@ the measured point's surface coordinates, so neighbouring points share it (spati
 
 from __future__ import annotations
 
-import threading
 from functools import lru_cache
 
 import numpy as np
+
+from .._jit import compiled
 
 # Perlin's 12 edge gradients, padded to 16 for a cheap `& 15` lookup; one table per axis
 _GRAD = np.array(
@@ -96,23 +97,14 @@ def perlin3_numpy(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
     return y0 + uz * (y1 - y0)
 
 
-_COMPILE_LOCK = threading.Lock()
-
-
 @lru_cache(maxsize=1)
 def _compiled():
-    """The numba kernel of :func:`octave_noise` (:func:`_octaves_compiled`), compiled (and cached
-    on disk) at first use; None where numba is not installed. Threads that simulate at once
-    wait for one import and one compilation. Serial, without the interpreter's lock: the
-    simulator's threads run it side by side, and a process that scans alone (each of the
-    training's env processes) starts no threads (numba's parallel loop there cut the
-    training to a third)."""
-    with _COMPILE_LOCK:
-        try:
-            import numba
-        except ImportError:
-            return None
-        return numba.njit(cache=True, nogil=True)(_octaves_compiled)
+    """The numba kernel of :func:`octave_noise` (:func:`_octaves_compiled`, compiled at
+    first use, :func:`inspectsdk._jit.compiled`); None where numba is not installed."""
+    try:
+        return compiled(_octaves_compiled)
+    except ImportError:
+        return None
 
 
 def _octaves_compiled(points, freq, shifts, perm, gx, gy, gz):  # compiled by _compiled

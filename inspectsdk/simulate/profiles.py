@@ -10,9 +10,10 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from .._jit import compiled
 from ..errors import PoseError
 from ..sensor import SensorSpec
-from ._kernels import kernels as _kernels
+from ._kernels import move_along_rays, profile_rays
 from .noise import speckle
 from .raycaster import RayCaster, get_raycaster
 
@@ -161,7 +162,7 @@ class _ChunkWork:
         orig = np.repeat(o, N, axis=0)
         t, face, normal = self.caster.first_hit(orig, d)
         cam = o + R @ s.camera_position_sensor  # (m, 3)
-        depth, p, idx, c_o, c_u, c_len = _kernels().profile_rays(
+        depth, p, idx, c_o, c_u, c_len = compiled(profile_rays)(
             np.ascontiguousarray(t, dtype=np.float64), np.ascontiguousarray(o), d,
             np.ascontiguousarray(normal, dtype=np.float64), self.ds_z, cam, N, s.depth_min_m,
             s.depth_max_m, self.cos_max, _CAMERA_RAY_EPS_M,
@@ -181,7 +182,7 @@ class _ChunkWork:
                 self.seed,
             )
             # the measured point moves along its laser ray
-            _kernels().move_along_rays(depth, p, d, vi, dz, self.ds_z, N)
+            compiled(move_along_rays)(depth, p, d, vi, dz, self.ds_z, N)
         out.depth[i0:i1] = depth.reshape(m, N)
         out.points[i0:i1] = p.reshape(m, N, 3)
         out.normals[i0:i1] = normal.reshape(m, N, 3)
