@@ -202,6 +202,8 @@ class CollisionScene:
         if d.chain is None:
             raise CollisionError(d.name, "has no collision geometry (its description has no chain)")
         meshes = [(name, m) for name, m in (("part", part), ("fixture", fixture)) if m is not None]
+        #: The part and the fixture in one mesh (part frame): what moves between passes clear.
+        self.mesh = part if fixture is None else trimesh.util.concatenate([part, fixture])
         self._build_shapes(d.chain, sensor, T_flange_sensor)
         # (name, coal shape, mesh, bound, its smallest piece [m])
         self.obstacles: list[tuple] = [(name, *_mesh_model(m)) for name, m in meshes]

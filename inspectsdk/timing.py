@@ -202,20 +202,25 @@ def time_parameterize(
     workers: int | None = 1,
     part: Any = None,
     table_z_m: float | None = 0.0,
+    check: bool = True,
 ) -> JointTrajectory:
     """Time every scan pass and the moves between them.
 
     Scan passes go through their IK solutions with consecutive profiles at least
     1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
-    axis, transfer, and approach, in joint space. Everything stops at rest between segments.
+    axis, transfer, and approach. Given the ``part``, a move is a Cartesian path of the
+    sensor (IK seeded along it): back along the axis, up to where the housing clears the part
+    by :data:`LIFT_MARGIN_M` over the strip it crosses, straight across, down, and in; a leg
+    that IK cannot follow without a jump, and every move without the part, is a straight
+    line in joint space between its ends. Everything stops at rest between segments.
     Limits are used at ``limit_margin`` of their value so that sampling between toppra's
     gridpoints stays inside them. The motion is sampled at ``rate_hz``, by default the
     robot's controller rate (:attr:`~inspectsdk.robot.RobotDescription.control_rate_hz`).
     Segments are independent: ``workers`` processes can share
-    them (``None``: every core); the result does not depend on it. Given the ``part``, the
-    timed motion (the moves between passes too) is checked for collisions with it and the
-    table at ``table_z_m`` (:func:`~inspectsdk.collision.check_collisions`, the part at the
-    joint paths' pose), the report in :attr:`JointTrajectory.collisions`.
+    them (``None``: every core); the result does not depend on it. Given the ``part`` (and
+    ``check``), the timed motion (the moves between passes too) is checked for collisions
+    with it and the table at ``table_z_m`` (:func:`~inspectsdk.collision.check_collisions`,
+    the part at the joint paths' pose), the report in :attr:`JointTrajectory.collisions`.
 
     Raises:
         TimingError: a joint path has unreachable poses, or toppra failed.
@@ -230,13 +235,14 @@ def time_parameterize(
     if not joints.ok:
         raise TimingError("plan", "the joint paths have unreachable poses:\n" + joints.report())
     vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin
+    over = None if part is None else _Overhead(part, joints.T_base_part, sensor)
     segments: list[tuple[np.ndarray, int, float | None]] = []
     last = None  # the last pass with a pose (a pass that stopped at once has none)
     for k, jp in enumerate(joints):
         if len(jp.q) == 0:
             continue
         if last is not None:
-            move = _transition(joints, robot, last, k, retract_m, transition_points)
+            move = _transition(joints, robot, last, k, retract_m, transition_points, over)
             segments.append((move, -1, None))
         segments.append((jp.q, k, sensor.max_profile_rate_hz))
         last = k
@@ -285,7 +291,7 @@ def time_parameterize(
         rate_hz,
         d.joint_units,
     )
-    if part is None:
+    if part is None or not check:
         return traj
     from dataclasses import replace
 
@@ -361,24 +367,150 @@ def _sample_segment(
     return t, q[:, :dof], qd[:, :dof] / c, qdd[:, :dof] / c**2, t_wp * c, dur
 
 
-def _transition(joints: JointPaths, robot: Robot, k_from: int, k: int, retract_m: float, n: int):
+def _transition(
+    joints: JointPaths,
+    robot: Robot,
+    k_from: int,
+    k: int,
+    retract_m: float,
+    n: int,
+    over: _Overhead | None = None,
+) -> np.ndarray:
     """Joint waypoints from the end of pass ``k_from`` to the start of pass k: retract along
-    the sensor axis, transfer, approach; straight lines in joint space between them."""
+    the sensor axis, (lift clear of the part ``over``, across, down,) approach."""
     kin = robot.kinematics
     T_fs = joints.T_flange_sensor
+    T_sf = np.linalg.inv(T_fs)
     q_end, q_start = joints[k_from].q[-1], joints[k].q[0]
+    Ta, Tb = kin.forward(q_end) @ T_fs, kin.forward(q_start) @ T_fs
+    Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
+    if over is not None:
+        h = over.height(Ta1, Tb1)
+        Ta2, Tb2 = _raised(Ta1, h), _raised(Tb1, h)
+        up = _track(kin, T_sf, [Ta, Ta1, Ta2], q_end)
+        down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
+        if up is not None and down is not None:
+            across = _track(kin, T_sf, [Ta2, Tb2], up[-1])
+            if across is None or np.abs(across[-1] - down[-1]).max() > _SAME_RAD:
+                across = _joint_line(up[-1], down[-1], n)  # another branch: turn up there
+            return _deduplicated([*up, *across[1:-1], *down[::-1]])
     keys = [q_end]
-    for q in (q_end, q_start):
-        T = kin.forward(q) @ T_fs
-        T[:3, 3] -= retract_m * T[:3, 2]  # back along +z_s (the optical axis)
-        sol = kin.inverse(T @ np.linalg.inv(T_fs), q)
+    for q, T in ((q_end, Ta1), (q_start, Tb1)):
+        sol = kin.inverse(T @ T_sf, q)
         keys.append(sol if sol is not None else q)
     keys.append(q_start)
     # a retract out of reach keeps its pass's end: no segment of no length (toppra finds a
     # path that stands still for a stretch not controllable)
-    keys = [q for i, q in enumerate(keys) if i == 0 or not np.array_equal(q, keys[i - 1])]
-    out = [keys[0]]
-    for a, b in itertools.pairwise(keys):
-        s = np.linspace(0, 1, n)[1:, None]
-        out.extend(a + s * (b - a))
+    kept = _deduplicated(keys)
+    out = [kept[0]]
+    for a, b in itertools.pairwise(kept):
+        out.extend(_joint_line(a, b, n)[1:])
     return np.asarray(out)
+
+
+#: The housing's clearance over the part on the moves between passes [m]: the collision
+#: check's 10 mm and as much for the spline between the Cartesian waypoints.
+LIFT_MARGIN_M = 0.02
+_STEP_M, _STEP_RAD = 0.01, np.radians(3.0)  # Cartesian waypoints of a move, at most apart
+_JUMP_RAD = 0.2  # a joint step above this between two waypoints: IK changed branch
+_SAME_RAD = 1e-3  # two IK solutions of one pose this close are the same
+
+
+class _Overhead:
+    """The part's triangles in the base frame as xy boxes and their tops: how high the
+    sensor must pass over a strip of the table for its housing to clear the part."""
+
+    def __init__(self, part: Any, T_base_part: np.ndarray, sensor: SensorSpec):
+        T = np.asarray(T_base_part, dtype=float)
+        v = np.asarray(part.vertices, dtype=float) @ T[:3, :3].T + T[:3, 3]
+        tri = v[np.asarray(part.faces)]
+        self.lo, self.hi = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
+        self.top = tri[:, :, 2].max(axis=1)
+        self.corners = np.asarray(sensor.housing_corners)
+        self.radius = float(np.linalg.norm(self.corners, axis=1).max()) + LIFT_MARGIN_M
+
+    def height(self, Ta: np.ndarray, Tb: np.ndarray) -> float:
+        """The lowest height [m] of the sensor's origin on a straight move from Ta to Tb
+        (sensor poses, base frame; orientation slerped) that keeps the housing's lowest
+        corner :data:`LIFT_MARGIN_M` above every triangle within its reach of the move
+        (in xy; a triangle counts whole); -inf where none is."""
+        r = self.radius
+        pa, pb = Ta[:3, 3], Tb[:3, 3]
+        pieces = max(1, int(np.ceil(np.linalg.norm(pb[:2] - pa[:2]) / r)))
+        xy = pa[:2] + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (pb[:2] - pa[:2])
+        top = -np.inf
+        for a, b in itertools.pairwise(xy):
+            lo, hi = np.minimum(a, b) - r, np.maximum(a, b) + r
+            near = (self.lo <= hi).all(axis=1) & (self.hi >= lo).all(axis=1)
+            if near.any():
+                top = max(top, float(self.top[near].max()))
+        if not np.isfinite(top):
+            return -np.inf
+        Rs = _slerp(Ta[:3, :3], Tb[:3, :3], np.linspace(0.0, 1.0, 9))
+        drop = -float((self.corners @ Rs[:, 2, :].T).min())  # the lowest corner below the origin
+        return top + LIFT_MARGIN_M + drop
+
+
+def _retracted(T: np.ndarray, d: float) -> np.ndarray:
+    """The sensor pose T moved back d along its optical axis (+z_s)."""
+    T = T.copy()
+    T[:3, 3] -= d * T[:3, 2]
+    return T
+
+
+def _raised(T: np.ndarray, z: float) -> np.ndarray:
+    """The sensor pose T raised to height z (unchanged where it is higher)."""
+    T = T.copy()
+    T[2, 3] = max(T[2, 3], z)
+    return T
+
+
+def _slerp(Ra: np.ndarray, Rb: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(len(s), 3, 3) rotations from Ra to Rb at fractions s, about one fixed axis."""
+    from scipy.spatial.transform import Rotation
+
+    w = Rotation.from_matrix(Ra.T @ Rb).as_rotvec()
+    return Ra @ Rotation.from_rotvec(np.outer(s, w)).as_matrix()
+
+
+def _track(kin: Any, T_sf: np.ndarray, poses: list[np.ndarray], q0: np.ndarray):
+    """Joint positions (m, dof) along straight Cartesian legs through sensor poses (the
+    first reached at q0), IK seeded by the last solution every :data:`_STEP_M` and
+    :data:`_STEP_RAD`. Where IK cannot follow a leg (no solution, or a jump: a singularity
+    on the way), the rest of the leg is a straight joint-space line to its end's solution
+    nearest the last one; None where the end has none."""
+    from scipy.spatial.transform import Rotation
+
+    qs, q = [q0], q0
+    for Ta, Tb in itertools.pairwise(poses):
+        dp = Tb[:3, 3] - Ta[:3, 3]
+        angle = float(np.linalg.norm(Rotation.from_matrix(Ta[:3, :3].T @ Tb[:3, :3]).as_rotvec()))
+        m = int(np.ceil(max(np.linalg.norm(dp) / _STEP_M, angle / _STEP_RAD) - 1e-9))
+        if m <= 0:
+            continue
+        s = np.arange(1, m + 1) / m
+        Rs = _slerp(Ta[:3, :3], Tb[:3, :3], s)
+        T = np.eye(4)
+        for i, (si, R) in enumerate(zip(s, Rs, strict=True)):
+            T[:3, :3], T[:3, 3] = R, Ta[:3, 3] + si * dp
+            sol = kin.inverse(T @ T_sf, q)
+            if sol is None or np.abs(sol - q).max() > _JUMP_RAD:
+                end = kin.inverse(Tb @ T_sf, q)
+                if end is None:
+                    return None
+                qs.extend(_joint_line(q, end, m - i + 1)[1:])
+                q = end
+                break
+            qs.append(sol)
+            q = sol
+    return np.asarray(qs)
+
+
+def _joint_line(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """n points from a to b on a straight line in joint space."""
+    return a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+
+
+def _deduplicated(qs: list[np.ndarray]) -> np.ndarray:
+    """qs without a point equal to the one before it."""
+    return np.asarray([q for i, q in enumerate(qs) if i == 0 or not np.array_equal(q, qs[i - 1])])

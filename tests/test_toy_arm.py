@@ -66,3 +66,50 @@ def test_a_move_whose_retracts_are_out_of_reach_is_timed(monkeypatch):
     a, b = joints[0].q[-1], joints[1].q[0]
     s = (move - a) @ (b - a) / ((b - a) @ (b - a))
     np.testing.assert_allclose(move, a + s[:, None] * (b - a), atol=1e-6)
+
+
+def _wall_between_passes():
+    """A plate with a wall across its middle, two passes along y on either side of it, and
+    their joint paths on the toy arm."""
+    import trimesh
+
+    from inspectsdk.testing import box_part
+
+    plate = box_part((0.3, 0.2, 0.02), (0.0, 0.0, 0.01))
+    wall = box_part((0.02, 0.2, 0.3), (0.0, 0.0, 0.15))
+    both = trimesh.util.concatenate([plate, wall])
+    sensor = isk.SensorSpec(n_points=64)
+    passes = [isk.Pass((x, -0.08, 0.02), (x, 0.08, 0.02)) for x in (-0.09, 0.09)]
+    plan = isk.plan_passes(plate, passes, sensor, policy="straight")
+    robot = toy_robot()
+    joints = robot.solve(plan, robot.description.T_base_part)
+    assert joints.ok, joints.report()
+    return both, sensor, robot, joints
+
+
+def test_a_move_between_passes_lifts_the_housing_over_the_part():
+    """Given the part, the move between passes either side of a wall rises until the
+    housing's lowest corner clears the wall's top by the lift margin, crosses, and comes
+    down: the timed motion passes the collision check. Without the part it runs straight in
+    joint space between the retract poses, through the wall."""
+    from inspectsdk.collision import check_collisions
+    from inspectsdk.timing import LIFT_MARGIN_M
+
+    both, sensor, robot, joints = _wall_between_passes()
+    traj = isk.time_parameterize(joints, robot, sensor, part=both)
+    assert traj.collisions.ok, traj.collisions.report()
+    move = traj.pass_index == -1
+    T_fs = joints.T_flange_sensor
+    Ts = np.array([robot.kinematics.forward(q) @ T_fs for q in traj.q[move]])
+    lowest = (sensor.housing_corners @ Ts[:, 2, :3].T).min(axis=0) + Ts[:, 2, 3]
+    x = sensor.housing_corners @ Ts[:, 0, :3].T + Ts[:, 0, 3]  # (8, n) corners' x
+    over_wall = (x.min(axis=0) <= 0.01) & (x.max(axis=0) >= -0.01)  # the housing over the wall
+    assert over_wall.any()
+    assert lowest[over_wall].min() >= 0.3 + LIFT_MARGIN_M - 1e-3
+    assert np.all(np.abs(traj.qd) <= robot.description.velocity * (1 + 1e-6))
+    # the sensor leaves and reaches each pass along its axis: straight down there
+    np.testing.assert_allclose(Ts[:10, :2, 3], np.repeat(Ts[:1, :2, 3], 10, axis=0), atol=1e-6)
+    straight = isk.time_parameterize(joints, robot, sensor)
+    report = check_collisions(robot, straight, both, joints.T_base_part, sensor)
+    assert not report.ok and any(h.pass_index == -1 and h.obstacle == "part" for h in report.hits)
+    assert traj.duration_s > straight.duration_s  # the lift costs time
