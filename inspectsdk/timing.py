@@ -209,10 +209,12 @@ def time_parameterize(
     Scan passes go through their IK solutions with consecutive profiles at least
     1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
     axis, transfer, and approach. Given the ``part``, a move is a Cartesian path of the
-    sensor (IK seeded along it): back along the axis, up to where the housing clears the part
-    by :data:`LIFT_MARGIN_M` over the strip it crosses, straight across, down, and in; a leg
-    that IK cannot follow without a jump, and every move without the part, is a straight
-    line in joint space between its ends. Everything stops at rest between segments.
+    sensor (IK seeded along it): back along the axis, out (up; level, against the views, where
+    both look sideways, at a part standing up) until the housing clears the part by
+    :data:`LIFT_MARGIN_M` over the strip it crosses, straight across, back in, and in along
+    the axis. Where IK cannot follow a leg without a jump (a singularity on it), the rest of
+    the leg is a straight line in joint space; so is every move without the part. Everything
+    stops at rest between segments.
     Limits are used at ``limit_margin`` of their value so that sampling between toppra's
     gridpoints stays inside them. The motion is sampled at ``rate_hz``, by default the
     robot's controller rate (:attr:`~inspectsdk.robot.RobotDescription.control_rate_hz`).
@@ -377,7 +379,7 @@ def _transition(
     over: _Overhead | None = None,
 ) -> np.ndarray:
     """Joint waypoints from the end of pass ``k_from`` to the start of pass k: retract along
-    the sensor axis, (lift clear of the part ``over``, across, down,) approach."""
+    the sensor axis, (out clear of the part ``over``, across, back,) approach."""
     kin = robot.kinematics
     T_fs = joints.T_flange_sensor
     T_sf = np.linalg.inv(T_fs)
@@ -385,8 +387,8 @@ def _transition(
     Ta, Tb = kin.forward(q_end) @ T_fs, kin.forward(q_start) @ T_fs
     Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
     if over is not None:
-        h = over.height(Ta1, Tb1)
-        Ta2, Tb2 = _raised(Ta1, h), _raised(Tb1, h)
+        u, h = over.lift(Ta1, Tb1)
+        Ta2, Tb2 = _raised(Ta1, u, h), _raised(Tb1, u, h)
         up = _track(kin, T_sf, [Ta, Ta1, Ta2], q_end)
         down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
         if up is not None and down is not None:
@@ -417,38 +419,54 @@ _SAME_RAD = 1e-3  # two IK solutions of one pose this close are the same
 
 
 class _Overhead:
-    """The part's triangles in the base frame as xy boxes and their tops: how high the
-    sensor must pass over a strip of the table for its housing to clear the part."""
+    """The part's triangles in the base frame: how far from the part a move between passes
+    must keep the sensor for its housing to clear the part."""
 
     def __init__(self, part: Any, T_base_part: np.ndarray, sensor: SensorSpec):
         T = np.asarray(T_base_part, dtype=float)
         v = np.asarray(part.vertices, dtype=float) @ T[:3, :3].T + T[:3, 3]
-        tri = v[np.asarray(part.faces)]
-        self.lo, self.hi = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
-        self.top = tri[:, :, 2].max(axis=1)
+        self.tri = v[np.asarray(part.faces)]  # (m, 3, 3)
         self.corners = np.asarray(sensor.housing_corners)
         self.radius = float(np.linalg.norm(self.corners, axis=1).max()) + LIFT_MARGIN_M
 
-    def height(self, Ta: np.ndarray, Tb: np.ndarray) -> float:
-        """The lowest height [m] of the sensor's origin on a straight move from Ta to Tb
-        (sensor poses, base frame; orientation slerped) that keeps the housing's lowest
-        corner :data:`LIFT_MARGIN_M` above every triangle within its reach of the move
-        (in xy; a triangle counts whole); -inf where none is."""
+    def lift(self, Ta: np.ndarray, Tb: np.ndarray) -> tuple[np.ndarray, float]:
+        """(u, h): the way out from the part for a straight move from Ta to Tb (sensor poses,
+        base frame; orientation slerped) — up, or level for two views of a part standing up
+        (:func:`_away`) — and the least u-coordinate of the sensor's
+        origin on it that keeps the housing's nearest corner :data:`LIFT_MARGIN_M` beyond
+        every triangle within its reach across u (a triangle counts whole; -inf: none)."""
+        u = _away(Ta[:3, 2], Tb[:3, 2])
+        e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        frame = np.column_stack([e1, np.cross(u, e1), u])
+        P = self.tri @ frame  # (m, 3, 3): across u (2), along u
+        lo, hi, top = P[:, :, :2].min(axis=1), P[:, :, :2].max(axis=1), P[:, :, 2].max(axis=1)
         r = self.radius
-        pa, pb = Ta[:3, 3], Tb[:3, 3]
+        pa, pb = Ta[:3, 3] @ frame, Tb[:3, 3] @ frame
         pieces = max(1, int(np.ceil(np.linalg.norm(pb[:2] - pa[:2]) / r)))
-        xy = pa[:2] + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (pb[:2] - pa[:2])
-        top = -np.inf
-        for a, b in itertools.pairwise(xy):
-            lo, hi = np.minimum(a, b) - r, np.maximum(a, b) + r
-            near = (self.lo <= hi).all(axis=1) & (self.hi >= lo).all(axis=1)
+        across = pa[:2] + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (pb[:2] - pa[:2])
+        highest = -np.inf
+        for a, b in itertools.pairwise(across):
+            near = (lo <= np.maximum(a, b) + r).all(axis=1) & (hi >= np.minimum(a, b) - r).all(
+                axis=1
+            )
             if near.any():
-                top = max(top, float(self.top[near].max()))
-        if not np.isfinite(top):
-            return -np.inf
+                highest = max(highest, float(top[near].max()))
+        if not np.isfinite(highest):
+            return u, -np.inf
         Rs = _slerp(Ta[:3, :3], Tb[:3, :3], np.linspace(0.0, 1.0, 9))
-        drop = -float((self.corners @ Rs[:, 2, :].T).min())  # the lowest corner below the origin
-        return top + LIFT_MARGIN_M + drop
+        drop = -float((self.corners @ (u @ Rs).T).min())  # the nearest corner behind the origin
+        return u, highest + LIFT_MARGIN_M + drop
+
+
+def _away(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
+    """The unit direction out from the part for a move between views along optical axes za
+    and zb (base frame): up, unless both look sideways (within 30° of level) and within 60°
+    of each other (a part standing up: a door on a fixture): then level, against them."""
+    s = -(za + zb)
+    s[2] = 0.0
+    sideways = max(abs(za[2]), abs(zb[2])) < 0.5 and float(za @ zb) > 0.5
+    return s / np.linalg.norm(s) if sideways else np.array([0.0, 0.0, 1.0])
 
 
 def _retracted(T: np.ndarray, d: float) -> np.ndarray:
@@ -458,10 +476,11 @@ def _retracted(T: np.ndarray, d: float) -> np.ndarray:
     return T
 
 
-def _raised(T: np.ndarray, z: float) -> np.ndarray:
-    """The sensor pose T raised to height z (unchanged where it is higher)."""
+def _raised(T: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
+    """The sensor pose T moved along u until its origin's u-coordinate is h (unchanged where
+    it is beyond)."""
     T = T.copy()
-    T[2, 3] = max(T[2, 3], z)
+    T[:3, 3] += max(0.0, h - float(T[:3, 3] @ u)) * u
     return T
 
 

@@ -68,9 +68,9 @@ def test_a_move_whose_retracts_are_out_of_reach_is_timed(monkeypatch):
     np.testing.assert_allclose(move, a + s[:, None] * (b - a), atol=1e-6)
 
 
-def _wall_between_passes():
+def _wall_between_passes(T_base_part=None):
     """A plate with a wall across its middle, two passes along y on either side of it, and
-    their joint paths on the toy arm."""
+    their joint paths on the toy arm (the part at T_base_part; the arm's default)."""
     import trimesh
 
     from inspectsdk.testing import box_part
@@ -82,7 +82,8 @@ def _wall_between_passes():
     passes = [isk.Pass((x, -0.08, 0.02), (x, 0.08, 0.02)) for x in (-0.09, 0.09)]
     plan = isk.plan_passes(plate, passes, sensor, policy="straight")
     robot = toy_robot()
-    joints = robot.solve(plan, robot.description.T_base_part)
+    T_bp = robot.description.T_base_part if T_base_part is None else T_base_part
+    joints = robot.solve(plan, T_bp)
     assert joints.ok, joints.report()
     return both, sensor, robot, joints
 
@@ -113,3 +114,27 @@ def test_a_move_between_passes_lifts_the_housing_over_the_part():
     report = check_collisions(robot, straight, both, joints.T_base_part, sensor)
     assert not report.ok and any(h.pass_index == -1 and h.obstacle == "part" for h in report.hits)
     assert traj.duration_s > straight.duration_s  # the lift costs time
+
+
+def test_a_move_between_views_of_a_part_standing_up_backs_away_level():
+    """The same plate stood up (its face towards +x, the views level): the move backs away
+    from the face until the housing clears the wall's edge and crosses level, within the
+    passes' height range, rather than over the part's top."""
+    from inspectsdk.timing import LIFT_MARGIN_M
+
+    T_bp = np.eye(4)
+    T_bp[:3, :3] = [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]  # part z, y: base x, z
+    T_bp[2, 3] = 0.4  # the passes side by side, upwards; the arm's ram clear of the wall
+    both, sensor, robot, joints = _wall_between_passes(T_bp)
+    traj = isk.time_parameterize(joints, robot, sensor, part=both)
+    assert traj.collisions.ok, traj.collisions.report()
+    T_fs = joints.T_flange_sensor
+    Ts = np.array([robot.kinematics.forward(q) @ T_fs for q in traj.q[traj.pass_index == -1]])
+    ends = np.array([robot.kinematics.forward(q) @ T_fs for q in traj.profile_q])
+    # (the spline between waypoints strays < 1 mm; the part's edges lie 20 mm beyond)
+    assert Ts[:, 2, 3].min() >= ends[:, 2, 3].min() - 0.005
+    assert Ts[:, 2, 3].max() <= ends[:, 2, 3].max() + 0.005
+    nearest = (sensor.housing_corners @ Ts[:, 0, :3].T).min(axis=0) + Ts[:, 0, 3]
+    y = sensor.housing_corners @ Ts[:, 1, :3].T + Ts[:, 1, 3]  # corners' base y
+    over = (y.min(axis=0) <= 0.01) & (y.max(axis=0) >= -0.01)  # across the wall
+    assert over.any() and nearest[over].min() >= 0.3 + LIFT_MARGIN_M - 1e-3

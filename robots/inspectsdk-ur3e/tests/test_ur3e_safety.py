@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from inspectsdk import SensorSpec, centre_pass, parts, plan_passes
+from inspectsdk import Pass, SensorSpec, centre_pass, parts, plan_passes
 from inspectsdk.cli import EXIT_INCOMPLETE, main
 from inspectsdk.collision import check_collisions
 from inspectsdk.placement import find_placement
@@ -118,3 +118,35 @@ def test_the_cli_refuses_a_colliding_program(tmp_path, capsys):
     assert main([*args, "--allow-collisions"]) == EXIT_INCOMPLETE
     program = (out / "program.script").read_text()
     assert program.startswith("# WARNING: inspectsdk's collision check found")
+
+
+def test_moves_between_passes_lift_over_a_wall(ur3e):
+    """Two passes either side of a wall 18 cm tall, the part at the description's pose:
+    given the part, the timed move rises over the wall and the whole motion passes the
+    collision check; a move straight in joint space between the retract poses runs the
+    housing into the wall."""
+    import trimesh
+
+    from inspectsdk.timing import LIFT_MARGIN_M, time_parameterize
+
+    plate = box_part((0.16, 0.3, 0.02), (0.0, 0.0, 0.01))
+    wall = box_part((0.16, 0.02, 0.18), (0.0, 0.0, 0.09))
+    both = trimesh.util.concatenate([plate, wall])
+    sensor = SensorSpec(n_points=64)
+    passes = [Pass((-0.06, y, 0.02), (0.06, y, 0.02)) for y in (-0.11, 0.11)]
+    plan = plan_passes(plate, passes, sensor, policy="straight")
+    T_bp = ur3e.description.T_base_part
+    joints = ur3e.solve(plan, T_bp)
+    assert joints.ok, joints.report()
+    traj = time_parameterize(joints, ur3e, sensor, part=both)
+    assert traj.collisions.ok, traj.collisions.report()
+    T_fs = joints.T_flange_sensor
+    Ts = np.array([ur3e.kinematics.forward(q) @ T_fs for q in traj.q[traj.pass_index == -1]])
+    y = sensor.housing_corners @ Ts[:, 1, :3].T + Ts[:, 1, 3]  # corners' base y
+    wall_y = T_bp[1, 3] + np.array([-0.01, 0.01])  # the part is only moved, not turned
+    over = (y.min(axis=0) <= wall_y[1]) & (y.max(axis=0) >= wall_y[0])
+    lowest = (sensor.housing_corners @ Ts[:, 2, :3].T).min(axis=0) + Ts[:, 2, 3]
+    assert over.any() and lowest[over].min() >= T_bp[2, 3] + 0.18 + LIFT_MARGIN_M - 1e-3
+    straight = time_parameterize(joints, ur3e, sensor)
+    report = check_collisions(ur3e, straight, both, T_bp, sensor)
+    assert ("sensor housing", -1) in {(h.shape, h.pass_index) for h in report.hits}
