@@ -25,6 +25,7 @@ import trimesh
 from . import _coal
 from ._parallel import parallel_map, workers_for
 from .errors import SubjectError
+from .robot.chain import lowest_z as _lowest
 from .sensor import SensorSpec
 from .simulate import check_poses
 
@@ -204,6 +205,7 @@ class CollisionScene:
         meshes = [(name, m) for name, m in (("part", part), ("fixture", fixture)) if m is not None]
         #: The part and the fixture in one mesh (part frame): what moves between passes clear.
         self.mesh = part if fixture is None else trimesh.util.concatenate([part, fixture])
+        self.table_z_m = table_z_m
         self._build_shapes(d.chain, sensor, T_flange_sensor)
         # (name, coal shape, mesh, bound, its smallest piece [m])
         self.obstacles: list[tuple] = [(name, *_mesh_model(m)) for name, m in meshes]
@@ -397,22 +399,6 @@ def _mesh_model(m: trimesh.Trimesh) -> tuple[Any, trimesh.Trimesh, _coal.Surface
         model = (key, bvh, bound.wait(), piece)
     _MODELS[m] = model
     return bvh, m, model[2], model[3]
-
-
-def _lowest(kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts: np.ndarray):
-    """(n,) the lowest z of a shape at poses Ts (n, 4, 4)."""
-    z, R = Ts[:, 2, 3], Ts[:, 2, :3]  # R: the base z axis in the shape's frame
-    if kind == "sphere":
-        return z - size[0]
-    if kind == "box":
-        return z - np.abs(R) @ (0.5 * np.asarray(size, float))
-    if kind in ("cylinder", "capsule"):
-        r, length = size
-        a = np.abs(R[:, 2])
-        side = np.sqrt(np.clip(1 - a * a, 0.0, 1.0)) if kind == "cylinder" else 1.0
-        return z - a * length / 2 - r * side
-    assert vertices is not None
-    return z + (R @ vertices.T).min(axis=1)
 
 
 def _inside(mesh: trimesh.Trimesh, p: np.ndarray) -> bool:

@@ -371,7 +371,15 @@ def _final(p, plan, robot, scene, sensor, margin_m, workers):
         bad = sum(len(jp.failures) for jp in joints)
         return replace(p, failure=f"{bad} of {plan.n_profiles} poses not reached in full")
     try:
-        traj = timing(joints, robot, sensor, workers=workers, part=scene.mesh, check=False)
+        traj = timing(
+            joints,
+            robot,
+            sensor,
+            workers=workers,
+            part=scene.mesh,
+            table_z_m=scene.table_z_m,
+            check=False,
+        )
     except TimingError as e:  # this placement's motion cannot be timed: the next one
         return replace(p, failure=f"not timed: {e}")
     report = scene.check_path(traj, p.T_base_part, margin_m, workers=workers)

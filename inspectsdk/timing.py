@@ -237,7 +237,7 @@ def time_parameterize(
     if not joints.ok:
         raise TimingError("plan", "the joint paths have unreachable poses:\n" + joints.report())
     vmax, amax = d.velocity * limit_margin, d.acceleration * limit_margin
-    over = None if part is None else _Overhead(part, joints.T_base_part, sensor)
+    over = None if part is None else _Overhead(part, joints.T_base_part, sensor, table_z_m)
     segments: list[tuple[np.ndarray, int, float | None]] = []
     last = None  # the last pass with a pose (a pass that stopped at once has none)
     for k, jp in enumerate(joints):
@@ -387,15 +387,31 @@ def _transition(
     Ta, Tb = kin.forward(q_end) @ T_fs, kin.forward(q_start) @ T_fs
     Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
     if over is not None:
-        u, h = over.lift(Ta1, Tb1)
-        Ta2, Tb2 = _raised(Ta1, u, h), _raised(Tb1, u, h)
+        u, floor_u, floor_z = over.lift(Ta1, Tb1)
+        h, z = over.origin_floor(Ta1, Tb1, u, floor_u, floor_z)
+        Ta2, Tb2 = (_raised(_raised(T, u, h), _UP, z) for T in (Ta1, Tb1))
         up = _track(kin, T_sf, [Ta, Ta1, Ta2], q_end)
         down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
         if up is not None and down is not None:
             across = _track(kin, T_sf, [Ta2, Tb2], up[-1])
-            if across is None or np.abs(across[-1] - down[-1]).max() > _SAME_RAD:
-                across = _joint_line(up[-1], down[-1], n)  # another branch: turn up there
-            return _deduplicated([*up, *across[1:-1], *down[::-1]])
+            if across is not None and np.abs(across[-1] - down[-1]).max() <= _SAME_RAD:
+                return _deduplicated([*up, *across[1:-1], *down[::-1]])
+            # the arm changes branch on the way (a singularity): in joint space, as high
+            # as it takes for the housing to stay clear
+            for dz in _TURN_RISE_M:
+                Ta3, Tb3 = (_raised(T, _UP, T[2, 3] + dz) for T in (Ta2, Tb2))
+                rise_a = _track(kin, T_sf, [Ta2, Ta3], up[-1])
+                rise_b = _track(kin, T_sf, [Tb2, Tb3], down[-1])
+                if rise_a is None or rise_b is None:
+                    break
+                turn = _joint_line(rise_a[-1], rise_b[-1], n)
+                Ts = np.array(
+                    [kin.forward(q) @ T_fs for q in _joint_line(turn[0], turn[-1], 2 * n)]
+                )
+                if over.clear(Ts, u, floor_u, floor_z) or dz == _TURN_RISE_M[-1]:
+                    path = [*up, *rise_a[1:], *turn[1:-1], *rise_b[::-1], *down[::-1][1:]]
+                    return _deduplicated(path)
+            return _deduplicated([*up, *_joint_line(up[-1], down[-1], n)[1:-1], *down[::-1]])
     keys = [q_end]
     for q, T in ((q_end, Ta1), (q_start, Tb1)):
         sol = kin.inverse(T @ T_sf, q)
@@ -415,6 +431,8 @@ def _transition(
 LIFT_MARGIN_M = 0.02
 _STEP_M, _STEP_RAD = 0.01, np.radians(3.0)  # Cartesian waypoints of a move, at most apart
 _JUMP_RAD = 0.2  # a joint step above this between two waypoints: IK changed branch
+_UP = np.array([0.0, 0.0, 1.0])
+_TURN_RISE_M = (0.0, 0.1, 0.2, 0.3)  # how much higher a change of IK branch may be made
 _SAME_RAD = 1e-3  # two IK solutions of one pose this close are the same
 
 
@@ -422,19 +440,23 @@ class _Overhead:
     """The part's triangles in the base frame: how far from the part a move between passes
     must keep the sensor for its housing to clear the part."""
 
-    def __init__(self, part: Any, T_base_part: np.ndarray, sensor: SensorSpec):
+    def __init__(
+        self, part: Any, T_base_part: np.ndarray, sensor: SensorSpec, table_z_m: float | None
+    ):
+        self.table_z_m = -np.inf if table_z_m is None else float(table_z_m)
         T = np.asarray(T_base_part, dtype=float)
         v = np.asarray(part.vertices, dtype=float) @ T[:3, :3].T + T[:3, 3]
         self.tri = v[np.asarray(part.faces)]  # (m, 3, 3)
         self.corners = np.asarray(sensor.housing_corners)
         self.radius = float(np.linalg.norm(self.corners, axis=1).max()) + LIFT_MARGIN_M
 
-    def lift(self, Ta: np.ndarray, Tb: np.ndarray) -> tuple[np.ndarray, float]:
-        """(u, h): the way out from the part for a straight move from Ta to Tb (sensor poses,
-        base frame; orientation slerped) — up, or level for two views of a part standing up
-        (:func:`_away`) — and the least u-coordinate of the sensor's
-        origin on it that keeps the housing's nearest corner :data:`LIFT_MARGIN_M` beyond
-        every triangle within its reach across u (a triangle counts whole; -inf: none)."""
+    def lift(self, Ta: np.ndarray, Tb: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """(u, floor_u, floor_z): the way out from the part for a straight move from Ta to
+        Tb (sensor poses, base frame) — up, or level for two views of a part standing up
+        (:func:`_away`) — the least u-coordinate of the housing's corners on it that keeps
+        them :data:`LIFT_MARGIN_M` beyond every triangle within its reach across u (a
+        triangle counts whole; -inf: none), and the least height that keeps them as far
+        above the table."""
         u = _away(Ta[:3, 2], Tb[:3, 2])
         e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
         e1 /= np.linalg.norm(e1)
@@ -452,11 +474,23 @@ class _Overhead:
             )
             if near.any():
                 highest = max(highest, float(top[near].max()))
-        if not np.isfinite(highest):
-            return u, -np.inf
+        return u, highest + LIFT_MARGIN_M, self.table_z_m + LIFT_MARGIN_M
+
+    def origin_floor(
+        self, Ta: np.ndarray, Tb: np.ndarray, u: np.ndarray, floor_u: float, floor_z: float
+    ) -> tuple[float, float]:
+        """The least u-coordinate and height of the sensor's origin on a straight move from
+        Ta to Tb (orientation slerped) that keep every corner of the housing beyond the
+        floors of :meth:`lift`."""
         Rs = _slerp(Ta[:3, :3], Tb[:3, :3], np.linspace(0.0, 1.0, 9))
         drop = -float((self.corners @ (u @ Rs).T).min())  # the nearest corner behind the origin
-        return u, highest + LIFT_MARGIN_M + drop
+        below = -float((self.corners @ Rs[:, 2, :].T).min())  # the lowest corner below it
+        return floor_u + drop, floor_z + below
+
+    def clear(self, Ts: np.ndarray, u: np.ndarray, floor_u: float, floor_z: float) -> bool:
+        """Whether the housing at sensor poses Ts (k, 4, 4) keeps beyond both floors."""
+        corners = np.einsum("kij,cj->kci", Ts[:, :3, :3], self.corners) + Ts[:, None, :3, 3]
+        return bool((corners @ u).min() >= floor_u and corners[:, :, 2].min() >= floor_z)
 
 
 def _away(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
@@ -466,7 +500,7 @@ def _away(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
     s = -(za + zb)
     s[2] = 0.0
     sideways = max(abs(za[2]), abs(zb[2])) < 0.5 and float(za @ zb) > 0.5
-    return s / np.linalg.norm(s) if sideways else np.array([0.0, 0.0, 1.0])
+    return s / np.linalg.norm(s) if sideways else _UP
 
 
 def _retracted(T: np.ndarray, d: float) -> np.ndarray:

@@ -55,6 +55,24 @@ class Shape:
         return float(np.linalg.norm(self.vertices, axis=1).max())
 
 
+def lowest_z(
+    kind: str, size: tuple[float, ...], vertices: np.ndarray | None, Ts: np.ndarray
+) -> np.ndarray:
+    """(n,) the lowest z of a shape at poses Ts (n, 4, 4)."""
+    z, R = Ts[:, 2, 3], Ts[:, 2, :3]  # R: the base z axis in the shape's frame
+    if kind == "sphere":
+        return z - size[0]
+    if kind == "box":
+        return z - np.abs(R) @ (0.5 * np.asarray(size, float))
+    if kind in ("cylinder", "capsule"):
+        r, length = size
+        a = np.abs(R[:, 2])
+        side = np.sqrt(np.clip(1 - a * a, 0.0, 1.0)) if kind == "cylinder" else 1.0
+        return z - a * length / 2 - r * side
+    assert vertices is not None
+    return z + (R @ vertices.T).min(axis=1)
+
+
 @dataclass(frozen=True)
 class Joint:
     """One joint of the chain: its fixed origin in the parent link, then its motion."""
@@ -98,6 +116,18 @@ class Chain:
     @property
     def dof(self) -> int:
         return sum(j.kind != "fixed" for j in self.joints)
+
+    def lowest_z(self, q: np.ndarray) -> np.ndarray:
+        """(n,) the lowest point [m, base z] of the shapes of every link but the base at
+        joint positions q (n, dof); +inf where the chain has no such shape."""
+        poses = self.link_poses(q)
+        links = self.links
+        out = np.full(len(poses), np.inf)
+        for s in self.shapes:
+            if s.link != self.base:
+                Ts = poses[:, links.index(s.link)] @ s.origin
+                out = np.minimum(out, lowest_z(s.kind, s.size, s.vertices, Ts))
+        return out
 
     def link_poses(self, q: np.ndarray) -> np.ndarray:
         """(n, len(links), 4, 4) T_base_link of every link at joint positions q (n, dof)."""

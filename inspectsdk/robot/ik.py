@@ -199,19 +199,36 @@ class Robot:
 
     def _first(self, T: np.ndarray, seed: np.ndarray, restarts: int = 12) -> np.ndarray | None:
         """IK without a close seed: from the seed, the home pose and random restarts, the
-        solution closest to the home pose."""
+        solution closest to the home pose among those that keep the arm's shapes
+        :data:`BASE_CLEARANCE_M` above the plane it stands on (any where none does)."""
         d = self.description
         home = _seed(d)
         rng = np.random.default_rng(0)
         lo, hi = np.maximum(d.lower, -math.pi), np.minimum(d.upper, math.pi)
         first = [seed] if np.array_equal(seed, home) else [seed, home]  # home: the default seed
         seeds = [*first, *(rng.uniform(lo, hi) for _ in range(restarts))]
-        best, best_cost = None, np.inf
+        best, best_cost = None, (True, np.inf)
         for s in seeds:
             sol = self.kinematics.inverse(T, s)
-            if sol is not None and (cost := float(np.abs(sol - home).sum())) < best_cost:
+            if sol is None:
+                continue
+            cost = (_below_base(d, sol), float(np.abs(sol - home).sum()))
+            if cost < best_cost:
                 best, best_cost = sol, cost
         return best
+
+
+#: How far above the plane it stands on (base z = 0) IK prefers the arm's shapes [m]: the
+#: collision check's margin.
+BASE_CLEARANCE_M = 0.01
+
+
+def _below_base(d: RobotDescription, q: np.ndarray) -> bool:
+    """Whether a shape of the arm (but the base link's) comes within
+    :data:`BASE_CLEARANCE_M` of the plane the arm stands on at q (False without a chain)."""
+    if d.chain is None:
+        return False
+    return bool(d.chain.lowest_z(q[None])[0] < BASE_CLEARANCE_M)
 
 
 def _turned(

@@ -131,3 +131,29 @@ def test_the_doors_passes_are_turned_to_shorten_the_moves(monkeypatch):
                 robot.kinematics.forward(b.q[i]) @ T_fs,
                 atol=1e-9,
             )
+
+
+def test_a_pass_starts_on_a_branch_that_keeps_the_arm_above_its_base():
+    """A pose low beside the UR5 whose IK branch nearest the home pose points the upper arm
+    down under the shoulder (through the table): the pass starts on a branch that keeps every
+    link above the plane the arm stands on."""
+    from inspectsdk.plan import Plan, SensorTrajectory
+    from inspectsdk.robot.ik import BASE_CLEARANCE_M
+
+    robot = load_robot("ur5")
+    d = robot.description
+    q_low = np.array([0.78, -4.078, 1.807, -0.215, -0.891, 1.122])  # upper arm pointing down
+    assert d.chain.lowest_z(q_low[None])[0] < -0.1
+    T = robot.kinematics.forward(q_low) @ d.T_flange_sensor
+    Ts = np.stack([T, T])
+    Ts[1, :3, 3] += 0.001 * T[:3, 1]
+    there = isk.Pass(tuple(Ts[0, :3, 3]), tuple(Ts[1, :3, 3]))
+    plan = Plan((SensorTrajectory(Ts, np.zeros(2), np.arange(2), there),), isk.SensorSpec(), "x")
+    q = robot.solve(plan, np.eye(4))[0].q
+    assert np.isfinite(q).all()
+    assert d.chain.lowest_z(q).min() >= BASE_CLEARANCE_M
+    np.testing.assert_allclose(robot.kinematics.forward(q[0]) @ d.T_flange_sensor, T, atol=1e-9)
+    # the branch nearest the home pose is the low one
+    home = d.home
+    found = [robot.kinematics.inverse(T @ np.linalg.inv(d.T_flange_sensor), home)]
+    assert d.chain.lowest_z(np.array(found))[0] < BASE_CLEARANCE_M
