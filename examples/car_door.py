@@ -2,9 +2,10 @@
 the straight raster. The passes run along the door's height (Y), the direction
 ``raster_direction`` picks: its lower quarter turns down steeply in Y, and only a slope along
 the pass can be followed by the pitch. A UR3e cannot reach the door (the report says where), a
-UR10 can with the door standing on a fixture in front of it: IK, toppra timing, the collision
-check of the motion (at this fixture pose the UR10's upper arm and forearm come within the
-10 mm margin of the door on the middle passes), and a URScript program only if it is clear.
+UR10 can with the door standing on a fixture in front of it: IK, toppra timing (the moves
+between passes backed away clear of the door), the collision check of the motion (at this
+fixture pose the UR10's upper arm and forearm come within the 10 mm margin of the door on the
+middle passes), and a URScript program only if it is clear.
 
     python examples/car_door.py      # writes out/examples/car_door/ (INSPECTSDK_FAST=1: 3 passes)
 """
@@ -51,10 +52,11 @@ def main() -> None:
     joints = ur10.solve(two_dof, T, workers=None)
     print(joints.report())
     if joints.ok:
-        traj = time_parameterize(joints, ur10, s, workers=None)
+        # given the part, the moves between passes back away clear of it, and the motion is
+        # checked for collisions; the fixture stands the door up: no table under the arm here
+        traj = time_parameterize(joints, ur10, s, workers=None, part=part, table_z_m=None)
         print(f"UR10 motion {traj.duration_s:.1f} s for {len(traj.profile_t)} profiles")
-        # the fixture stands the door up: no table under the arm's reach here
-        report = isk.check_collisions(ur10, traj, part, T, s, table_z_m=None, workers=None)
+        report = traj.collisions
         (out / "ur10_collisions.txt").write_text(report.report(most=10_000) + "\n")
         print(report.report(most=4))
         if report.ok:

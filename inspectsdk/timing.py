@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -209,8 +210,8 @@ def time_parameterize(
     Scan passes go through their IK solutions with consecutive profiles at least
     1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
     axis, transfer, and approach. Given the ``part``, a move is a Cartesian path of the
-    sensor (IK seeded along it): back along the axis, out (up; level, against the views, where
-    both look sideways, at a part standing up) until the housing clears the part by
+    sensor (IK seeded along it): back along the axis, out (up, or against both views where
+    they look less than 120° apart, whichever is shorter) until the housing clears the part by
     :data:`LIFT_MARGIN_M` over the strip it crosses, straight across, back in, and in along
     the axis. Where IK cannot follow a leg without a jump (a singularity on it), the rest of
     the leg is a straight line in joint space; so is every move without the part. Everything
@@ -387,31 +388,27 @@ def _transition(
     Ta, Tb = kin.forward(q_end) @ T_fs, kin.forward(q_start) @ T_fs
     Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
     if over is not None:
-        u, floor_u, floor_z = over.lift(Ta1, Tb1)
-        h, z = over.origin_floor(Ta1, Tb1, u, floor_u, floor_z)
-        Ta2, Tb2 = (_raised(_raised(T, u, h), _UP, z) for T in (Ta1, Tb1))
-        up = _track(kin, T_sf, [Ta, Ta1, Ta2], q_end)
-        down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
-        if up is not None and down is not None:
-            across = _track(kin, T_sf, [Ta2, Tb2], up[-1])
-            if across is not None and np.abs(across[-1] - down[-1]).max() <= _SAME_RAD:
-                return _deduplicated([*up, *across[1:-1], *down[::-1]])
-            # the arm changes branch on the way (a singularity): in joint space, as high
-            # as it takes for the housing to stay clear
-            for dz in _TURN_RISE_M:
-                Ta3, Tb3 = (_raised(T, _UP, T[2, 3] + dz) for T in (Ta2, Tb2))
-                rise_a = _track(kin, T_sf, [Ta2, Ta3], up[-1])
-                rise_b = _track(kin, T_sf, [Tb2, Tb3], down[-1])
-                if rise_a is None or rise_b is None:
-                    break
-                turn = _joint_line(rise_a[-1], rise_b[-1], n)
-                Ts = np.array(
-                    [kin.forward(q) @ T_fs for q in _joint_line(turn[0], turn[-1], 2 * n)]
-                )
-                if over.clear(Ts, u, floor_u, floor_z) or dz == _TURN_RISE_M[-1]:
-                    path = [*up, *rise_a[1:], *turn[1:-1], *rise_b[::-1], *down[::-1][1:]]
-                    return _deduplicated(path)
-            return _deduplicated([*up, *_joint_line(up[-1], down[-1], n)[1:-1], *down[::-1]])
+        # out the shorter way (up, or against both views) whose path keeps the housing clear
+        ways: list[tuple] = []
+        for u in _ways_out(Ta[:3, 2], Tb[:3, 2]):
+            floor_u, floor_z = over.lift(Ta1, Tb1, u)
+            h, z = over.origin_floor(Ta1, Tb1, u, floor_u, floor_z)
+            Ta2, Tb2 = (_raised(_raised(T, u, h), _UP, z) for T in (Ta1, Tb1))
+            legs = ((Ta1, Ta2), (Ta2, Tb2), (Tb2, Tb1))
+            length = sum(float(np.linalg.norm(q[:3, 3] - p[:3, 3])) for p, q in legs)
+            ways.append((length, len(ways), u, floor_u, floor_z, Ta2, Tb2))
+        first = None
+        for _, _, u, floor_u, floor_z, Ta2, Tb2 in sorted(ways, key=lambda w: w[:2]):
+            up = _track(kin, T_sf, [Ta, Ta1, Ta2], q_end)
+            down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
+            if up is None or down is None:
+                continue
+            path, clear = _across(kin, T_fs, over, up, down, Ta2, Tb2, u, floor_u, floor_z, n)
+            if clear:
+                return path
+            first = path if first is None else first
+        if first is not None:
+            return first
     keys = [q_end]
     for q, T in ((q_end, Ta1), (q_start, Tb1)):
         sol = kin.inverse(T @ T_sf, q)
@@ -426,14 +423,53 @@ def _transition(
     return np.asarray(out)
 
 
+def _across(
+    kin: Any,
+    T_fs: np.ndarray,
+    over: _Overhead,
+    up: np.ndarray,
+    down: np.ndarray,
+    Ta2: np.ndarray,
+    Tb2: np.ndarray,
+    u: np.ndarray,
+    floor_u: float,
+    floor_z: float,
+    n: int,
+) -> tuple[np.ndarray, bool]:
+    """A move's waypoints from its way out (``up``, q) across to its way in (``down``,
+    reversed), and whether its housing keeps beyond the floors: the Cartesian line between
+    Ta2 and Tb2, or where the arm would arrive on another branch or turn than the way in
+    starts on (a singularity, a joint a whole turn round), a joint-space line further out
+    (along u, then up) until the housing stays clear along it."""
+    T_sf = np.linalg.inv(T_fs)
+    across = _track(kin, T_sf, [Ta2, Tb2], up[-1])
+    if across is not None and np.abs(across[-1] - down[-1]).max() <= _SAME_RAD:
+        return _deduplicated([*up, *across[1:-1], *down[::-1]]), True
+    outs = [u] if u[2] == 1.0 else [u, _UP]
+    for out in outs:
+        for dz in _TURN_RISE_M:
+            Ta3, Tb3 = (_raised(T, out, float(T[:3, 3] @ out) + dz) for T in (Ta2, Tb2))
+            rise_a = _track(kin, T_sf, [Ta2, Ta3], up[-1])
+            rise_b = _track(kin, T_sf, [Tb2, Tb3], down[-1])
+            if rise_a is None or rise_b is None:
+                break
+            turn = _joint_line(rise_a[-1], rise_b[-1], 2 * n)
+            Ts = np.array([kin.forward(q) @ T_fs for q in turn])
+            if over.clear(Ts, u, floor_u, floor_z):
+                path = [*up, *rise_a[1:], *turn[1:-1], *rise_b[::-1], *down[::-1][1:]]
+                return _deduplicated(path), True
+    return _deduplicated([*up, *_joint_line(up[-1], down[-1], n)[1:-1], *down[::-1]]), False
+
+
 #: The housing's clearance over the part on the moves between passes [m]: the collision
 #: check's 10 mm and as much for the spline between the Cartesian waypoints.
 LIFT_MARGIN_M = 0.02
 _STEP_M, _STEP_RAD = 0.01, np.radians(3.0)  # Cartesian waypoints of a move, at most apart
 _JUMP_RAD = 0.2  # a joint step above this between two waypoints: IK changed branch
 _UP = np.array([0.0, 0.0, 1.0])
-_TURN_RISE_M = (0.0, 0.1, 0.2, 0.3)  # how much higher a change of IK branch may be made
+_TURN_RISE_M = (0.0, 0.1, 0.2, 0.3)  # how much further out a change of IK branch may be made
 _SAME_RAD = 1e-3  # two IK solutions of one pose this close are the same
+_WAY_STEP_RAD = math.radians(2.0)  # the ways out of :func:`_ways_out`, apart
 
 
 class _Overhead:
@@ -447,24 +483,37 @@ class _Overhead:
         T = np.asarray(T_base_part, dtype=float)
         v = np.asarray(part.vertices, dtype=float) @ T[:3, :3].T + T[:3, 3]
         self.tri = v[np.asarray(part.faces)]  # (m, 3, 3)
+        self._frames: dict[bytes, tuple] = {}  # per way out: its frame and _boxes
         self.corners = np.asarray(sensor.housing_corners)
         self.radius = float(np.linalg.norm(self.corners, axis=1).max()) + LIFT_MARGIN_M
 
-    def lift(self, Ta: np.ndarray, Tb: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """(u, floor_u, floor_z): the way out from the part for a straight move from Ta to
-        Tb (sensor poses, base frame) — up, or level for two views of a part standing up
-        (:func:`_away`) — the least u-coordinate of the housing's corners on it that keeps
-        them :data:`LIFT_MARGIN_M` beyond every triangle within its reach across u (a
-        triangle counts whole; -inf: none), and the least height that keeps them as far
-        above the table."""
-        u = _away(Ta[:3, 2], Tb[:3, 2])
-        e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
-        e1 /= np.linalg.norm(e1)
-        frame = np.column_stack([e1, np.cross(u, e1), u])
+    def _boxes(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The triangles' extents across the frame's third axis (lo, hi: (m, 2)) and their
+        tops along it (m,)."""
         P = self.tri @ frame  # (m, 3, 3): across u (2), along u
-        lo, hi, top = P[:, :, :2].min(axis=1), P[:, :, :2].max(axis=1), P[:, :, 2].max(axis=1)
+        return P[:, :, :2].min(axis=1), P[:, :, :2].max(axis=1), P[:, :, 2].max(axis=1)
+
+    def lift(self, Ta: np.ndarray, Tb: np.ndarray, u: np.ndarray) -> tuple[float, float]:
+        """(floor_u, floor_z) for a straight move from Ta to Tb (sensor poses, base frame)
+        out along u: the least u-coordinate of the housing's corners that keeps them
+        :data:`LIFT_MARGIN_M` beyond every triangle within their reach across u (a triangle
+        counts whole; -inf: none), and the least height that keeps them as far above the
+        table."""
+        if u.tobytes() not in self._frames:
+            if len(self._frames) >= 4:
+                self._frames.clear()
+            e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            frame = np.column_stack([e1, np.cross(u, e1), u])
+            self._frames[u.tobytes()] = (frame, self._boxes(frame))
+        frame, (lo, hi, top) = self._frames[u.tobytes()]
         r = self.radius
         pa, pb = Ta[:3, 3] @ frame, Tb[:3, 3] @ frame
+        # the triangles near the whole move first, then those near each piece of it
+        near = (lo <= np.maximum(pa[:2], pb[:2]) + r).all(axis=1) & (
+            hi >= np.minimum(pa[:2], pb[:2]) - r
+        ).all(axis=1)
+        lo, hi, top = lo[near], hi[near], top[near]
         pieces = max(1, int(np.ceil(np.linalg.norm(pb[:2] - pa[:2]) / r)))
         across = pa[:2] + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (pb[:2] - pa[:2])
         highest = -np.inf
@@ -474,7 +523,7 @@ class _Overhead:
             )
             if near.any():
                 highest = max(highest, float(top[near].max()))
-        return u, highest + LIFT_MARGIN_M, self.table_z_m + LIFT_MARGIN_M
+        return highest + LIFT_MARGIN_M, self.table_z_m + LIFT_MARGIN_M
 
     def origin_floor(
         self, Ta: np.ndarray, Tb: np.ndarray, u: np.ndarray, floor_u: float, floor_z: float
@@ -493,14 +542,19 @@ class _Overhead:
         return bool((corners @ u).min() >= floor_u and corners[:, :, 2].min() >= floor_z)
 
 
-def _away(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
-    """The unit direction out from the part for a move between views along optical axes za
-    and zb (base frame): up, unless both look sideways (within 30° of level) and within 60°
-    of each other (a part standing up: a door on a fixture): then level, against them."""
+def _ways_out(za: np.ndarray, zb: np.ndarray) -> list[np.ndarray]:
+    """The unit directions out from the part for a move between views along optical axes za
+    and zb (base frame): up, and, where they look less than 120° apart, against both (to
+    2° in azimuth and elevation, never down)."""
     s = -(za + zb)
-    s[2] = 0.0
-    sideways = max(abs(za[2]), abs(zb[2])) < 0.5 and float(za @ zb) > 0.5
-    return s / np.linalg.norm(s) if sideways else _UP
+    if float(np.linalg.norm(s)) < 1.0:
+        return [_UP]
+    q = _WAY_STEP_RAD
+    el = round(max(math.atan2(s[2], math.hypot(s[0], s[1])), 0.0) / q) * q
+    if el >= math.pi / 2 - 1e-9:
+        return [_UP]
+    az = round(math.atan2(s[1], s[0]) / q) * q
+    return [_UP, np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])]
 
 
 def _retracted(T: np.ndarray, d: float) -> np.ndarray:
