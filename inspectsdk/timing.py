@@ -211,11 +211,13 @@ def time_parameterize(
     1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
     axis, transfer, and approach. Given the ``part``, a move is a Cartesian path of the
     sensor (IK seeded along it): back along the axis, out (up, or against both views where
-    they look less than 120° apart, whichever is shorter) until the housing clears the part by
-    :data:`LIFT_MARGIN_M` over the strip it crosses, straight across, back in, and in along
-    the axis. Where IK cannot follow a leg without a jump (a singularity on it), the rest of
-    the leg is a straight line in joint space; so is every move without the part. Everything
-    stops at rest between segments.
+    they look less than 120° apart: the shorter path that keeps the housing clear) until the
+    housing clears the part over the strip it crosses, and the table at ``table_z_m``, by
+    :data:`LIFT_MARGIN_M`, straight across, back, and in along the axis. Where IK cannot
+    follow a leg without a jump (a singularity on it), the rest of the leg is a straight line
+    in joint space; where the arm would arrive on another IK branch than the next pass starts
+    on, the change is made in joint space further out, where the housing stays clear. Every
+    move without the part runs in joint space. Everything stops at rest between segments.
     Limits are used at ``limit_margin`` of their value so that sampling between toppra's
     gridpoints stays inside them. The motion is sampled at ``rate_hz``, by default the
     robot's controller rate (:attr:`~inspectsdk.robot.RobotDescription.control_rate_hz`).
