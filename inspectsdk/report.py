@@ -321,6 +321,8 @@ def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
     )
     tops = []
     for k, tr in enumerate(plan):
+        if len(tr) == 0:  # stopped at its start
+            continue
         o = tr.T_part_sensor[:, :3, 3] * 1e3
         tops.append(o[:, 2].max())
         ax.plot(o[:, 0], o[:, 1], o[:, 2], lw=1.5, label=f"pass {k}" if k < 6 else None)
@@ -340,7 +342,7 @@ def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_zlabel("z [mm]")
-    span = max((b[1] - b[0])[:2].max() * 1e3, max(tops))
+    span = max((b[1] - b[0])[:2].max() * 1e3, max(tops, default=0.0))
     c = b.mean(axis=0) * 1e3
     ax.set_xlim(c[0] - span / 2, c[0] + span / 2)
     ax.set_ylim(c[1] - span / 2, c[1] + span / 2)

@@ -138,3 +138,22 @@ def test_a_move_between_views_of_a_part_standing_up_backs_away_level():
     y = sensor.housing_corners @ Ts[:, 1, :3].T + Ts[:, 1, 3]  # corners' base y
     over = (y.min(axis=0) <= 0.01) & (y.max(axis=0) >= -0.01)  # across the wall
     assert over.any() and nearest[over].min() >= 0.3 + LIFT_MARGIN_M - 1e-3
+
+
+def test_a_pass_that_stopped_at_its_start_is_summarised_and_drawn(tmp_path):
+    """A pass the planner stopped at its first profile has no pose: the CLI's summary of the
+    stopped passes says so, and the report draws the others (both indexed its poses and
+    crashed)."""
+    from inspectsdk.cli.plan import _stop_summary
+    from inspectsdk.report import write_report
+    from inspectsdk.testing import box_part
+
+    part = box_part((0.2, 0.1, 0.05), (0.0, 0.0, 0.025))
+    sensor = isk.SensorSpec(n_points=64)
+    passes = [isk.Pass((-0.11, y, 0.05), (0.11, y, 0.05)) for y in (-0.03, 0.0)]
+    plan = isk.plan_passes(part, passes, sensor, policy="feedback")
+    plan = isk.Plan((plan[0], plan[1].take(slice(0, 0), status="housing")), sensor, plan.planner)
+    (line,) = _stop_summary(plan)
+    assert line.startswith("pass 1 stopped at its start: the sensor housing would have touched")
+    write_report(tmp_path, part, {"feedback": (plan, isk.evaluate(part, plan, sensor))})
+    assert (tmp_path / "trajectory_3d.png").stat().st_size > 0

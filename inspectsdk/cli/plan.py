@@ -132,6 +132,9 @@ def _stop_summary(plan: Plan) -> list[str]:
                 f"{tr.fit.profiles} profiles; kept out"
             )
             continue
+        if len(tr) == 0:
+            lines.append(f"pass {k} stopped at its start: {STOP_REASONS.get(tr.status, tr.status)}")
+            continue
         u = float((tr.T_part_sensor[-1, :3, 3] - np.asarray(p.start)) @ p.direction)
         lines.append(
             f"pass {k} stopped after {len(tr)} profiles, {1e3 * u:.0f} of "
