@@ -108,12 +108,13 @@ class Robot:
         """IK for every pose of every pass, seeded from the previous solution.
 
         Each pass starts from a multi-start search for the solution closest to ``q_seed``'s
-        branch (the home pose by default), then follows its poses in order, each seeded by
-        extrapolating the last two solutions. The passes are independent, so ``workers``
-        processes can share them (``None``: every core); the result does not depend on it.
-        Then each pass after the first is turned by whole turns on the revolute joints whose
-        range allows it (the same poses) to start as near as it can to where the pass before
-        ended: the moves between passes are shorter.
+        branch (the home pose by default) among those that keep the arm's collision shapes
+        :data:`BASE_CLEARANCE_M` above the plane it stands on, then follows its poses in
+        order, each seeded by extrapolating the last two solutions. The passes are
+        independent, so ``workers`` processes can share them (``None``: every core); the
+        result does not depend on it. Then each pass after the first is turned by whole
+        turns on the revolute joints whose range allows it (the same poses) to start as near
+        as it can to where the pass before ended: the moves between passes are shorter.
 
         Args:
             plan: The sensor trajectories (part frame).
