@@ -405,7 +405,7 @@ def _transition(
             down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
             if up is None or down is None:
                 continue
-            path, clear = _across(kin, T_fs, over, up, down, Ta2, Tb2, u, floor_u, floor_z, n)
+            path, clear = _across(kin, T_fs, T_sf, over, up, down, Ta2, Tb2, u, floor_u, floor_z, n)
             if clear:
                 return path
             first = path if first is None else first
@@ -428,6 +428,7 @@ def _transition(
 def _across(
     kin: Any,
     T_fs: np.ndarray,
+    T_sf: np.ndarray,
     over: _Overhead,
     up: np.ndarray,
     down: np.ndarray,
@@ -443,7 +444,6 @@ def _across(
     Ta2 and Tb2, or where the arm would arrive on another branch or turn than the way in
     starts on (a singularity, a joint a whole turn round), a joint-space line further out
     (along u, then up) until the housing stays clear along it."""
-    T_sf = np.linalg.inv(T_fs)
     across = _track(kin, T_sf, [Ta2, Tb2], up[-1])
     if across is not None and np.abs(across[-1] - down[-1]).max() <= _SAME_RAD:
         return _deduplicated([*up, *across[1:-1], *down[::-1]]), True
@@ -510,21 +510,22 @@ class _Overhead:
             self._frames[u.tobytes()] = (frame, self._boxes(frame))
         frame, (lo, hi, top) = self._frames[u.tobytes()]
         r = self.radius
-        pa, pb = Ta[:3, 3] @ frame, Tb[:3, 3] @ frame
-        # the triangles near the whole move first, then those near each piece of it
-        near = (lo <= np.maximum(pa[:2], pb[:2]) + r).all(axis=1) & (
-            hi >= np.minimum(pa[:2], pb[:2]) - r
-        ).all(axis=1)
-        lo, hi, top = lo[near], hi[near], top[near]
-        pieces = max(1, int(np.ceil(np.linalg.norm(pb[:2] - pa[:2]) / r)))
-        across = pa[:2] + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (pb[:2] - pa[:2])
-        highest = -np.inf
-        for a, b in itertools.pairwise(across):
-            near = (lo <= np.maximum(a, b) + r).all(axis=1) & (hi >= np.minimum(a, b) - r).all(
+
+        def near(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # boxes within r of a..b's
+            return (lo <= np.maximum(a, b) + r).all(axis=1) & (hi >= np.minimum(a, b) - r).all(
                 axis=1
             )
-            if near.any():
-                highest = max(highest, float(top[near].max()))
+
+        pa, pb = (Ta[:3, 3] @ frame)[:2], (Tb[:3, 3] @ frame)[:2]
+        # the triangles near the whole move first, then those near each piece of it
+        keep = near(pa, pb)
+        lo, hi, top = lo[keep], hi[keep], top[keep]
+        pieces = max(1, int(np.ceil(np.linalg.norm(pb - pa) / r)))
+        across = pa + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (pb - pa)
+        highest = -np.inf
+        for a, b in itertools.pairwise(across):
+            if (sel := near(a, b)).any():
+                highest = max(highest, float(top[sel].max()))
         return highest + LIFT_MARGIN_M, self.table_z_m + LIFT_MARGIN_M
 
     def origin_floor(
@@ -534,9 +535,11 @@ class _Overhead:
         Ta to Tb (orientation slerped) that keep every corner of the housing beyond the
         floors of :meth:`lift`."""
         Rs = _slerp(Ta[:3, :3], Tb[:3, :3], np.linspace(0.0, 1.0, 9))
-        drop = -float((self.corners @ (u @ Rs).T).min())  # the nearest corner behind the origin
-        below = -float((self.corners @ Rs[:, 2, :].T).min())  # the lowest corner below it
-        return floor_u + drop, floor_z + below
+
+        def behind(d: np.ndarray) -> float:  # how far the housing reaches back along d
+            return -float((self.corners @ (d @ Rs).T).min())
+
+        return floor_u + behind(u), floor_z + behind(_UP)
 
     def clear(self, Ts: np.ndarray, u: np.ndarray, floor_u: float, floor_z: float) -> bool:
         """Whether the housing at sensor poses Ts (k, 4, 4) keeps beyond both floors."""
