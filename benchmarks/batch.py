@@ -3,7 +3,7 @@ the same 8 as Ray tasks on a local Ray with 2 CPUs, in the same run; and Ray's o
 (8 parts that fail at once, a broken mesh each: Ray's time less the other's, per task).
 
 The parts: the pen holder, the drone body, and 6 procedural closed shapes
-(``parts.closed_shape``, 2 of each kind) written as STL; each planned with
+(``parts.closed_shape``, the first of each kind) written as STL; each planned with
 ``--robot none --no-report --no-compare`` (plan, score). Target (issue 21): ratio >= 1.6.
 
     python benchmarks/batch.py [--repeats 1]
@@ -12,6 +12,8 @@ The parts: the pen holder, the drone body, and 6 procedural closed shapes
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import tempfile
 import time
@@ -28,13 +30,17 @@ PLAN = ["--robot", "none", "--no-report", "--no-compare"]
 
 def part_files(folder: Path) -> list[str]:
     out = ["pen_holder", "drone_body"]
-    for kind in parts.CLOSED_SHAPES:
-        for k in range(2):
-            p = parts.closed_shape(np.random.default_rng([7, k]), kind)
-            path = folder / f"{kind}_{k}.stl"
-            p.export(path)  # metres in the file: planned with --units m
-            out.append(str(path))
+    for kind in parts.CLOSED_SHAPES[: 8 - len(out)]:
+        p = parts.closed_shape(np.random.default_rng([7, 0]), kind)
+        path = folder / f"{kind}_0.stl"
+        p.export(path)  # metres in the file: planned with --units m
+        out.append(str(path))
     return out
+
+
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def main() -> None:
@@ -46,19 +52,32 @@ def main() -> None:
         folder = Path(tmp)
         specs = part_files(folder)
         plan = [*PLAN, "--units", "m"]
-        one, ray = [], []
+        one, ray, busy = [], [], []
         for k in range(args.repeats):
+            cpu0 = _children_cpu_s()
             t0 = time.perf_counter()
             run_batch(specs, folder / f"one{k}", plan, use_ray=False)
             one.append(time.perf_counter() - t0)
+            busy.append((_children_cpu_s() - cpu0) / one[-1])
             t0 = time.perf_counter()
             results = run_batch(specs, folder / f"ray{k}", plan, use_ray=True, workers=2)
             ray.append(time.perf_counter() - t0)
             done = sum(r.exit_code == 0 for r in results)
-            print(f"run {k}: one process {one[-1]:.1f} s, Ray {ray[-1]:.1f} s ({done}/8 done)")
+            partial = sum(r.exit_code == 3 for r in results)
+            print(
+                f"run {k}: one process {one[-1]:.1f} s, Ray {ray[-1]:.1f} s "
+                f"({done} of {len(specs)} done, {partial} incomplete)"
+            )
         t1, t2 = statistics.median(one), statistics.median(ray)
         print(
-            f"8 parts: one process {t1:.1f} s, local Ray (2 CPUs) {t2:.1f} s: ratio {t1 / t2:.2f}"
+            f"{len(specs)} parts: one process {t1:.1f} s, local Ray (2 CPUs) {t2:.1f} s: "
+            f"ratio {t1 / t2:.2f}"
+        )
+        b = statistics.median(busy)
+        print(
+            f"one process: its plans kept {b:.2f} cores busy on average (CPU time / wall); "
+            f"{os.cpu_count()} cores allow at most {(os.cpu_count() or 1) / b:.2f}x before Ray's "
+            "own costs"
         )
         broken = folder / "broken.stl"
         broken.write_text("solid nothing\nendsolid\n")
