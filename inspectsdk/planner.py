@@ -171,7 +171,9 @@ def plan_passes(
         floor_margin_m: The closed-loop planners hold their pitch and roll back towards the
             pass's nominal orientation wherever the housing would come closer than this to
             the floor (rolling to face a wall that rises from the table would put it below
-            the table top); None: the floor is not watched.
+            the table top); a pass stops (status "floor") at the first pose at which it
+            still comes within ``housing_margin_m`` (or ``floor_margin_m``, where that is
+            less) of the floor, as a pass laid too low. None: the floor is not watched.
         robot: Plan for this :class:`~inspectsdk.robot.Robot` (kinematics-aware): the plan is
             fitted to it with :func:`~inspectsdk.robot_fit.fit_to_robot` (poses it cannot
             take kept out, status "unreachable"; each pass smoothed until its motion is
@@ -225,6 +227,10 @@ def plan_passes(
         trajs = tuple(
             _housing_stop(part, t, k, sensor, housing_margin_m, check) for k, t in enumerate(trajs)
         )
+    if floor_margin_m is not None and name != "straight":
+        z = float(part.bounds[0, 2]) if floor_z_m is None else float(floor_z_m)
+        near = floor_margin_m if housing_margin_m is None else min(floor_margin_m, housing_margin_m)
+        trajs = tuple(_floor_stop(t, k, sensor, z, near) for k, t in enumerate(trajs))
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
     plan = Plan(trajs, sensor, str(name))
     if robot is None:
@@ -259,6 +265,29 @@ def _housing_stop(
         first,
     )
     return traj.take(slice(0, first), status="housing")
+
+
+def _floor_stop(
+    traj: SensorTrajectory, k: int, sensor: SensorSpec, floor_z_m: float, margin_m: float
+) -> SensorTrajectory:
+    """The trajectory up to the first pose at which the housing comes within ``margin_m``
+    of the floor."""
+    T = traj.T_part_sensor
+    if len(T) == 0:
+        return traj
+    low = (T[:, 2, :3] @ sensor.housing_corners.T).min(axis=1) + T[:, 2, 3]
+    below = np.flatnonzero(low < floor_z_m + margin_m)
+    if below.size == 0:
+        return traj
+    first = int(below[0])
+    log.warning(
+        "pass %d: the sensor housing would come within %.0f mm of the floor at profile %d: "
+        "stopped there",
+        k,
+        1e3 * margin_m,
+        first,
+    )
+    return traj.take(slice(0, first), status="floor")
 
 
 def rolls(policy: object, roll: bool | None = None) -> bool:

@@ -103,6 +103,8 @@ class PassFit:
         return ", ".join(f"profiles {a}-{b} ({why})" for a, b, why in self.kept_out)
 
     def __str__(self) -> str:
+        if self.profiles < 2:
+            return f"{self.profiles} profiles: nothing to fit"
         planned = (
             "" if self.planned_motion_s is None else f" (as planned {self.planned_motion_s:.2f} s)"
         )
@@ -208,9 +210,12 @@ def _fit_pass(
     widths: tuple[float, ...],
     slack: tuple[float, float, float, float],
 ) -> SensorTrajectory | None:
-    """One pass fitted, or None where the robot takes fewer than two of its poses."""
+    """One pass fitted, or None where the robot takes fewer than two of its poses (a pass
+    the planner stopped before its second pose is kept as it is)."""
     from .timing import pass_motion_s
 
+    if len(tr) < 2:
+        return replace(tr, fit=PassFit(0.0, 0.0, None, 0.0, profiles=len(tr)))
     sensor = plan.sensor
 
     def solve(t: SensorTrajectory):

@@ -447,10 +447,55 @@ def test_the_planner_keeps_the_housing_above_the_table():
         isk.plan_passes(box, [p], SENSOR, floor_margin_m=-0.01)
 
 
+def test_the_hold_back_raises_a_housing_turned_down_to_the_table():
+    """Beside the low box's side (a 60° view), a scan pitched 45° and 30 mm nearer than the
+    pass's start: turned back about the sensor's origin its housing would still be within
+    the floor margin (11.7 mm), so the hold-back turns it back moving the sensor along the
+    pass's axis, the point at W_d on its optical axis keeping its depth, and it clears (the
+    release before kept the pitch: the housing 6 mm below the table). A pass laid where
+    the housing meets the table whatever the orientation stops there (status "floor")."""
+    from inspectsdk.planner import FLOOR_MARGIN_M, HOUSING_MARGIN_M
+    from inspectsdk.scan import EnvConfig
+    from inspectsdk.scan.batch import BatchScan
+
+    box = box_part((0.2, 0.1, 0.05), (0.0, 0.0, 0.025), name="low box")
+    W_d = SENSOR.working_distance_m
+
+    def side_pass(tilt_deg, z):
+        a = np.array([0.0, math.sin(math.radians(tilt_deg)), -math.cos(math.radians(tilt_deg))])
+        centre = np.array([0.0, -0.05, z]) - a * W_d
+        along = np.array([0.09, 0.0, 0.0])
+        return isk.Pass(tuple(centre - along), tuple(centre + along), tuple(a))
+
+    scan = BatchScan(
+        box, [side_pass(60, 0.02)], SENSOR, EnvConfig(noise=False), floor_z_m=0.0,
+        floor_margin_m=FLOOR_MARGIN_M,
+    )  # fmt: skip
+    scan.reset()
+    i = np.array([0])
+    scan.theta[i], scan.phi[i], scan.h[i] = math.radians(45), 0.0, scan.h[i] - 0.03
+    assert scan.housing_low(i)[0] < 0.0
+    u, depth = scan.u.copy(), scan.h - W_d * np.cos(scan.theta)
+    scan.hold_back(i)
+    assert scan.housing_low(i)[0] >= FLOOR_MARGIN_M
+    assert 0.0 <= scan.theta[0] < math.radians(45)
+    assert scan.u == pytest.approx(u, abs=1e-15)
+    assert scan.h - W_d * np.cos(scan.theta) == pytest.approx(depth, abs=1e-12)
+
+    low = side_pass(75, 0.01)  # the housing at W_d meets the table at every orientation
+    t = isk.plan_passes(box, [low], SENSOR)[0]
+    assert t.status == "floor" and len(t) == 0
+    free = isk.plan_passes(box, [low], SENSOR, floor_margin_m=None)[0]
+    assert free.status == "complete" and min(_housing_low([free])) < 0.0
+    ok = isk.plan_passes(box, [side_pass(60, 0.02)], SENSOR)[0]
+    assert ok.status == "complete" and min(_housing_low([ok])) >= HOUSING_MARGIN_M
+
+
 def test_coverage_passes_beside_the_table_keep_the_housing_above_it():
     """The L bracket on the table: no pass of its coverage plan brings the housing within
-    the collision check's 10 mm of the table top (each did on two of its sides when the
-    layout and the planner knew no table), and most of it is still covered."""
+    the collision check's 10 mm of the table top, and none stops for it; laid as if there
+    were no table, passes would, and the planner stops them there (status "floor"). Most
+    of it is still covered."""
     from inspectsdk.collision import MARGIN_M
 
     bracket = _boxes(
@@ -459,8 +504,14 @@ def test_coverage_passes_beside_the_table_keep_the_housing_above_it():
     passes = isk.plan_coverage(bracket, SENSOR)
     plan = isk.plan_passes(bracket, passes, SENSOR)
     assert min(_housing_low(plan)) >= MARGIN_M
+    assert not any(t.status == "floor" for t in plan)
     free = isk.plan_passes(bracket, isk.plan_coverage(bracket, SENSOR, floor_z_m=-1.0), SENSOR)
-    assert min(_housing_low(free)) < MARGIN_M
+    assert sum(t.status == "floor" for t in free) >= 2
+    assert min(_housing_low(free)) >= MARGIN_M
+    unwatched = isk.plan_passes(
+        bracket, isk.plan_coverage(bracket, SENSOR, floor_z_m=-1.0), SENSOR, floor_margin_m=None
+    )
+    assert min(_housing_low(unwatched)) < MARGIN_M
     full = surface_coverage(
         bracket,
         isk.evaluate(bracket, plan, cloud_stride=8).cloud_points,

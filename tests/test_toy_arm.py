@@ -46,6 +46,10 @@ def test_a_pass_that_stopped_at_once_is_stepped_over():
     traj = isk.time_parameterize(joints, robot, sensor)
     assert set(np.unique(traj.pass_index)) == {-1, 0, 2}
     assert np.all(np.abs(traj.qd) <= robot.description.velocity * (1 + 1e-6))
+    # fitted to the robot, it is kept as it is (the fit indexed its poses and crashed)
+    fitted = isk.fit_to_robot(plan, robot, part, robot.description.T_base_part)
+    assert [len(t) for t in fitted] == [len(plan[0]), 0, len(plan[2])]
+    assert fitted[1].status == "housing" and str(fitted[1].fit) == "0 profiles: nothing to fit"
 
 
 def test_a_move_whose_retracts_are_out_of_reach_is_timed(monkeypatch):

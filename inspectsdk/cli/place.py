@@ -28,7 +28,7 @@ def cmd_place(args: argparse.Namespace) -> int:
     out = OutputFolder(args.out or f"out/{name}-place", force=args.force)
     part = load_part_argument(args.part, args.units, args.force_size)
     T_start = part_pose(args.part_pose, robot.description.T_base_part) if args.part_pose else None
-    floor = floor_z(args.table_z, T_start)
+    floor = floor_z(args.table_z, T_start, part)
     passes = _passes(args, part, sensor, floor)
     check_reach_anywhere(robot, part, passes, sensor)
     plan = plan_passes(part, passes, sensor, policy=args.policy, progress=True, floor_z_m=floor)

@@ -40,6 +40,8 @@ from .common import (
     sensor_argument,
 )
 
+#: How far above the part's lowest point the table top may lie [m] (a mesh's rounding).
+TABLE_TOLERANCE_M = 1e-3
 #: Why a pass stops early, for the summary.
 STOP_REASONS = {
     "blind": "the sensor saw no surface for several profiles (a gap in the part, or the "
@@ -49,6 +51,7 @@ STOP_REASONS = {
     "step_cap": "the planner reached its step cap before the end of the pass",
     "housing": "the sensor housing would have touched the part (a feature under the sensor "
     "taller than its depth of field)",
+    "floor": "the sensor housing would have come near the table (a pass laid too low beside it)",
     "unreachable": "the robot cannot take some of its poses; they are kept out",
 }
 
@@ -63,13 +66,23 @@ class _PlanJob:
     T_base_part: np.ndarray | None
 
 
-def floor_z(table_z_m: float, T_base_part: np.ndarray | None) -> float | None:
+def floor_z(table_z_m: float, T_base_part: np.ndarray | None, part: Part) -> float | None:
     """The table top as a part-frame height, where ``--part-pose`` stands the part upright
-    (its z up) on it; None otherwise: the plane of the part's lowest point."""
+    (its z up) on it; None otherwise: the plane of the part's lowest point. Raises
+    InspectError where that puts the table top above the part's lowest point."""
     T = T_base_part
     if T is None or not np.allclose(np.asarray(T)[:3, 2], (0.0, 0.0, 1.0), atol=1e-6):
         return None
-    return float(table_z_m - np.asarray(T)[2, 3])
+    z = float(table_z_m - np.asarray(T)[2, 3])
+    low = float(part.bounds[0, 2])
+    if z > low + TABLE_TOLERANCE_M:
+        raise InspectError(
+            f"--table-z {table_z_m:g}: the table top lies {1e3 * (z - low):.0f} mm above the "
+            f"part's lowest point (at z = {low + float(np.asarray(T)[2, 3]):.3f} m in the base "
+            "frame with this --part-pose): the part would stand in it; give the height of "
+            "the surface the part stands on"
+        )
+    return z
 
 
 def _passes(
@@ -204,8 +217,9 @@ def _fitted(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
     before = ""
     if all(t is not None for t in planned):
         before = f" (as planned {sum(t for t in planned if t is not None):.1f} s)"
+    ratio = f"{motion / floor:.2f}" if floor > 0 else "-"
     print(
-        f"  fitted to the {args.robot}: scan motion {motion:.1f} s{before}, {motion / floor:.2f} × "
+        f"  fitted to the {args.robot}: scan motion {motion:.1f} s{before}, {ratio} × "
         f"the sensor's {floor:.1f} s (--no-robot-fit keeps the plan as planned)"
     )
     for k, f in enumerate(fits):
@@ -268,7 +282,7 @@ def _mark_colliding(path: Path, hits: int) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     job = _check_plan_arguments(args)
     part = load_part_argument(args.part, args.units, args.force_size, args.step_tolerance)
-    floor = floor_z(args.table_z, job.T_base_part)
+    floor = floor_z(args.table_z, job.T_base_part, part)
     passes = _passes(args, part, job.sensor, floor)
     if job.robot is not None and job.T_base_part is not None:
         check_reach(job.robot, part, passes, job.T_base_part, job.sensor)

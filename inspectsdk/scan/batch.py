@@ -158,26 +158,61 @@ class BatchScan:
         """Where the housing of a scan in ``idx`` would come closer to the floor than
         ``floor_margin_m`` or to the part than ``housing_margin_m``
         (:meth:`housing_clear`), scale its pitch and roll towards the pass's nominal
-        orientation (by bisection, to 1/256) until it clears. A scan whose housing does not
-        clear even at the nominal orientation (a pass laid too low, or too near a wall)
-        keeps its own."""
+        orientation (by bisection, to 1/256) until it clears: turned about the sensor's
+        origin, or where the nominal orientation does not clear there, moved back along
+        the pass's nominal axis as it turns so that the point at the working distance on
+        its optical axis keeps its depth (a housing turned down towards the table rises).
+        A scan whose housing clears at neither keeps its own orientation, or where the
+        floor is watched, the one of the three whose housing lies highest."""
         if (self.floor_z_m is None and self.housing_check is None) or len(idx) == 0:
             return
         bad = idx[~self.housing_clear(idx)]
         if bad.size == 0:
             return
-        theta, phi = self.theta[bad].copy(), self.phi[bad].copy()
-        self.theta[bad], self.phi[bad] = 0.0, 0.0
-        can = self.housing_clear(bad)
-        self.theta[bad[~can]], self.phi[bad[~can]] = theta[~can], phi[~can]
-        bad, theta, phi = bad[can], theta[can], phi[can]
-        lo, hi = np.zeros(bad.size), np.ones(bad.size)
+        own = self.theta[bad].copy(), self.phi[bad].copy(), self.u[bad].copy(), self.h[bad].copy()
+        for pivot in ("origin", "depth"):
+            self._turn(bad, own, 0.0, pivot)
+            can = self.housing_clear(bad)
+            if can.any():
+                self._bisect(bad[can], tuple(v[can] for v in own), pivot)
+            self._turn(bad[~can], tuple(v[~can] for v in own), 1.0, "origin")
+            bad, own = bad[~can], tuple(v[~can] for v in own)
+            if bad.size == 0:
+                return
+        if self.floor_z_m is None:
+            return
+        # none clears: the highest housing of the own orientation and the two nominal ones
+        low = [self.housing_low(bad)]
+        for pivot in ("origin", "depth"):
+            self._turn(bad, own, 0.0, pivot)
+            low.append(self.housing_low(bad))
+        best = np.argmax(np.stack(low), axis=0)
+        for k, pivot in enumerate(("origin", "origin", "depth")):
+            pick = best == k
+            self._turn(bad[pick], tuple(v[pick] for v in own), 1.0 if k == 0 else 0.0, pivot)
+
+    def _turn(self, idx: np.ndarray, own: tuple, scale, pivot: str) -> None:
+        """Set scans ``idx``' pitch and roll to ``scale`` × those of ``own`` (θ, φ, u, h),
+        turned about the sensor's origin, or with h moved to keep the depth along the
+        pass's axis of the point at the working distance (``pivot="depth"``)."""
+        theta, phi, u, h = own
+        self.theta[idx], self.phi[idx] = scale * theta, scale * phi
+        self.u[idx], self.h[idx] = u, h
+        if pivot == "depth":
+            # the point at W_d: o + W_d z_s, z_s = -sin θ d - cos θ up (the roll turns about it)
+            W_d = self.sensor.working_distance_m
+            self.h[idx] = h + W_d * (np.cos(self.theta[idx]) - np.cos(theta))
+
+    def _bisect(self, idx: np.ndarray, own: tuple, pivot: str) -> None:
+        """The largest scale of ``own``'s orientation, to 1/256, at which each scan in ``idx``
+        clears (it does at 0)."""
+        lo, hi = np.zeros(idx.size), np.ones(idx.size)
         for _ in range(8):
             mid = 0.5 * (lo + hi)
-            self.theta[bad], self.phi[bad] = mid * theta, mid * phi
-            ok = self.housing_clear(bad)
+            self._turn(idx, own, mid, pivot)
+            ok = self.housing_clear(idx)
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
-        self.theta[bad], self.phi[bad] = lo * theta, lo * phi
+        self._turn(idx, own, lo, pivot)
 
     def sense(self, idx: np.ndarray) -> None:
         """Simulate the current profile of scans ``idx`` and update D, α, Δs, centroid."""

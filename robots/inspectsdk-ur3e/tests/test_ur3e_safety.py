@@ -104,17 +104,21 @@ def test_placement_search_finds_working_placements(ur3e, pen):
 
 
 def test_the_cli_refuses_a_colliding_program(tmp_path, capsys):
-    """With the table top above the sensor's path the motion collides: no program unless
-    --allow-collisions, which marks it."""
+    """With the part 22 cm from the base the shoulder sweeps through it during the pass:
+    no program unless --allow-collisions, which marks it. A table top above the part's
+    lowest point is refused before any planning."""
     out = tmp_path / "out"
     args = ["plan", "pen_holder", "--policy", "feedback", "--n-points", "64", "--no-report"]
-    args += ["--part-pose=-0.30,-0.13,0", "--table-z", "0.2", "--out", str(out)]
+    assert main([*args, "--part-pose=-0.30,-0.13,0", "--table-z", "0.2", "--out", str(out)]) == 2
+    assert "table top lies 200 mm above the part's lowest point" in capsys.readouterr().err
+    assert not out.exists()
+    args += ["--part-pose=0.2,0.1,0", "--out", str(out)]
     assert main(args) == EXIT_INCOMPLETE
     captured = capsys.readouterr()
     assert "collides" in captured.err and "--allow-collisions" in captured.err
     names = {p.name for p in out.iterdir()}
     assert "collisions.txt" in names and "program.script" not in names
-    assert "sensor housing and the table" in (out / "collisions.txt").read_text()
+    assert "shoulder_lift_link[0] and the part" in (out / "collisions.txt").read_text()
     assert main([*args, "--allow-collisions"]) == EXIT_INCOMPLETE
     program = (out / "program.script").read_text()
     assert program.startswith("# WARNING: inspectsdk's collision check found")
