@@ -177,6 +177,13 @@ def build_parser() -> argparse.ArgumentParser:
         "program then starts with a warning)",
     )
     plan.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="with --robot: place, solve, check and write the robot program even where a pass "
+        "stopped early (it scans each pass up to where it stopped; the program then starts "
+        "with a warning; exit 3)",
+    )
+    plan.add_argument(
         "--no-robot-fit",
         action="store_true",
         help="with --robot: keep the plan as the planner made it (by default it is fitted to "

@@ -279,6 +279,16 @@ def _mark_colliding(path: Path, hits: int) -> None:
     )
 
 
+def _mark_incomplete(path: Path, stops: Sequence[str]) -> None:
+    """Open the program of an incomplete plan with a warning."""
+    text = path.read_text()
+    path.write_text(
+        f"# WARNING: the plan is incomplete ({len(stops)} of its passes not in full, see "
+        "metrics.json: each is scanned where it was planned and reached); written with "
+        "--allow-incomplete\n" + text
+    )
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     job = _check_plan_arguments(args)
     part = load_part_argument(args.part, args.units, args.force_size, args.step_tolerance)
@@ -307,7 +317,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     )
     complete = all(t.status == "complete" for t in plan)
     found = None
-    if job.robot is not None and job.T_base_part is None and complete:
+    if job.robot is not None and job.T_base_part is None and (complete or args.allow_incomplete):
         found = _placed(job, part, plan, args)  # before the scan is scored: fails fast
     fit = job.robot is not None and job.T_base_part is not None and not args.no_robot_fit
     if fit:
@@ -331,7 +341,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if metrics.n_points == 0:
         print("  the scan has no valid point: check the part's --units and the passes")
     traj = collisions = None
-    if job.robot is not None and not incomplete:
+    if job.robot is not None and metrics.n_points > 0 and (not stops or args.allow_incomplete):
         traj, collisions = _solve_and_time(job, part, plan, args, found, reuse=not fit)
     label = policy_label(args.policy)
     results = {label: (plan, metrics)}
@@ -366,10 +376,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
         )
         return EXIT_INCOMPLETE
     if incomplete:
-        what = "robot program" if job.robot is not None else "result"
+        if traj is not None:
+            what = "wrote the robot program anyway (--allow-incomplete)"
+        elif job.robot is not None and metrics.n_points > 0:
+            what = "no robot program is ready (--allow-incomplete writes it for what was planned)"
+        else:
+            what = f"no {'robot program' if job.robot is not None else 'result'} is ready"
         print(
-            f"inspectsdk: the plan is incomplete; no {what} is ready (exit {EXIT_INCOMPLETE})",
-            file=sys.stderr,
+            f"inspectsdk: the plan is incomplete; {what} (exit {EXIT_INCOMPLETE})", file=sys.stderr
         )
         return EXIT_INCOMPLETE
     return EXIT_OK
@@ -450,6 +464,8 @@ def _write_plan_outputs(
             export(traj, stage / "program.script", T_flange_sensor=mount)
             if collisions is not None and not collisions.ok:
                 _mark_colliding(stage / "program.script", len(collisions.hits))
+            if stops:
+                _mark_incomplete(stage / "program.script", stops)
             export(traj, stage / "trajectory.csv")
             export(traj, stage / "trajectory.json")
             export(traj, stage / "trajectory.yaml")  # ROS 2, at the program's waypoints

@@ -124,6 +124,34 @@ def test_the_cli_refuses_a_colliding_program(tmp_path, capsys):
     assert program.startswith("# WARNING: inspectsdk's collision check found")
 
 
+def test_the_cli_writes_an_incomplete_plans_program_only_when_asked(tmp_path, capsys):
+    """A plate 30 cm from the base: the UR3e cannot take the last 32 of the pass's 393
+    profiles (kept out), so the plan is incomplete: no program by default;
+    --allow-incomplete places, solves, checks and writes it, marked, for the profiles it
+    takes (exit 3 either way)."""
+    import trimesh
+
+    plate = trimesh.creation.box(extents=(200, 100, 10))
+    plate.apply_translation((0, 0, 5))
+    post = trimesh.creation.box(extents=(10, 10, 90))
+    post.apply_translation((30, 0, 45))
+    mesh = tmp_path / "post.stl"
+    trimesh.util.concatenate([plate, post]).export(mesh)
+    args = ["plan", str(mesh), "--units", "mm", "--policy", "feedback", "--n-points", "64"]
+    args += ["--no-report", "--robot", "ur3e", "--part-pose=0.3,0,0"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == EXIT_INCOMPLETE
+    assert "--allow-incomplete writes it" in capsys.readouterr().err
+    assert not (tmp_path / "a" / "program.script").exists()
+    out = tmp_path / "b"
+    assert main([*args, "--out", str(out), "--allow-incomplete"]) == EXIT_INCOMPLETE
+    captured = capsys.readouterr()
+    assert "kept out" in captured.out and "wrote the robot program anyway" in captured.err
+    program = (out / "program.script").read_text()
+    assert program.startswith("# WARNING: the plan is incomplete (1 of its passes not in full")
+    assert "collision check (part, table; margin 10 mm): clear" in captured.out
+    assert (out / "trajectory.csv").is_file()
+
+
 def test_moves_between_passes_lift_over_a_wall(ur3e):
     """Two passes either side of a wall 18 cm tall, the part at the description's pose:
     given the part, the timed move rises over the wall and the whole motion passes the
