@@ -292,15 +292,21 @@ def test_train_seeds_are_checked_before_training(tmp_path, capsys):
 
 def test_the_table_in_the_part_frame():
     """``--table-z`` and an upright ``--part-pose`` put the table's plane in the part frame
-    for the planner and the layout; a tilted pose leaves it at the part's lowest point."""
+    for the planner and the layout; a tilted pose leaves it at the part's lowest point. A
+    table top above the part's lowest point is refused."""
     from scipy.spatial.transform import Rotation
 
     from inspectsdk.cli.plan import floor_z
+    from inspectsdk.errors import InspectError
+    from inspectsdk.testing import box_part
 
+    part = box_part((0.1, 0.1, 0.04), (0.0, 0.0, -0.01))  # its lowest point at z = -0.03
     T = np.eye(4)
     T[:3, 3] = (0.4, -0.1, 0.05)
     T[:3, :3] = Rotation.from_euler("z", 30, degrees=True).as_matrix()
-    assert floor_z(0.02, T) == pytest.approx(-0.03)
-    assert floor_z(0.0, None) is None
+    assert floor_z(0.02, T, part) == pytest.approx(-0.03)
+    with pytest.raises(InspectError, match="table top lies 10 mm above the part's lowest"):
+        floor_z(0.03, T, part)
+    assert floor_z(0.0, None, part) is None
     T[:3, :3] = Rotation.from_euler("x", 20, degrees=True).as_matrix()
-    assert floor_z(0.0, T) is None
+    assert floor_z(0.0, T, part) is None
