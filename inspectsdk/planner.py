@@ -21,6 +21,7 @@ from .passes import Pass, strip_heights
 from .plan import Plan, SensorTrajectory
 from .policy import PolicyError, load_policy, policy_name, with_roll
 from .scan import BatchScan, EnvConfig, action_dim, obs_dim, obs_names, roll_about_line, rot_x
+from .scan.batch import housing_low_z
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -275,8 +276,7 @@ def _floor_stop(
     T = traj.T_part_sensor
     if len(T) == 0:
         return traj
-    low = (T[:, 2, :3] @ sensor.housing_corners.T).min(axis=1) + T[:, 2, 3]
-    below = np.flatnonzero(low < floor_z_m + margin_m)
+    below = np.flatnonzero(housing_low_z(sensor, T) < floor_z_m + margin_m)
     if below.size == 0:
         return traj
     first = int(below[0])

@@ -140,7 +140,7 @@ class BatchScan:
 
     def housing_low(self, idx: np.ndarray | None = None) -> np.ndarray:
         """(k,) the part-frame height of the housing's lowest corner for scans ``idx``."""
-        return _lowest(self.sensor, self.poses(idx))
+        return housing_low_z(self.sensor, self.poses(idx))
 
     def housing_clear(self, idx: np.ndarray) -> np.ndarray:
         """(k,) for scans ``idx``: the housing keeps ``floor_margin_m`` above the floor and
@@ -148,7 +148,7 @@ class BatchScan:
         T = self.poses(idx)
         ok = np.ones(len(idx), dtype=bool)
         if self.floor_z_m is not None:
-            ok &= _lowest(self.sensor, T) >= self.floor_z_m + self.floor_margin_m
+            ok &= housing_low_z(self.sensor, T) >= self.floor_z_m + self.floor_margin_m
         if self.housing_check is not None:
             todo = np.flatnonzero(ok)
             ok[todo] = self.housing_check.clear(T[todo], self.housing_margin_m)
@@ -169,7 +169,7 @@ class BatchScan:
         bad = idx[~self.housing_clear(idx)]
         if bad.size == 0:
             return
-        own = self.theta[bad].copy(), self.phi[bad].copy(), self.u[bad].copy(), self.h[bad].copy()
+        own = self.theta[bad].copy(), self.phi[bad].copy(), self.h[bad].copy()
         for pivot in ("origin", "depth"):
             self._turn(bad, own, 0.0, pivot)
             can = self.housing_clear(bad)
@@ -192,12 +192,12 @@ class BatchScan:
             self._turn(bad[pick], tuple(v[pick] for v in own), 1.0 if k == 0 else 0.0, pivot)
 
     def _turn(self, idx: np.ndarray, own: tuple, scale, pivot: str) -> None:
-        """Set scans ``idx``' pitch and roll to ``scale`` × those of ``own`` (θ, φ, u, h),
+        """Set scans ``idx``' pitch and roll to ``scale`` × those of ``own`` (θ, φ, h),
         turned about the sensor's origin, or with h moved to keep the depth along the
-        pass's axis of the point at the working distance (``pivot="depth"``)."""
-        theta, phi, u, h = own
+        pass's axis of the point at the working distance (``pivot="depth"``); u stays."""
+        theta, phi, h = own
         self.theta[idx], self.phi[idx] = scale * theta, scale * phi
-        self.u[idx], self.h[idx] = u, h
+        self.h[idx] = h
         if pivot == "depth":
             # the point at W_d: o + W_d z_s, z_s = -sin θ d - cos θ up (the roll turns about it)
             W_d = self.sensor.working_distance_m
@@ -381,6 +381,6 @@ class BatchScan:
         return self.observation(idx), reward, terminated, truncated, info
 
 
-def _lowest(sensor: SensorSpec, T: np.ndarray) -> np.ndarray:
+def housing_low_z(sensor: SensorSpec, T: np.ndarray) -> np.ndarray:
     """(k,) the part-frame height of the housing's lowest corner at poses T (k, 4, 4)."""
     return (sensor.housing_corners @ T[:, 2, :3].T).min(axis=0) + T[:, 2, 3]
