@@ -9,10 +9,12 @@ surface sample is in it where its normal is within the sensor's incidence limit 
 the laser's and the camera's lines of sight are clear and the housing has room. Both rows of
 a part are scored on that same region (``surface_coverage(points, views)``):
 ``cov`` is its covered share. Also: passes, profiles, distance and incidence MAE of the
-whole scan (default planner, full-resolution noisy scan, seed 0), planning seconds (layout +
-plan_passes), ``on shared``: the distance MAE of the cloud points (every 8th ray) that lie
-within the coverage radius of the default scan's cloud, the error on the surface both
-layouts scanned, and for the coverage plan what stays uncovered and why.
+whole scan (default planner, full-resolution noisy scan, seed 0; the coverage passes with
+the roll chosen per pass, ``plan_passes(..., roll="each")``, as ``inspectsdk plan --passes
+coverage`` plans them), planning seconds (layout + plan_passes), ``on shared``: the
+distance MAE of the cloud points (every 8th ray) that lie within the coverage radius of the
+default scan's cloud, the error on the surface both layouts scanned, and for the coverage
+plan what stays uncovered and why.
 
 Target (issue 18): plan_coverage >= 95 % of the region, distance MAE no worse than the
 default passes'.
@@ -75,7 +77,7 @@ def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
     default layout's evaluation, for the error on the surface both scanned)."""
     t0 = time.perf_counter()
     passes = plan_coverage(part, sensor) if layout == "coverage" else default_passes(part, sensor)
-    plan = plan_passes(part, passes, sensor)
+    plan = plan_passes(part, passes, sensor, roll="each" if layout == "coverage" else None)
     t_plan = time.perf_counter() - t0
     m = evaluate(part, plan, sensor, seed=0)
     views = candidate_views(turn_deg=part_heading_deg(part))

@@ -93,6 +93,36 @@ class SurfaceSamples:
         )  # fmt: skip
 
 
+def pass_coverage(
+    part: Part,
+    trajectories: Sequence[np.ndarray],
+    samples: SurfaceSamples,
+    sensor: SensorSpec | None = None,
+    radius_m: float | None = None,
+    ray_stride: int = 4,
+    backend: str = "embree",
+) -> np.ndarray:
+    """(n, m) which of the ``samples`` each of ``n`` trajectories ((k, 4, 4) sensor poses,
+    part frame) covers: a point of its noise-free scan (every ``ray_stride``-th ray of each
+    profile) lies within ``radius_m`` (:func:`coverage_radius_m` of the sensor by default)."""
+    from scipy.spatial import cKDTree
+
+    from .simulate import simulate_profiles
+
+    sensor = sensor or SensorSpec()
+    radius = coverage_radius_m(sensor) if radius_m is None else float(radius_m)
+    out = np.zeros((len(trajectories), len(samples)), dtype=bool)
+    for i, T in enumerate(trajectories):
+        if len(T) == 0 or len(samples) == 0:
+            continue
+        profiles = simulate_profiles(part, T, sensor, backend=backend)
+        pts = profiles.points[:, ::ray_stride][profiles.valid[:, ::ray_stride]]
+        if len(pts):
+            dist, _ = cKDTree(pts).query(samples.points, distance_upper_bound=radius, workers=-1)
+            out[i] = np.isfinite(dist)
+    return out
+
+
 def sample_surface(
     part: Part,
     faces: np.ndarray | None = None,

@@ -39,6 +39,9 @@ FLOOR_MARGIN_M = 0.015
 #: The closed-loop planners hold the housing this much farther from the part than the
 #: housing margin [m]: the slack the pitch smoothing after them takes.
 HOLD_SLACK_M = 0.002
+#: With ``roll="each"``, a pass keeps its plan without the roll only where that plan's scan
+#: covers this share more of the surface that no other pass covers than the rolled plan's.
+ROLL_EACH_GAIN = 0.02
 
 
 def pose(position: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -117,7 +120,7 @@ def plan_passes(
     blind_fallback: bool = True,
     pitch_smoothing: float = PITCH_SMOOTHING,
     progress: bool = False,
-    roll: bool | None = None,
+    roll: bool | str | None = None,
     housing_margin_m: float | None = HOUSING_MARGIN_M,
     floor_z_m: float | None = None,
     floor_margin_m: float | None = FLOOR_MARGIN_M,
@@ -161,7 +164,11 @@ def plan_passes(
             (:class:`~inspectsdk.policy.RolledPolicy`), a policy trained with the roll rolls
             itself. None (the default): every closed-loop planner rolls but ``"paper"``, the
             shipped policy in the paper's two-DOF task; False: none rolls. "straight" never
-            rolls.
+            rolls. ``"each"``: every pass is planned with the roll and without it, and keeps
+            the plan whose noise-free scan covers more of the part's surface that the other
+            passes do not (without the roll only where that covers :data:`ROLL_EACH_GAIN`
+            more): where a rolled line levels on one face of a corner and leaves the other
+            beyond the incidence limit, the level one sees both (:func:`choose_roll`).
         housing_margin_m: The closed-loop planners hold their pitch and roll back towards
             the pass's nominal orientation wherever the sensor housing
             (:attr:`SensorSpec.housing_box`) would come closer than this to the part; a
@@ -193,6 +200,30 @@ def plan_passes(
     if len(passes) == 0:
         raise PassError(None, "no passes given")
     check_pitch_smoothing(pitch_smoothing)  # before any planning
+    if isinstance(roll, str):
+        if roll != "each":
+            raise ValueError(f"roll must be True, False, None or 'each', got {roll!r}")
+        name = policy_name(policy)
+        if not rolls(policy, None):
+            raise PolicyError(name, "does not roll: roll='each' needs a planner that rolls")
+        kwargs = dict(
+            sensor=sensor, policy=policy, backend=backend, config=config, seed=seed,
+            noise=noise, blind_fallback=blind_fallback, pitch_smoothing=pitch_smoothing,
+            progress=progress, housing_margin_m=housing_margin_m, floor_z_m=floor_z_m,
+            floor_margin_m=floor_margin_m,
+        )  # fmt: skip
+        rolled = plan_passes(part, passes, roll=True, **kwargs)  # type: ignore[arg-type]
+        try:
+            level = plan_passes(part, passes, roll=False, **kwargs)  # type: ignore[arg-type]
+        except PolicyError as e:
+            raise PolicyError(name, f"cannot plan without the roll ({e}): not roll='each'") from e
+        plan = choose_roll(part, rolled, level, backend)
+        if robot is None:
+            return plan
+        from .robot_fit import fit_to_robot
+
+        T_bp = robot.description.T_base_part if T_base_part is None else T_base_part
+        return fit_to_robot(plan, robot, part, T_bp)
     if floor_margin_m is not None and not (math.isfinite(floor_margin_m) and floor_margin_m >= 0):
         raise ValueError(
             f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
@@ -240,6 +271,42 @@ def plan_passes(
 
     T_bp = robot.description.T_base_part if T_base_part is None else T_base_part
     return fit_to_robot(plan, robot, part, T_bp)
+
+
+def choose_roll(part: Part, rolled: Plan, level: Plan, backend: str = "embree") -> Plan:
+    """Per pass, the trajectory of ``rolled`` or of ``level`` (the same passes planned with
+    the roll and without it): the one whose noise-free scan covers more of the part's
+    surface that the passes chosen so far do not (``level`` only where it covers
+    :data:`ROLL_EACH_GAIN` more), passes taken in order, then each decided once more
+    against all the others. Surface samples (:func:`~inspectsdk.coverage.sample_surface`)
+    at the coverage radius; a sample is covered within that radius of a scan point
+    (:func:`~inspectsdk.coverage.pass_coverage`)."""
+    from .coverage import coverage_radius_m, pass_coverage, sample_surface
+
+    if len(rolled) != len(level):
+        raise ValueError(f"choose_roll: {len(rolled)} rolled and {len(level)} level passes")
+    sensor = rolled.sensor
+    samples = sample_surface(part, None, coverage_radius_m(sensor))
+    w = samples.area_m2
+    cov = [
+        pass_coverage(part, [t.T_part_sensor for t in p], samples, sensor, backend=backend)
+        for p in (rolled, level)
+    ]
+    n = len(rolled)
+    pick = np.zeros(n, dtype=np.int64)  # 0: rolled, 1: level
+    count = np.zeros(len(samples), dtype=np.int64)  # passes, as chosen, covering each sample
+    for sweep in range(2):
+        for i in range(n):
+            if sweep:
+                count -= cov[pick[i]][i]
+            free = count == 0
+            gain_rolled = float(w[cov[0][i] & free].sum())
+            gain_level = float(w[cov[1][i] & free].sum())
+            pick[i] = int(gain_level > gain_rolled * (1.0 + ROLL_EACH_GAIN))
+            count += cov[pick[i]][i]
+    trajs = tuple(level[i] if pick[i] else rolled[i] for i in range(n))
+    log.info("roll='each': %d of %d passes planned without the roll", int(pick.sum()), n)
+    return Plan(trajs, sensor, f"{rolled.planner} (roll per pass)")
 
 
 def _housing_check(part: Part, sensor: SensorSpec):

@@ -17,6 +17,7 @@ from inspectsdk.coverage import (
     surface_coverage,
 )
 from inspectsdk.coverage_passes import candidate_views
+from inspectsdk.policy import PolicyError
 from inspectsdk.testing import box_part
 
 SENSOR = isk.SensorSpec()
@@ -540,3 +541,46 @@ def test_the_floor_test_of_the_housing():
     up = np.array([0.0, 0.0, 1.0])  # scan upwards: the box's width vertical, 20 mm lower
     assert housing_above(pt, level, up, SENSOR, W_d, -0.0301)[0]
     assert not housing_above(pt, level, up, SENSOR, W_d, -0.0299)[0]
+
+
+def test_the_roll_chosen_per_pass_covers_a_corner_the_rolled_line_misses():
+    """A plate with a wall along one edge: seen from a tilted view, a rolled line levels on
+    the plate and leaves the wall's foot beyond the incidence limit. With ``roll="each"``
+    each pass keeps its plan with the roll or without it, whichever covers more that the
+    others do not: more than the rolled plan covers, as much as the level one."""
+    part = _boxes(
+        "plate and wall", ((0.16, 0.12, 0.01), (0.0, 0.0, 0.005)),
+        ((0.16, 0.01, 0.06), (0.0, 0.055, 0.03)),
+    )  # fmt: skip
+    passes = isk.plan_coverage(part, SENSOR)
+    rolled = isk.plan_passes(part, passes, SENSOR)
+    level = isk.plan_passes(part, passes, SENSOR, roll=False)
+    each = isk.plan_passes(part, passes, SENSOR, roll="each")
+    assert each.planner == "default (roll per pass)"
+    kept = []
+    for t, r, lv in zip(each, rolled, level, strict=True):
+        same = [np.array_equal(t.T_part_sensor, x.T_part_sensor) for x in (r, lv)]
+        assert any(same)
+        kept.append("rolled" if same[0] else "level")
+    assert set(kept) == {"rolled", "level"}
+
+    def share(plan):
+        m = isk.evaluate(part, plan, SENSOR, cloud_stride=8)
+        return surface_coverage(part, m.cloud_points, candidate_views(), SENSOR).share
+
+    s_rolled, s_level, s_each = share(rolled), share(level), share(each)
+    assert s_each > s_rolled + 0.05, (s_rolled, s_each)
+    assert s_each >= s_level - 0.005, (s_level, s_each)
+
+
+def test_the_roll_per_pass_keeps_the_rolled_plan_where_it_covers_as_much(plate):
+    passes = isk.default_passes(plate, SENSOR)
+    rolled = isk.plan_passes(plate, passes, SENSOR)
+    each = isk.plan_passes(plate, passes, SENSOR, roll="each")
+    assert all(
+        np.array_equal(a.T_part_sensor, b.T_part_sensor) for a, b in zip(each, rolled, strict=True)
+    )
+    with pytest.raises(PolicyError, match="roll=.each. needs a planner that rolls"):
+        isk.plan_passes(plate, passes, SENSOR, policy="paper", roll="each")
+    with pytest.raises(ValueError, match="roll must be True, False, None or 'each'"):
+        isk.plan_passes(plate, passes, SENSOR, roll="sideways")

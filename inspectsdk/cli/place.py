@@ -18,7 +18,7 @@ from .common import (
     robot_argument,
     sensor_argument,
 )
-from .plan import _passes, floor_z
+from .plan import _passes, floor_z, plan_roll
 
 
 def cmd_place(args: argparse.Namespace) -> int:
@@ -31,7 +31,15 @@ def cmd_place(args: argparse.Namespace) -> int:
     floor = floor_z(args.table_z, T_start, part)
     passes = _passes(args, part, sensor, floor)
     check_reach_anywhere(robot, part, passes, sensor)
-    plan = plan_passes(part, passes, sensor, policy=args.policy, progress=True, floor_z_m=floor)
+    plan = plan_passes(
+        part,
+        passes,
+        sensor,
+        policy=args.policy,
+        progress=True,
+        roll=plan_roll(args, args.policy),
+        floor_z_m=floor,
+    )
     print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({plan.planner})")
     found = find_placement(
         plan,

@@ -113,6 +113,15 @@ def _passes(
     return passes
 
 
+def plan_roll(args: argparse.Namespace, policy: str) -> bool | str | None:
+    """``plan_passes``' ``roll`` for ``policy``: False with ``--no-roll``; for coverage passes
+    of a planner that rolls, ``"each"`` (each pass planned with the roll and without, the one
+    that covers more kept); else None (the planner's own)."""
+    if getattr(args, "no_roll", False):
+        return False
+    return "each" if args.passes == "coverage" and rolls(policy) else None
+
+
 def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     """Every cheap check of ``plan``, before the part is loaded."""
     sensor = sensor_argument(args.n_points)
@@ -298,7 +307,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         check_reach(job.robot, part, passes, job.T_base_part, job.sensor)
     elif job.robot is not None:
         check_reach_anywhere(job.robot, part, passes, job.sensor)
-    smooth, roll = args.pitch_smoothing, (False if args.no_roll else None)
+    smooth = args.pitch_smoothing
     plan = plan_passes(
         part,
         passes,
@@ -307,7 +316,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         backend=args.backend,
         pitch_smoothing=smooth,
         progress=True,
-        roll=roll,
+        roll=plan_roll(args, args.policy),
         floor_z_m=floor,
     )
     along = ", ".join(f"{v:g}" for v in np.round(passes[0].direction, 3) + 0.0)
@@ -355,7 +364,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     policy=other,
                     backend=args.backend,
                     pitch_smoothing=smooth,
-                    roll=roll,
+                    roll=plan_roll(args, other),
                     floor_z_m=floor,
                 )
                 m_other = evaluate(
