@@ -40,7 +40,8 @@ FLOOR_MARGIN_M = 0.015
 #: housing margin [m]: the slack the pitch smoothing after them takes.
 HOLD_SLACK_M = 0.002
 #: With ``roll="each"``, a pass keeps its plan without the roll only where that plan's scan
-#: covers this share more of the surface that no other pass covers than the rolled plan's.
+#: covers this share more of the surface that no other pass covers than the rolled plan's,
+#: and a band as long as the laser line and as wide as the coverage radius more at the least.
 ROLL_EACH_GAIN = 0.02
 
 
@@ -166,9 +167,10 @@ def plan_passes(
             shipped policy in the paper's two-DOF task; False: none rolls. "straight" never
             rolls. ``"each"``: every pass is planned with the roll and without it, and keeps
             the plan whose noise-free scan covers more of the part's surface that the other
-            passes do not (without the roll only where that covers :data:`ROLL_EACH_GAIN`
-            more): where a rolled line levels on one face of a corner and leaves the other
-            beyond the incidence limit, the level one sees both (:func:`choose_roll`).
+            passes do not (without the roll only where that covers clearly more,
+            :data:`ROLL_EACH_GAIN`): where a rolled line levels on one face of a corner and
+            leaves the other beyond the incidence limit, the level one sees both
+            (:func:`choose_roll`).
         housing_margin_m: The closed-loop planners hold their pitch and roll back towards
             the pass's nominal orientation wherever the sensor housing
             (:attr:`SensorSpec.housing_box`) would come closer than this to the part; a
@@ -277,8 +279,9 @@ def choose_roll(part: Part, rolled: Plan, level: Plan, backend: str = "embree") 
     """Per pass, the trajectory of ``rolled`` or of ``level`` (the same passes planned with
     the roll and without it): the one whose noise-free scan covers more of the part's
     surface that the passes chosen so far do not (``level`` only where it covers
-    :data:`ROLL_EACH_GAIN` more), passes taken in order, then each decided once more
-    against all the others. Surface samples (:func:`~inspectsdk.coverage.sample_surface`)
+    :data:`ROLL_EACH_GAIN` more, and the laser line's width times the coverage radius more at
+    the least: 1.5 cm² with the default sensor), passes taken in order, then each decided
+    once more against all the others. Surface samples (:func:`~inspectsdk.coverage.sample_surface`)
     at the coverage radius; a sample is covered within that radius of a scan point
     (:func:`~inspectsdk.coverage.pass_coverage`)."""
     from .coverage import coverage_radius_m, pass_coverage, sample_surface
@@ -286,7 +289,9 @@ def choose_roll(part: Part, rolled: Plan, level: Plan, backend: str = "embree") 
     if len(rolled) != len(level):
         raise ValueError(f"choose_roll: {len(rolled)} rolled and {len(level)} level passes")
     sensor = rolled.sensor
-    samples = sample_surface(part, None, coverage_radius_m(sensor))
+    radius = coverage_radius_m(sensor)
+    least = sensor.line_width_m * radius  # [m²]
+    samples = sample_surface(part, None, radius)
     w = samples.area_m2
     cov = [
         pass_coverage(part, [t.T_part_sensor for t in p], samples, sensor, backend=backend)
@@ -302,7 +307,9 @@ def choose_roll(part: Part, rolled: Plan, level: Plan, backend: str = "embree") 
             free = count == 0
             gain_rolled = float(w[cov[0][i] & free].sum())
             gain_level = float(w[cov[1][i] & free].sum())
-            pick[i] = int(gain_level > gain_rolled * (1.0 + ROLL_EACH_GAIN))
+            pick[i] = int(
+                gain_level > max(gain_rolled * (1.0 + ROLL_EACH_GAIN), gain_rolled + least)
+            )
             count += cov[pick[i]][i]
     trajs = tuple(level[i] if pick[i] else rolled[i] for i in range(n))
     log.info("roll='each': %d of %d passes planned without the roll", int(pick.sum()), n)

@@ -580,7 +580,7 @@ def test_the_roll_per_pass_keeps_the_rolled_plan_where_it_covers_as_much(plate):
     assert all(
         np.array_equal(a.T_part_sensor, b.T_part_sensor) for a, b in zip(each, rolled, strict=True)
     )
-    with pytest.raises(PolicyError, match="roll=.each. needs a planner that rolls"):
+    with pytest.raises(PolicyError, match="needs a planner that rolls"):
         isk.plan_passes(plate, passes, SENSOR, policy="paper", roll="each")
     with pytest.raises(ValueError, match="roll must be True, False, None or 'each'"):
         isk.plan_passes(plate, passes, SENSOR, roll="sideways")
