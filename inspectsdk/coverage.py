@@ -17,6 +17,7 @@ import numpy as np
 
 from .errors import SubjectError
 from .part import Part
+from .scan.config import HOUSING_MARGIN_M
 from .sensor import SensorSpec
 from .simulate import get_raycaster
 
@@ -620,8 +621,6 @@ def _reasons(
     out[idx] = np.where(out[idx] == 3, best, out[idx])
     rest = np.flatnonzero(out == 3)
     if part is not None and rest.size and len(trajectories):
-        from .planner import HOUSING_MARGIN_M
-
         room = np.zeros(rest.size, dtype=bool)
         for j, ap in enumerate(approaches):
             sel = np.flatnonzero(~room & clear[rest, j])

@@ -153,6 +153,7 @@ def plan_coverage(
     gap_m: float | None = None,
     roll_limit_deg: float | None = ROLL_LIMIT_DEG,
     floor_z_m: float | None = None,
+    relay: int = 2,
 ) -> CoveragePasses:
     """Passes that cover ``region`` of ``part``.
 
@@ -171,7 +172,7 @@ def plan_coverage(
             the chosen view that sees it straightest.
         min_gain: Stop adding views once the next adds less than this share of the
             region's area.
-        max_views: At most this many views.
+        max_views: At most this many views, and this many more in each ``relay`` round.
         spacing_m: Spacing of the surface samples the planning works on [m], coarser
             where more than ``max_samples`` would be needed.
         gap_m: A pass is split where its patch has a gap longer than this along it (half
@@ -186,6 +187,10 @@ def plan_coverage(
             (:data:`~inspectsdk.planner.FLOOR_MARGIN_M`) above it; what that leaves out
             the scan's uncovered reasons count "between passes". (The region's own housing
             test keeps the housing above the floor at the far end of the depth of field.)
+        relay: Rounds in which the samples that no pass of their view was laid over (the
+            housing has no room at W_d there, or a layer was cut away) are laid again from
+            the views they are seen from but those tried, new views picked for them as above
+            (their patches ``min_gain`` of the region's area at the least).
 
     Raises:
         RegionError: the region selects no face, or no candidate view sees any of it.
@@ -193,6 +198,8 @@ def plan_coverage(
     sensor = sensor or SensorSpec()
     if not 0.0 <= overlap < 1.0:
         raise ValueError(f"overlap must lie in [0, 1), got {overlap!r}")
+    if isinstance(relay, bool) or not isinstance(relay, int) or relay < 0:
+        raise ValueError(f"relay must be a number of rounds >= 0, got {relay!r}")
     if roll_limit_deg is not None and not 0.0 <= roll_limit_deg <= 90.0:
         raise ValueError(f"roll_limit_deg must lie in [0, 90] or be None, got {roll_limit_deg!r}")
     if views is None:
@@ -211,22 +218,45 @@ def plan_coverage(
         raise RegionError(part.name, f"no candidate view sees {what} within the incidence limit")
     w = samples.area_m2
     total = float(w.sum())
-    chosen: list[int] = []
-    seen = np.zeros(len(samples), dtype=bool)
-    for limit in (math.radians(view_deg), sensor.max_incidence_rad):
-        ok = clear & (cos >= math.cos(limit))
-        while len(chosen) < max_views:
-            new = ok & ~seen[:, None]
-            gain = (new * w[:, None]).sum(axis=0)
-            gain[chosen] = -1.0
-            if gain.max() < min_gain * total:
-                break
-            # the most new area; among views within a sample of it, the straightest look
-            close = gain >= gain.max() - w.max()
-            straight = (new * w[:, None] * cos).sum(axis=0)
-            j = int(np.flatnonzero(close)[np.argmax(straight[close])])
-            chosen.append(j)
-            seen |= ok[:, j]
+    limits = (math.radians(view_deg), sensor.max_incidence_rad)
+    chosen = _pick_views(clear, cos, w, limits, min_gain * total, max_views)
+    assign = _assign(clear, cos, chosen)
+
+    def lay(assign: np.ndarray, least_m2: float = 0.0) -> list[Segment]:
+        out: list[Segment] = []
+        for j in np.unique(assign[assign >= 0]).tolist():
+            for patch in _layers(samples.take(assign == j), views[j], sensor):
+                if patch.area_m2.sum() >= least_m2:
+                    out += _raster(
+                        part, patch, views[j], sensor, overlap, margin_m, gap_m, j,
+                        roll_limit_deg, floor,
+                    )  # fmt: skip
+        return out
+
+    segments = lay(assign)
+    # samples no pass of their view was laid over (no room for the housing at W_d there, a
+    # layer cut away) are laid again from the views they are seen from but those tried
+    tried = np.zeros_like(clear)
+    for _ in range(relay):
+        laid = _in_strips(samples.points, assign, segments, sensor.line_width_m / 2)
+        left = (assign >= 0) & ~laid
+        if float(w[left].sum()) < min_gain * total:
+            break
+        idx = np.flatnonzero(left)
+        tried[idx, assign[idx]] = True
+        ok = clear & ~tried
+        ok[~left] = False
+        more = _pick_views(ok, cos, w, (sensor.max_incidence_rad,), min_gain * total, max_views)
+        if not more:
+            break
+        again = np.full(len(samples), -1)
+        again[idx] = _assign(ok, cos, more)[idx]
+        new = lay(again, min_gain * total)
+        if not new:
+            break
+        segments += new
+        assign[idx] = again[idx]
+        chosen += [j for j in more if j not in chosen]
     seen_any = clear.any(axis=1)
     seen_chosen = clear[:, chosen].any(axis=1)
     unseen = {
@@ -235,15 +265,6 @@ def plan_coverage(
         "no room for the housing": float(w[sight.any(axis=1) & ~seen_any].sum()),
         "no view chosen": float(w[seen_any & ~seen_chosen].sum()),
     }
-    look = np.where(clear[:, chosen], cos[:, chosen], -np.inf)
-    assign = np.asarray(chosen)[np.argmax(look, axis=1)]
-    assign[~seen_chosen] = -1
-    segments: list[Segment] = []
-    for j in chosen:
-        for patch in _layers(samples.take(assign == j), views[j], sensor):
-            segments += _raster(
-                part, patch, views[j], sensor, overlap, margin_m, gap_m, j, roll_limit_deg, floor
-            )
     order, air = _order(segments, sensor.working_distance_m)
     passes = tuple(segments[k][0] for k in order)
     used = [j for j in chosen if any(s[3] == j for s in segments)]  # a view may get no pass
@@ -256,6 +277,63 @@ def plan_coverage(
         unseen_m2=unseen,
         air_m=air,
     )
+
+
+def _pick_views(
+    ok: np.ndarray,
+    cos: np.ndarray,
+    w: np.ndarray,
+    limits: Sequence[float],
+    least_m2: float,
+    most: int,
+) -> list[int]:
+    """Views picked one at a time, ``ok`` (m, k) saying which sample each may take: the
+    most area not yet seen within each of ``limits`` in turn (the angle of the sample's
+    normal from the view [rad]), among views within a sample of it the straightest look;
+    until the next adds less than ``least_m2`` or ``most`` are picked."""
+    chosen: list[int] = []
+    seen = np.zeros(len(w), dtype=bool)
+    for limit in limits:
+        within = ok & (cos >= math.cos(limit))
+        while len(chosen) < most:
+            new = within & ~seen[:, None]
+            gain = (new * w[:, None]).sum(axis=0)
+            gain[chosen] = -1.0
+            if gain.max() < least_m2 or gain.max() <= 0.0:
+                break
+            close = gain >= gain.max() - w.max()
+            straight = (new * w[:, None] * cos).sum(axis=0)
+            j = int(np.flatnonzero(close)[np.argmax(straight[close])])
+            chosen.append(j)
+            seen |= within[:, j]
+    return chosen
+
+
+def _assign(ok: np.ndarray, cos: np.ndarray, chosen: list[int]) -> np.ndarray:
+    """(m,) for each sample the view of ``chosen`` it may take (``ok``) that sees it
+    straightest; -1 where none."""
+    if not chosen:
+        return np.full(len(ok), -1)
+    look = np.where(ok[:, chosen], cos[:, chosen], -np.inf)
+    assign = np.asarray(chosen)[np.argmax(look, axis=1)]
+    assign[~ok[:, chosen].any(axis=1)] = -1
+    return assign
+
+
+def _in_strips(
+    points: np.ndarray, view: np.ndarray, segments: list[Segment], half_width_m: float
+) -> np.ndarray:
+    """(m,) which points lie in the strip of a pass laid from their ``view`` (m,): within
+    ``half_width_m`` of its line across it, between its ends along it (seen along its
+    approach)."""
+    inside = np.zeros(len(points), dtype=bool)
+    for p, _, _, j in segments:
+        idx = np.flatnonzero(view == j)
+        d, a = np.asarray(p.direction), np.asarray(p.approach)
+        rel = points[idx] - np.asarray(p.start)
+        u, v = rel @ d, rel @ np.cross(d, a)
+        inside[idx] |= (np.abs(v) <= half_width_m) & (u >= 0.0) & (u <= p.length_m)
+    return inside
 
 
 def _layers(patch: SurfaceSamples, a: np.ndarray, sensor: SensorSpec) -> list[SurfaceSamples]:

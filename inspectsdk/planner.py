@@ -22,6 +22,7 @@ from .plan import Plan, SensorTrajectory
 from .policy import PolicyError, load_policy, policy_name, with_roll
 from .scan import BatchScan, EnvConfig, action_dim, obs_dim, obs_names, roll_about_line, rot_x
 from .scan.batch import housing_low_z
+from .scan.config import FLOOR_MARGIN_M, HOLD_SLACK_M, HOUSING_MARGIN_M
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -30,15 +31,6 @@ log = logging.getLogger(__name__)
 #: plan_passes' default pitch smoothing, σ in profiles (chosen on the held-out
 #: procedural surfaces, ``benchmarks/smoothing.py``).
 PITCH_SMOOTHING = 1.0
-#: The default clearance [m] the sensor housing keeps from the part while planning: the
-#: collision check's margin (:data:`inspectsdk.collision.MARGIN_M`, 10 mm) and 1 mm more.
-HOUSING_MARGIN_M = 0.011
-#: The default clearance [m] the sensor housing keeps above the floor while planning: the
-#: collision check's margin (:data:`inspectsdk.collision.MARGIN_M`, 10 mm) and 5 mm more.
-FLOOR_MARGIN_M = 0.015
-#: The closed-loop planners hold the housing this much farther from the part than the
-#: housing margin [m]: the slack the pitch smoothing after them takes.
-HOLD_SLACK_M = 0.002
 #: With ``roll="each"``, a pass keeps its plan without the roll only where that plan's scan
 #: covers this share more of the surface that no other pass covers than the rolled plan's,
 #: and a band as long as the laser line and as wide as the coverage radius more at the least.

@@ -584,3 +584,24 @@ def test_the_roll_per_pass_keeps_the_rolled_plan_where_it_covers_as_much(plate):
         isk.plan_passes(plate, passes, SENSOR, policy="paper", roll="each")
     with pytest.raises(ValueError, match="roll must be True, False, None or 'each'"):
         isk.plan_passes(plate, passes, SENSOR, roll="sideways")
+
+
+def test_a_cups_inner_wall_no_pass_of_its_view_reaches_is_laid_again_from_another():
+    """Inside a cup the views that see its inner wall straightest (tilted 60°, across the
+    rim) have no room for the housing at W_d: their passes are cut away. The samples left
+    so are laid again from the views that see them too (steeper, over the rim), as the
+    CLI plans them (the roll chosen per pass)."""
+    cup = parts.closed_shape(np.random.default_rng(0), "cup")
+    views = candidate_views(turn_deg=isk.coverage_passes.part_heading_deg(cup))
+    once = isk.plan_coverage(cup, SENSOR, relay=0)
+    again = isk.plan_coverage(cup, SENSOR)
+    assert len(again) > len(once)
+    assert set(map(tuple, once.views.round(9))) < set(map(tuple, again.views.round(9)))
+
+    def share(passes):
+        plan = isk.plan_passes(cup, passes, SENSOR, roll="each")
+        m = isk.evaluate(cup, plan, SENSOR, cloud_stride=8)
+        return surface_coverage(cup, m.cloud_points, views, SENSOR).share
+
+    s_once, s_again = share(once), share(again)
+    assert s_again > s_once + 0.1, (s_once, s_again)

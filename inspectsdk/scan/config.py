@@ -22,6 +22,18 @@ PREVIEW_RAYS = 16  # rays of the preview profile
 ROLL_NAMES = ("roll", "tilt")  # EnvConfig.roll
 DEPTH_STATISTICS = ("mean", "median")  # EnvConfig.depth_statistic
 
+#: The default clearance [m] the sensor housing keeps from the part while planning
+#: (``plan_passes(housing_margin_m=)``): the collision check's margin
+#: (:data:`inspectsdk.collision.MARGIN_M`, 10 mm) and 1 mm more.
+HOUSING_MARGIN_M = 0.011
+#: The default clearance [m] the sensor housing keeps above the floor while planning
+#: (``plan_passes(floor_margin_m=)``): the collision check's margin
+#: (:data:`inspectsdk.collision.MARGIN_M`, 10 mm) and 5 mm more.
+FLOOR_MARGIN_M = 0.015
+#: The closed-loop planners hold the housing this much farther from the part than the
+#: housing margin [m]: the slack the pitch smoothing after them takes.
+HOLD_SLACK_M = 0.002
+
 
 @dataclass(frozen=True)
 class EnvConfig:
