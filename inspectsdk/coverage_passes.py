@@ -222,9 +222,9 @@ def plan_coverage(
     chosen = _pick_views(clear, cos, w, limits, min_gain * total, max_views)
     assign = _assign(clear, cos, chosen)
 
-    def lay(assign: np.ndarray, least_m2: float = 0.0) -> list[Segment]:
+    def lay(assign: np.ndarray, picked: list[int], least_m2: float = 0.0) -> list[Segment]:
         out: list[Segment] = []
-        for j in np.unique(assign[assign >= 0]).tolist():
+        for j in picked:  # in the order picked: the tour starts from the first pass laid
             for patch in _layers(samples.take(assign == j), views[j], sensor):
                 if patch.area_m2.sum() >= least_m2:
                     out += _raster(
@@ -233,7 +233,7 @@ def plan_coverage(
                     )  # fmt: skip
         return out
 
-    segments = lay(assign)
+    segments = lay(assign, chosen)
     # samples no pass of their view was laid over (no room for the housing at W_d there, a
     # layer cut away) are laid again from the views they are seen from but those tried
     tried = np.zeros_like(clear)
@@ -251,7 +251,7 @@ def plan_coverage(
             break
         again = np.full(len(samples), -1)
         again[idx] = _assign(ok, cos, more)[idx]
-        new = lay(again, min_gain * total)
+        new = lay(again, more, min_gain * total)
         if not new:
             break
         segments += new
