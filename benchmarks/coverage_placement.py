@@ -1,5 +1,6 @@
 """Can a robot run a coverage plan? Per held-out shape: the coverage plan (``plan_coverage``,
-then ``plan_passes``), the passes whose sensor housing comes within the collision check's
+then ``plan_passes`` with the roll chosen per pass, as ``inspectsdk plan --passes coverage``
+plans it), the passes whose sensor housing comes within the collision check's
 10 mm of the table (the plane the part stands on), and the placement search
 (``find_placement``, what ``inspectsdk plan --robot`` uses when no pose is given) on the UR5
 and the UR3e: whether a placement works (every pose reached, timed, collision-free), its
@@ -39,7 +40,8 @@ def main() -> None:
     for kind in (k for k in args.kinds.split(",") if k):
         for k in range(args.shapes):
             part = parts.closed_shape(np.random.default_rng([HELD_OUT_SEED, k]), kind)
-            plan = isk.plan_passes(part, isk.plan_coverage(part, sensor), sensor)
+            passes = isk.plan_coverage(part, sensor)
+            plan = isk.plan_passes(part, passes, sensor, roll="each")
             stopped = sum(t.status != "complete" for t in plan)
             low = below_table(part, plan, sensor)
             total += 1
