@@ -17,6 +17,7 @@ import numpy as np
 
 from .errors import SubjectError
 from .part import Part
+from .passes import Pass
 from .scan.config import HOUSING_MARGIN_M
 from .sensor import SensorSpec
 from .simulate import get_raycaster
@@ -106,8 +107,6 @@ def pass_coverage(
     """(n, m) which of the ``samples`` each of ``n`` trajectories ((k, 4, 4) sensor poses,
     part frame) covers: a point of its noise-free scan (every ``ray_stride``-th ray of each
     profile) lies within ``radius_m`` (:func:`coverage_radius_m` of the sensor by default)."""
-    from scipy.spatial import cKDTree
-
     from .simulate import simulate_profiles
 
     sensor = sensor or SensorSpec()
@@ -117,11 +116,33 @@ def pass_coverage(
         if len(T) == 0 or len(samples) == 0:
             continue
         profiles = simulate_profiles(part, T, sensor, backend=backend)
-        pts = profiles.points[:, ::ray_stride][profiles.valid[:, ::ray_stride]]
-        if len(pts):
-            dist, _ = cKDTree(pts).query(samples.points, distance_upper_bound=radius, workers=-1)
-            out[i] = np.isfinite(dist)
+        out[i] = _near(
+            profiles.points[:, ::ray_stride][profiles.valid[:, ::ray_stride]], samples, radius
+        )
     return out
+
+
+def _near(points: np.ndarray, samples: SurfaceSamples, radius_m: float) -> np.ndarray:
+    """(m,) which samples have one of the (p, 3) finite ``points`` within ``radius_m``."""
+    from scipy.spatial import cKDTree
+
+    if len(points) == 0 or len(samples) == 0:
+        return np.zeros(len(samples), dtype=bool)
+    tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+    dist, _ = tree.query(samples.points, distance_upper_bound=radius_m, workers=-1)
+    return np.isfinite(dist)
+
+
+def in_strip(
+    points: np.ndarray, scan_pass: Pass, half_width_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(m,) which ``points`` lie in the pass's strip — within ``half_width_m`` of its line
+    across it, between its ends along it, seen along its approach — and (m,) their advance
+    along it from its start [m]."""
+    d = np.asarray(scan_pass.direction)
+    rel = points - np.asarray(scan_pass.start)
+    u, v = rel @ d, rel @ np.cross(d, scan_pass.approach_unit)
+    return (np.abs(v) <= half_width_m) & (u >= 0) & (u <= scan_pass.length_m), u
 
 
 def sample_surface(
@@ -533,7 +554,6 @@ def surface_coverage(
     Raises:
         RegionError: ``region`` is malformed or selects no face.
     """
-    from scipy.spatial import cKDTree
 
     sensor = sensor or SensorSpec()
     radius = coverage_radius_m(sensor) if radius_m is None else float(radius_m)
@@ -542,13 +562,7 @@ def surface_coverage(
     a = unique_approaches(approaches) if len(approaches) else np.zeros((0, 3))
     _, samples, cos, sight, clear = region_views(part, region, a, sensor, spacing_m or radius)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    pts = pts[np.isfinite(pts).all(axis=1)]
-    if len(pts) and len(samples):
-        tree = cKDTree(pts, balanced_tree=False, compact_nodes=False)
-        dist, _ = tree.query(samples.points, distance_upper_bound=radius, workers=-1)
-        covered = np.isfinite(dist)
-    else:
-        covered = np.zeros(len(samples), dtype=bool)
+    covered = _near(pts[np.isfinite(pts).all(axis=1)], samples, radius)
     w = samples.area_m2
     share = float(w[covered].sum() / w.sum()) if len(samples) else float("nan")
     face_share = np.full(len(part.faces), np.nan)
@@ -594,13 +608,10 @@ def _reasons(
         sel = np.flatnonzero(seen & clear[idx, j]) if j >= 0 else np.zeros(0, np.int64)
         if sel.size == 0:
             continue
-        d = np.asarray(scan_pass.direction)  # type: ignore[attr-defined]
-        x = np.cross(d, ap)
-        start = np.asarray(scan_pass.start)  # type: ignore[attr-defined]
-        rel = samples.points[idx[sel]] - start
-        u, w = rel @ d, rel @ x
-        strip = (np.abs(w) <= half) & (u >= 0) & (u <= scan_pass.length_m)  # type: ignore[attr-defined]
+        strip, u = in_strip(samples.points[idx[sel]], scan_pass, half)  # type: ignore[arg-type]
         sel, u = sel[strip], u[strip]
+        d = np.asarray(scan_pass.direction)  # type: ignore[attr-defined]
+        start = np.asarray(scan_pass.start)  # type: ignore[attr-defined]
         if len(T) == 0:  # the pass stopped before its first profile
             best[sel] = np.maximum(best[sel], 4)
             continue

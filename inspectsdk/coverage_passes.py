@@ -22,6 +22,7 @@ from .coverage import (
     across_axes,
     housing_above,
     housing_clear,
+    in_strip,
     region_views,
 )
 from .part import Part
@@ -329,10 +330,7 @@ def _in_strips(
     inside = np.zeros(len(points), dtype=bool)
     for p, _, _, j in segments:
         idx = np.flatnonzero(view == j)
-        d, a = np.asarray(p.direction), np.asarray(p.approach)
-        rel = points[idx] - np.asarray(p.start)
-        u, v = rel @ d, rel @ np.cross(d, a)
-        inside[idx] |= (np.abs(v) <= half_width_m) & (u >= 0.0) & (u <= p.length_m)
+        inside[idx] |= in_strip(points[idx], p, half_width_m)[0]
     return inside
 
 

@@ -211,13 +211,7 @@ def plan_passes(
             level = plan_passes(part, passes, roll=False, **kwargs)  # type: ignore[arg-type]
         except PolicyError as e:
             raise PolicyError(name, f"cannot plan without the roll ({e}): not roll='each'") from e
-        plan = choose_roll(part, rolled, level, backend)
-        if robot is None:
-            return plan
-        from .robot_fit import fit_to_robot
-
-        T_bp = robot.description.T_base_part if T_base_part is None else T_base_part
-        return fit_to_robot(plan, robot, part, T_bp)
+        return _fitted(choose_roll(part, rolled, level, backend), robot, part, T_base_part)
     if floor_margin_m is not None and not (math.isfinite(floor_margin_m) and floor_margin_m >= 0):
         raise ValueError(
             f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
@@ -258,7 +252,12 @@ def plan_passes(
         near = floor_margin_m if housing_margin_m is None else min(floor_margin_m, housing_margin_m)
         trajs = tuple(_floor_stop(t, k, sensor, z, near) for k, t in enumerate(trajs))
     log.info("planned %d passes, %d profiles (%s)", len(trajs), sum(map(len, trajs)), name)
-    plan = Plan(trajs, sensor, str(name))
+    return _fitted(Plan(trajs, sensor, str(name)), robot, part, T_base_part)
+
+
+def _fitted(plan: Plan, robot: Any, part: Part, T_base_part: np.ndarray | None) -> Plan:
+    """``plan`` fitted to ``robot`` (:func:`~inspectsdk.robot_fit.fit_to_robot`), the part
+    at ``T_base_part`` (the description's default by default); ``plan`` where no robot."""
     if robot is None:
         return plan
     from .robot_fit import fit_to_robot
@@ -285,11 +284,19 @@ def choose_roll(part: Part, rolled: Plan, level: Plan, backend: str = "embree") 
     least = sensor.line_width_m * radius  # [m²]
     samples = sample_surface(part, None, radius)
     w = samples.area_m2
-    cov = [
-        pass_coverage(part, [t.T_part_sensor for t in p], samples, sensor, backend=backend)
-        for p in (rolled, level)
-    ]
     n = len(rolled)
+    rolled_cov = pass_coverage(
+        part, [t.T_part_sensor for t in rolled], samples, sensor, backend=backend
+    )
+    # a pass the roll left level (nothing tilted across its line) is scanned once
+    differ = [
+        i for i in range(n) if not np.array_equal(rolled[i].T_part_sensor, level[i].T_part_sensor)
+    ]
+    level_cov = rolled_cov.copy()
+    level_cov[differ] = pass_coverage(
+        part, [level[i].T_part_sensor for i in differ], samples, sensor, backend=backend
+    )
+    cov = (rolled_cov, level_cov)
     pick = np.zeros(n, dtype=np.int64)  # 0: rolled, 1: level
     count = np.zeros(len(samples), dtype=np.int64)  # passes, as chosen, covering each sample
     for sweep in range(2):
