@@ -41,7 +41,7 @@ def main() -> None:
         for k in range(args.shapes):
             part = parts.closed_shape(np.random.default_rng([HELD_OUT_SEED, k]), kind)
             passes = isk.plan_coverage(part, sensor)
-            plan = isk.plan_passes(part, passes, sensor, roll="each")
+            plan = isk.plan_passes(part, passes, sensor, roll="each", way="each")
             stopped = sum(t.status != "complete" for t in plan)
             low = below_table(part, plan, sensor)
             total += 1

@@ -10,8 +10,8 @@ the laser's and the camera's lines of sight are clear and the housing has room. 
 a part are scored on that same region (``surface_coverage(points, views)``):
 ``cov`` is its covered share. Also: passes, profiles, distance and incidence MAE of the
 whole scan (default planner, full-resolution noisy scan, seed 0; the coverage passes with
-the roll chosen per pass, ``plan_passes(..., roll="each")``, as ``inspectsdk plan --passes
-coverage`` plans them), planning seconds (layout + plan_passes), ``on shared``: the
+the roll and the way chosen per pass, ``plan_passes(..., roll="each", way="each")``, as
+``inspectsdk plan --passes coverage`` plans them), planning seconds (layout + plan_passes), ``on shared``: the
 distance MAE of the cloud points (every 8th ray) that lie within the coverage radius of the
 default scan's cloud, the error on the surface both layouts scanned, and for the coverage
 plan what stays uncovered and why.
@@ -77,7 +77,10 @@ def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
     default layout's evaluation, for the error on the surface both scanned)."""
     t0 = time.perf_counter()
     passes = plan_coverage(part, sensor) if layout == "coverage" else default_passes(part, sensor)
-    plan = plan_passes(part, passes, sensor, roll="each" if layout == "coverage" else None)
+    each = layout == "coverage"  # as `inspectsdk plan --passes coverage` plans them
+    plan = plan_passes(
+        part, passes, sensor, roll="each" if each else None, way="each" if each else "given"
+    )
     t_plan = time.perf_counter() - t0
     m = evaluate(part, plan, sensor, seed=0)
     views = candidate_views(turn_deg=part_heading_deg(part))

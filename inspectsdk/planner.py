@@ -114,6 +114,7 @@ def plan_passes(
     pitch_smoothing: float = PITCH_SMOOTHING,
     progress: bool = False,
     roll: bool | str | None = None,
+    way: str = "given",
     housing_margin_m: float | None = HOUSING_MARGIN_M,
     floor_z_m: float | None = None,
     floor_margin_m: float | None = FLOOR_MARGIN_M,
@@ -163,6 +164,13 @@ def plan_passes(
             :data:`ROLL_EACH_GAIN`): where a rolled line levels on one face of a corner and
             leaves the other beyond the incidence limit, the level one sees both
             (:func:`choose_roll`).
+        way: ``"given"``: each pass is travelled from its ``start`` to its ``end``.
+            ``"each"``: each pass is planned that way and reversed too (:meth:`Pass.reversed`:
+            the camera, behind the laser plane, on the other side of the line), and keeps
+            the way whose noise-free scan covers more of the part's surface that the other
+            passes do not (the given way unless the other covers clearly more,
+            :func:`choose_plans`); with ``roll="each"`` the four plans of a pass are chosen
+            among together. A trajectory's ``scan_pass`` is the pass the way it travels.
         housing_margin_m: The closed-loop planners hold their pitch and roll back towards
             the pass's nominal orientation wherever the sensor housing
             (:attr:`SensorSpec.housing_box`) would come closer than this to the part; a
@@ -194,24 +202,21 @@ def plan_passes(
     if len(passes) == 0:
         raise PassError(None, "no passes given")
     check_pitch_smoothing(pitch_smoothing)  # before any planning
-    if isinstance(roll, str):
-        if roll != "each":
-            raise ValueError(f"roll must be True, False, None or 'each', got {roll!r}")
-        name = policy_name(policy)
-        if not rolls(policy, None):
-            raise PolicyError(name, "does not roll: roll='each' needs a planner that rolls")
-        kwargs = dict(
-            sensor=sensor, policy=policy, backend=backend, config=config, seed=seed,
-            noise=noise, blind_fallback=blind_fallback, pitch_smoothing=pitch_smoothing,
-            progress=progress, housing_margin_m=housing_margin_m, floor_z_m=floor_z_m,
-            floor_margin_m=floor_margin_m,
+    if way not in ("given", "each"):
+        raise ValueError(f"way must be 'given' or 'each', got {way!r}")
+    if isinstance(roll, str) or way == "each":
+        return _fitted(
+            _plan_each(
+                part, passes, sensor, roll, way, backend,
+                dict(
+                    policy=policy, config=config, seed=seed, noise=noise,
+                    blind_fallback=blind_fallback, pitch_smoothing=pitch_smoothing,
+                    progress=progress, housing_margin_m=housing_margin_m,
+                    floor_z_m=floor_z_m, floor_margin_m=floor_margin_m,
+                ),
+            ),
+            robot, part, T_base_part,
         )  # fmt: skip
-        rolled = plan_passes(part, passes, roll=True, **kwargs)  # type: ignore[arg-type]
-        try:
-            level = plan_passes(part, passes, roll=False, **kwargs)  # type: ignore[arg-type]
-        except PolicyError as e:
-            raise PolicyError(name, f"cannot plan without the roll ({e}): not roll='each'") from e
-        return _fitted(choose_roll(part, rolled, level, backend), robot, part, T_base_part)
     if floor_margin_m is not None and not (math.isfinite(floor_margin_m) and floor_margin_m >= 0):
         raise ValueError(
             f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
@@ -255,6 +260,42 @@ def plan_passes(
     return _fitted(Plan(trajs, sensor, str(name)), robot, part, T_base_part)
 
 
+def _plan_each(
+    part: Part,
+    passes: Sequence[Pass],
+    sensor: SensorSpec,
+    roll: bool | str | None,
+    way: str,
+    backend: str,
+    kwargs: dict[str, Any],
+) -> Plan:
+    """``plan_passes`` with ``roll="each"`` or ``way="each"``: the candidate plans (with the
+    roll and without it, ``passes`` and each reversed), chosen per pass by
+    :func:`choose_plans`."""
+    name = policy_name(kwargs["policy"])
+    if isinstance(roll, str):
+        if roll != "each":
+            raise ValueError(f"roll must be True, False, None or 'each', got {roll!r}")
+        if not rolls(kwargs["policy"], None):
+            raise PolicyError(name, "does not roll: roll='each' needs a planner that rolls")
+    ways = [list(passes)] + ([[p.reversed() for p in passes]] if way == "each" else [])
+    candidates = []
+    for ps in ways:
+        for r in (True, False) if roll == "each" else (roll,):
+            try:
+                plan = plan_passes(part, ps, sensor, backend=backend, roll=r, **kwargs)
+            except PolicyError as e:
+                if r is not False or roll != "each":
+                    raise
+                raise PolicyError(
+                    name, f"cannot plan without the roll ({e}): not roll='each'"
+                ) from e
+            candidates.append(plan)
+    what = " and ".join(w for w, each in (("roll", roll == "each"), ("way", way == "each")) if each)
+    plan = choose_plans(part, candidates, backend)
+    return Plan(plan.trajectories, plan.sensor, f"{plan.planner} ({what} per pass)")
+
+
 def _fitted(plan: Plan, robot: Any, part: Part, T_base_part: np.ndarray | None) -> Plan:
     """``plan`` fitted to ``robot`` (:func:`~inspectsdk.robot_fit.fit_to_robot`), the part
     at ``T_base_part`` (the description's default by default); ``plan`` where no robot."""
@@ -268,51 +309,70 @@ def _fitted(plan: Plan, robot: Any, part: Part, T_base_part: np.ndarray | None) 
 
 def choose_roll(part: Part, rolled: Plan, level: Plan, backend: str = "embree") -> Plan:
     """Per pass, the trajectory of ``rolled`` or of ``level`` (the same passes planned with
-    the roll and without it): the one whose noise-free scan covers more of the part's
-    surface that the passes chosen so far do not (``level`` only where it covers
-    :data:`ROLL_EACH_GAIN` more, and the laser line's width times the coverage radius more at
-    the least: 1.5 cm² with the default sensor), passes taken in order, then each decided
-    once more against all the others. Surface samples (:func:`~inspectsdk.coverage.sample_surface`)
-    at the coverage radius; a sample is covered within that radius of a scan point
-    (:func:`~inspectsdk.coverage.pass_coverage`)."""
+    the roll and without it): :func:`choose_plans` of the two, ``rolled`` preferred."""
+    plan = choose_plans(part, (rolled, level), backend)
+    return Plan(plan.trajectories, plan.sensor, f"{rolled.planner} (roll per pass)")
+
+
+def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree") -> Plan:
+    """Per pass, the trajectory of one of ``candidates`` (plans of the same passes: with the
+    roll and without it, each way): the one whose noise-free scan covers most of the part's
+    surface that the passes chosen so far do not, the first candidate's unless another
+    covers :data:`ROLL_EACH_GAIN` more, and the laser line's width times the coverage radius
+    more at the least (1.5 cm² with the default sensor); passes taken in order, then each
+    decided once more against all the others. Surface samples
+    (:func:`~inspectsdk.coverage.sample_surface`) at the coverage radius; a sample is covered
+    within that radius of a scan point (:func:`~inspectsdk.coverage.pass_coverage`). The
+    plan's name is the first candidate's."""
     from .coverage import coverage_radius_m, pass_coverage, sample_surface
 
-    if len(rolled) != len(level):
-        raise ValueError(f"choose_roll: {len(rolled)} rolled and {len(level)} level passes")
-    sensor = rolled.sensor
+    if not candidates:
+        raise ValueError("choose_plans: no candidate plans")
+    n = len(candidates[0])
+    if any(len(c) != n for c in candidates):
+        sizes = ", ".join(str(len(c)) for c in candidates)
+        raise ValueError(f"choose_plans: the candidate plans have {sizes} passes, not the same")
+    sensor = candidates[0].sensor
     radius = coverage_radius_m(sensor)
     least = sensor.line_width_m * radius  # [m²]
     samples = sample_surface(part, None, radius)
     w = samples.area_m2
-    n = len(rolled)
-    rolled_cov = pass_coverage(
-        part, [t.T_part_sensor for t in rolled], samples, sensor, backend=backend
-    )
-    # a pass the roll left level (nothing tilted across its line) is scanned once
-    differ = [
-        i for i in range(n) if not np.array_equal(rolled[i].T_part_sensor, level[i].T_part_sensor)
-    ]
-    level_cov = rolled_cov.copy()
-    level_cov[differ] = pass_coverage(
-        part, [level[i].T_part_sensor for i in differ], samples, sensor, backend=backend
-    )
-    cov = (rolled_cov, level_cov)
-    pick = np.zeros(n, dtype=np.int64)  # 0: rolled, 1: level
+    cov = np.zeros((len(candidates), n, len(samples)), dtype=bool)
+    for c, plan in enumerate(candidates):
+        # a pass planned the same as by a candidate before (a pass the roll left level) is
+        # scanned once
+        same = {}
+        for i in range(n):
+            for b in range(c):
+                if np.array_equal(candidates[b][i].T_part_sensor, plan[i].T_part_sensor):
+                    same[i] = b
+                    break
+        scan = [i for i in range(n) if i not in same]
+        if scan:
+            cov[c, scan] = pass_coverage(
+                part, [plan[i].T_part_sensor for i in scan], samples, sensor, backend=backend
+            )
+        for i, b in same.items():
+            cov[c, i] = cov[b, i]
+    pick = np.zeros(n, dtype=np.int64)
     count = np.zeros(len(samples), dtype=np.int64)  # passes, as chosen, covering each sample
     for sweep in range(2):
         for i in range(n):
             if sweep:
-                count -= cov[pick[i]][i]
+                count -= cov[pick[i], i]
             free = count == 0
-            gain_rolled = float(w[cov[0][i] & free].sum())
-            gain_level = float(w[cov[1][i] & free].sum())
-            pick[i] = int(
-                gain_level > max(gain_rolled * (1.0 + ROLL_EACH_GAIN), gain_rolled + least)
-            )
-            count += cov[pick[i]][i]
-    trajs = tuple(level[i] if pick[i] else rolled[i] for i in range(n))
-    log.info("roll='each': %d of %d passes planned without the roll", int(pick.sum()), n)
-    return Plan(trajs, sensor, f"{rolled.planner} (roll per pass)")
+            gain = np.array([float(w[cov[c, i] & free].sum()) for c in range(len(candidates))])
+            bar = max(gain[0] * (1.0 + ROLL_EACH_GAIN), gain[0] + least)
+            best = int(np.argmax(gain))
+            pick[i] = best if gain[best] > bar else 0
+            count += cov[pick[i], i]
+    trajs = tuple(candidates[int(pick[i])][i] for i in range(n))
+    log.info(
+        "%d passes: %s of each candidate plan",
+        n,
+        "/".join(str(int((pick == c).sum())) for c in range(len(candidates))),
+    )
+    return Plan(trajs, sensor, candidates[0].planner)
 
 
 def _housing_check(part: Part, sensor: SensorSpec):

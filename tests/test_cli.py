@@ -232,7 +232,7 @@ def test_plan_coverage_passes(tmp_path, capsys):
     assert main([*args, "--n-points", "256", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert re.search(r"coverage passes: \d+ passes from [3-9] views", text)
-    assert "(default (roll per pass))" in text  # each pass planned with the roll and without
+    assert "(default (roll and way per pass))" in text  # each pass with the roll or not, each way
     assert "surface coverage" in text and "of the visible region" in text
     m = json.loads((out / "metrics.json").read_text())
     assert m["surface_coverage"] > 0.9

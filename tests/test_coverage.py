@@ -584,6 +584,18 @@ def test_the_roll_per_pass_keeps_the_rolled_plan_where_it_covers_as_much(plate):
         isk.plan_passes(plate, passes, SENSOR, policy="paper", roll="each")
     with pytest.raises(ValueError, match="roll must be True, False, None or 'each'"):
         isk.plan_passes(plate, passes, SENSOR, roll="sideways")
+    # both ways cover a flat plate alike: the given way kept, the plan the same to the bit
+    both = isk.plan_passes(plate, passes, SENSOR, roll="each", way="each")
+    assert both.planner == "default (roll and way per pass)"
+    assert all(
+        np.array_equal(a.T_part_sensor, b.T_part_sensor) for a, b in zip(both, rolled, strict=True)
+    )
+    with pytest.raises(ValueError, match="way must be 'given' or 'each'"):
+        isk.plan_passes(plate, passes, SENSOR, way="backwards")
+    more = isk.Plan(rolled.trajectories * 2, SENSOR, "each pass twice")
+    n = len(rolled)
+    with pytest.raises(ValueError, match=f"the candidate plans have {n}, {2 * n} passes"):
+        isk.planner.choose_plans(plate, (rolled, more))
 
 
 def test_a_cups_inner_wall_no_pass_of_its_view_reaches_is_laid_again_from_another():
@@ -605,3 +617,34 @@ def test_a_cups_inner_wall_no_pass_of_its_view_reaches_is_laid_again_from_anothe
 
     s_once, s_again = share(once), share(again)
     assert s_again > s_once + 0.1, (s_once, s_again)
+
+
+def test_the_way_chosen_per_pass_covers_what_the_camera_missed_the_given_way():
+    """The camera looks from behind the laser plane: which side of a cup's wall it sees, and
+    where a pass stops before the wall, follows the way the pass runs. With ``way="each"``
+    every trajectory is one of the four plans of its pass (with the roll or without, either
+    way), some reversed, each carrying the pass the way it travels; the tuning cup is
+    covered clearly more than with the roll per pass alone."""
+    cup = parts.closed_shape(np.random.default_rng(0), "cup")
+    views = candidate_views(turn_deg=isk.coverage_passes.part_heading_deg(cup))
+    passes = isk.plan_coverage(cup, SENSOR)
+    roll_only = isk.plan_passes(cup, passes, SENSOR, roll="each")
+    both = isk.plan_passes(cup, passes, SENSOR, roll="each", way="each")
+    assert both.planner == "default (roll and way per pass)"
+    reversed_ = 0
+    for t, p in zip(both, passes, strict=True):
+        back = np.allclose(t.scan_pass.start, p.end) and np.allclose(t.scan_pass.end, p.start)
+        assert back or t.scan_pass == p
+        reversed_ += back
+        if back:  # travelled from the pass's end: its first pose nearer the end
+            ends = [np.linalg.norm(np.cross(t.T_part_sensor[0, :3, 3] - q, p.approach_unit))
+                    for q in (p.end, p.start)]  # fmt: skip
+            assert ends[0] < ends[1]
+    assert 0 < reversed_ < len(passes)
+
+    def share(plan):
+        m = isk.evaluate(cup, plan, SENSOR, cloud_stride=8)
+        return surface_coverage(cup, m.cloud_points, views, SENSOR).share
+
+    s_roll, s_both = share(roll_only), share(both)
+    assert s_both > s_roll + 0.04, (s_roll, s_both)

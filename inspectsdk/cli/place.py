@@ -18,7 +18,7 @@ from .common import (
     robot_argument,
     sensor_argument,
 )
-from .plan import _passes, floor_z, plan_roll
+from .plan import _passes, floor_z, plan_roll, plan_way
 
 
 def cmd_place(args: argparse.Namespace) -> int:
@@ -38,6 +38,7 @@ def cmd_place(args: argparse.Namespace) -> int:
         policy=args.policy,
         progress=True,
         roll=plan_roll(args, args.policy),
+        way=plan_way(args),
         floor_z_m=floor,
     )
     print(f"{part.name}: {len(plan)} passes, {plan.n_profiles} profiles ({plan.planner})")

@@ -122,6 +122,12 @@ def plan_roll(args: argparse.Namespace, policy: str) -> bool | str | None:
     return "each" if args.passes == "coverage" and rolls(policy) else None
 
 
+def plan_way(args: argparse.Namespace) -> str:
+    """``plan_passes``' ``way``: for coverage passes ``"each"`` (each pass planned both ways,
+    the one that covers more kept), else ``"given"``."""
+    return "each" if args.passes == "coverage" else "given"
+
+
 def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     """Every cheap check of ``plan``, before the part is loaded."""
     sensor = sensor_argument(args.n_points)
@@ -317,6 +323,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         pitch_smoothing=smooth,
         progress=True,
         roll=plan_roll(args, args.policy),
+        way=plan_way(args),
         floor_z_m=floor,
     )
     along = ", ".join(f"{v:g}" for v in np.round(passes[0].direction, 3) + 0.0)
@@ -365,6 +372,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     backend=args.backend,
                     pitch_smoothing=smooth,
                     roll=plan_roll(args, other),
+                    way=plan_way(args),
                     floor_z_m=floor,
                 )
                 m_other = evaluate(
