@@ -11,10 +11,10 @@ a part are scored on that same region (``surface_coverage(points, views)``):
 ``cov`` is its covered share. Also: passes, profiles, distance and incidence MAE of the
 whole scan (default planner, full-resolution noisy scan, seed 0; the coverage passes with
 the roll and the way chosen per pass, ``plan_passes(..., roll="each", way="each")``, as
-``inspectsdk plan --passes coverage`` plans them), planning seconds (layout + plan_passes), ``on shared``: the
-distance MAE of the cloud points (every 8th ray) that lie within the coverage radius of the
-default scan's cloud, the error on the surface both layouts scanned, and for the coverage
-plan what stays uncovered and why.
+``inspectsdk plan --passes coverage`` plans them), planning seconds (layout +
+plan_passes), ``on shared``: the distance MAE of the cloud points (every 8th ray) that lie
+within the coverage radius of the default scan's cloud, the error on the surface both
+layouts scanned, and for the coverage plan what stays uncovered and why.
 
 Target (issue 18): plan_coverage >= 95 % of the region, distance MAE no worse than the
 default passes'.
