@@ -1,6 +1,6 @@
 """Can a robot run a coverage plan? Per held-out shape: the coverage plan (``plan_coverage``,
-then ``plan_passes`` with the roll chosen per pass, as ``inspectsdk plan --passes coverage``
-plans it), the passes whose sensor housing comes within the collision check's
+then ``plan_passes`` with the roll and the way chosen per pass, as ``inspectsdk plan --passes
+coverage`` plans it), the passes whose sensor housing comes within the collision check's
 10 mm of the table (the plane the part stands on), and the placement search
 (``find_placement``, what ``inspectsdk plan --robot`` uses when no pose is given) on the UR5
 and the UR3e: whether a placement works (every pose reached, timed, collision-free), its
