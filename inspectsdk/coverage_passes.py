@@ -154,7 +154,7 @@ def plan_coverage(
     gap_m: float | None = None,
     roll_limit_deg: float | None = ROLL_LIMIT_DEG,
     floor_z_m: float | None = None,
-    relay: int = 2,
+    relay: int = 3,
 ) -> CoveragePasses:
     """Passes that cover ``region`` of ``part``.
 
