@@ -209,15 +209,17 @@ def time_parameterize(
 
     Scan passes go through their IK solutions with consecutive profiles at least
     1/max_profile_rate apart; moves between passes retract ``retract_m`` along the sensor's
-    axis, transfer, and approach. Given the ``part``, a move is a Cartesian path of the
-    sensor (IK seeded along it): back along the axis, out (up, or against both views where
-    they look less than 120° apart: the shorter path that keeps the housing clear) until the
-    housing clears the part over the strip it crosses, and the table at ``table_z_m``, by
-    :data:`LIFT_MARGIN_M`, straight across, back, and in along the axis. Where IK cannot
-    follow a leg without a jump (a singularity on it), the rest of the leg is a straight line
-    in joint space; where the arm would arrive on another IK branch than the next pass starts
-    on, the change is made in joint space further out, where the housing stays clear. Every
-    move without the part runs in joint space. Everything stops at rest between segments.
+    axis (given the ``part``, half as far, then not at all, where that is out of reach or
+    keeps no way out clear), transfer, and approach. Given the ``part``, a move is a
+    Cartesian path of the sensor (IK seeded along it): back along the axis, out (up, or
+    against both views where they look less than 120° apart: the shorter path that keeps the
+    housing clear) until the housing clears the part over the strip it crosses, and the
+    table at ``table_z_m``, by :data:`LIFT_MARGIN_M`, straight across, back, and in along
+    the axis. Where IK cannot follow a leg without a jump (a singularity on it), the rest of
+    the leg is a straight line in joint space; where the arm would arrive on another IK
+    branch than the next pass starts on, the change is made in joint space further out,
+    where the housing stays clear. Every move without the part runs in joint space.
+    Everything stops at rest between segments.
     Limits are used at ``limit_margin`` of their value so that sampling between toppra's
     gridpoints stays inside them. The motion is sampled at ``rate_hz``, by default the
     robot's controller rate (:attr:`~inspectsdk.robot.RobotDescription.control_rate_hz`).
@@ -390,27 +392,17 @@ def _transition(
     Ta, Tb = kin.forward(q_end) @ T_fs, kin.forward(q_start) @ T_fs
     Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
     if over is not None:
-        # out the shorter way (up, or against both views) whose path keeps the housing clear
-        ways: list[tuple] = []
-        for u in _ways_out(Ta[:3, 2], Tb[:3, 2]):
-            floor_u, floor_z = over.lift(Ta1, Tb1, u)
-            h, z = over.origin_floor(Ta1, Tb1, u, floor_u, floor_z)
-            Ta2, Tb2 = (_raised(_raised(T, u, h), _UP, z) for T in (Ta1, Tb1))
-            legs = ((Ta1, Ta2), (Ta2, Tb2), (Tb2, Tb1))
-            length = sum(float(np.linalg.norm(q[:3, 3] - p[:3, 3])) for p, q in legs)
-            ways.append((length, len(ways), u, floor_u, floor_z, Ta2, Tb2))
         first = None
-        for _, _, u, floor_u, floor_z, Ta2, Tb2 in sorted(ways, key=lambda w: w[:2]):
-            up = _track(kin, T_sf, [Ta, Ta1, Ta2], q_end)
-            down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
-            if up is None or down is None:
-                continue
-            path, clear = _across(kin, T_fs, T_sf, over, up, down, Ta2, Tb2, u, floor_u, floor_z, n)
-            if clear:
+        # a retract out of reach (a pass at the edge of the workspace) is made shorter
+        for back in (retract_m, retract_m / 2, 0.0):
+            Ta1, Tb1 = _retracted(Ta, back), _retracted(Tb, back)
+            path, clear = _out_across(kin, T_fs, T_sf, over, Ta, Tb, Ta1, Tb1, q_end, q_start, n)
+            if path is not None and clear:
                 return path
             first = path if first is None else first
         if first is not None:
             return first
+        Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
     keys = [q_end]
     for q, T in ((q_end, Ta1), (q_start, Tb1)):
         sol = kin.inverse(T @ T_sf, q)
@@ -423,6 +415,43 @@ def _transition(
     for a, b in itertools.pairwise(kept):
         out.extend(_joint_line(a, b, n)[1:])
     return np.asarray(out)
+
+
+def _out_across(
+    kin: Any,
+    T_fs: np.ndarray,
+    T_sf: np.ndarray,
+    over: _Overhead,
+    Ta: np.ndarray,
+    Tb: np.ndarray,
+    Ta1: np.ndarray,
+    Tb1: np.ndarray,
+    q_end: np.ndarray,
+    q_start: np.ndarray,
+    n: int,
+) -> tuple[np.ndarray | None, bool]:
+    """A move from sensor pose Ta (retracted to Ta1) to Tb (from Tb1) out the shorter way
+    (up, or against both views) whose path keeps the housing clear, and whether it does;
+    (the first way's path, False) where none does, (None, False) where IK follows none."""
+    ways: list[tuple] = []
+    for u in _ways_out(Ta[:3, 2], Tb[:3, 2]):
+        floor_u, floor_z = over.lift(Ta1, Tb1, u)
+        h, z = over.origin_floor(Ta1, Tb1, u, floor_u, floor_z)
+        Ta2, Tb2 = (_raised(_raised(T, u, h), _UP, z) for T in (Ta1, Tb1))
+        legs = ((Ta1, Ta2), (Ta2, Tb2), (Tb2, Tb1))
+        length = sum(float(np.linalg.norm(q[:3, 3] - p[:3, 3])) for p, q in legs)
+        ways.append((length, len(ways), u, floor_u, floor_z, Ta2, Tb2))
+    first = None
+    for _, _, u, floor_u, floor_z, Ta2, Tb2 in sorted(ways, key=lambda w: w[:2]):
+        up = _track(kin, T_sf, [Ta, Ta1, Ta2], q_end)
+        down = _track(kin, T_sf, [Tb, Tb1, Tb2], q_start)
+        if up is None or down is None:
+            continue
+        path, clear = _across(kin, T_fs, T_sf, over, up, down, Ta2, Tb2, u, floor_u, floor_z, n)
+        if clear:
+            return path, True
+        first = path if first is None else first
+    return first, False
 
 
 def _across(

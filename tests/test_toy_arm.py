@@ -72,6 +72,38 @@ def test_a_move_whose_retracts_are_out_of_reach_is_timed(monkeypatch):
     np.testing.assert_allclose(move, a + s[:, None] * (b - a), atol=1e-6)
 
 
+def test_a_move_whose_full_retract_is_out_of_reach_retracts_less(monkeypatch):
+    """At the edge of the workspace the retract along the sensor's axis may be out of reach:
+    the move then retracts half as far (then not at all) and still leaves and reaches each
+    pass along its axis, rather than running straight in joint space at the passes'
+    height."""
+    from inspectsdk.testing import box_part
+
+    plate = box_part((0.3, 0.2, 0.02), (0.0, 0.0, 0.01))
+    sensor = isk.SensorSpec(n_points=64)
+    passes = [isk.Pass((x, -0.08, 0.02), (x, 0.08, 0.02)) for x in (-0.09, 0.09)]
+    plan = isk.plan_passes(plate, passes, sensor, policy="straight")
+    robot = toy_robot()
+    joints = robot.solve(plan, robot.description.T_base_part)
+    assert joints.ok, joints.report()
+    top = max(float(jp.q[:, 2].max()) for jp in joints)  # the flange's height on the passes
+    inverse = robot.kinematics.inverse
+
+    def reach(T, q0=None):  # nothing more than 30 mm above the passes
+        return None if T[2, 3] > top + 0.03 else inverse(T, q0)
+
+    monkeypatch.setattr(robot.kinematics, "inverse", reach)
+    traj = isk.time_parameterize(joints, robot, sensor, part=plate)
+    assert traj.collisions.ok, traj.collisions.report()
+    move = traj.q[traj.pass_index == -1]
+    rise = float(move[:, 2].max()) - top
+    assert 0.024 <= rise <= 0.03, rise  # half the 50 mm retract, straight down the axis
+    low = move[move[:, 2] < top + 0.02]  # below the retract: on the way up or down
+    ends = np.array([joints[0].q[-1, :2], joints[1].q[0, :2]])
+    off = np.linalg.norm(low[:, None, :2] - ends[None], axis=2).min(axis=1)
+    assert len(low) and off.max() < 1e-3, off.max()  # straight up and down the axis
+
+
 def _wall_between_passes(T_base_part=None):
     """A plate with a wall across its middle, two passes along y on either side of it, and
     their joint paths on the toy arm (the part at T_base_part; the arm's default)."""
