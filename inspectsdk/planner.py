@@ -163,7 +163,7 @@ def plan_passes(
             passes do not (without the roll only where that covers clearly more,
             :data:`ROLL_EACH_GAIN`): where a rolled line levels on one face of a corner and
             leaves the other beyond the incidence limit, the level one sees both
-            (:func:`choose_roll`).
+            (:func:`choose_plans`).
         way: ``"given"``: each pass is travelled from its ``start`` to its ``end``.
             ``"each"``: each pass is planned that way and reversed too (:meth:`Pass.reversed`:
             the camera, behind the laser plane, on the other side of the line), and keeps
@@ -305,13 +305,6 @@ def _fitted(plan: Plan, robot: Any, part: Part, T_base_part: np.ndarray | None) 
 
     T_bp = robot.description.T_base_part if T_base_part is None else T_base_part
     return fit_to_robot(plan, robot, part, T_bp)
-
-
-def choose_roll(part: Part, rolled: Plan, level: Plan, backend: str = "embree") -> Plan:
-    """Per pass, the trajectory of ``rolled`` or of ``level`` (the same passes planned with
-    the roll and without it): :func:`choose_plans` of the two, ``rolled`` preferred."""
-    plan = choose_plans(part, (rolled, level), backend)
-    return Plan(plan.trajectories, plan.sensor, f"{rolled.planner} (roll per pass)")
 
 
 def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree") -> Plan:

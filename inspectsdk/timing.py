@@ -390,19 +390,17 @@ def _transition(
     T_sf = np.linalg.inv(T_fs)
     q_end, q_start = joints[k_from].q[-1], joints[k].q[0]
     Ta, Tb = kin.forward(q_end) @ T_fs, kin.forward(q_start) @ T_fs
-    Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
     if over is not None:
         first = None
         # a retract out of reach (a pass at the edge of the workspace) is made shorter
         for back in (retract_m, retract_m / 2, 0.0):
-            Ta1, Tb1 = _retracted(Ta, back), _retracted(Tb, back)
-            path, clear = _out_across(kin, T_fs, T_sf, over, Ta, Tb, Ta1, Tb1, q_end, q_start, n)
+            path, clear = _out_across(kin, T_fs, T_sf, over, Ta, Tb, back, q_end, q_start, n)
             if path is not None and clear:
                 return path
             first = path if first is None else first
         if first is not None:
             return first
-        Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
+    Ta1, Tb1 = _retracted(Ta, retract_m), _retracted(Tb, retract_m)
     keys = [q_end]
     for q, T in ((q_end, Ta1), (q_start, Tb1)):
         sol = kin.inverse(T @ T_sf, q)
@@ -424,15 +422,16 @@ def _out_across(
     over: _Overhead,
     Ta: np.ndarray,
     Tb: np.ndarray,
-    Ta1: np.ndarray,
-    Tb1: np.ndarray,
+    back_m: float,
     q_end: np.ndarray,
     q_start: np.ndarray,
     n: int,
 ) -> tuple[np.ndarray | None, bool]:
-    """A move from sensor pose Ta (retracted to Ta1) to Tb (from Tb1) out the shorter way
-    (up, or against both views) whose path keeps the housing clear, and whether it does;
-    (the first way's path, False) where none does, (None, False) where IK follows none."""
+    """A move from sensor pose Ta to Tb, each retracted ``back_m`` along its axis, out the
+    shorter way (up, or against both views) whose path keeps the housing clear, and whether
+    it does; (the first way's path, False) where none does, (None, False) where IK follows
+    none."""
+    Ta1, Tb1 = _retracted(Ta, back_m), _retracted(Tb, back_m)
     ways: list[tuple] = []
     for u in _ways_out(Ta[:3, 2], Tb[:3, 2]):
         floor_u, floor_z = over.lift(Ta1, Tb1, u)
