@@ -27,7 +27,7 @@ from .coverage import (
 )
 from .part import Part
 from .passes import Pass
-from .planner import FLOOR_MARGIN_M, HOUSING_MARGIN_M
+from .planner import FLOOR_MARGIN_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 from .scan.config import EnvConfig
 from .sensor import SensorSpec
 from .simulate import get_raycaster
@@ -95,9 +95,10 @@ class CoveragePasses(Sequence[Pass]):
             reason ("beyond the incidence limit" from every candidate view, "occluded" from
             every view it is within the limit of, "no room for the housing" from every
             view it is in sight of (:func:`~inspectsdk.coverage.view_cosines`), "no view
-            chosen" for it) [m²]. (Stretches where the housing, at W_d, has no room or
-            would come near the floor get no pass — a chosen view may get none: the scan's
-            uncovered reasons count them "between passes".)
+            chosen" for it) [m²]. (Stretches where the housing, ``lift_m`` / 2 beyond W_d
+            (:func:`plan_coverage`), has no room or would come near the floor get no pass —
+            a chosen view may get none: the scan's uncovered reasons count them "between
+            passes".)
         air_m: Length of the straight moves between passes, end to start at the standoff [m].
     """
 
@@ -155,6 +156,7 @@ def plan_coverage(
     roll_limit_deg: float | None = ROLL_LIMIT_DEG,
     floor_z_m: float | None = None,
     relay: int = 3,
+    lift_m: float = HOUSING_LIFT_M,
 ) -> CoveragePasses:
     """Passes that cover ``region`` of ``part``.
 
@@ -189,9 +191,13 @@ def plan_coverage(
             the scan's uncovered reasons count "between passes". (The region's own housing
             test keeps the housing above the floor at the far end of the depth of field.)
         relay: Rounds in which the samples that no pass of their view was laid over (the
-            housing has no room at W_d there, or a layer was cut away) are laid again from
+            housing has no room there, or a layer was cut away) are laid again from
             the views they are seen from but those tried, new views picked for them as above
             (their patches ``min_gain`` of the region's area at the least).
+        lift_m: How far the planner backs the sensor away where the housing has no room at
+            W_d (``plan_passes``' ``housing_lift_m``): the layout looks for the housing's
+            room at W_d + ``lift_m`` / 2 (over a cup's floor, a pass the housing has room
+            for only a little higher).
 
     Raises:
         RegionError: the region selects no face, or no candidate view sees any of it.
@@ -201,6 +207,8 @@ def plan_coverage(
         raise ValueError(f"overlap must lie in [0, 1), got {overlap!r}")
     if isinstance(relay, bool) or not isinstance(relay, int) or relay < 0:
         raise ValueError(f"relay must be a number of rounds >= 0, got {relay!r}")
+    if not (math.isfinite(lift_m) and lift_m >= 0.0):
+        raise ValueError(f"lift_m must be a distance >= 0 [m], got {lift_m!r}")
     if roll_limit_deg is not None and not 0.0 <= roll_limit_deg <= 90.0:
         raise ValueError(f"roll_limit_deg must lie in [0, 90] or be None, got {roll_limit_deg!r}")
     if views is None:
@@ -230,7 +238,7 @@ def plan_coverage(
                 if patch.area_m2.sum() >= least_m2:
                     out += _raster(
                         part, patch, views[j], sensor, overlap, margin_m, gap_m, j,
-                        roll_limit_deg, floor,
+                        roll_limit_deg, floor, lift_m / 2,
                     )  # fmt: skip
         return out
 
@@ -396,10 +404,11 @@ def _raster(
     view: int,
     roll_limit_deg: float | None = None,
     floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
 ) -> list[Segment]:
     """One view's raster over its patch, its passes as :data:`Segment` s; a pass is moved
-    and cut where the housing at the standoff would meet the part or come below
-    ``floor_z_m``."""
+    and cut where the housing, ``lift_m`` beyond the standoff, would meet the part or come
+    below ``floor_z_m``."""
     line = sensor.line_width_m
     d, shrink = _patch_direction(
         patch,
@@ -410,6 +419,7 @@ def _raster(
         roll_limit_deg,
         part=part,
         floor_z_m=floor_z_m,
+        lift_m=lift_m,
     )
     # a rolled line lies along the surface: its footprint, seen along a, is narrower
     width = line * shrink
@@ -432,7 +442,7 @@ def _raster(
         if inside.size == 0:
             continue
         moved = _room_across(
-            part, patch.points[inside], d, c, a, vi, mid, width / 2, sensor, floor_z_m
+            part, patch.points[inside], d, c, a, vi, mid, width / 2, sensor, floor_z_m, lift_m
         )
         if moved != vi:
             vi = moved
@@ -448,7 +458,7 @@ def _raster(
         runs = [
             r
             for g in runs
-            for r in _roomy_runs(part, patch, g, d, c, a, vi, sensor, gap, floor_z_m)
+            for r in _roomy_runs(part, patch, g, d, c, a, vi, sensor, gap, floor_z_m, lift_m)
         ]
         for run in runs:
             base_i = vi * c + (top + 0.01) * up
@@ -476,12 +486,13 @@ def _room_both_ways(
     d: np.ndarray,
     sensor: SensorSpec,
     floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
 ) -> np.ndarray:
     """(m,) for each point: the housing has room (:data:`ROOM_M` to spare) with the sensor
-    at W_d from it looking along ``a``, the pass run either way along ``d``
+    at W_d + ``lift_m`` from it looking along ``a``, the pass run either way along ``d``
     (:func:`~inspectsdk.coverage.housing_clear`), and stays above z = ``floor_z_m``
     (:func:`~inspectsdk.coverage.housing_above`; no floor by default)."""
-    W_d = sensor.working_distance_m
+    W_d = sensor.working_distance_m + lift_m
     room = np.ones(len(pts), dtype=bool)
     for y in (d, -d):
         if np.isfinite(floor_z_m):
@@ -518,10 +529,11 @@ def _roomy_runs(
     sensor: SensorSpec,
     gap: float,
     floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
     checks: int = 400,
 ) -> list[np.ndarray]:
     """``run`` (sample ids sorted along ``d``) without the stretches where the housing, at
-    W_d over the samples moved onto the pass's line (run either way), has no room: the
+    W_d + ``lift_m`` over the samples moved onto the pass's line (run either way), has no room: the
     planner stops a pass at its first collision, so a pass over such a stretch is cut there
     and goes on after it (pieces shorter than ``gap`` dropped)."""
     pts = patch.points[run]
@@ -529,7 +541,7 @@ def _roomy_runs(
     if len(pick) > checks:
         pick = np.sort(np.random.default_rng(0).choice(len(run), checks, replace=False))
     on_line = pts[pick] + np.outer(vi - pts[pick] @ c, c)
-    room = _room_both_ways(part, on_line, a, d, sensor, floor_z_m)
+    room = _room_both_ways(part, on_line, a, d, sensor, floor_z_m, lift_m)
     if room.all():
         return [run]
     if len(pick) == 1:
@@ -555,21 +567,23 @@ def _room_across(
     reach: float,
     sensor: SensorSpec,
     floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
     step_m: float = 5e-3,
     checks: int = 200,
 ) -> float:
-    """Where across the raster a pass over the samples ``pts`` has room for the housing at
-    the standoff all along it (``pts`` moved onto its line, the pass run either way along
-    ``d``): ``vi``, or the least move from it towards the patch's middle ``mid`` (up to
-    ``reach``, in ``step_m`` steps) that makes room — beside a tall wall the pass moves away
-    from it, its line's edge reaching as far towards it as the housing allows. ``vi`` where
-    no move makes room."""
+    """Where across the raster a pass over the samples ``pts`` has room for the housing,
+    ``lift_m`` beyond the standoff, all along it (``pts`` moved onto its line, the pass run
+    either way along ``d``): ``vi``, or the least move from it towards the patch's middle
+    ``mid`` (up to ``reach``, in ``step_m`` steps) that makes room — beside a tall wall the
+    pass moves away from it, its line's edge reaching as far towards it as the housing
+    allows. ``vi`` where no move makes room."""
     if len(pts) > checks:
         pts = pts[np.random.default_rng(0).choice(len(pts), checks, replace=False)]
     toward = 1.0 if mid >= vi else -1.0
     for k in range(int(reach / step_m + 1e-6) + 1):
         v = vi + toward * k * step_m
-        if _room_both_ways(part, pts + np.outer(v - pts @ c, c), a, d, sensor, floor_z_m).all():
+        on_line = pts + np.outer(v - pts @ c, c)
+        if _room_both_ways(part, on_line, a, d, sensor, floor_z_m, lift_m).all():
             return v
     return vi
 
@@ -613,6 +627,7 @@ def _patch_direction(
     max_checks: int = 1500,
     blocked_slack: float = 0.05,
     floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
 ) -> tuple[np.ndarray, float]:
     """The scan direction of a patch's raster, and the share of the line's width its
     footprint spans across the passes, seen along ``a`` (1 without roll; ``cos`` of the
@@ -630,9 +645,10 @@ def _patch_direction(
 
     With ``part``, the candidates are first narrowed to those that leave within
     ``blocked_slack`` of the least share of the patch's area where the housing, at the
-    standoff with :data:`ROOM_M` to spare and turned by the scan direction (either way
-    along it), has no room (:func:`~inspectsdk.coverage.housing_clear`, on up to
-    ``max_checks`` samples): by a tall wall, passes along it rather than towards it."""
+    standoff (``lift_m`` beyond it) with :data:`ROOM_M` to spare and turned by the scan
+    direction (either way along it), has no room
+    (:func:`~inspectsdk.coverage.housing_clear`, on up to ``max_checks`` samples): by a tall
+    wall, passes along it rather than towards it."""
     e1, e2 = _level_axes(a)
     n, w, pts = patch.normals, patch.area_m2, patch.points
     cos_up = n @ -a
@@ -647,7 +663,7 @@ def _patch_direction(
         c = np.cross(d, a)
         blocked = 0.0
         if part is not None and len(check):
-            room = _room_both_ways(part, pts[check], a, d, sensor, floor_z_m)
+            room = _room_both_ways(part, pts[check], a, d, sensor, floor_z_m, lift_m)
             blocked = float(w[check][~room].sum() / max(w[check].sum(), 1e-12))
         tilt = np.arctan2(n @ c, cos_up)
         shrink = 1.0

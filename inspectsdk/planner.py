@@ -22,7 +22,7 @@ from .plan import Plan, SensorTrajectory
 from .policy import PolicyError, load_policy, policy_name, with_roll
 from .scan import BatchScan, EnvConfig, action_dim, obs_dim, obs_names, roll_about_line, rot_x
 from .scan.batch import housing_low_z
-from .scan.config import FLOOR_MARGIN_M, HOLD_SLACK_M, HOUSING_MARGIN_M
+from .scan.config import FLOOR_MARGIN_M, HOLD_SLACK_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 from .sensor import SensorSpec
 
 log = logging.getLogger(__name__)
@@ -116,6 +116,7 @@ def plan_passes(
     roll: bool | str | None = None,
     way: str = "given",
     housing_margin_m: float | None = HOUSING_MARGIN_M,
+    housing_lift_m: float = HOUSING_LIFT_M,
     floor_z_m: float | None = None,
     floor_margin_m: float | None = FLOOR_MARGIN_M,
     robot: Any = None,
@@ -176,6 +177,11 @@ def plan_passes(
             (:attr:`SensorSpec.housing_box`) would come closer than this to the part; a
             pass stops (status "housing") at the first pose at which it still would, as
             over a feature taller than the depth of field. None: no check.
+        housing_lift_m: Where turning back does not keep the housing that far from the
+            part, the closed-loop planners back the sensor away along the pass's approach by
+            the least lift up to this [m] that does (:data:`HOUSING_LIFT_M` by default:
+            within the depth of field; over a cup's floor the housing has no room at the
+            working distance). 0: they do not.
         floor_z_m: The floor the part stands on (the table), as a part-frame height [m]; the
             part's lowest point by default.
         floor_margin_m: The closed-loop planners hold their pitch and roll back towards the
@@ -212,6 +218,7 @@ def plan_passes(
                     policy=policy, config=config, seed=seed, noise=noise,
                     blind_fallback=blind_fallback, pitch_smoothing=pitch_smoothing,
                     progress=progress, housing_margin_m=housing_margin_m,
+                    housing_lift_m=housing_lift_m,
                     floor_z_m=floor_z_m, floor_margin_m=floor_margin_m,
                 ),
             ),
@@ -221,6 +228,8 @@ def plan_passes(
         raise ValueError(
             f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
         )
+    if not (math.isfinite(housing_lift_m) and housing_lift_m >= 0):
+        raise ValueError(f"housing_lift_m must be a distance >= 0 [m], got {housing_lift_m!r}")
     if floor_z_m is not None and not math.isfinite(floor_z_m):
         raise ValueError(f"floor_z_m must be a finite height [m] or None, got {floor_z_m!r}")
     # the part's housing check, one for the planning and the stops after it
@@ -240,7 +249,9 @@ def plan_passes(
             )
         trajs = _closed_loop(
             part, passes, sensor, fn, backend, cfg, seed, fallback, progress, floor,
-            None if housing_margin_m is None else (check, housing_margin_m + HOLD_SLACK_M),
+            None
+            if housing_margin_m is None
+            else (check, housing_margin_m + HOLD_SLACK_M, float(housing_lift_m)),
         )  # fmt: skip
         W_d = sensor.working_distance_m
         trajs = tuple(smooth_pitch(t, pitch_smoothing, W_d) for t in trajs)
@@ -474,7 +485,7 @@ def _closed_loop(
     fallback: Callable[..., np.ndarray] | None = None,
     progress: bool = False,
     floor: tuple[float, float] | None = None,
-    housing: tuple[Any, float] | None = None,
+    housing: tuple[Any, float, float] | None = None,
 ) -> tuple[SensorTrajectory, ...]:
     from tqdm import tqdm
 
@@ -484,10 +495,10 @@ def _closed_loop(
     first_sight = math.ceil(0.5 * sensor.line_width_m / sensor.profile_spacing_m)
     first_sight = max(first_sight, config.max_blind_steps)
     floor_z, floor_margin = (None, 0.0) if floor is None else floor
-    check, margin = (None, 0.0) if housing is None else housing
+    check, margin, lift = (None, 0.0, 0.0) if housing is None else housing
     scan = BatchScan(
         part, passes, sensor, config, backend, seed, first_sight, floor_z, floor_margin,
-        check, margin,
+        check, margin, lift,
     )  # fmt: skip
     known = np.array([p.surface_m is not None for p in passes])
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from inspectsdk import SensorSpec, _coal, centre_pass, plan_passes
+from inspectsdk import SensorSpec, _coal, centre_pass, evaluate, plan_passes
 from inspectsdk.collision import CollisionError, check_collisions
 from inspectsdk.part import from_arrays
 from inspectsdk.robot import JointPath, JointPaths
@@ -310,3 +310,46 @@ def test_a_placement_whose_motion_cannot_be_timed_is_a_failed_finalist(monkeypat
     failed = [p for p in found if p.failure.startswith("not timed: ")]
     assert len(failed) == 1 and "toppra" in failed[0].failure
     assert found.best is not None and found.best.ok
+
+
+def trough():
+    """A floor 80 mm wide between two walls 95 mm taller: the housing, 100 mm across the
+    line, has no room over the floor at the working distance, and has 10 mm higher."""
+    floor = trimesh.creation.box((0.3, 0.1, 0.01))
+    floor.apply_translation((0, 0, 0.005))
+    walls = []
+    for y in (-0.045, 0.045):
+        w = trimesh.creation.box((0.3, 0.01, 0.105))
+        w.apply_translation((0, y, 0.0525))
+        walls.append(w)
+    m = trimesh.util.concatenate([floor, *walls])
+    with pytest.warns(UserWarning, match="bodies"):
+        return from_arrays(m.vertices, m.faces, "trough")
+
+
+@pytest.mark.parametrize("policy", ["default", "feedback"])
+def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(policy):
+    from inspectsdk._coal import housing_clearance
+    from inspectsdk.scan.config import HOLD_SLACK_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
+
+    part, sensor = trough(), SensorSpec(n_points=256)
+    p = centre_pass(part)
+    plan = plan_passes(part, [p], sensor, policy=policy)
+    tr = plan[0]
+    assert tr.status == "complete" and len(tr) > 200
+    first, _ = housing_clearance(part, tr.T_part_sensor, sensor, HOUSING_MARGIN_M)
+    assert first is None  # the housing keeps its margin from the walls all along
+    # the sensor stands off from the floor (z = 0.01) by the least lift that gives the
+    # housing its margin (and the planner's slack) over the walls' tops, 5 mm above it at W_d
+    over = tr.T_part_sensor[:, 2, 3] - 0.01 - sensor.working_distance_m
+    least = HOUSING_MARGIN_M + HOLD_SLACK_M - 0.005
+    assert least - 1e-4 < over.min() and over.max() < least + 1e-3 < HOUSING_LIFT_M
+    # the floor is scanned, within the depth of field
+    m = evaluate(part, plan, sensor, noise=False)
+    assert m.n_points > 100 * len(tr)
+    assert m.distance_mae_mm < 1e3 * HOUSING_LIFT_M
+    # without the lift the pass stops at its first pose
+    stopped = plan_passes(part, [p], sensor, policy=policy, housing_lift_m=0.0)[0]
+    assert stopped.status == "housing" and len(stopped) == 0
+    with pytest.raises(ValueError, match="housing_lift_m"):
+        plan_passes(part, [p], sensor, policy=policy, housing_lift_m=float("nan"))

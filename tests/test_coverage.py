@@ -291,10 +291,13 @@ def test_a_standing_cylinder_is_scanned_around_with_the_line_rolled_along_it():
     assert m_rolled.distance_mae_mm < 0.25 * m_flat.distance_mae_mm
 
 
-def test_bad_roll_limit():
+def test_bad_roll_limit_and_lift():
     box = box_part((0.1, 0.1, 0.05), (0.0, 0.0, 0.025))
     with pytest.raises(ValueError, match="roll_limit_deg"):
         isk.plan_coverage(box, SENSOR, roll_limit_deg=-5.0)
+    for bad in (-0.01, float("nan")):
+        with pytest.raises(ValueError, match="lift_m must be a distance"):
+            isk.plan_coverage(box, SENSOR, lift_m=bad)
 
 
 def _boxes(name, *boxes):
@@ -335,9 +338,12 @@ def test_a_pocket_floor_is_rastered_apart_from_its_rim_and_covered(tray):
         if p.approach[2] < -0.99 and p.surface_m is not None and max(p.surface_m) < 0.02
     ]  # fmt: skip
     assert floor_passes
-    plan = isk.plan_passes(tray, passes, SENSOR, floor_z_m=-1.0)
-    # no pass stops: where the housing has no room at W_d (the inner walls from the tilted
-    # views) no pass is laid
+    # planned as `--passes coverage` plans (the way per pass: a pass along the floor towards
+    # a wall, the camera behind the line, loses sight of it over the rim; run the other way
+    # it does not), no pass stops: where the housing has no room 10 mm beyond W_d (the inner
+    # walls from the tilted views) no pass is laid, and where it has room only there the
+    # planner backs away
+    plan = isk.plan_passes(tray, passes, SENSOR, floor_z_m=-1.0, roll="each", way="each")
     assert [t.status for t in plan] == ["complete"] * len(plan)
     m = isk.evaluate(tray, plan, cloud_stride=8)
     floor = select_faces(tray, normal=(0, 0, 1), box=((-0.069, -0.049, 0.0), (0.069, 0.049, 0.011)))
@@ -648,3 +654,30 @@ def test_the_way_chosen_per_pass_covers_what_the_camera_missed_the_given_way():
 
     s_roll, s_both = share(roll_only), share(both)
     assert s_both > s_roll + 0.04, (s_roll, s_both)
+
+
+def test_a_floor_the_housing_has_room_over_only_beyond_the_standoff_gets_passes():
+    """A trough: a floor 80 mm wide between walls 95 mm taller, the housing 100 mm across
+    the line. At W_d its bottom would pass 5 mm over the walls' tops; 10 mm farther off it
+    has its margin. The layout looks for room there and the planner backs away to it; with
+    neither (``lift_m=0``) no pass is laid over the floor."""
+    trough = _boxes(
+        "trough",
+        ((0.3, 0.1, 0.01), (0.0, 0.0, 0.005)),
+        ((0.3, 0.01, 0.105), (0.0, -0.045, 0.0525)),
+        ((0.3, 0.01, 0.105), (0.0, 0.045, 0.0525)),
+    )
+    floor = select_faces(trough, normal=(0, 0, 1), box=((-0.15, -0.04, 0.0), (0.15, 0.04, 0.011)))
+
+    def over_floor(passes):
+        return [p for p in passes if p.surface_m is not None and max(p.surface_m) < 0.02]
+
+    assert not over_floor(isk.plan_coverage(trough, SENSOR, floor_z_m=-1.0, lift_m=0.0))
+    passes = isk.plan_coverage(trough, SENSOR, floor_z_m=-1.0)
+    assert over_floor(passes)
+    plan = isk.plan_passes(trough, over_floor(passes), SENSOR, floor_z_m=-1.0)
+    assert all(t.status == "complete" for t in plan)
+    m = isk.evaluate(trough, plan, cloud_stride=8)
+    area = trough.area_faces[floor]
+    share = float((m.coverage_map.face_share[floor] * area).sum() / area.sum())
+    assert share > 0.9, share

@@ -57,6 +57,10 @@ class BatchScan:
     #: (:meth:`hold_back`); None: the part is not watched.
     housing_check: Any = None
     housing_margin_m: float = 0.0
+    #: Where turning the pitch and roll back does not clear the housing, the sensor backs
+    #: away along the pass's approach by the least lift up to this [m] that does
+    #: (:meth:`hold_back`); 0: it does not.
+    lift_m: float = 0.0
 
     def __post_init__(self) -> None:
         self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
@@ -162,8 +166,12 @@ class BatchScan:
         origin, or where the nominal orientation does not clear there, moved back along
         the pass's nominal axis as it turns so that the point at the working distance on
         its optical axis keeps its depth (a housing turned down towards the table rises).
-        A scan whose housing clears at neither keeps its own orientation, or where the
-        floor is watched, the one of the three whose housing lies highest."""
+        Where neither clears, the sensor with its own orientation backs away along the
+        pass's approach (up) by the least lift, to :attr:`lift_m`/64, that clears, up to
+        :attr:`lift_m`: over a cup's floor, the housing that has no room at the working
+        distance stands off farther, within the depth of field. A scan whose housing clears
+        at none of these keeps its own orientation, or where the floor is watched, the one
+        of the three whose housing lies highest."""
         if (self.floor_z_m is None and self.housing_check is None) or len(idx) == 0:
             return
         bad = idx[~self.housing_clear(idx)]
@@ -179,6 +187,10 @@ class BatchScan:
             bad, own = bad[~can], tuple(v[~can] for v in own)
             if bad.size == 0:
                 return
+        if self.lift_m > 0.0:
+            bad, own = self._lift(bad, own)
+            if bad.size == 0:
+                return
         if self.floor_z_m is None:
             return
         # none clears: the highest housing of the own orientation and the two nominal ones
@@ -190,6 +202,24 @@ class BatchScan:
         for k, pivot in enumerate(("origin", "origin", "depth")):
             pick = best == k
             self._turn(bad[pick], tuple(v[pick] for v in own), 1.0 if k == 0 else 0.0, pivot)
+
+    def _lift(self, idx: np.ndarray, own: tuple) -> tuple[np.ndarray, tuple]:
+        """Back scans ``idx`` (at their own orientation ``own``) away along up by the least
+        lift, to :attr:`lift_m`/64, that clears the housing; those it does not clear at
+        :attr:`lift_m` keep their height. Returns those, and their ``own``."""
+        h = own[2]
+        self.h[idx] = h + self.lift_m
+        can = self.housing_clear(idx)
+        self.h[idx[~can]] = h[~can]
+        ids, h_can = idx[can], h[can]
+        lo, hi = np.zeros(ids.size), np.full(ids.size, self.lift_m)
+        for _ in range(6):
+            mid = 0.5 * (lo + hi)
+            self.h[ids] = h_can + mid
+            ok = self.housing_clear(ids)
+            lo, hi = np.where(ok, lo, mid), np.where(ok, mid, hi)
+        self.h[ids] = h_can + hi
+        return idx[~can], tuple(v[~can] for v in own)
 
     def _turn(self, idx: np.ndarray, own: tuple, scale, pivot: str) -> None:
         """Set scans ``idx``' pitch and roll to ``scale`` × those of ``own`` (θ, φ, h),

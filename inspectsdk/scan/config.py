@@ -33,6 +33,11 @@ FLOOR_MARGIN_M = 0.015
 #: The closed-loop planners hold the housing this much farther from the part than the
 #: housing margin [m]: the slack the pitch smoothing after them takes.
 HOLD_SLACK_M = 0.002
+#: How far [m] the closed-loop planners back the sensor away from the part, along the
+#: pass's approach, where turning its pitch and roll back does not keep the housing clear
+#: (``plan_passes(housing_lift_m=)``): within the depth of field, 10 mm short of its far
+#: end.
+HOUSING_LIFT_M = 0.020
 
 
 @dataclass(frozen=True)
