@@ -324,7 +324,10 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
     surface that the passes chosen so far do not, the first candidate's unless another
     covers :data:`ROLL_EACH_GAIN` more, and the laser line's width times the coverage radius
     more at the least (1.5 cm² with the default sensor); passes taken in order, then each
-    decided once more against all the others. Surface samples
+    decided once more against all the others. Where some of a pass's candidates ran in full
+    (status "complete") and others stopped, only those that ran in full are chosen among,
+    the first of them taking the first candidate's place: a pass that stalled or stopped
+    is kept only where every way of planning it did. Surface samples
     (:func:`~inspectsdk.coverage.sample_surface`) at the coverage radius; a sample is covered
     within that radius of a scan point (:func:`~inspectsdk.coverage.pass_coverage`). The
     plan's name is the first candidate's."""
@@ -358,7 +361,11 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
             )
         for i, b in same.items():
             cov[c, i] = cov[b, i]
-    pick = np.zeros(n, dtype=np.int64)
+    # per pass, the candidates chosen among: those that ran in full, where any did
+    done = np.array([[plan[i].status == "complete" for plan in candidates] for i in range(n)])
+    eligible = np.where(done.any(axis=1, keepdims=True), done, True)
+    first = np.argmax(eligible, axis=1)
+    pick = first.copy()
     count = np.zeros(len(samples), dtype=np.int64)  # passes, as chosen, covering each sample
     for sweep in range(2):
         for i in range(n):
@@ -366,9 +373,11 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
                 count -= cov[pick[i], i]
             free = count == 0
             gain = np.array([float(w[cov[c, i] & free].sum()) for c in range(len(candidates))])
-            bar = max(gain[0] * (1.0 + ROLL_EACH_GAIN), gain[0] + least)
+            gain[~eligible[i]] = -np.inf
+            g0 = gain[first[i]]
+            bar = max(g0 * (1.0 + ROLL_EACH_GAIN), g0 + least)
             best = int(np.argmax(gain))
-            pick[i] = best if gain[best] > bar else 0
+            pick[i] = best if gain[best] > bar else first[i]
             count += cov[pick[i], i]
     trajs = tuple(candidates[int(pick[i])][i] for i in range(n))
     log.info(

@@ -604,6 +604,24 @@ def test_the_roll_per_pass_keeps_the_rolled_plan_where_it_covers_as_much(plate):
         isk.planner.choose_plans(plate, (rolled, more))
 
 
+def test_a_pass_that_ran_in_full_is_chosen_over_one_that_stopped(plate):
+    """Two candidates that cover alike: the first is kept, unless its pass stopped (a
+    stalled planner, its step cap) and the other's ran in full; where both stopped, the
+    first."""
+    p = isk.default_passes(plate, SENSOR)[0]
+    plan = isk.plan_passes(plate, [p, p.reversed()], SENSOR)
+    assert [t.status for t in plan] == ["complete", "complete"]
+    stalled = isk.Plan(
+        (plan[0].take(slice(None), status="step_cap"), plan[1]), SENSOR, plan.planner
+    )
+    chosen = isk.planner.choose_plans(plate, (stalled, plan))
+    assert [t.status for t in chosen] == ["complete", "complete"]
+    assert chosen[1] is stalled[1]  # alike and both complete: the first candidate's
+    both = isk.Plan((stalled[0], plan[1].take(slice(None), status="blind")), SENSOR, "x")
+    chosen = isk.planner.choose_plans(plate, (stalled, both))
+    assert chosen[0] is stalled[0] and chosen[1] is stalled[1]
+
+
 def test_a_cups_inner_wall_no_pass_of_its_view_reaches_is_laid_again_from_another():
     """Inside a cup the views that see its inner wall straightest (tilted 60°, across the
     rim) have no room for the housing at W_d: their passes are cut away. The samples left
