@@ -324,10 +324,10 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
     surface that the passes chosen so far do not, the first candidate's unless another
     covers :data:`ROLL_EACH_GAIN` more, and the laser line's width times the coverage radius
     more at the least (1.5 cm² with the default sensor); passes taken in order, then each
-    decided once more against all the others. Where some of a pass's candidates ran in full
-    (status "complete") and others stopped, only those that ran in full are chosen among,
-    the first of them taking the first candidate's place: a pass that stalled or stopped
-    is kept only where every way of planning it did. Surface samples
+    decided once more against all the others. Where the first candidate's pass stopped
+    (its status not "complete") and another's ran in full, the first that did takes the
+    first candidate's place: a pass that stalled or stopped is kept only where it covers
+    that much more, or where no plan of it ran in full. Surface samples
     (:func:`~inspectsdk.coverage.sample_surface`) at the coverage radius; a sample is covered
     within that radius of a scan point (:func:`~inspectsdk.coverage.pass_coverage`). The
     plan's name is the first candidate's."""
@@ -361,10 +361,9 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
             )
         for i, b in same.items():
             cov[c, i] = cov[b, i]
-    # per pass, the candidates chosen among: those that ran in full, where any did
+    # per pass, the candidate in the first one's place: the first that ran in full
     done = np.array([[plan[i].status == "complete" for plan in candidates] for i in range(n)])
-    eligible = np.where(done.any(axis=1, keepdims=True), done, True)
-    first = np.argmax(eligible, axis=1)
+    first = np.argmax(done, axis=1)  # 0 where none did
     pick = first.copy()
     count = np.zeros(len(samples), dtype=np.int64)  # passes, as chosen, covering each sample
     for sweep in range(2):
@@ -373,7 +372,6 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
                 count -= cov[pick[i], i]
             free = count == 0
             gain = np.array([float(w[cov[c, i] & free].sum()) for c in range(len(candidates))])
-            gain[~eligible[i]] = -np.inf
             g0 = gain[first[i]]
             bar = max(g0 * (1.0 + ROLL_EACH_GAIN), g0 + least)
             best = int(np.argmax(gain))

@@ -607,7 +607,8 @@ def test_the_roll_per_pass_keeps_the_rolled_plan_where_it_covers_as_much(plate):
 def test_a_pass_that_ran_in_full_is_chosen_over_one_that_stopped(plate):
     """Two candidates that cover alike: the first is kept, unless its pass stopped (a
     stalled planner, its step cap) and the other's ran in full; where both stopped, the
-    first."""
+    first. A pass that stopped but covers clearly more than the one that ran in full (one
+    that stopped at a wall, most of it scanned) is kept."""
     p = isk.default_passes(plate, SENSOR)[0]
     plan = isk.plan_passes(plate, [p, p.reversed()], SENSOR)
     assert [t.status for t in plan] == ["complete", "complete"]
@@ -620,6 +621,11 @@ def test_a_pass_that_ran_in_full_is_chosen_over_one_that_stopped(plate):
     both = isk.Plan((stalled[0], plan[1].take(slice(None), status="blind")), SENSOR, "x")
     chosen = isk.planner.choose_plans(plate, (stalled, both))
     assert chosen[0] is stalled[0] and chosen[1] is stalled[1]
+    short = isk.Plan(
+        (plan[0].take(slice(0, len(plan[0]) // 3)), plan[1]), SENSOR, plan.planner
+    )  # "complete", a third as long
+    chosen = isk.planner.choose_plans(plate, (stalled, short))
+    assert chosen[0] is stalled[0]
 
 
 def test_a_cups_inner_wall_no_pass_of_its_view_reaches_is_laid_again_from_another():
