@@ -207,7 +207,7 @@ def plan_coverage(
         raise ValueError(f"overlap must lie in [0, 1), got {overlap!r}")
     if isinstance(relay, bool) or not isinstance(relay, int) or relay < 0:
         raise ValueError(f"relay must be a number of rounds >= 0, got {relay!r}")
-    if not (math.isfinite(lift_m) and lift_m >= 0.0):
+    if not (isinstance(lift_m, int | float) and math.isfinite(lift_m) and lift_m >= 0.0):
         raise ValueError(f"lift_m must be a distance >= 0 [m], got {lift_m!r}")
     if roll_limit_deg is not None and not 0.0 <= roll_limit_deg <= 90.0:
         raise ValueError(f"roll_limit_deg must lie in [0, 90] or be None, got {roll_limit_deg!r}")

@@ -228,7 +228,11 @@ def plan_passes(
         raise ValueError(
             f"floor_margin_m must be a distance >= 0 [m] or None, got {floor_margin_m!r}"
         )
-    if not (math.isfinite(housing_lift_m) and housing_lift_m >= 0):
+    if not (
+        isinstance(housing_lift_m, int | float)
+        and math.isfinite(housing_lift_m)
+        and housing_lift_m >= 0
+    ):
         raise ValueError(f"housing_lift_m must be a distance >= 0 [m], got {housing_lift_m!r}")
     if floor_z_m is not None and not math.isfinite(floor_z_m):
         raise ValueError(f"floor_z_m must be a finite height [m] or None, got {floor_z_m!r}")

@@ -327,16 +327,16 @@ def trough():
         return from_arrays(m.vertices, m.faces, "trough")
 
 
-@pytest.mark.parametrize("policy", ["default", "feedback"])
-def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(policy):
+@pytest.mark.parametrize("policy, roll", [("default", None), ("feedback", None), ("paper", False)])
+def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(policy, roll):
     from inspectsdk._coal import housing_clearance
     from inspectsdk.scan.config import HOLD_SLACK_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 
     part, sensor = trough(), SensorSpec(n_points=256)
     p = centre_pass(part)
-    plan = plan_passes(part, [p], sensor, policy=policy)
+    plan = plan_passes(part, [p], sensor, policy=policy, roll=roll)
     tr = plan[0]
-    assert tr.status == "complete" and len(tr) > 200
+    assert tr.status == "complete" and len(tr) > 200  # from its first pose, rolling or not
     first, _ = housing_clearance(part, tr.T_part_sensor, sensor, HOUSING_MARGIN_M)
     assert first is None  # the housing keeps its margin from the walls all along
     # the sensor stands off from the floor (z = 0.01) by the least lift that gives the
@@ -349,7 +349,9 @@ def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(policy):
     assert m.n_points > 100 * len(tr)
     assert m.distance_mae_mm < 1e3 * HOUSING_LIFT_M
     # without the lift the pass stops at its first pose
-    stopped = plan_passes(part, [p], sensor, policy=policy, housing_lift_m=0.0)[0]
+    stopped = plan_passes(part, [p], sensor, policy=policy, roll=roll, housing_lift_m=0.0)[0]
     assert stopped.status == "housing" and len(stopped) == 0
     with pytest.raises(ValueError, match="housing_lift_m"):
         plan_passes(part, [p], sensor, policy=policy, housing_lift_m=float("nan"))
+    with pytest.raises(ValueError, match="housing_lift_m"):
+        plan_passes(part, [p], sensor, policy=policy, housing_lift_m=None)  # type: ignore[arg-type]

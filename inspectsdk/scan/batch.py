@@ -345,6 +345,14 @@ class BatchScan:
             self.prev_c[:] = np.nan
             self.blind[:] = 0
             self.sense(idx)
+        else:  # the nominal first pose, backed away where the housing has no room there
+            h = self.h.copy()
+            self.hold_back(idx)
+            moved = np.flatnonzero(self.h != h)
+            if moved.size:
+                self.prev_c[moved] = np.nan
+                self.blind[moved] = 0
+                self.sense(moved)
         return self.observation()
 
     def step(self, action: np.ndarray, idx: np.ndarray | None = None):
