@@ -45,6 +45,23 @@ def sensor():
     return isk.SensorSpec()
 
 
+@pytest.fixture(scope="session")
+def trough():
+    """A floor 80 mm wide between two walls 95 mm taller (closed boxes that touch): the
+    housing, 100 mm across the line, has no room over the floor at the working distance,
+    and has 10 mm higher."""
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    boxes = [((0.3, 0.1, 0.01), (0.0, 0.0, 0.005))]
+    boxes += [((0.3, 0.01, 0.105), (0.0, y, 0.0525)) for y in (-0.045, 0.045)]
+    ms = [trimesh.creation.box(extents=size).apply_translation(c) for size, c in boxes]
+    m = trimesh.util.concatenate(ms)
+    with pytest.warns(UserWarning, match="bodies"):
+        return from_arrays(m.vertices, m.faces, "trough")
+
+
 @pytest.fixture(params=BACKENDS)
 def backend(request):
     if request.param == "pybullet":

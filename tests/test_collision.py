@@ -312,27 +312,12 @@ def test_a_placement_whose_motion_cannot_be_timed_is_a_failed_finalist(monkeypat
     assert found.best is not None and found.best.ok
 
 
-def trough():
-    """A floor 80 mm wide between two walls 95 mm taller: the housing, 100 mm across the
-    line, has no room over the floor at the working distance, and has 10 mm higher."""
-    floor = trimesh.creation.box((0.3, 0.1, 0.01))
-    floor.apply_translation((0, 0, 0.005))
-    walls = []
-    for y in (-0.045, 0.045):
-        w = trimesh.creation.box((0.3, 0.01, 0.105))
-        w.apply_translation((0, y, 0.0525))
-        walls.append(w)
-    m = trimesh.util.concatenate([floor, *walls])
-    with pytest.warns(UserWarning, match="bodies"):
-        return from_arrays(m.vertices, m.faces, "trough")
-
-
 @pytest.mark.parametrize("policy, roll", [("default", None), ("feedback", None), ("paper", False)])
-def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(policy, roll):
+def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(trough, policy, roll):
     from inspectsdk._coal import housing_clearance
     from inspectsdk.scan.config import HOLD_SLACK_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 
-    part, sensor = trough(), SensorSpec(n_points=256)
+    part, sensor = trough, SensorSpec(n_points=256)
     p = centre_pass(part)
     plan = plan_passes(part, [p], sensor, policy=policy, roll=roll)
     tr = plan[0]

@@ -680,17 +680,11 @@ def test_the_way_chosen_per_pass_covers_what_the_camera_missed_the_given_way():
     assert s_both > s_roll + 0.04, (s_roll, s_both)
 
 
-def test_a_floor_the_housing_has_room_over_only_beyond_the_standoff_gets_passes():
-    """A trough: a floor 80 mm wide between walls 95 mm taller, the housing 100 mm across
-    the line. At W_d its bottom would pass 5 mm over the walls' tops; 10 mm farther off it
-    has its margin. The layout looks for room there and the planner backs away to it; with
-    neither (``lift_m=0``) no pass is laid over the floor."""
-    trough = _boxes(
-        "trough",
-        ((0.3, 0.1, 0.01), (0.0, 0.0, 0.005)),
-        ((0.3, 0.01, 0.105), (0.0, -0.045, 0.0525)),
-        ((0.3, 0.01, 0.105), (0.0, 0.045, 0.0525)),
-    )
+def test_a_floor_the_housing_has_room_over_only_beyond_the_standoff_gets_passes(trough):
+    """The trough: a floor 80 mm wide between walls 95 mm taller, the housing 100 mm
+    across the line. At W_d its bottom would pass 5 mm over the walls' tops; 10 mm farther
+    off it has its margin. The layout looks for room there and the planner backs away to it;
+    with neither (``lift_m=0``) no pass is laid over the floor."""
     floor = select_faces(trough, normal=(0, 0, 1), box=((-0.15, -0.04, 0.0), (0.15, 0.04, 0.011)))
 
     def over_floor(passes):
