@@ -193,7 +193,8 @@ def plan_coverage(
         relay: Rounds in which the samples that no pass of their view was laid over (the
             housing has no room there, or a layer was cut away) are laid again from
             the views they are seen from but those tried, new views picked for them as above
-            (their patches ``min_gain`` of the region's area at the least).
+            (their patches ``min_gain`` of the region's area at the least); the samples
+            none of a round's new views may take stay for the next round.
         lift_m: How far the planner backs the sensor away where the housing has no room at
             W_d (``plan_passes``' ``housing_lift_m``): the layout looks for the housing's
             room at W_d + ``lift_m`` / 2 (over a cup's floor, a pass the housing has room
@@ -246,13 +247,15 @@ def plan_coverage(
     # samples no pass of their view was laid over (no room for the housing at W_d there, a
     # layer cut away) are laid again from the views they are seen from but those tried
     tried = np.zeros_like(clear)
+    dropped = np.zeros(len(samples), dtype=bool)  # left by a round, no view of it picked
     for _ in range(relay):
         laid = _in_strips(samples.points, assign, segments, sensor.line_width_m / 2)
-        left = (assign >= 0) & ~laid
+        left = ((assign >= 0) & ~laid) | dropped
         if float(w[left].sum()) < min_gain * total:
             break
         idx = np.flatnonzero(left)
-        tried[idx, assign[idx]] = True
+        was = idx[assign[idx] >= 0]
+        tried[was, assign[was]] = True
         ok = clear & ~tried
         ok[~left] = False
         more = _pick_views(ok, cos, w, (sensor.max_incidence_rad,), min_gain * total, max_views)
@@ -265,6 +268,7 @@ def plan_coverage(
             break
         segments += new
         assign[idx] = again[idx]
+        dropped = left & (assign < 0)
         chosen += [j for j in more if j not in chosen]
     seen_any = clear.any(axis=1)
     seen_chosen = clear[:, chosen].any(axis=1)

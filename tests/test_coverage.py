@@ -1,5 +1,6 @@
 """Surface coverage (inspectsdk.coverage) and coverage passes (inspectsdk.coverage_passes)."""
 
+import itertools
 import math
 
 import numpy as np
@@ -647,6 +648,29 @@ def test_a_cups_inner_wall_no_pass_of_its_view_reaches_is_laid_again_from_anothe
 
     s_once, s_again = share(once), share(again)
     assert s_again > s_once + 0.1, (s_once, s_again)
+
+
+def test_samples_a_relay_round_picks_no_view_for_are_offered_again(monkeypatch):
+    """A relay round picks views for the samples left; those of its samples none of the
+    picked views may take are offered again in the next round, with the same views (on the
+    tuning cup they were dropped from the relay)."""
+    cup = parts.closed_shape(np.random.default_rng(1), "cup")
+    pick, rounds = isk.coverage_passes._pick_views, []
+
+    def spy(ok, *args):
+        picked = pick(ok, *args)
+        rounds.append((ok.copy(), picked))
+        return picked
+
+    monkeypatch.setattr(isk.coverage_passes, "_pick_views", spy)
+    isk.plan_coverage(cup, SENSOR)
+    relays = rounds[1:]  # the first call picks the views of the first layout
+    checked = 0
+    for (ok, picked), (ok_next, _) in itertools.pairwise(relays):
+        unpicked = ok.any(axis=1) & ~ok[:, picked].any(axis=1)
+        assert (ok_next[unpicked] == ok[unpicked]).all()
+        checked += int(unpicked.sum())
+    assert checked > 0, "no relay round left samples without a view"
 
 
 def test_the_way_chosen_per_pass_covers_what_the_camera_missed_the_given_way():
