@@ -103,23 +103,29 @@ def pass_coverage(
     radius_m: float | None = None,
     ray_stride: int = 4,
     backend: str = "embree",
-) -> np.ndarray:
+    distance: bool = False,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """(n, m) which of the ``samples`` each of ``n`` trajectories ((k, 4, 4) sensor poses,
     part frame) covers: a point of its noise-free scan (every ``ray_stride``-th ray of each
-    profile) lies within ``radius_m`` (:func:`coverage_radius_m` of the sensor by default)."""
+    profile) lies within ``radius_m`` (:func:`coverage_radius_m` of the sensor by default).
+    With ``distance``, also (n,) the mean absolute distance error |z_s - W_d| of each
+    scan's points [m] (NaN where it has none)."""
     from .simulate import simulate_profiles
 
     sensor = sensor or SensorSpec()
     radius = coverage_radius_m(sensor) if radius_m is None else float(radius_m)
     out = np.zeros((len(trajectories), len(samples)), dtype=bool)
+    error = np.full(len(trajectories), np.nan)
     for i, T in enumerate(trajectories):
-        if len(T) == 0 or len(samples) == 0:
+        if len(T) == 0 or (len(samples) == 0 and not distance):
             continue
         profiles = simulate_profiles(part, T, sensor, backend=backend)
-        out[i] = _near(
-            profiles.points[:, ::ray_stride][profiles.valid[:, ::ray_stride]], samples, radius
-        )
-    return out
+        valid = profiles.valid[:, ::ray_stride]
+        out[i] = _near(profiles.points[:, ::ray_stride][valid], samples, radius)
+        depth = profiles.depth[:, ::ray_stride][valid]
+        if depth.size:
+            error[i] = float(np.abs(depth - sensor.working_distance_m).mean())
+    return (out, error) if distance else out
 
 
 def _near(points: np.ndarray, samples: SurfaceSamples, radius_m: float) -> np.ndarray:

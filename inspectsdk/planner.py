@@ -35,6 +35,12 @@ PITCH_SMOOTHING = 1.0
 #: covers this share more of the surface that no other pass covers than the rolled plan's,
 #: and a band as long as the laser line and as wide as the coverage radius more at the least.
 ROLL_EACH_GAIN = 0.02
+#: ``choose_plans``: of the candidates that cover about as much as the one its coverage rule
+#: picks (as little less as that rule asks more), one whose noise-free scan's mean distance
+#: error |z_s - W_d| is at most this share of the pick's, and :data:`DISTANCE_LEAST_M`
+#: smaller, is taken instead (of several, the nearest the standoff).
+DISTANCE_SHARE = 0.5
+DISTANCE_LEAST_M = 1e-4
 
 
 def pose(position: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -331,10 +337,14 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
     decided once more against all the others. Where the first candidate's pass stopped
     (its status not "complete") and another's ran in full, the first that did takes the
     first candidate's place: a pass that stalled or stopped is kept only where it covers
-    that much more, or where no plan of it ran in full. Surface samples
-    (:func:`~inspectsdk.coverage.sample_surface`) at the coverage radius; a sample is covered
-    within that radius of a scan point (:func:`~inspectsdk.coverage.pass_coverage`). The
-    plan's name is the first candidate's."""
+    that much more, or where no plan of it ran in full. Of the candidates that cover about as
+    much as the one so picked (as little less as it asks more) and ran in full if it did,
+    one whose scan keeps the sensor's points clearly nearer the standoff takes its place
+    (:data:`DISTANCE_SHARE`: a rolled line square to a wall beside a level one across it).
+    Surface samples (:func:`~inspectsdk.coverage.sample_surface`) at the coverage radius; a
+    sample is covered within that radius of a scan point
+    (:func:`~inspectsdk.coverage.pass_coverage`). The plan's name is the first
+    candidate's."""
     from .coverage import coverage_radius_m, pass_coverage, sample_surface
 
     if not candidates:
@@ -349,6 +359,7 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
     samples = sample_surface(part, None, radius)
     w = samples.area_m2
     cov = np.zeros((len(candidates), n, len(samples)), dtype=bool)
+    error = np.full((len(candidates), n), np.nan)  # mean |z_s - W_d| of each scan [m]
     for c, plan in enumerate(candidates):
         # a pass planned the same as by a candidate before (a pass the roll left level) is
         # scanned once
@@ -360,11 +371,16 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
                     break
         scan = [i for i in range(n) if i not in same]
         if scan:
-            cov[c, scan] = pass_coverage(
-                part, [plan[i].T_part_sensor for i in scan], samples, sensor, backend=backend
+            cov[c, scan], error[c, scan] = pass_coverage(
+                part,
+                [plan[i].T_part_sensor for i in scan],
+                samples,
+                sensor,
+                backend=backend,
+                distance=True,
             )
         for i, b in same.items():
-            cov[c, i] = cov[b, i]
+            cov[c, i], error[c, i] = cov[b, i], error[b, i]
     # per pass, the candidate in the first one's place: the first that ran in full
     done = np.array([[plan[i].status == "complete" for plan in candidates] for i in range(n)])
     first = np.argmax(done, axis=1)  # 0 where none did
@@ -379,7 +395,16 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
             g0 = gain[first[i]]
             bar = max(g0 * (1.0 + ROLL_EACH_GAIN), g0 + least)
             best = int(np.argmax(gain))
-            pick[i] = best if gain[best] > bar else first[i]
+            p = best if gain[best] > bar else int(first[i])
+            # of those covering about as much, one clearly nearer the standoff
+            floor = min(gain[p] * (1.0 - ROLL_EACH_GAIN), gain[p] - least)
+            nearer = (gain >= floor) & (done[i] | ~done[i, p])
+            nearer &= error[:, i] <= np.minimum(
+                DISTANCE_SHARE * error[p, i], error[p, i] - DISTANCE_LEAST_M
+            )
+            if nearer.any():
+                p = int(np.flatnonzero(nearer)[np.argmin(error[nearer, i])])
+            pick[i] = p
             count += cov[pick[i], i]
     trajs = tuple(candidates[int(pick[i])][i] for i in range(n))
     log.info(

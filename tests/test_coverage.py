@@ -1,5 +1,6 @@
 """Surface coverage (inspectsdk.coverage) and coverage passes (inspectsdk.coverage_passes)."""
 
+import dataclasses
 import itertools
 import math
 
@@ -627,6 +628,27 @@ def test_a_pass_that_ran_in_full_is_chosen_over_one_that_stopped(plate):
     )  # "complete", a third as long
     chosen = isk.planner.choose_plans(plate, (stalled, short))
     assert chosen[0] is stalled[0]
+
+
+def test_of_plans_that_cover_alike_the_one_at_the_standoff_is_chosen():
+    """A plank narrower than the laser line: the pass planned at W_d and the same poses
+    12 mm farther off (within the depth of field) cover it alike; the one at the standoff is
+    chosen, first candidate or not. One nearer the standoff that covers clearly less (a
+    third of the pass) is not."""
+    plank = box_part((0.3, 0.06, 0.02), (0.0, 0.0, 0.01), name="plank")
+    near = isk.plan_passes(plank, isk.default_passes(plank, SENSOR)[:1], SENSOR)
+    T = near[0].T_part_sensor.copy()
+    T[:, :3, 3] -= 0.012 * T[:, :3, 2]  # back along the optical axis
+    far = isk.Plan((dataclasses.replace(near[0], T_part_sensor=T),), SENSOR, near.planner)
+    (cov_near, cov_far), error = isk.coverage.pass_coverage(
+        plank, [near[0].T_part_sensor, T], sample_surface(plank), SENSOR, distance=True
+    )
+    assert cov_near.sum() == pytest.approx(cov_far.sum(), rel=0.01)
+    assert error[0] < 1e-3 and error[1] == pytest.approx(error[0] + 0.012, abs=1e-3)
+    assert isk.planner.choose_plans(plank, (far, near))[0] is near[0]
+    assert isk.planner.choose_plans(plank, (near, far))[0] is near[0]
+    short = isk.Plan((near[0].take(slice(0, len(near[0]) // 3)),), SENSOR, near.planner)
+    assert isk.planner.choose_plans(plank, (far, short))[0] is far[0]
 
 
 def test_a_cups_inner_wall_no_pass_of_its_view_reaches_is_laid_again_from_another():
