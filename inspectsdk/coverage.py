@@ -108,7 +108,7 @@ def pass_coverage(
     """(n, m) which of the ``samples`` each of ``n`` trajectories ((k, 4, 4) sensor poses,
     part frame) covers: a point of its noise-free scan (every ``ray_stride``-th ray of each
     profile) lies within ``radius_m`` (:func:`coverage_radius_m` of the sensor by default).
-    With ``distance``, also (n,) the mean absolute distance error |z_s - W_d| of each
+    With ``distance``, also (n,) the mean absolute distance error ``|z_s - W_d|`` of each
     scan's points [m] (NaN where it has none)."""
     from .simulate import simulate_profiles
 

@@ -37,7 +37,7 @@ PITCH_SMOOTHING = 1.0
 ROLL_EACH_GAIN = 0.02
 #: ``choose_plans``: of the candidates that cover about as much as the one its coverage rule
 #: picks (as little less as that rule asks more), one whose noise-free scan's mean distance
-#: error |z_s - W_d| is at most this share of the pick's, and :data:`DISTANCE_LEAST_M`
+#: error ``|z_s - W_d|`` is at most this share of the pick's, and :data:`DISTANCE_LEAST_M`
 #: smaller, is taken instead (of several, the nearest the standoff).
 DISTANCE_SHARE = 0.5
 DISTANCE_LEAST_M = 1e-4
