@@ -28,6 +28,18 @@ def box_part(
     return from_arrays(m.vertices, m.faces, name=name)
 
 
+def boxes_part(name: str, *boxes: tuple[Sequence[float], Sequence[float]]) -> Part:
+    """A part of boxes, each given as (size, centre) [m]: closed shells side by side or
+    overlapping, not their union, as many CAD exports are."""
+    vertices: list[np.ndarray] = []
+    faces: list[np.ndarray] = []
+    for size, centre in boxes:
+        b = trimesh.creation.box(extents=size)
+        faces.append(b.faces + sum(len(v) for v in vertices))
+        vertices.append(b.vertices + np.asarray(centre, dtype=np.float64))
+    return from_arrays(np.concatenate(vertices), np.concatenate(faces), name=name)
+
+
 def sensor_pose(
     position: Sequence[float], pitch_rad: float = 0.0, yaw_rad: float = 0.0
 ) -> np.ndarray:

@@ -50,16 +50,12 @@ def trough():
     """A floor 80 mm wide between two walls 95 mm taller (closed boxes that touch): the
     housing, 100 mm across the line, has no room over the floor at the working distance,
     and has 10 mm higher."""
-    import trimesh
+    from inspectsdk.testing import boxes_part
 
-    from inspectsdk.part import from_arrays
-
-    boxes = [((0.3, 0.1, 0.01), (0.0, 0.0, 0.005))]
-    boxes += [((0.3, 0.01, 0.105), (0.0, y, 0.0525)) for y in (-0.045, 0.045)]
-    ms = [trimesh.creation.box(extents=size).apply_translation(c) for size, c in boxes]
-    m = trimesh.util.concatenate(ms)
+    floor = ((0.3, 0.1, 0.01), (0.0, 0.0, 0.005))
+    walls = [((0.3, 0.01, 0.105), (0.0, y, 0.0525)) for y in (-0.045, 0.045)]
     with pytest.warns(UserWarning, match="bodies"):
-        return from_arrays(m.vertices, m.faces, "trough")
+        return boxes_part("trough", floor, *walls)
 
 
 @pytest.fixture(params=BACKENDS)

@@ -20,7 +20,7 @@ from inspectsdk.coverage import (
 )
 from inspectsdk.coverage_passes import candidate_views
 from inspectsdk.policy import PolicyError
-from inspectsdk.testing import box_part
+from inspectsdk.testing import box_part, boxes_part
 
 SENSOR = isk.SensorSpec()
 
@@ -302,22 +302,6 @@ def test_bad_roll_limit_and_lift():
             isk.plan_coverage(box, SENSOR, lift_m=bad)
 
 
-def _boxes(name, *boxes):
-    """A part of overlapping boxes ((size, centre) each; closed shells, not a union, as
-    many CAD exports are)."""
-    import trimesh
-
-    from inspectsdk.part import from_arrays
-
-    ms = []
-    for size, centre in boxes:
-        b = trimesh.creation.box(extents=size)
-        b.apply_translation(centre)
-        ms.append(b)
-    m = trimesh.util.concatenate(ms)
-    return from_arrays(m.vertices, m.faces, name=name)
-
-
 @pytest.fixture(scope="module")
 def tray():
     """A 160 × 120 mm tray: a floor 10 mm thick and walls 10 mm thick, 50 mm tall — a pocket
@@ -325,7 +309,7 @@ def tray():
     walls = [((0.16, 0.01, 0.05), (0.0, y, 0.025)) for y in (0.055, -0.055)] + [
         ((0.01, 0.12, 0.05), (x, 0.0, 0.025)) for x in (0.075, -0.075)
     ]
-    return _boxes("tray", ((0.16, 0.12, 0.01), (0.0, 0.0, 0.005)), *walls)
+    return boxes_part("tray", ((0.16, 0.12, 0.01), (0.0, 0.0, 0.005)), *walls)
 
 
 def test_a_pocket_floor_is_rastered_apart_from_its_rim_and_covered(tray):
@@ -359,7 +343,7 @@ def test_passes_beside_a_tall_wall_run_along_it():
     plate towards the wall would bring the housing (140 mm along the scan) against it: they
     run along the wall, and the plate is covered up to where the housing allows. On a
     fixture, the table far below (beside the table: the tests below)."""
-    bracket = _boxes(
+    bracket = boxes_part(
         "bracket", ((0.2, 0.08, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.08, 0.12), (-0.095, 0, 0.06))
     )
     passes = isk.plan_coverage(bracket, SENSOR, floor_z_m=-1.0)
@@ -377,7 +361,7 @@ def test_a_thin_wall_between_the_housing_lines_is_found():
     line) but across the box's edges."""
     from inspectsdk.coverage import housing_clear
 
-    fin = _boxes(
+    fin = boxes_part(
         "fin", ((0.3, 0.2, 0.01), (0.0, 0.0, 0.005)), ((0.004, 0.2, 0.12), (0.03, 0, 0.06))
     )
     down, y = np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
@@ -409,7 +393,9 @@ def test_a_pass_is_cut_where_the_housing_has_no_room():
     from inspectsdk.coverage import SurfaceSamples
     from inspectsdk.coverage_passes import _roomy_runs
 
-    part = _boxes("wall", ((0.5, 0.2, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.2, 0.15), (0, 0, 0.075)))
+    part = boxes_part(
+        "wall", ((0.5, 0.2, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.2, 0.15), (0, 0, 0.075))
+    )
     x = np.linspace(-0.24, 0.24, 161)
     pts = np.stack([x, np.zeros_like(x), np.full_like(x, 0.01)], axis=1)
     normal = np.tile([0.0, 0.0, 1.0], (len(x), 1))
@@ -507,7 +493,7 @@ def test_coverage_passes_beside_the_table_keep_the_housing_above_it():
     of it is still covered."""
     from inspectsdk.collision import MARGIN_M
 
-    bracket = _boxes(
+    bracket = boxes_part(
         "bracket", ((0.2, 0.08, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.08, 0.12), (-0.095, 0, 0.06))
     )
     passes = isk.plan_coverage(bracket, SENSOR)
@@ -556,7 +542,7 @@ def test_the_roll_chosen_per_pass_covers_a_corner_the_rolled_line_misses():
     the plate and leaves the wall's foot beyond the incidence limit. With ``roll="each"``
     each pass keeps its plan with the roll or without it, whichever covers more that the
     others do not: more than the rolled plan covers, as much as the level one."""
-    part = _boxes(
+    part = boxes_part(
         "plate and wall", ((0.16, 0.12, 0.01), (0.0, 0.0, 0.005)),
         ((0.16, 0.01, 0.06), (0.0, 0.055, 0.03)),
     )  # fmt: skip
