@@ -432,6 +432,8 @@ def _raster(
     up = -a
     gap = line / 2 if gap_m is None else gap_m
     min_length = 0.4 * line
+    # the planner stops a pass whose height strays farther than its workspace from the start
+    rise = EnvConfig.workspace_h_m - sensor.measuring_range_m / 2
     u, v, h = patch.points @ d, patch.points @ c, patch.points @ up
     span = float(v.max() - v.min())
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
@@ -459,6 +461,7 @@ def _raster(
         runs = np.split(order, cuts)
         jump = sensor.measuring_range_m
         runs = [r for g in runs for r in _depth_runs(g, u, h, patch.spacing_m, jump)]
+        runs = [r for g in runs for r in _height_runs(g, u, h, patch.spacing_m, rise)]
         runs = [
             r
             for g in runs
@@ -478,9 +481,45 @@ def _raster(
                 float(np.median(hr[ur <= ur.min() + 0.01])),
                 float(np.median(hr[ur >= ur.max() - 0.01])),
             )
+            u0, u1 = _roomy_ends(
+                part, vi * c, d, a, (u0, u1), (float(ur.min()), float(ur.max())), ends,
+                sensor, floor_z_m, lift_m,
+            )  # fmt: skip
             p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip", ends)
             out.append((p, standoff + u0 * d, standoff + u1 * d, view))
     return out
+
+
+def _roomy_ends(
+    part: Part,
+    across: np.ndarray,
+    d: np.ndarray,
+    a: np.ndarray,
+    span: tuple[float, float],
+    patch: tuple[float, float],
+    heights: tuple[float, float],
+    sensor: SensorSpec,
+    floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
+    step_m: float = 2e-3,
+) -> tuple[float, float]:
+    """The pass's ends ``span`` (advances along ``d``) moved in, by ``step_m`` steps up to
+    the ``patch``'s own first and last advance, until the housing has room
+    (:func:`_room_both_ways`) at them with the sensor ``lift_m`` beyond the standoff from
+    the patch's end ``heights``: a run-up beside a taller feature starts past it (the
+    planner starts a pass at the standoff from its patch and stops it where the housing
+    meets the part there). An end with no room up to the patch stays as laid."""
+    out = list(span)
+    for k, (sign, stop) in enumerate(((1.0, patch[0]), (-1.0, patch[1]))):
+        up = -a * heights[k]
+        for x in np.append(np.arange(span[k], stop, sign * step_m), stop):
+            if sign * (stop - x) < 0.0:
+                break
+            q = (across + up + x * d)[None]
+            if _room_both_ways(part, q, a, d, sensor, floor_z_m, lift_m)[0]:
+                out[k] = float(x)
+                break  # else (no room up to the patch): as laid
+    return out[0], out[1]
 
 
 def _room_both_ways(
@@ -520,6 +559,32 @@ def _depth_runs(
         return [run]
     label = np.searchsorted(cut, inv, side="right")
     return [run[label == k] for k in range(cut.size + 1)]
+
+
+def _height_runs(
+    run: np.ndarray, u: np.ndarray, h: np.ndarray, step_m: float, rise_m: float
+) -> list[np.ndarray]:
+    """``run`` (sample ids sorted by their advance ``u``) cut where the patch's height ``h``
+    along the view (the median of each ``step_m`` bin of ``u``) has risen or fallen by more
+    than ``rise_m`` from where the piece began: the planner holds a pass within
+    :attr:`~inspectsdk.scan.EnvConfig.workspace_h_m` of its start height, so a pass up the
+    side of a dome from a tilted view is laid as passes of that height each."""
+    b = np.floor((u[run] - u[run[0]]) / step_m).astype(np.int64)
+    _, inv = np.unique(b, return_inverse=True)
+    inv = inv.reshape(-1)
+    order = np.argsort(inv, kind="stable")
+    start = np.searchsorted(inv[order], np.arange(int(inv.max()) + 1))
+    hs = h[run][order]
+    med = np.array([np.median(x) for x in np.split(hs, start[1:])])
+    if np.ptp(med) <= rise_m:
+        return [run]
+    cuts, base = [], med[0]
+    for k in range(1, len(med)):
+        if abs(med[k] - base) > rise_m:
+            cuts.append(k)
+            base = med[k]
+    label = np.searchsorted(np.asarray(cuts), inv, side="right")
+    return [run[label == k] for k in range(len(cuts) + 1)]
 
 
 def _roomy_runs(

@@ -40,7 +40,9 @@ class Pass:
     ``ends`` says where along it a closed-loop planner starts and stops: ``"centre"`` (the
     paper's) where the line's centre first and last meets the part, ``"strip"`` where any of
     the laser line's width does (a pass over a patch whose ends the line's edge reaches
-    first, as :func:`~inspectsdk.coverage_passes.plan_coverage` lays them).
+    first, as :func:`~inspectsdk.coverage_passes.plan_coverage` lays them). A ``"strip"``
+    pass crosses gaps along it up to half the line's width long blind, at its height, and
+    its step cap counts the length of the surface under it.
 
     ``surface_m`` (start, end): the heights along ``-approach`` [m, part frame] of the
     surface the pass is for where it starts and where it ends; the planner starts at the

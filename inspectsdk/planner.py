@@ -532,9 +532,13 @@ def _closed_loop(
     first_sight = max(first_sight, config.max_blind_steps)
     floor_z, floor_margin = (None, 0.0) if floor is None else floor
     check, margin, lift = (None, 0.0, 0.0) if housing is None else housing
+    # a pass laid over a patch (ends "strip", plan_coverage) crosses the patch's gaps up to
+    # half a line width long (its default gap_m) blind, at its height
+    strip = np.array([p.ends == "strip" for p in passes])
+    gaps = np.where(strip, first_sight, config.max_blind_steps)
     scan = BatchScan(
         part, passes, sensor, config, backend, seed, first_sight, floor_z, floor_margin,
-        check, margin, lift,
+        check, margin, lift, gap_steps=gaps,
     )  # fmt: skip
     known = np.array([p.surface_m is not None for p in passes])
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
@@ -580,6 +584,7 @@ def _closed_loop(
             if blind.any():
                 ids = active[blind]
                 hold = known[ids] & ~scan.sighted[ids]
+                hold |= strip[ids] & scan.sighted[ids] & ~scan.near[ids]
                 action[blind] = fallback(obs[ids], near=scan.near[ids], hold=hold)
                 fallback_steps[ids] += 1
         obs[active], _, term, trunc, info = scan.step(action, active)

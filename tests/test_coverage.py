@@ -407,6 +407,42 @@ def test_a_pass_is_cut_where_the_housing_has_no_room():
     assert x[pieces[0]].min() == x[0] and x[pieces[1]].max() == x[-1]
 
 
+def test_a_pass_starts_past_the_wall_its_run_up_would_meet():
+    """The plate and wall above: a pass over the plate's right end laid with a run-up from
+    over the wall starts where the housing has room, short of the patch's first sample; its
+    other end, clear, stays where it was laid."""
+    from inspectsdk.coverage_passes import _roomy_ends
+
+    part = boxes_part(
+        "wall", ((0.5, 0.2, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.2, 0.15), (0, 0, 0.075))
+    )
+    down, d = np.array([0.0, 0, -1]), np.array([1.0, 0, 0])
+    u0, u1 = _roomy_ends(
+        part, np.zeros(3), d, down, (0.0, 0.25), (0.14, 0.24), (0.01, 0.01), SENSOR
+    )
+    assert 0.05 < u0 <= 0.14 and u1 == 0.25
+    # where the housing has room nowhere short of the patch, the pass stays as laid
+    assert _roomy_ends(
+        part, np.zeros(3), d, down, (-0.02, 0.03), (0.0, 0.01), (0.01, 0.01), SENSOR
+    ) == (-0.02, 0.03)
+
+
+def test_a_pass_up_a_rise_taller_than_the_planners_workspace_is_cut():
+    """A ramp rising 0.3 m along 0.5 m: the planner stops a pass 0.2 m above or below its
+    start height, so the run is cut into pieces each rising less than that less half the
+    depth of field; a run of less relief is kept whole."""
+    from inspectsdk.coverage_passes import _height_runs
+    from inspectsdk.scan import EnvConfig
+
+    u = np.linspace(0.0, 0.5, 501)
+    rise = EnvConfig.workspace_h_m - SENSOR.measuring_range_m / 2
+    pieces = _height_runs(np.arange(len(u)), u, 0.6 * u, 3e-3, rise)
+    assert len(pieces) == 2
+    assert sorted(np.concatenate(pieces).tolist()) == list(range(len(u)))
+    assert all(np.ptp(0.6 * u[p]) <= rise + 4e-3 for p in pieces)
+    assert len(_height_runs(np.arange(len(u)), u, 0.1 * np.sin(6 * u), 3e-3, rise)) == 1
+
+
 def _housing_low(plan, sensor=SENSOR):
     """Per pass of ``plan``: the lowest part-frame height its sensor housing reaches."""
     c = sensor.housing_corners

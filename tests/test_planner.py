@@ -71,3 +71,55 @@ def test_plan_passes_smooths_the_closed_loop_pitch_only():
     assert j(smooth) < 0.5 * j(raw)  # the drone's closed-loop pitch zig-zags
     straight = isk.plan_passes(part, passes, policy="straight")
     np.testing.assert_array_equal(straight[0].pitch_rad, 0.0)
+
+
+def test_a_coverage_pass_crosses_a_gap_in_its_patch_at_its_height():
+    """Two blocks 30 mm apart (the layout keeps a pass whole over gaps up to half the line's
+    width): a pass laid over a patch (ends "strip") crosses the gap blind at its height and
+    scans the second block; a pass of the paper's (ends "centre") stops 10 profiles into it."""
+    from inspectsdk.testing import boxes_part
+
+    with pytest.warns(isk.errors.MultipleBodiesWarning):
+        part = boxes_part(
+            "two blocks",
+            ((0.1, 0.06, 0.02), (-0.065, 0.0, 0.01)),
+            ((0.1, 0.06, 0.02), (0.065, 0.0, 0.01)),
+        )
+    sensor = isk.SensorSpec()
+    runs = {}
+    for ends in ("strip", "centre"):
+        p = isk.Pass((-0.12, 0.0, 0.1), (0.12, 0.0, 0.1), (0.0, 0.0, -1.0), ends)
+        (runs[ends],) = isk.plan_passes(part, [p], sensor)
+    strip, centre = runs["strip"], runs["centre"]
+    x, z = strip.T_part_sensor[:, 0, 3], strip.T_part_sensor[:, 2, 3]
+    assert strip.status == "complete"
+    assert x.max() > 0.1  # over the second block's far end
+    over_gap = np.abs(x) < 0.012
+    assert over_gap.sum() > 20
+    assert np.allclose(z[over_gap], 0.02 + sensor.working_distance_m, atol=1e-3)
+    assert centre.status == "blind"
+    assert centre.T_part_sensor[:, 0, 3].max() < 0.0
+    m = isk.evaluate(part, [strip], sensor, noise=False)
+    assert (m.cloud_points[:, 0] > 0.05).any()  # the second block is scanned
+
+
+def test_a_coverage_pass_up_a_slope_has_the_step_cap_of_the_surface_under_it():
+    """A ramp at 60° to the pass: the planner keeps its profiles 0.5 mm apart on the surface,
+    so it advances 0.25 mm a profile; a pass laid over a patch (ends "strip") gets the step
+    cap of the surface's length (twice the pass's), a pass of the paper's that of its own."""
+    from inspectsdk.part import from_arrays
+    from inspectsdk.parts import heightfield_solid
+    from inspectsdk.scan import BatchScan
+
+    xs, ys = np.linspace(-0.05, 0.05, 101), np.linspace(-0.1, 0.1, 21)
+    z = 0.02 + math.tan(math.radians(60)) * (xs[:, None] + 0.05) * np.ones((1, len(ys)))
+    part = from_arrays(*heightfield_solid(xs, ys, z), name="ramp")
+    sensor = isk.SensorSpec()
+    caps = {}
+    for ends in ("strip", "centre"):
+        p = isk.Pass((-0.04, 0.0, 0.3), (0.04, 0.0, 0.3), (0.0, 0.0, -1.0), ends)
+        scan = BatchScan(part, [p], sensor)
+        caps[ends] = (scan.max_steps[0] - 10) / (3.0 / sensor.profile_spacing_m)
+        length = scan.u_end[0] - scan.u0[0]
+    assert caps["centre"] == pytest.approx(length, abs=2e-3)
+    assert caps["strip"] == pytest.approx(2.0 * length, rel=0.05)

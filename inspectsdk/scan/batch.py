@@ -61,6 +61,9 @@ class BatchScan:
     #: away along the pass's approach by the least lift up to this [m] that does
     #: (:meth:`hold_back`); 0: it does not.
     lift_m: float = 0.0
+    #: (n,) profiles in a row without a point each scan may take once it has seen the part
+    #: (a gap along its pass) before it stops; None: ``max_blind_steps`` for each.
+    gap_steps: Any = None
 
     def __post_init__(self) -> None:
         self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
@@ -74,6 +77,7 @@ class BatchScan:
         self.u0 = np.zeros(n)
         self.u_end = np.zeros(n)
         h_start = np.zeros(n)
+        surface = np.zeros(n)  # the surface's length under a strip pass
         for i, p in enumerate(self.passes):
             lanes = 1 if p.ends == "centre" else END_LANES
             s, h = strip_heights(self.part, p, self.sensor, lanes=lanes)
@@ -83,6 +87,11 @@ class BatchScan:
             k = min(np.searchsorted(s, s[ok][0] + self.config.start_inset_m), len(s) - 1)
             k = k if ok[k] else int(np.flatnonzero(ok)[0])
             self.u0[i], self.u_end[i] = s[k], s[ok][-1]
+            if p.ends == "strip":  # its step cap from the length of the surface under it
+                on = (s >= s[k]) & (s <= s[ok][-1])
+                mid = np.nanmedian(np.where(ok[:, None], h, 0.0)[on], axis=1)
+                rise = np.where(ok[on][1:] & ok[on][:-1], np.abs(np.diff(mid)), 0.0)
+                surface[i] = float(np.hypot(np.diff(s[on]), rise).sum())
             # the centre's height; where the centre misses the part, the lanes' median
             mid = h[k, lanes // 2]
             h_start[i] = mid if np.isfinite(mid) else float(np.nanmedian(h[k]))
@@ -106,6 +115,9 @@ class BatchScan:
             if self.first_sight_steps is None
             else self.first_sight_steps
         )
+        self._gap_steps = np.full(n, self.config.max_blind_steps, dtype=np.int64)
+        if self.gap_steps is not None:
+            self._gap_steps[:] = np.asarray(self.gap_steps, dtype=np.int64).reshape(n)
         #: the last profile saw no point, and some of its rays met the part nearer than
         #: the measuring range
         self.near = np.zeros(n, dtype=bool)
@@ -113,7 +125,7 @@ class BatchScan:
         self.max_steps = (
             np.ceil(
                 self.config.max_steps_factor
-                * (self.u_end - self.u0)
+                * np.maximum(self.u_end - self.u0, surface)
                 / self.sensor.profile_spacing_m
             ).astype(np.int64)
             + 10
@@ -399,7 +411,7 @@ class BatchScan:
             r_phi = reward_roll(self.beta[idx], self.seen[idx], cfg)
             reward = reward + cfg.roll_weight * r_phi
         out_of_ws = np.abs(self.h[idx] - self.h0[idx]) > self.config.workspace_h_m
-        limit = np.where(self.sighted[idx], self.config.max_blind_steps, self._first_sight)
+        limit = np.where(self.sighted[idx], self._gap_steps[idx], self._first_sight)
         blind = self.blind[idx] >= limit
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
         failed = (out_of_ws | blind) & ~success

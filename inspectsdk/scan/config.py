@@ -68,7 +68,9 @@ class EnvConfig:
             -failure_penalty: 100 = 1/(1-γ) for γ = 0.99, what continuing at the worst
             per-step reward would cost, so that failing never pays.
         max_blind_steps: Profiles in a row without a valid point that end an episode.
-        max_steps_factor: The step cap, as a multiple of the pass's length in Δs_opt.
+        max_steps_factor: The step cap, as a multiple of the pass's length in Δs_opt (for a
+            pass laid over a patch, ends "strip", of the surface's length under it where
+            longer: a pass up a steep wall advances little a profile).
         start_inset_m: How far past the part's first edge an episode starts.
         observe_position: The state holds the sensor position P (u, v, h), as the paper's;
             ``False`` sets those three entries to 0, so that a policy cannot depend on where
