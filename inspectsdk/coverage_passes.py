@@ -502,13 +502,15 @@ def _roomy_ends(
     floor_z_m: float = -np.inf,
     lift_m: float = 0.0,
     step_m: float = 2e-3,
+    least_m: float = 0.01,
 ) -> tuple[float, float]:
     """The pass's ends ``span`` (advances along ``d``) moved in, by ``step_m`` steps up to
     the ``patch``'s own first and last advance, until the housing has room
     (:func:`_room_both_ways`) at them with the sensor ``lift_m`` beyond the standoff from
     the patch's end ``heights``: a run-up beside a taller feature starts past it (the
     planner starts a pass at the standoff from its patch and stops it where the housing
-    meets the part there). An end with no room up to the patch stays as laid."""
+    meets the part there). An end with no room up to the patch stays as laid, and so does
+    the pass where moving its ends would leave less than ``least_m`` of it."""
     out = list(span)
     for k, (sign, stop) in enumerate(((1.0, patch[0]), (-1.0, patch[1]))):
         up = -a * heights[k]
@@ -519,6 +521,8 @@ def _roomy_ends(
             if _room_both_ways(part, q, a, d, sensor, floor_z_m, lift_m)[0]:
                 out[k] = float(x)
                 break  # else (no room up to the patch): as laid
+    if out[1] - out[0] < least_m:
+        return span
     return out[0], out[1]
 
 

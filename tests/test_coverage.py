@@ -427,6 +427,23 @@ def test_a_pass_starts_past_the_wall_its_run_up_would_meet():
     ) == (-0.02, 0.03)
 
 
+def test_a_pass_whose_moved_ends_would_meet_stays_as_laid(monkeypatch):
+    """A patch of one advance with room for the housing there only: moving both ends in
+    would leave a pass of no length (a mobile base's mesh crashed the layout so); the pass
+    stays as laid."""
+    import inspectsdk.coverage_passes as cp
+
+    def room_at_the_patch_only(part, pts, a, d, *args):
+        return np.abs(pts[:, 0] - 0.14) < 1e-9
+
+    monkeypatch.setattr(cp, "_room_both_ways", room_at_the_patch_only)
+    down, d = np.array([0.0, 0, -1]), np.array([1.0, 0, 0])
+    span = (0.0, 0.25)
+    assert (
+        cp._roomy_ends(None, np.zeros(3), d, down, span, (0.14, 0.14), (0.0, 0.0), SENSOR) == span
+    )
+
+
 def test_a_pass_up_a_rise_taller_than_the_planners_workspace_is_cut():
     """A ramp rising 0.3 m along 0.5 m: the planner stops a pass 0.2 m above or below its
     start height, so the run is cut into pieces each rising less than that less half the
