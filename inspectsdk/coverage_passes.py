@@ -433,7 +433,9 @@ def _raster(
     gap = line / 2 if gap_m is None else gap_m
     min_length = 0.4 * line
     # the planner stops a pass whose height strays farther than its workspace from the start
-    rise = EnvConfig.workspace_h_m - sensor.measuring_range_m / 2
+    # (the sensor anywhere within the depth of field of the surface, which the line's
+    # width may see higher or lower than the patch)
+    rise = EnvConfig.workspace_h_m - sensor.measuring_range_m
     u, v, h = patch.points @ d, patch.points @ c, patch.points @ up
     span = float(v.max() - v.min())
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)

@@ -446,18 +446,18 @@ def test_a_pass_whose_moved_ends_would_meet_stays_as_laid(monkeypatch):
 
 def test_a_pass_up_a_rise_taller_than_the_planners_workspace_is_cut():
     """A ramp rising 0.3 m along 0.5 m: the planner stops a pass 0.2 m above or below its
-    start height, so the run is cut into pieces each rising less than that less half the
-    depth of field; a run of less relief is kept whole."""
+    start height, so the run is cut into pieces each rising less than that less the depth of
+    field; a run of less relief is kept whole."""
     from inspectsdk.coverage_passes import _height_runs
     from inspectsdk.scan import EnvConfig
 
     u = np.linspace(0.0, 0.5, 501)
-    rise = EnvConfig.workspace_h_m - SENSOR.measuring_range_m / 2
+    rise = EnvConfig.workspace_h_m - SENSOR.measuring_range_m
     pieces = _height_runs(np.arange(len(u)), u, 0.6 * u, 3e-3, rise)
-    assert len(pieces) == 2
+    assert len(pieces) == 3
     assert sorted(np.concatenate(pieces).tolist()) == list(range(len(u)))
     assert all(np.ptp(0.6 * u[p]) <= rise + 4e-3 for p in pieces)
-    assert len(_height_runs(np.arange(len(u)), u, 0.1 * np.sin(6 * u), 3e-3, rise)) == 1
+    assert len(_height_runs(np.arange(len(u)), u, 0.05 * np.sin(6 * u), 3e-3, rise)) == 1
 
 
 def _housing_low(plan, sensor=SENSOR):
