@@ -511,18 +511,20 @@ def _roomy_ends(
     (:func:`_room_both_ways`) at them with the sensor ``lift_m`` beyond the standoff from
     the patch's end ``heights``: a run-up beside a taller feature starts past it (the
     planner starts a pass at the standoff from its patch and stops it where the housing
-    meets the part there). An end with no room up to the patch stays as laid, and so does
-    the pass where moving its ends would leave less than ``least_m`` of it."""
+    meets the part there). An end with no room up to the patch ends there (the planner's own
+    hold-back and lift may yet find room at the patch); the pass stays as laid where moving
+    its ends would leave less than ``least_m`` of it."""
     out = list(span)
     for k, (sign, stop) in enumerate(((1.0, patch[0]), (-1.0, patch[1]))):
         up = -a * heights[k]
+        out[k] = stop  # no room up to the patch: no run-up
         for x in np.append(np.arange(span[k], stop, sign * step_m), stop):
-            if sign * (stop - x) < 0.0:
+            if sign * (stop - x) <= 0.0:
                 break
             q = (across + up + x * d)[None]
             if _room_both_ways(part, q, a, d, sensor, floor_z_m, lift_m)[0]:
                 out[k] = float(x)
-                break  # else (no room up to the patch): as laid
+                break
     if out[1] - out[0] < least_m:
         return span
     return out[0], out[1]

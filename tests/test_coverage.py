@@ -410,7 +410,8 @@ def test_a_pass_is_cut_where_the_housing_has_no_room():
 def test_a_pass_starts_past_the_wall_its_run_up_would_meet():
     """The plate and wall above: a pass over the plate's right end laid with a run-up from
     over the wall starts where the housing has room, short of the patch's first sample; its
-    other end, clear, stays where it was laid."""
+    other end, clear, stays where it was laid; beside the wall, with no room up to the
+    patch, the pass loses its run-up."""
     from inspectsdk.coverage_passes import _roomy_ends
 
     part = boxes_part(
@@ -421,10 +422,10 @@ def test_a_pass_starts_past_the_wall_its_run_up_would_meet():
         part, np.zeros(3), d, down, (0.0, 0.25), (0.14, 0.24), (0.01, 0.01), SENSOR
     )
     assert 0.05 < u0 <= 0.14 and u1 == 0.25
-    # where the housing has room nowhere short of the patch, the pass stays as laid
+    # where the housing has room nowhere short of the patch, the pass ends at the patch
     assert _roomy_ends(
-        part, np.zeros(3), d, down, (-0.02, 0.03), (0.0, 0.01), (0.01, 0.01), SENSOR
-    ) == (-0.02, 0.03)
+        part, np.zeros(3), d, down, (-0.03, 0.04), (0.0, 0.012), (0.01, 0.01), SENSOR
+    ) == (0.0, 0.012)
 
 
 def test_a_pass_whose_moved_ends_would_meet_stays_as_laid(monkeypatch):
