@@ -483,51 +483,9 @@ def _raster(
                 float(np.median(hr[ur <= ur.min() + 0.01])),
                 float(np.median(hr[ur >= ur.max() - 0.01])),
             )
-            u0, u1 = _roomy_ends(
-                part, vi * c, d, a, (u0, u1), (float(ur.min()), float(ur.max())), ends,
-                sensor, floor_z_m, lift_m,
-            )  # fmt: skip
             p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip", ends)
             out.append((p, standoff + u0 * d, standoff + u1 * d, view))
     return out
-
-
-def _roomy_ends(
-    part: Part,
-    across: np.ndarray,
-    d: np.ndarray,
-    a: np.ndarray,
-    span: tuple[float, float],
-    patch: tuple[float, float],
-    heights: tuple[float, float],
-    sensor: SensorSpec,
-    floor_z_m: float = -np.inf,
-    lift_m: float = 0.0,
-    step_m: float = 2e-3,
-    least_m: float = 0.01,
-) -> tuple[float, float]:
-    """The pass's ends ``span`` (advances along ``d``) moved in, by ``step_m`` steps up to
-    the ``patch``'s own first and last advance, until the housing has room
-    (:func:`_room_both_ways`) at them with the sensor ``lift_m`` beyond the standoff from
-    the patch's end ``heights``: a run-up beside a taller feature starts past it (the
-    planner starts a pass at the standoff from its patch and stops it where the housing
-    meets the part there). An end with no room up to the patch ends there (the planner's own
-    hold-back and lift may yet find room at the patch); the pass stays as laid where moving
-    its ends would leave less than ``least_m`` of it."""
-    out = list(span)
-    for k, (sign, stop) in enumerate(((1.0, patch[0]), (-1.0, patch[1]))):
-        up = -a * heights[k]
-        out[k] = stop  # no room up to the patch: no run-up
-        for x in np.append(np.arange(span[k], stop, sign * step_m), stop):
-            if sign * (stop - x) <= 0.0:
-                break
-            q = (across + up + x * d)[None]
-            if _room_both_ways(part, q, a, d, sensor, floor_z_m, lift_m)[0]:
-                out[k] = float(x)
-                break
-    if out[1] - out[0] < least_m:
-        return span
-    return out[0], out[1]
 
 
 def _room_both_ways(

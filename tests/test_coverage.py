@@ -407,44 +407,6 @@ def test_a_pass_is_cut_where_the_housing_has_no_room():
     assert x[pieces[0]].min() == x[0] and x[pieces[1]].max() == x[-1]
 
 
-def test_a_pass_starts_past_the_wall_its_run_up_would_meet():
-    """The plate and wall above: a pass over the plate's right end laid with a run-up from
-    over the wall starts where the housing has room, short of the patch's first sample; its
-    other end, clear, stays where it was laid; beside the wall, with no room up to the
-    patch, the pass loses its run-up."""
-    from inspectsdk.coverage_passes import _roomy_ends
-
-    part = boxes_part(
-        "wall", ((0.5, 0.2, 0.01), (0.0, 0.0, 0.005)), ((0.01, 0.2, 0.15), (0, 0, 0.075))
-    )
-    down, d = np.array([0.0, 0, -1]), np.array([1.0, 0, 0])
-    u0, u1 = _roomy_ends(
-        part, np.zeros(3), d, down, (0.0, 0.25), (0.14, 0.24), (0.01, 0.01), SENSOR
-    )
-    assert 0.05 < u0 <= 0.14 and u1 == 0.25
-    # where the housing has room nowhere short of the patch, the pass ends at the patch
-    assert _roomy_ends(
-        part, np.zeros(3), d, down, (-0.03, 0.04), (0.0, 0.012), (0.01, 0.01), SENSOR
-    ) == (0.0, 0.012)
-
-
-def test_a_pass_whose_moved_ends_would_meet_stays_as_laid(monkeypatch):
-    """A patch of one advance with room for the housing there only: moving both ends in
-    would leave a pass of no length (a mobile base's mesh crashed the layout so); the pass
-    stays as laid."""
-    import inspectsdk.coverage_passes as cp
-
-    def room_at_the_patch_only(part, pts, a, d, *args):
-        return np.abs(pts[:, 0] - 0.14) < 1e-9
-
-    monkeypatch.setattr(cp, "_room_both_ways", room_at_the_patch_only)
-    down, d = np.array([0.0, 0, -1]), np.array([1.0, 0, 0])
-    span = (0.0, 0.25)
-    assert (
-        cp._roomy_ends(None, np.zeros(3), d, down, span, (0.14, 0.14), (0.0, 0.0), SENSOR) == span
-    )
-
-
 def test_a_pass_up_a_rise_taller_than_the_planners_workspace_is_cut():
     """A ramp rising 0.3 m along 0.5 m: the planner stops a pass 0.2 m above or below its
     start height, so the run is cut into pieces each rising less than that less the depth of
