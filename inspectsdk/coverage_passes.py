@@ -510,6 +510,20 @@ def _room_both_ways(
     return room
 
 
+def _bin_medians(
+    run: np.ndarray, u: np.ndarray, h: np.ndarray, step_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``run``'s samples in ``step_m`` bins of their advance ``u`` from its first: each
+    sample's bin (numbered from 0 along ``u``, empty bins skipped) and each bin's median
+    height ``h``."""
+    b = np.floor((u[run] - u[run[0]]) / step_m).astype(np.int64)
+    _, inv = np.unique(b, return_inverse=True)
+    inv = inv.reshape(-1)
+    order = np.argsort(inv, kind="stable")
+    start = np.searchsorted(inv[order], np.arange(int(inv.max()) + 1))
+    return inv, np.array([np.median(x) for x in np.split(h[run][order], start[1:])])
+
+
 def _depth_runs(
     run: np.ndarray, u: np.ndarray, h: np.ndarray, step_m: float, jump_m: float
 ) -> list[np.ndarray]:
@@ -517,9 +531,7 @@ def _depth_runs(
     ``h`` along the view jumps by more than ``jump_m`` from one ``step_m`` bin of ``u`` to
     the next (its median): a wall and another one behind it, seen one after the other, are
     two passes, each at its own standoff."""
-    b = np.floor((u[run] - u[run[0]]) / step_m).astype(np.int64)
-    _, inv = np.unique(b, return_inverse=True)
-    med = np.array([np.median(h[run][inv == k]) for k in range(int(inv.max()) + 1)])
+    inv, med = _bin_medians(run, u, h, step_m)
     cut = np.flatnonzero(np.abs(np.diff(med)) > jump_m) + 1
     if cut.size == 0:
         return [run]
@@ -535,13 +547,7 @@ def _height_runs(
     than ``rise_m`` from where the piece began: the planner holds a pass within
     :attr:`~inspectsdk.scan.EnvConfig.workspace_h_m` of its start height, so a pass up the
     side of a dome from a tilted view is laid as passes of that height each."""
-    b = np.floor((u[run] - u[run[0]]) / step_m).astype(np.int64)
-    _, inv = np.unique(b, return_inverse=True)
-    inv = inv.reshape(-1)
-    order = np.argsort(inv, kind="stable")
-    start = np.searchsorted(inv[order], np.arange(int(inv.max()) + 1))
-    hs = h[run][order]
-    med = np.array([np.median(x) for x in np.split(hs, start[1:])])
+    inv, med = _bin_medians(run, u, h, step_m)
     if np.ptp(med) <= rise_m:
         return [run]
     cuts, base = [], med[0]

@@ -532,14 +532,13 @@ def _closed_loop(
     first_sight = max(first_sight, config.max_blind_steps)
     floor_z, floor_margin = (None, 0.0) if floor is None else floor
     check, margin, lift = (None, 0.0, 0.0) if housing is None else housing
+    scan = BatchScan(
+        part, passes, sensor, config, backend, seed, first_sight, floor_z, floor_margin,
+        check, margin, lift,
+    )  # fmt: skip
     # a pass laid over a patch (ends "strip", plan_coverage) crosses the patch's gaps up to
     # half a line width long (its default gap_m) blind, at its height
     strip = np.array([p.ends == "strip" for p in passes])
-    gaps = np.where(strip, first_sight, config.max_blind_steps)
-    scan = BatchScan(
-        part, passes, sensor, config, backend, seed, first_sight, floor_z, floor_margin,
-        check, margin, lift, gap_steps=gaps,
-    )  # fmt: skip
     known = np.array([p.surface_m is not None for p in passes])
     obs = scan.reset()  # (n, 7), kept for all passes; rows of finished passes go stale
     # per step: which passes moved, their new poses and pitches (assembled per pass at the end)

@@ -45,7 +45,8 @@ class BatchScan:
     backend: str = "embree"
     seed: int = 0
     #: Profiles in a row without a point a scan may take before its first point (a pass
-    #: that starts where the camera cannot see the line yet); None: ``max_blind_steps``.
+    #: that starts where the camera cannot see the line yet), and a pass laid over a patch
+    #: (ends "strip") over a gap along it too; None: ``max_blind_steps``.
     first_sight_steps: int | None = None
     #: The floor (the table the part stands on) as a part-frame height [m]: the pitch and
     #: roll are held back so that the housing (:attr:`SensorSpec.housing_box`) stays
@@ -61,9 +62,6 @@ class BatchScan:
     #: away along the pass's approach by the least lift up to this [m] that does
     #: (:meth:`hold_back`); 0: it does not.
     lift_m: float = 0.0
-    #: (n,) profiles in a row without a point each scan may take once it has seen the part
-    #: (a gap along its pass) before it stops; None: ``max_blind_steps`` for each.
-    gap_steps: Any = None
 
     def __post_init__(self) -> None:
         self.obs_sensor = replace(self.sensor, n_points=self.config.obs_points)
@@ -89,8 +87,8 @@ class BatchScan:
             self.u0[i], self.u_end[i] = s[k], s[ok][-1]
             if p.ends == "strip":  # its step cap from the length of the surface under it
                 on = (s >= s[k]) & (s <= s[ok][-1])
-                mid = np.nanmedian(np.where(ok[:, None], h, 0.0)[on], axis=1)
-                rise = np.where(ok[on][1:] & ok[on][:-1], np.abs(np.diff(mid)), 0.0)
+                hm = np.nanmedian(np.where(ok[:, None], h, 0.0)[on], axis=1)
+                rise = np.where(ok[on][1:] & ok[on][:-1], np.abs(np.diff(hm)), 0.0)
                 surface[i] = float(np.hypot(np.diff(s[on]), rise).sum())
             # the centre's height; where the centre misses the part, the lanes' median
             mid = h[k, lanes // 2]
@@ -115,9 +113,9 @@ class BatchScan:
             if self.first_sight_steps is None
             else self.first_sight_steps
         )
-        self._gap_steps = np.full(n, self.config.max_blind_steps, dtype=np.int64)
-        if self.gap_steps is not None:
-            self._gap_steps[:] = np.asarray(self.gap_steps, dtype=np.int64).reshape(n)
+        strip = np.array([p.ends == "strip" for p in self.passes], dtype=bool)
+        #: blind profiles in a row a scan may take once it has seen the part
+        self._gap_steps = np.where(strip, self._first_sight, self.config.max_blind_steps)
         #: the last profile saw no point, and some of its rays met the part nearer than
         #: the measuring range
         self.near = np.zeros(n, dtype=bool)
