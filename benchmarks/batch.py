@@ -1,6 +1,7 @@
 """``inspectsdk batch``: 8 parts one after another (``--no-ray``: a ``plan`` process each) against
-the same 8 as Ray tasks on a local Ray with 2 CPUs, in the same run; and Ray's overhead per task
-(8 parts that fail at once, a broken mesh each: Ray's time less the other's, per task).
+the same 8 as Ray tasks on a local Ray with 2 CPUs (each planned in its Ray worker), in the same
+run, and whether their outputs are the same to the byte; and Ray's overhead per task (8 parts
+that fail at once, a broken mesh each: Ray's time less the other's, per task).
 
 The parts: the pen holder, the drone body, and 6 procedural closed shapes
 (``parts.closed_shape``, the first of each kind) written as STL; each planned with
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from _common import machine
 
-from inspectsdk import parts
+from inspectsdk import _ray, parts
 from inspectsdk.batch import run_batch
 
 PLAN = ["--robot", "none", "--no-report", "--no-compare"]
@@ -36,6 +37,14 @@ def part_files(folder: Path) -> list[str]:
         p.export(path)  # metres in the file: planned with --units m
         out.append(str(path))
     return out
+
+
+def _same_outputs(a: Path, b: Path) -> bool:
+    """Whether two folders hold the same files with the same bytes."""
+    files = sorted(f.relative_to(a) for f in a.rglob("*") if f.is_file())
+    if files != sorted(f.relative_to(b) for f in b.rglob("*") if f.is_file()):
+        return False
+    return all((a / f).read_bytes() == (b / f).read_bytes() for f in files)
 
 
 def _children_cpu_s() -> float:
@@ -64,9 +73,11 @@ def main() -> None:
             ray.append(time.perf_counter() - t0)
             done = sum(r.exit_code == 0 for r in results)
             partial = sum(r.exit_code == 3 for r in results)
+            same = sum(_same_outputs(folder / f"one{k}" / r.name, r.out) for r in results)
             print(
                 f"run {k}: one process {one[-1]:.1f} s, Ray {ray[-1]:.1f} s "
-                f"({done} of {len(specs)} done, {partial} incomplete)"
+                f"({done} of {len(specs)} done, {partial} incomplete; outputs equal to the "
+                f"one process's byte for byte: {same} of {len(specs)})"
             )
         t1, t2 = statistics.median(one), statistics.median(ray)
         print(
@@ -76,8 +87,9 @@ def main() -> None:
         b = statistics.median(busy)
         print(
             f"one process: its plans kept {b:.2f} cores busy on average (CPU time / wall); "
-            f"{os.cpu_count()} cores allow at most {(os.cpu_count() or 1) / b:.2f}x before Ray's "
-            "own costs"
+            f"{os.cpu_count()} cores run at most {(os.cpu_count() or 1) / b:.2f}x of that work "
+            "at once; the rest of the ratio is the interpreter each part starts there and a "
+            "Ray worker does not (below)"
         )
         broken = folder / "broken.stl"
         broken.write_text("solid nothing\nendsolid\n")
@@ -86,11 +98,16 @@ def main() -> None:
         run_batch(bad, folder / "bad1", PLAN, use_ray=False)
         t_one = time.perf_counter() - t0
         t0 = time.perf_counter()
+        with _ray.session(None, 2, "batch"):
+            pass
+        t_session = time.perf_counter() - t0
+        t0 = time.perf_counter()
         run_batch(bad, folder / "bad2", PLAN, use_ray=True, workers=2)
         t_ray = time.perf_counter() - t0
         print(
-            f"overhead: 8 instant failures, one process {t_one:.2f} s, Ray {t_ray:.2f} s "
-            f"(start and stop included): {(t_ray - t_one) / 8:.2f} s per task"
+            f"8 instant failures: one process {t_one:.2f} s ({t_one / 8:.2f} s per part: a "
+            f"plan process's start), Ray {t_ray:.2f} s, of which starting and stopping a local "
+            f"Ray {t_session:.2f} s: {(t_ray - t_session) / 8:.2f} s per task on 2 workers"
         )
 
 

@@ -17,6 +17,8 @@ import signal
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from .errors import InspectError
+
 _JOB: Callable[..., Any] | None = None
 
 
@@ -33,9 +35,20 @@ def _run(args: tuple) -> Any:
     return _JOB(*args)
 
 
+#: The environment variable that sets the worker count where none is given (every core
+#: without it); a Ray task of the batch sets it to 1, its one CPU.
+WORKERS_ENV = "INSPECTSDK_WORKERS"
+
+
 def workers_for(workers: int | None, jobs: int) -> int:
-    """The worker count to use: ``None`` means every core, never more than the jobs."""
-    n = (os.cpu_count() or 1) if workers is None else int(workers)
+    """The worker count to use: ``None`` means ``$INSPECTSDK_WORKERS``, else every core;
+    never more than the jobs."""
+    if workers is None:
+        value = os.environ.get(WORKERS_ENV, "")
+        if value and not (value.isdigit() and int(value) >= 1):
+            raise InspectError(f"{WORKERS_ENV}={value!r}: give a whole number >= 1, or unset it")
+        workers = int(value) if value else os.cpu_count() or 1
+    n = int(workers)
     if n < 1:
         raise ValueError(f"workers must be >= 1 or None, got {workers}")
     if "fork" not in multiprocessing.get_all_start_methods():

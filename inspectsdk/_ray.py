@@ -8,7 +8,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-#: Each task keeps to one thread of these (a task's CPUs go to its own processes).
+from ._parallel import WORKERS_ENV
+
+#: Each task keeps to one thread of these, and to one process (``INSPECTSDK_WORKERS``).
 _THREADS = ("OMP", "OPENBLAS", "MKL", "NUMBA")
 
 
@@ -46,6 +48,7 @@ def session(address: str | None, workers: int | None, what: str) -> Iterator[Any
         else:
             kwargs["num_cpus"] = workers or os.cpu_count() or 1
         env = {f"{t}_NUM_THREADS": "1" for t in _THREADS}
+        env[WORKERS_ENV] = "1"  # and to its own process: no forked pools of a Ray worker
         kwargs["runtime_env"] = {"env_vars": env}
         ray.init(**kwargs)
     try:

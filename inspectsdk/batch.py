@@ -1,19 +1,23 @@
 """Batches: ``inspectsdk plan`` over many parts, as Ray tasks or one after another.
 
-:func:`run_batch` runs one ``plan`` per part (a process each), each into its own folder
-``OUT/<name>/`` with the outputs ``plan`` writes, its console in ``OUT/logs/<name>.log``; one
-part's failure is reported in the summary and does not stop the others. The summary
-(``OUT/batch.csv``, ``OUT/batch.html``) has one row per part. With Ray installed (the
-``scale`` extra) the parts run as Ray tasks, one CPU each, on a local Ray started for the batch
-or on the cluster at ``address`` (or ``RAY_ADDRESS``); without it, or with ``use_ray=False``,
-one after another from this process. On a cluster the parts' files and ``OUT`` must be on a
-file system every node sees.
+:func:`run_batch` runs one ``plan`` per part, each into its own folder ``OUT/<name>/`` with
+the outputs ``plan`` writes, its console in ``OUT/logs/<name>.log``; one part's failure is
+reported in the summary and does not stop the others. The summary (``OUT/batch.csv``,
+``OUT/batch.html``) has one row per part. With Ray installed (the ``scale`` extra) the parts
+run as Ray tasks, one CPU each, on a local Ray started for the batch or on the cluster at
+``address`` (or ``RAY_ADDRESS``): each task plans its part in its Ray worker's process (a
+worker that crashes takes only the part it was planning; Ray starts another for the rest).
+Without Ray, or with ``use_ray=False``, one after another from this process, a ``plan``
+process each. On a cluster the parts' files and ``OUT`` must be on a file system every node
+sees.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import html
+import io
 import json
 import os
 import subprocess
@@ -82,9 +86,33 @@ def plan_one(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartRe
         capture_output=True,
         text=True,
     )
+    return _result(
+        spec, name, folder, log, run.returncode, time.perf_counter() - t0, run.stdout + run.stderr
+    )
+
+
+def plan_here(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartResult:
+    """The same as :func:`plan_one`, in this process (a Ray task's worker: no interpreter to
+    start per part), the console captured into ``OUT/logs/NAME.log``."""
+    from .cli import main
+
+    folder = Path(out) / name
+    log = Path(out) / "logs" / f"{name}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    stdout, stderr = io.StringIO(), io.StringIO()
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        try:
+            code = main(["plan", spec, "--out", str(folder), *plan_args])
+        except SystemExit as exc:  # argparse's refusal of an argument
+            code = exc.code if isinstance(exc.code, int) else 2
     seconds = time.perf_counter() - t0
-    code = run.returncode
-    text = run.stdout + run.stderr
+    return _result(spec, name, folder, log, code, seconds, stdout.getvalue() + stderr.getvalue())
+
+
+def _result(
+    spec: str, name: str, folder: Path, log: Path, code: int, seconds: float, text: str
+) -> PartResult:
     atomic_write(log, lambda f: f.write(text))
     metrics: dict[str, Any] = {}
     if (folder / "metrics.json").is_file():
@@ -134,6 +162,10 @@ def run_batch(
     return results
 
 
+#: What each Ray task runs.
+_TASK = plan_here
+
+
 def _on_ray(
     parts: Sequence[str],
     names: Sequence[str],
@@ -146,9 +178,9 @@ def _on_ray(
 
     try:
         with _ray.session(address, workers, "batch") as ray:
-            task = ray.remote(num_cpus=1, max_retries=0)(plan_one)
+            task = ray.remote(num_cpus=1, max_retries=0)(_TASK)
             refs = [
-                task.remote(p, n, str(out.resolve()), list(plan_args))
+                task.remote(_resolved(p), n, str(out.resolve()), list(plan_args))
                 for p, n in zip(parts, names, strict=True)
             ]
             results = []
@@ -156,10 +188,17 @@ def _on_ray(
                 try:
                     results.append(ray.get(ref))
                 except Exception as exc:  # a worker that died: reported, the batch goes on
-                    results.append(PartResult(n, p, out / n, 1, 0.0, {}, f"ray: {exc}"))
+                    first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+                    results.append(PartResult(n, p, out / n, 1, 0.0, {}, f"ray: {first}"))
             return results
     except ImportError as exc:
         raise InspectError(str(exc)) from exc
+
+
+def _resolved(spec: str) -> str:
+    """A part file's absolute path (a worker's working folder is not this one's); a built-in
+    part's name as it is."""
+    return str(Path(spec).resolve()) if Path(spec).exists() else spec
 
 
 def write_summary(out: Path, results: Sequence[PartResult]) -> None:

@@ -2,6 +2,7 @@
 failure is reported and the others complete, with the same outputs either way."""
 
 import csv
+import os
 
 import pytest
 import trimesh
@@ -43,6 +44,30 @@ def test_a_batch_on_a_local_ray_equals_one_process(three_parts, tmp_path):
     assert "2 of 3 parts done" in (tmp_path / "ray" / "batch.html").read_text()
 
 
+def test_a_ray_worker_that_dies_takes_only_the_part_it_was_planning(
+    three_parts, tmp_path, monkeypatch
+):
+    pytest.importorskip("ray")
+    import inspectsdk.batch as batch
+
+    def dies_on_the_cube(spec, name, out, plan_args):  # pickled by value for the workers
+        if name.startswith("cube"):
+            import os
+
+            os._exit(1)  # as a crash in native code would
+        from inspectsdk.batch import plan_here
+
+        return plan_here(spec, name, out, plan_args)
+
+    monkeypatch.setattr(batch, "_TASK", dies_on_the_cube)
+    parts = [three_parts[2], three_parts[0], three_parts[2], three_parts[0]]
+    results = run_batch(parts, tmp_path / "b", PLAN, use_ray=True, workers=2)
+    assert [r.status for r in results] == ["failed (internal error)", "done"] * 2
+    assert results[0].error.startswith("ray: ") and "\n" not in results[0].error
+    assert (tmp_path / "b" / "block" / "metrics.json").is_file()
+    assert (tmp_path / "b" / "block_2" / "metrics.json").is_file()
+
+
 def test_the_batch_command(three_parts, tmp_path, capsys):
     out = tmp_path / "b"
     args = ["batch", *three_parts, "--out", str(out), "--no-ray", "--plan-args", " ".join(PLAN)]
@@ -65,3 +90,16 @@ def test_an_address_without_ray_is_refused_before_anything(tmp_path, monkeypatch
     with pytest.raises(InspectError, match="--no-ray"):
         run_batch(["pen_holder"], tmp_path / "c", PLAN, use_ray=False, address="auto")
     assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+def test_the_worker_count_where_none_is_given_comes_from_the_environment(monkeypatch):
+    from inspectsdk._parallel import workers_for
+
+    monkeypatch.setenv("INSPECTSDK_WORKERS", "1")  # as in a Ray task of the batch
+    assert workers_for(None, 8) == 1
+    assert workers_for(2, 8) == 2  # a count given wins
+    monkeypatch.setenv("INSPECTSDK_WORKERS", "two")
+    with pytest.raises(InspectError, match="INSPECTSDK_WORKERS='two'"):
+        workers_for(None, 8)
+    monkeypatch.delenv("INSPECTSDK_WORKERS")
+    assert workers_for(None, 1) == 1 and workers_for(None, 64) == min(64, os.cpu_count() or 1)
