@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import numbers
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -248,44 +249,48 @@ def evaluate(
         maps.append(m)
     scans.close()
     bar.close()
-    ed = np.concatenate(e_d) if e_d else np.zeros(0, np.float32)
-    ea = np.concatenate(e_a) if e_a else np.zeros(0, np.float32)
-    inc = _join(e_i, np.float32)
-    ex = _join(e_x, np.float32)
-    sp = np.concatenate(spacing) if spacing else np.zeros(0)
-    opt = sensor.profile_spacing_m
-    n_pts = len(ed)
-    cov_cells = sum(int((m > 0).sum()) for m in maps)
-
-    def stat(fn, arr: np.ndarray, scale: float) -> float:
-        return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
-
-    def mae_median(arr: np.ndarray, scale: float, absolute: bool = True) -> tuple[float, float]:
-        """(mean of |arr| (of arr where not ``absolute``), median), scaled; summed in float64
-        without a float64 copy of the (float32) errors."""
-        if not len(arr):
-            return float("nan"), float("nan")
-        mean = float(np.mean(np.abs(arr) if absolute else arr, dtype=np.float64))
-        return mean * scale, median(arr) * scale
-
     cloud_points = _join(cloud["p"], np.float32, (3,))
     # points closer along the line than a quarter of the profile spacing add (almost) nothing
     along = sensor.line_width_m / sensor.n_points * cloud_stride
     thin = max(1, int(sensor.profile_spacing_m / along / 4))
-    cov = surface_coverage(
-        part,
-        cloud_points[::thin],
-        [p.approach for _, p in items],
-        sensor,
-        region,
-        coverage_radius_m(sensor, cloud_stride),
-        items,
-    )
-    if n_pts == 0:
-        log.warning("the scan has no valid point: every metric is NaN")
-    deg = 180 / np.pi
-    distance, orientation = mae_median(ed, 1e3), mae_median(ea, deg)
-    incidence, across = mae_median(inc, deg, absolute=False), mae_median(ex, deg)
+    # the surface coverage on a thread of its own while the errors are joined and summed
+    with ThreadPoolExecutor(1) as coverage_pool:
+        cov_of_cloud = coverage_pool.submit(
+            surface_coverage,
+            part,
+            cloud_points[::thin],
+            [p.approach for _, p in items],
+            sensor,
+            region,
+            coverage_radius_m(sensor, cloud_stride),
+            items,
+        )
+        ed = np.concatenate(e_d) if e_d else np.zeros(0, np.float32)
+        ea = np.concatenate(e_a) if e_a else np.zeros(0, np.float32)
+        inc = _join(e_i, np.float32)
+        ex = _join(e_x, np.float32)
+        sp = np.concatenate(spacing) if spacing else np.zeros(0)
+        opt = sensor.profile_spacing_m
+        n_pts = len(ed)
+        cov_cells = sum(int((m > 0).sum()) for m in maps)
+
+        def stat(fn, arr: np.ndarray, scale: float) -> float:
+            return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
+
+        def mae_median(arr: np.ndarray, scale: float, absolute: bool = True) -> tuple[float, float]:
+            """(mean of |arr| (of arr where not ``absolute``), median), scaled; summed in float64
+            without a float64 copy of the (float32) errors."""
+            if not len(arr):
+                return float("nan"), float("nan")
+            mean = float(np.mean(np.abs(arr) if absolute else arr, dtype=np.float64))
+            return mean * scale, median(arr) * scale
+
+        if n_pts == 0:
+            log.warning("the scan has no valid point: every metric is NaN")
+        deg = 180 / np.pi
+        distance, orientation = mae_median(ed, 1e3), mae_median(ea, deg)
+        incidence, across = mae_median(inc, deg, absolute=False), mae_median(ex, deg)
+        cov = cov_of_cloud.result()
     return Metrics(
         distance_mae_mm=distance[0],
         distance_median_mm=distance[1],

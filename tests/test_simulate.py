@@ -313,3 +313,39 @@ def test_compiled_rays_equal_numpy_to_the_bit():
     assert np.array_equal(got.valid, valid)
     assert np.array_equal(got.depth, depth, equal_nan=True)
     assert np.array_equal(got.points, points, equal_nan=True)
+
+
+def test_compiled_plane_solve_equals_numpy_to_the_bit():
+    """The Embree caster's float64 plane solve, compiled, as its numpy form computes it:
+    random rays at the door (grazing ones among them), misses, and zero denominators."""
+    from inspectsdk._jit import compiled
+    from inspectsdk.simulate._kernels import plane_hits
+    from inspectsdk.simulate.raycaster import get_raycaster
+
+    part = isk.parts.car_door()
+    caster = get_raycaster(part)
+    rng = np.random.default_rng(3)
+    lo, hi = part.bounds
+    o = rng.uniform(lo - 0.05, hi + 0.05, size=(20_000, 3))
+    d = rng.normal(size=(20_000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    face = caster._scene.run((o - caster._offset).astype(np.float32), d.astype(np.float32))
+    face = face.astype(np.int64)
+    # rays along their face's plane: zero denominators over positive, negative, zero offsets
+    normals, c = caster._normals, caster._plane_c
+    k = np.flatnonzero(face >= 0)[:6]
+    d[k] = np.cross(normals[face[k]], [0.0, 0.0, 1.0]) + np.cross(normals[face[k]], [1.0, 0, 0])
+    d[k[:2]] = -d[k[:2]]
+    o[k[4]] = normals[face[k[4]]] * c[face[k[4]]]  # on the plane: 0 / 0
+    t, n = compiled(plane_hits)(face, o, d, normals, c)
+
+    miss = face < 0
+    n_ref = normals[np.maximum(face, 0)]
+    denom = np.einsum("ij,ij->i", n_ref, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_ref = (c[np.maximum(face, 0)] - np.einsum("ij,ij->i", n_ref, o)) / denom
+    t_ref[miss], n_ref[miss] = np.inf, np.nan
+    assert miss.any() and (face >= 0).sum() > 5_000
+    assert np.isinf(t_ref[k]).sum() >= 3 and np.isnan(t_ref[k]).any()
+    assert np.array_equal(t, t_ref, equal_nan=True)
+    assert np.array_equal(n, n_ref, equal_nan=True)

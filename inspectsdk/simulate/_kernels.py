@@ -57,3 +57,41 @@ def move_along_rays(depth, p, d, vi, dz, ds_z, n_rays):
         p[k, 0] += f * d[k, 0]
         p[k, 1] += f * d[k, 1]
         p[k, 2] += f * d[k, 2]
+
+
+def to_float32(a, offset):
+    """(m, 3) float32 of ``a - offset`` (float64 rows, each row's offset subtracted in float64)."""
+    m = a.shape[0]
+    out = np.empty((m, 3), np.float32)
+    for k in range(m):
+        out[k, 0] = np.float32(a[k, 0] - offset[0])
+        out[k, 1] = np.float32(a[k, 1] - offset[1])
+        out[k, 2] = np.float32(a[k, 2] - offset[2])
+    return out
+
+
+def plane_hits(face, o, d, normals, plane_c):
+    """Each ray's distance to the plane of the face it hit, and that face's normal: (t (m,),
+    n (m, 3)); inf and NaN where it missed (``face`` < 0). The dot products as numpy's
+    ``einsum("ij,ij->i")`` sums three terms, ``(x0 y0 + x2 y2) + x1 y1``; a zero
+    denominator gives numpy's signed infinity, or NaN over a zero numerator."""
+    m = face.shape[0]
+    t = np.empty(m)
+    n = np.empty((m, 3))
+    for k in range(m):
+        f = face[k]
+        if f < 0:
+            t[k] = np.inf
+            n[k, 0] = n[k, 1] = n[k, 2] = np.nan
+            continue
+        n0, n1, n2 = normals[f, 0], normals[f, 1], normals[f, 2]
+        n[k, 0], n[k, 1], n[k, 2] = n0, n1, n2
+        denom = (n0 * d[k, 0] + n2 * d[k, 2]) + n1 * d[k, 1]
+        num = plane_c[f] - ((n0 * o[k, 0] + n2 * o[k, 2]) + n1 * o[k, 1])
+        if denom != 0.0:
+            t[k] = num / denom
+        elif num == 0.0 or num != num:
+            t[k] = np.nan
+        else:
+            t[k] = np.inf if (num > 0.0) == (np.copysign(1.0, denom) > 0.0) else -np.inf
+    return t, n

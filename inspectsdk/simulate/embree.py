@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from .._jit import compiled
+from ._kernels import plane_hits, to_float32
+
 
 class EmbreeCaster:
     """Embree (float32) BVH queries; hit distances are re-solved exactly in float64 against
@@ -31,20 +34,12 @@ class EmbreeCaster:
     def first_hit(
         self, origins: np.ndarray, directions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        o = np.asarray(origins, dtype=np.float64)
-        d = np.asarray(directions, dtype=np.float64)
-        face = self._scene.run((o - self._offset).astype(np.float32), d.astype(np.float32)).astype(
-            np.int64
-        )
-        miss = face < 0
-        n = self._normals[np.maximum(face, 0)]
-        denom = np.einsum("ij,ij->i", n, d)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (self._plane_c[np.maximum(face, 0)] - np.einsum("ij,ij->i", n, o)) / denom
-        t[miss] = np.inf
-        n[miss] = np.nan
+        o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
+        d = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
+        face = self._scene.run(self._f32(o), d.astype(np.float32)).astype(np.int64)
+        t, n = compiled(plane_hits)(face, o, d, self._normals, self._plane_c)
         # grazing hits where the plane solve is ill-posed keep Embree's own distance
-        bad = np.flatnonzero(~miss & ~(t >= 0))
+        bad = np.flatnonzero((face >= 0) & ~(t >= 0))
         if bad.size:
             t[bad] = self._scene.run(
                 (o[bad] - self._offset).astype(np.float32),
@@ -53,13 +48,17 @@ class EmbreeCaster:
             )
         return t, face, n
 
+    def _f32(self, a: np.ndarray) -> np.ndarray:
+        """float32 coordinates of float64 points, relative to the part's centre."""
+        return compiled(to_float32)(a, self._offset)
+
     def occluded(
         self, origins: np.ndarray, directions: np.ndarray, max_distance: np.ndarray
     ) -> np.ndarray:
         if len(origins) == 0:
             return np.zeros(0, dtype=bool)
         res = self._scene.run(
-            (np.asarray(origins, dtype=np.float64) - self._offset).astype(np.float32),
+            self._f32(np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)),
             np.asarray(directions, dtype=np.float32),
             dists=np.asarray(max_distance, dtype=np.float32),
             query="OCCLUDED",
