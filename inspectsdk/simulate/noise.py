@@ -109,37 +109,42 @@ def _compiled():
 
 def _octaves_compiled(points, freq, shifts, perm, gx, gy, gz):  # compiled by _compiled
     """:func:`octave_noise` point by point: numpy's float64 lattice coordinates, then each
-    float32 operation of :func:`perlin3_numpy` in numpy's order."""
+    float32 operation of :func:`perlin3_numpy` in numpy's order. The table is indexed
+    unsigned (its entries and indices are >= 0): no negative-index wrap to test."""
     k, m = freq.shape[0], points.shape[0]
     out = np.empty((k, m), np.float32)
     six, fifteen, ten = np.float32(6), np.float32(15), np.float32(10)
+    p = perm.view(np.uint32)
+    one, mask, low = np.uint32(1), np.uint32(255), np.uint32(15)
     for o in range(k):
         f, sx, sy, sz = freq[o], shifts[o, 0], shifts[o, 1], shifts[o, 2]
         for n in range(m):
             px, py, pz = points[n, 0] * f + sx, points[n, 1] * f + sy, points[n, 2] * f + sz
             cx, cy, cz = np.floor(px), np.floor(py), np.floor(pz)
             fx, fy, fz = np.float32(px - cx), np.float32(py - cy), np.float32(pz - cz)
-            x, y, z = np.int32(cx) & 255, np.int32(cy) & 255, np.int32(cz) & 255
-            a = perm[x] + y
-            b = perm[x + 1] + y
-            aa, ab, ba, bb = perm[a] + z, perm[a + 1] + z, perm[b] + z, perm[b + 1] + z
+            x = np.uint32(np.int32(cx)) & mask
+            y = np.uint32(np.int32(cy)) & mask
+            z = np.uint32(np.int32(cz)) & mask
+            a = p[x] + y
+            b = p[x + one] + y
+            aa, ab, ba, bb = p[a] + z, p[a + one] + z, p[b] + z, p[b + one] + z
             # the 8 corners, x fastest (numpy's order): gradient · offset
             ex, ey, ez = fx - np.float32(1), fy - np.float32(1), fz - np.float32(1)
-            h = perm[aa] & 15
+            h = p[aa] & low
             g0 = gx[h] * fx + gy[h] * fy + gz[h] * fz
-            h = perm[ba] & 15
+            h = p[ba] & low
             g1 = gx[h] * ex + gy[h] * fy + gz[h] * fz
-            h = perm[ab] & 15
+            h = p[ab] & low
             g2 = gx[h] * fx + gy[h] * ey + gz[h] * fz
-            h = perm[bb] & 15
+            h = p[bb] & low
             g3 = gx[h] * ex + gy[h] * ey + gz[h] * fz
-            h = perm[aa + 1] & 15
+            h = p[aa + one] & low
             g4 = gx[h] * fx + gy[h] * fy + gz[h] * ez
-            h = perm[ba + 1] & 15
+            h = p[ba + one] & low
             g5 = gx[h] * ex + gy[h] * fy + gz[h] * ez
-            h = perm[ab + 1] & 15
+            h = p[ab + one] & low
             g6 = gx[h] * fx + gy[h] * ey + gz[h] * ez
-            h = perm[bb + 1] & 15
+            h = p[bb + one] & low
             g7 = gx[h] * ex + gy[h] * ey + gz[h] * ez
             ux = fx * fx * fx * (fx * (fx * six - fifteen) + ten)
             uy = fy * fy * fy * (fy * (fy * six - fifteen) + ten)
