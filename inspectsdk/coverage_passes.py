@@ -441,7 +441,7 @@ def _raster(
     n = max(1, math.ceil(max(span - width, 0.0) / spacing - 1e-6) + 1)
     mid = 0.5 * (v.max() + v.min())
     v0 = mid - 0.5 * spacing * (n - 1)
-    top = float((part.vertices @ up).max())
+    top = float((np.asarray(part.vertices) @ up).max())
     patch_faces = np.unique(patch.faces)
     out = []
     for i in range(n):

@@ -112,7 +112,9 @@ class Pass:
 
 
 def _top_height(part: Part, approach: np.ndarray) -> float:
-    return float((part.vertices @ -approach).max())
+    # a plain view: numpy on trimesh's tracked vertices marks them changed, and the next
+    # cache lookup of the part (its ray caster, its bounds) hashes the whole mesh again
+    return float((np.asarray(part.vertices) @ -approach).max())
 
 
 def surface_heights(part: Part, origins_xy: np.ndarray, approach: np.ndarray) -> np.ndarray:
@@ -228,7 +230,7 @@ def centre_pass(
     """One pass along ``direction`` through the middle of the part, over its whole extent."""
     a, d = _unit_across(direction, approach)
     c = np.cross(d, a)  # x_s of the nominal sensor
-    v = part.vertices @ c
+    v = np.asarray(part.vertices) @ c
     return _clipped_pass(part, d, c, a, 0.5 * (v.min() + v.max()), 0.0, margin_m, 0)
 
 
@@ -244,7 +246,7 @@ def _clipped_pass(
     step_m: float = 1e-3,
 ) -> Pass:
     """A pass at cross offset v, clipped to where its strip (±half_width) meets the part."""
-    u_all = part.vertices @ d
+    u_all = np.asarray(part.vertices) @ d
     us = np.arange(u_all.min() - step_m, u_all.max() + step_m, step_m)
     vs = np.linspace(v - half_width, v + half_width, 5 if half_width > 0 else 1)
     uu, vv = np.meshgrid(us, vs, indexing="ij")
@@ -289,7 +291,7 @@ def boustrophedon(
         direction = raster_direction(part, approach, sensor)
     a, d = _unit_across(direction, approach)
     c = np.cross(d, a)  # x_s of the nominal sensor
-    v = part.vertices @ c
+    v = np.asarray(part.vertices) @ c
     width = sensor.line_width_m
     spacing = width * (1.0 - overlap)
     span = float(v.max() - v.min())

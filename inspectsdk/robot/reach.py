@@ -43,7 +43,7 @@ def check_reach(
     far = []
     for k, p in enumerate(passes):
         up = -p.approach_unit
-        h = part.vertices @ up
+        h = np.asarray(part.vertices) @ up
         for end, name in ((p.start, "start"), (p.end, "end")):
             e = np.asarray(end)
             a = T_bp[:3, :3] @ (e - up * (e @ up) + h.min() * up) + T_bp[:3, 3]
