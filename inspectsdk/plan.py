@@ -22,7 +22,8 @@ class SensorTrajectory:
         profile_index: (n,) int index of each profile along the pass.
         scan_pass: The pass this trajectory scans.
         status: "complete", or why the planner stopped early: "blind" (no points for
-            several profiles), "out_of_workspace", "step_cap", "housing", "floor"; "unreachable":
+            several profiles), "out_of_workspace", "step_cap", "stalled" (a pass laid over a
+            patch whose sensor stopped moving), "housing", "floor"; "unreachable":
             poses the robot cannot take were kept out of it (``fit`` says which).
         fallback_steps: Steps at which the planner acted with its blind recovery
             because the profile before them had no points (``plan_passes(blind_fallback=)``).

@@ -600,6 +600,8 @@ def _closed_loop(
                 if info["out_of_workspace"][j]
                 else "blind"
                 if info["blind"][j]
+                else "stalled"
+                if info["stalled"][j]
                 else "step_cap"
             )
         bar.update(min(active.size, max(0, expected - bar.n)))

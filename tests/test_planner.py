@@ -123,3 +123,49 @@ def test_a_coverage_pass_up_a_slope_has_the_step_cap_of_the_surface_under_it():
         length = scan.u_end[0] - scan.u0[0]
     assert caps["centre"] == pytest.approx(length, abs=2e-3)
     assert caps["strip"] == pytest.approx(2.0 * length, rel=0.05)
+
+
+def test_a_coverage_pass_that_makes_no_headway_stops():
+    """A policy that does not move the sensor: a pass laid over a patch (ends "strip")
+    stops "stalled" after half a line width's profiles; a pass of the paper's runs to its
+    step cap, as the training's episodes do."""
+    from inspectsdk.testing import boxes_part
+
+    part = boxes_part("block", ((0.12, 0.06, 0.02), (0.0, 0.0, 0.01)))
+    sensor = isk.SensorSpec()
+    runs = {}
+    for ends in ("strip", "centre"):
+        p = isk.Pass((-0.04, 0.0, 0.1), (0.04, 0.0, 0.1), (0.0, 0.0, -1.0), ends)
+        (runs[ends],) = isk.plan_passes(
+            part, [p], sensor, policy=lambda obs: np.zeros((len(obs), 3)), roll=False
+        )
+    half_line = math.ceil(0.5 * sensor.line_width_m / sensor.profile_spacing_m)
+    assert runs["strip"].status == "stalled" and len(runs["strip"]) == half_line + 1
+    assert runs["centre"].status == "step_cap" and len(runs["centre"]) > 4 * half_line
+
+
+def test_a_coverage_pass_past_its_end_is_complete_once_its_sensor_stops():
+    """The sensor past the pass's end, pitched so that its line looks back 65 mm (the
+    profile's centre short of the end): a pass laid over a patch ends complete once the
+    sensor has not moved for half a line width's profiles; a pass of the paper's does not."""
+    from inspectsdk.scan import BatchScan
+    from inspectsdk.testing import boxes_part
+
+    part = boxes_part("block", ((0.2, 0.06, 0.02), (0.0, 0.0, 0.01)))
+    sensor = isk.SensorSpec()
+    half_line = math.ceil(0.5 * sensor.line_width_m / sensor.profile_spacing_m)
+    for ends in ("strip", "centre"):
+        p = isk.Pass((-0.04, 0.0, 0.1), (0.04, 0.0, 0.1), (0.0, 0.0, -1.0), ends)
+        scan = BatchScan(part, [p], sensor)
+        scan.reset()
+        scan.u[0] = scan.u_end[0] + 0.005
+        scan.theta[0] = math.radians(35.0)
+        for k in range(1, half_line + 2):  # the first step moves it: its mark
+            _, _, term, trunc, info = scan.step(np.zeros((1, 3)))
+            assert scan.seen[0] and scan.centroid[0] < scan.u_end[0] - 0.05
+            if term[0] or trunc[0]:
+                break
+        if ends == "strip":
+            assert k == half_line + 1 and term[0] and info["success"][0]
+        else:
+            assert not (term[0] or trunc[0])

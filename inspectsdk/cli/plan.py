@@ -49,6 +49,8 @@ STOP_REASONS = {
     "out_of_workspace": "the sensor left the planner's workspace (too far from the pass start "
     "in height or advance)",
     "step_cap": "the planner reached its step cap before the end of the pass",
+    "stalled": "the sensor made no headway for half a line width's profiles (a policy "
+    "pushing against its pitch limit or the housing's room)",
     "housing": "the sensor housing would have touched the part (a feature under the sensor "
     "taller than its depth of field)",
     "floor": "the sensor housing would have come near the table (a pass laid too low beside it)",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -24,6 +25,10 @@ from .rules import (
     roll_about_line,
     rot_x,
 )
+
+#: How far a strip pass's sensor must move, in its pass's vertical plane, to count as
+#: headway [m] (:meth:`BatchScan._stalled`).
+STALL_M = 5e-3
 
 
 @dataclass
@@ -116,6 +121,12 @@ class BatchScan:
         strip = np.array([p.ends == "strip" for p in self.passes], dtype=bool)
         #: blind profiles in a row a scan may take once it has seen the part
         self._gap_steps = np.where(strip, self._first_sight, self.config.max_blind_steps)
+        #: a strip pass whose sensor has not moved STALL_M in half a line width's profiles
+        #: stops (0: never): complete where the sensor is past the pass's end, else stalled
+        half_line = math.ceil(0.5 * self.sensor.line_width_m / self.sensor.profile_spacing_m)
+        self._stall_steps = np.where(strip, max(half_line, self.config.max_blind_steps), 0)
+        self._anchor = np.stack([self.u0, self.h0], axis=1)
+        self._anchor_step = np.zeros(n, dtype=np.int64)
         #: the last profile saw no point, and some of its rays met the part nearer than
         #: the measuring range
         self.near = np.zeros(n, dtype=bool)
@@ -365,6 +376,17 @@ class BatchScan:
                 self.sense(moved)
         return self.observation()
 
+    def _stalled(self, idx: np.ndarray) -> np.ndarray:
+        """Scans ``idx`` whose sensor has stayed within :data:`STALL_M` of where it was
+        :attr:`_stall_steps` profiles ago (a policy pushing against a limit: the pitch's,
+        the housing's); the rest take their pose as the new mark where they have left it."""
+        here = np.stack([self.u[idx], self.h[idx]], axis=1)
+        moved = np.hypot(*(here - self._anchor[idx]).T) > STALL_M
+        self._anchor[idx[moved]] = here[moved]
+        self._anchor_step[idx[moved]] = self.steps[idx[moved]]
+        waited = self.steps[idx] - self._anchor_step[idx]
+        return (self._stall_steps[idx] > 0) & (waited >= self._stall_steps[idx])
+
     def step(self, action: np.ndarray, idx: np.ndarray | None = None):
         """Apply (k, 3) actions in [-1, 1] to scans ``idx``, (k, 4) under
         :attr:`EnvConfig.roll`; returns obs, reward, terminated, truncated and info arrays
@@ -412,7 +434,10 @@ class BatchScan:
         limit = np.where(self.sighted[idx], self._gap_steps[idx], self._first_sight)
         blind = self.blind[idx] >= limit
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
-        failed = (out_of_ws | blind) & ~success
+        stalled = self._stalled(idx)
+        success |= stalled & (self.u[idx] >= self.u_end[idx])
+        stalled &= ~success
+        failed = (out_of_ws | blind | stalled) & ~success
         reward = np.where(failed, -self.config.failure_penalty, reward)
         terminated = success | failed
         truncated = ~terminated & (self.steps[idx] >= self.max_steps[idx])
@@ -425,6 +450,7 @@ class BatchScan:
             "success": success,
             "out_of_workspace": out_of_ws,
             "blind": blind,
+            "stalled": stalled,
         }
         return self.observation(idx), reward, terminated, truncated, info
 
