@@ -169,3 +169,27 @@ def test_a_coverage_pass_past_its_end_is_complete_once_its_sensor_stops():
             assert k == half_line + 1 and term[0] and info["success"][0]
         else:
             assert not (term[0] or trunc[0])
+
+
+def test_a_coverage_pass_past_its_end_at_its_step_cap_is_complete():
+    """As above, the step cap met first: complete for a pass laid over a patch, cut short
+    (truncated, no success) for a pass of the paper's."""
+    from inspectsdk.scan import BatchScan
+    from inspectsdk.testing import boxes_part
+
+    part = boxes_part("block", ((0.2, 0.06, 0.02), (0.0, 0.0, 0.01)))
+    sensor = isk.SensorSpec()
+    for ends in ("strip", "centre"):
+        p = isk.Pass((-0.04, 0.0, 0.1), (0.04, 0.0, 0.1), (0.0, 0.0, -1.0), ends)
+        scan = BatchScan(part, [p], sensor)
+        scan.reset()
+        scan.u[0] = scan.u_end[0] + 0.005
+        scan.theta[0] = math.radians(35.0)
+        scan.max_steps[0] = scan.steps[0] + 20
+        for _ in range(20):
+            _, _, term, trunc, info = scan.step(np.zeros((1, 3)))
+        assert scan.centroid[0] < scan.u_end[0] - 0.05
+        if ends == "strip":
+            assert term[0] and info["success"][0]
+        else:
+            assert trunc[0] and not term[0] and not info["success"][0]

@@ -122,7 +122,8 @@ class BatchScan:
         #: blind profiles in a row a scan may take once it has seen the part
         self._gap_steps = np.where(strip, self._first_sight, self.config.max_blind_steps)
         #: a strip pass whose sensor has not moved STALL_M in half a line width's profiles
-        #: stops (0: never): complete where the sensor is past the pass's end, else stalled
+        #: stops (0: never): complete where the sensor is past the pass's end (as at its
+        #: step cap), else stalled
         half_line = math.ceil(0.5 * self.sensor.line_width_m / self.sensor.profile_spacing_m)
         self._stall_steps = np.where(strip, max(half_line, self.config.max_blind_steps), 0)
         self._anchor = np.stack([self.u0, self.h0], axis=1)
@@ -435,7 +436,10 @@ class BatchScan:
         blind = self.blind[idx] >= limit
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
         stalled = self._stalled(idx)
-        success |= stalled & (self.u[idx] >= self.u_end[idx])
+        # a strip pass whose sensor is past the end (its line, pitched, looking back) is
+        # done once it stalls or meets its step cap
+        ends = stalled | ((self._stall_steps[idx] > 0) & (self.steps[idx] >= self.max_steps[idx]))
+        success |= ends & (self.u[idx] >= self.u_end[idx])
         stalled &= ~success
         failed = (out_of_ws | blind | stalled) & ~success
         reward = np.where(failed, -self.config.failure_penalty, reward)
