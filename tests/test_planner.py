@@ -144,29 +144,36 @@ def test_a_coverage_pass_that_makes_no_headway_stops():
     assert runs["centre"].status == "step_cap" and len(runs["centre"]) > 4 * half_line
 
 
-def test_a_coverage_pass_past_its_end_is_complete_once_its_sensor_stops():
-    """The sensor past the pass's end, pitched so that its line looks back 65 mm (the
-    profile's centre short of the end): a pass laid over a patch ends complete once the
-    sensor has not moved for half a line width's profiles; a pass of the paper's does not."""
+def _past_its_end(ends: str):
+    """A scan of a block whose sensor stands 5 mm past its pass's end, pitched 35° so that
+    its line looks back 65 mm (the profile's centre short of the end)."""
     from inspectsdk.scan import BatchScan
     from inspectsdk.testing import boxes_part
 
     part = boxes_part("block", ((0.2, 0.06, 0.02), (0.0, 0.0, 0.01)))
+    p = isk.Pass((-0.04, 0.0, 0.1), (0.04, 0.0, 0.1), (0.0, 0.0, -1.0), ends)
+    scan = BatchScan(part, [p], isk.SensorSpec())
+    scan.reset()
+    scan.u[0] = scan.u_end[0] + 0.005
+    scan.theta[0] = math.radians(35.0)
+    return scan
+
+
+def test_a_coverage_pass_past_its_end_is_complete_once_its_sensor_stops():
+    """The sensor past the pass's end, its line looking back: a pass laid over a patch ends
+    complete once the sensor has not moved for half a line width's profiles; a pass of the
+    paper's does not."""
     sensor = isk.SensorSpec()
     half_line = math.ceil(0.5 * sensor.line_width_m / sensor.profile_spacing_m)
     for ends in ("strip", "centre"):
-        p = isk.Pass((-0.04, 0.0, 0.1), (0.04, 0.0, 0.1), (0.0, 0.0, -1.0), ends)
-        scan = BatchScan(part, [p], sensor)
-        scan.reset()
-        scan.u[0] = scan.u_end[0] + 0.005
-        scan.theta[0] = math.radians(35.0)
-        for k in range(1, half_line + 2):  # the first step moves it: its mark
+        scan = _past_its_end(ends)
+        for _ in range(half_line + 1):  # the first step moves it: its mark
             _, _, term, trunc, info = scan.step(np.zeros((1, 3)))
             assert scan.seen[0] and scan.centroid[0] < scan.u_end[0] - 0.05
             if term[0] or trunc[0]:
                 break
         if ends == "strip":
-            assert k == half_line + 1 and term[0] and info["success"][0]
+            assert scan.steps[0] == half_line + 1 and term[0] and info["success"][0]
         else:
             assert not (term[0] or trunc[0])
 
@@ -174,17 +181,8 @@ def test_a_coverage_pass_past_its_end_is_complete_once_its_sensor_stops():
 def test_a_coverage_pass_past_its_end_at_its_step_cap_is_complete():
     """As above, the step cap met first: complete for a pass laid over a patch, cut short
     (truncated, no success) for a pass of the paper's."""
-    from inspectsdk.scan import BatchScan
-    from inspectsdk.testing import boxes_part
-
-    part = boxes_part("block", ((0.2, 0.06, 0.02), (0.0, 0.0, 0.01)))
-    sensor = isk.SensorSpec()
     for ends in ("strip", "centre"):
-        p = isk.Pass((-0.04, 0.0, 0.1), (0.04, 0.0, 0.1), (0.0, 0.0, -1.0), ends)
-        scan = BatchScan(part, [p], sensor)
-        scan.reset()
-        scan.u[0] = scan.u_end[0] + 0.005
-        scan.theta[0] = math.radians(35.0)
+        scan = _past_its_end(ends)
         scan.max_steps[0] = scan.steps[0] + 20
         for _ in range(20):
             _, _, term, trunc, info = scan.step(np.zeros((1, 3)))
