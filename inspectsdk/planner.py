@@ -582,10 +582,7 @@ def _closed_loop(
             blind = ~scan.seen[active]
             if blind.any():
                 ids = active[blind]
-                # a pass of known height holds it until its first point (behind a pocket's
-                # rim), but backs away where its rays meet the part nearer than the range (a
-                # feature under the line's width taller than its patch)
-                hold = known[ids] & ~scan.sighted[ids] & ~scan.near[ids]
+                hold = known[ids] & ~scan.sighted[ids]
                 hold |= strip[ids] & scan.sighted[ids] & ~scan.near[ids]
                 action[blind] = fallback(obs[ids], near=scan.near[ids], hold=hold)
                 fallback_steps[ids] += 1

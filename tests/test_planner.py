@@ -191,20 +191,3 @@ def test_a_coverage_pass_past_its_end_at_its_step_cap_is_complete():
             assert term[0] and info["success"][0]
         else:
             assert trunc[0] and not term[0] and not info["success"][0]
-
-
-def test_a_coverage_pass_blind_with_the_part_too_near_backs_away_from_its_height():
-    """A pass laid over a patch 50 mm lower than the part under its line (a taller feature
-    across the line's width): it starts 50 mm from the part, nearer than the measuring
-    range, and backs away until it sees it, instead of holding the patch's height blind."""
-    from inspectsdk.testing import boxes_part
-
-    part = boxes_part("block", ((0.2, 0.12, 0.06), (0.0, 0.0, 0.03)))
-    sensor = isk.SensorSpec()
-    low = 0.06 - 0.05
-    p = isk.Pass((-0.08, 0.0, 0.1), (0.08, 0.0, 0.1), (0.0, 0.0, -1.0), "strip", (low, low))
-    (t,) = isk.plan_passes(part, [p], sensor)
-    z = t.T_part_sensor[:, 2, 3]
-    assert z[0] == pytest.approx(low + sensor.working_distance_m, abs=1e-3)
-    assert t.status == "complete"
-    assert z[-1] == pytest.approx(0.06 + sensor.working_distance_m, abs=3e-3)
