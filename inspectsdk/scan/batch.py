@@ -27,8 +27,9 @@ from .rules import (
 )
 
 #: How far a strip pass's sensor must move, in its pass's vertical plane, to count as
-#: headway [m] (:meth:`BatchScan._stalled`).
-STALL_M = 5e-3
+#: headway [m] (:meth:`BatchScan._stalled`): a policy held at a limit moves it a fraction of
+#: a millimetre; one working slowly down a pocket's wall, 3 mm in 100 profiles.
+STALL_M = 1e-3
 
 
 @dataclass
