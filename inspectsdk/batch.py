@@ -20,6 +20,7 @@ import html
 import io
 import json
 import os
+import runpy
 import subprocess
 import sys
 import time
@@ -93,19 +94,24 @@ def plan_one(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartRe
 
 def plan_here(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartResult:
     """The same as :func:`plan_one`, in this process (a Ray task's worker: no interpreter to
-    start per part), the console captured into ``OUT/logs/NAME.log``."""
-    from .cli import main
-
+    start per part): the command run as ``python -m inspectsdk plan ...`` runs it (its
+    ``__main__``, through :mod:`runpy`: this module does not import the CLI, which imports
+    it), the console captured into ``OUT/logs/NAME.log``."""
     folder = Path(out) / name
     log = Path(out) / "logs" / f"{name}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
     stdout, stderr = io.StringIO(), io.StringIO()
+    argv = sys.argv
+    sys.argv = ["inspectsdk", "plan", spec, "--out", str(folder), *plan_args]
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        try:
-            code = main(["plan", spec, "--out", str(folder), *plan_args])
-        except SystemExit as exc:  # argparse's refusal of an argument
-            code = exc.code if isinstance(exc.code, int) else 2
+    code: int = 0
+    try:
+        with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+            runpy.run_module("inspectsdk", run_name="__main__")
+    except SystemExit as exc:  # its exit code, or argparse's refusal of an argument
+        code = exc.code if isinstance(exc.code, int) else 2 if exc.code else 0
+    finally:
+        sys.argv = argv
     seconds = time.perf_counter() - t0
     return _result(spec, name, folder, log, code, seconds, stdout.getvalue() + stderr.getvalue())
 
