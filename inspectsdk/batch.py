@@ -78,9 +78,7 @@ def job_names(parts: Sequence[str]) -> list[str]:
 def plan_one(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartResult:
     """``inspectsdk plan SPEC --out OUT/NAME *plan_args``, in a process of its own (a crash
     takes only its part), its console kept in ``OUT/logs/NAME.log``."""
-    folder = Path(out) / name
-    log = Path(out) / "logs" / f"{name}.log"
-    log.parent.mkdir(parents=True, exist_ok=True)
+    folder, log = _part_paths(out, name)
     t0 = time.perf_counter()
     run = subprocess.run(
         [sys.executable, "-m", "inspectsdk", "plan", spec, "--out", str(folder), *plan_args],
@@ -97,9 +95,7 @@ def plan_here(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartR
     start per part): the command run as ``python -m inspectsdk plan ...`` runs it (its
     ``__main__``, through :mod:`runpy`: this module does not import the CLI, which imports
     it), the console captured into ``OUT/logs/NAME.log``."""
-    folder = Path(out) / name
-    log = Path(out) / "logs" / f"{name}.log"
-    log.parent.mkdir(parents=True, exist_ok=True)
+    folder, log = _part_paths(out, name)
     stdout, stderr = io.StringIO(), io.StringIO()
     argv = sys.argv
     sys.argv = ["inspectsdk", "plan", spec, "--out", str(folder), *plan_args]
@@ -114,6 +110,13 @@ def plan_here(spec: str, name: str, out: str, plan_args: Sequence[str]) -> PartR
         sys.argv = argv
     seconds = time.perf_counter() - t0
     return _result(spec, name, folder, log, code, seconds, stdout.getvalue() + stderr.getvalue())
+
+
+def _part_paths(out: str, name: str) -> tuple[Path, Path]:
+    """A part's folder ``OUT/NAME`` and its log ``OUT/logs/NAME.log`` (its folder made)."""
+    log = Path(out) / "logs" / f"{name}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    return Path(out) / name, log
 
 
 def _result(

@@ -273,23 +273,11 @@ def evaluate(
         opt = sensor.profile_spacing_m
         n_pts = len(ed)
         cov_cells = sum(int((m > 0).sum()) for m in maps)
-
-        def stat(fn, arr: np.ndarray, scale: float) -> float:
-            return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
-
-        def mae_median(arr: np.ndarray, scale: float, absolute: bool = True) -> tuple[float, float]:
-            """(mean of |arr| (of arr where not ``absolute``), median), scaled; summed in float64
-            without a float64 copy of the (float32) errors."""
-            if not len(arr):
-                return float("nan"), float("nan")
-            mean = float(np.mean(np.abs(arr) if absolute else arr, dtype=np.float64))
-            return mean * scale, median(arr) * scale
-
         if n_pts == 0:
             log.warning("the scan has no valid point: every metric is NaN")
         deg = 180 / np.pi
-        distance, orientation = mae_median(ed, 1e3), mae_median(ea, deg)
-        incidence, across = mae_median(inc, deg, absolute=False), mae_median(ex, deg)
+        distance, orientation = _mae_median(ed, 1e3), _mae_median(ea, deg)
+        incidence, across = _mae_median(inc, deg, absolute=False), _mae_median(ex, deg)
         cov = cov_of_cloud.result()
     return Metrics(
         distance_mae_mm=distance[0],
@@ -300,9 +288,9 @@ def evaluate(
         incidence_median_deg=incidence[1],
         across_tilt_mae_deg=across[0],
         across_tilt_median_deg=across[1],
-        spacing_mean_mm=stat(np.mean, sp, 1e3),
-        spacing_std_mm=stat(np.std, sp, 1e3),
-        spacing_within_50pct=stat(lambda s: np.mean(np.abs(s - opt) <= 0.5 * opt), sp, 1.0),
+        spacing_mean_mm=_stat(np.mean, sp, 1e3),
+        spacing_std_mm=_stat(np.std, sp, 1e3),
+        spacing_within_50pct=_stat(lambda s: np.mean(np.abs(s - opt) <= 0.5 * opt), sp, 1.0),
         coverage=covered / target if target else float("nan"),
         surface_coverage=cov.share,
         density_per_mm2=n_pts / (cov_cells * cell_mm**2) if cov_cells else 0.0,
@@ -322,6 +310,20 @@ def evaluate(
         density_maps=tuple(maps),
         coverage_map=cov,
     )
+
+
+def _stat(fn, arr: np.ndarray, scale: float) -> float:
+    """``fn`` of ``arr`` in float64, scaled; NaN for an empty array."""
+    return float(fn(arr.astype(np.float64))) * scale if len(arr) else float("nan")
+
+
+def _mae_median(arr: np.ndarray, scale: float, absolute: bool = True) -> tuple[float, float]:
+    """(mean of |arr| (of arr where not ``absolute``), median), scaled; summed in float64
+    without a float64 copy of the (float32) errors; NaNs for an empty array."""
+    if not len(arr):
+        return float("nan"), float("nan")
+    mean = float(np.mean(np.abs(arr) if absolute else arr, dtype=np.float64))
+    return mean * scale, median(arr) * scale
 
 
 def _score_block(prof, Tb, sensor: SensorSpec, frame, grid, cloud_stride: int, counts):

@@ -119,14 +119,15 @@ class BatchScan:
             if self.first_sight_steps is None
             else self.first_sight_steps
         )
-        strip = np.array([p.ends == "strip" for p in self.passes], dtype=bool)
+        #: the passes laid over a patch (ends "strip", ``plan_coverage``'s)
+        self._strip = strip = np.array([p.ends == "strip" for p in self.passes], dtype=bool)
         #: blind profiles in a row a scan may take once it has seen the part
         self._gap_steps = np.where(strip, self._first_sight, self.config.max_blind_steps)
-        #: a strip pass whose sensor has not moved STALL_M in half a line width's profiles
-        #: stops (0: never): complete where the sensor is past the pass's end (as at its
+        #: a strip pass whose sensor has not moved STALL_M in this many profiles (half a
+        #: line width's) stops: complete where the sensor is past the pass's end (as at its
         #: step cap), else stalled
         half_line = math.ceil(0.5 * self.sensor.line_width_m / self.sensor.profile_spacing_m)
-        self._stall_steps = np.where(strip, max(half_line, self.config.max_blind_steps), 0)
+        self._stall_steps = max(half_line, self.config.max_blind_steps)
         self._anchor = np.stack([self.u0, self.h0], axis=1)
         self._anchor_step = np.zeros(n, dtype=np.int64)
         #: the last profile saw no point, and some of its rays met the part nearer than
@@ -387,7 +388,7 @@ class BatchScan:
         self._anchor[idx[moved]] = here[moved]
         self._anchor_step[idx[moved]] = self.steps[idx[moved]]
         waited = self.steps[idx] - self._anchor_step[idx]
-        return (self._stall_steps[idx] > 0) & (waited >= self._stall_steps[idx])
+        return self._strip[idx] & (waited >= self._stall_steps)
 
     def step(self, action: np.ndarray, idx: np.ndarray | None = None):
         """Apply (k, 3) actions in [-1, 1] to scans ``idx``, (k, 4) under
@@ -437,15 +438,16 @@ class BatchScan:
         blind = self.blind[idx] >= limit
         success = np.where(self.seen[idx], self.centroid[idx], self.u[idx]) >= self.u_end[idx]
         stalled = self._stalled(idx)
+        at_cap = self.steps[idx] >= self.max_steps[idx]
         # a strip pass whose sensor is past the end (its line, pitched, looking back) is
         # done once it stalls or meets its step cap
-        ends = stalled | ((self._stall_steps[idx] > 0) & (self.steps[idx] >= self.max_steps[idx]))
+        ends = stalled | (self._strip[idx] & at_cap)
         success |= ends & (self.u[idx] >= self.u_end[idx])
         stalled &= ~success
         failed = (out_of_ws | blind | stalled) & ~success
         reward = np.where(failed, -self.config.failure_penalty, reward)
         terminated = success | failed
-        truncated = ~terminated & (self.steps[idx] >= self.max_steps[idx])
+        truncated = ~terminated & at_cap
         info = {
             "r_d": r_d,
             "r_theta": r_t,

@@ -42,7 +42,7 @@ class EmbreeCaster:
         bad = np.flatnonzero((face >= 0) & ~(t >= 0))
         if bad.size:
             t[bad] = self._scene.run(
-                (o[bad] - self._offset).astype(np.float32),
+                self._f32(o[bad]),
                 d[bad].astype(np.float32),
                 query="DISTANCE",
             )
