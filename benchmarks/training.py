@@ -9,10 +9,12 @@ correction at the set point (``TrainConfig.zero_at_rest``); where the exported p
 rest; and what it costs the robot on the pen holder (profiles, pitch jitter, UR3e
 motion time). Target (issue 3): <= 15 min on 2 cores.
 
-``--speed``: the training's steps per second beside SB3's PPO on a trivial environment of the
-same spaces, the same PPO settings and envs, in the same run (one process, DummyVecEnv; and
-in subprocesses, SubprocVecEnv as the training's): N steps each (16 384 by default), median
-over ``--repeats``. Target (issue 21): >= 0.6 of the one-process trivial figure.
+``--speed``: the training's steps per second — its envs stepped in one batched scan
+(ScanVecEnv, the default) and one process each (SubprocVecEnv) — beside SB3's PPO on a
+trivial environment of the same spaces, the same PPO settings and envs, in the same run (one
+process, DummyVecEnv; and in subprocesses, SubprocVecEnv): N steps each (16 384 by default),
+median over ``--repeats``; and whether the two ways trained the same network, to the bit.
+Target (issue 21): >= 0.6 of the one-process trivial figure.
 
     python benchmarks/training.py [--out runs/benchmark] [--timesteps N]
     python benchmarks/training.py --report runs/default   # print an earlier run's figures
@@ -158,6 +160,7 @@ def speed(steps: int, repeats: int) -> None:
     import statistics
     import tempfile
     import time
+    import zipfile
 
     import gymnasium as gym
     import numpy as np
@@ -196,26 +199,42 @@ def speed(steps: int, repeats: int) -> None:
         return steps / dt
 
     print(f"machine: {machine()}")
-    runs: dict[str, list[float]] = {"ours": [], "trivial, one process": [], "trivial, subprocs": []}
+    runs: dict[str, list[float]] = {
+        "ours": [],
+        "ours, subprocs": [],
+        "trivial, one process": [],
+        "trivial, subprocs": [],
+    }
+    same = []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
-            path = train(cfg, tmp, progress=False, evaluate_parts=False)
-            meta = json.loads(path.with_suffix(".json").read_text())
-            runs["ours"].append(meta["training"]["steps_per_second"])
+            nets = []
+            for key, vec_env in (("ours", "batch"), ("ours, subprocs", "subprocess")):
+                path = train(
+                    cfg, Path(tmp) / key, progress=False, evaluate_parts=False, vec_env=vec_env
+                )
+                meta = json.loads(path.with_suffix(".json").read_text())
+                runs[key].append(meta["training"]["steps_per_second"])
+                with zipfile.ZipFile(path.parent / "model.zip") as z:
+                    nets.append(z.read("policy.pth"))
+            same.append(nets[0] == nets[1])
         runs["trivial, one process"].append(trivial(DummyVecEnv))
         runs["trivial, subprocs"].append(trivial(SubprocVecEnv))
     med = {k: statistics.median(v) for k, v in runs.items()}
     print(
         f"training speed, {cfg.n_envs} envs, {steps} steps, median of {repeats}: ours "
-        f"{med['ours']:.0f} steps/s (SubprocVecEnv); trivial env {med['trivial, one process']:.0f} "
-        f"steps/s in one process, {med['trivial, subprocs']:.0f} in subprocesses"
+        f"{med['ours']:.0f} steps/s (ScanVecEnv), {med['ours, subprocs']:.0f} (SubprocVecEnv); "
+        f"trivial env {med['trivial, one process']:.0f} steps/s in one process, "
+        f"{med['trivial, subprocs']:.0f} in subprocesses"
     )
     ratio = med["ours"] / med["trivial, one process"]
     print(
         f"ratio to the one-process trivial env {ratio:.2f} (target >= 0.6: "
         f"{'met' if ratio >= 0.6 else 'NOT met'}); to the subprocess one "
-        f"{med['ours'] / med['trivial, subprocs']:.2f}"
+        f"{med['ours'] / med['trivial, subprocs']:.2f}; ScanVecEnv / SubprocVecEnv "
+        f"{med['ours'] / med['ours, subprocs']:.2f}"
     )
+    print(f"the same network from both, to the bit: {sum(same)} of {repeats} runs")
 
 
 def motion_cost(path: Path) -> None:

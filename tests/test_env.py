@@ -495,3 +495,97 @@ def test_the_held_advance_scans_the_pen_holder_more_evenly():
     assert off.spacing_std_mm > 0.35 and held.spacing_std_mm < 0.85 * off.spacing_std_mm
     assert held.coverage > off.coverage + 0.01
     assert held.distance_mae_mm < off.distance_mae_mm
+
+
+def _monitored(i, folder, length_m=0.15):
+    """A thunk of a residual env on short random surfaces (episodes of a few hundred
+    steps), under SB3's Monitor as the training wraps it."""
+    from stable_baselines3.common.monitor import Monitor
+
+    from inspectsdk.rl.config import TrainConfig, base_controller
+
+    cfg = TrainConfig()
+
+    def thunk():
+        env = ProfilometerEnv(
+            S, cfg.env, 0.3, length_m, residual=True, base=base_controller(cfg, S)
+        )
+        return Monitor(env, str(folder / f"env{i}"), info_keywords=("success",))
+
+    return thunk
+
+
+def test_envs_stepped_in_one_batched_scan_step_as_each_alone(tmp_path):
+    """ScanVecEnv (the envs' rows in one BatchScan, their next episodes set up in a
+    worker) returns what the envs stepped one by one return, to the bit, across resets;
+    their Monitors log the same episodes."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from inspectsdk.rl.vec import ScanVecEnv
+
+    (tmp_path / "one").mkdir()
+    (tmp_path / "batch").mkdir()
+    one = DummyVecEnv([_monitored(i, tmp_path / "one") for i in range(3)])
+    batch = ScanVecEnv([_monitored(i, tmp_path / "batch") for i in range(3)])
+    try:
+        for v in (one, batch):
+            v.seed(11)
+        assert np.array_equal(one.reset(), batch.reset())
+        rng = np.random.default_rng(5)
+        ended = 0
+        for k in range(700):
+            a = (0.3 * rng.uniform(-1, 1, (3, 3))).astype(np.float32)
+            o1, r1, d1, i1 = one.step(a)
+            o2, r2, d2, i2 = batch.step(a)
+            assert np.array_equal(o1, o2), k
+            # DummyVecEnv keeps rewards in float32; ScanVecEnv in float64, as SubprocVecEnv
+            assert r2.dtype == np.float64 and np.array_equal(r1, r2.astype(np.float32)), k
+            assert np.array_equal(d1, d2), k
+            for x, y in zip(i1, i2, strict=True):
+                assert x.keys() == y.keys(), k
+                for key in x.keys() - {"episode"}:
+                    assert np.array_equal(x[key], y[key]), (k, key)
+            ended += int(d1.sum())
+        assert ended >= 2  # the check crossed resets
+    finally:
+        one.close()
+        batch.close()
+
+    def episodes(folder):
+        return [
+            [line.split(",")[:2] + line.split(",")[3:] for line in f.read_text().splitlines()[2:]]
+            for f in sorted(folder.glob("*.monitor.csv"))
+        ]
+
+    assert episodes(tmp_path / "one") == episodes(tmp_path / "batch")  # r, l, success
+
+
+def test_a_dead_prefetch_worker_is_reported(tmp_path):
+    from inspectsdk.rl.vec import ScanVecEnv
+
+    venv = ScanVecEnv([_monitored(i, tmp_path) for i in range(2)])
+    try:
+        venv._prefetch._proc.kill()
+        venv._prefetch._proc.join()
+        with pytest.raises(RuntimeError, match="prefetch worker died"):
+            venv.reset()
+    finally:
+        venv.close()
+
+
+def test_a_stack_holds_each_scans_state_and_refuses_what_it_cannot_step():
+    part = random_surface(np.random.default_rng(2), 0.15)
+    scan = BatchScan(part, [isk.centre_pass(part)] * 3, S, CFG)
+    # every array of one row per pass is in the state a stack joins and put replaces
+    rows = {k for k, v in vars(scan).items() if isinstance(v, np.ndarray) and len(v) == 3}
+    from inspectsdk.scan.batch import PER_SCAN
+
+    assert rows == set(PER_SCAN)
+    with pytest.raises(ValueError, match="scan 0 has 3 passes"):
+        BatchScan.stack([scan])
+    one = BatchScan(part, [isk.centre_pass(part)], S, CFG)
+    other = BatchScan(part, [isk.centre_pass(part)], S, EnvConfig(noise=False))
+    with pytest.raises(ValueError, match="scan 1's sensor or config"):
+        BatchScan.stack([one, other])
+    with pytest.raises(ValueError, match="put a one-pass scan into a stack"):
+        one.put(0, one)

@@ -349,3 +349,25 @@ def test_compiled_plane_solve_equals_numpy_to_the_bit():
     assert np.isinf(t_ref[k]).sum() >= 3 and np.isnan(t_ref[k]).any()
     assert np.array_equal(t, t_ref, equal_nan=True)
     assert np.array_equal(n, n_ref, equal_nan=True)
+
+
+def test_a_pickled_embree_caster_casts_the_same_rays():
+    """The caster travels between processes as its arrays and builds its scene again."""
+    import pickle
+
+    from inspectsdk.simulate import get_raycaster
+
+    part = isk.parts.random_surface(np.random.default_rng(4), 0.15)
+    caster = get_raycaster(part, "embree")
+    copy = pickle.loads(pickle.dumps(caster))
+    rng = np.random.default_rng(0)
+    o = np.column_stack(
+        [rng.uniform(-0.08, 0.08, 500), rng.uniform(-0.07, 0.07, 500), np.full(500, 0.3)]
+    )
+    d = np.tile([0.0, 0.0, -1.0], (500, 1)) + rng.normal(0, 0.2, (500, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    for a, b in zip(caster.first_hit(o, d), copy.first_hit(o, d), strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+    assert (np.isfinite(caster.first_hit(o, d)[0])).sum() > 100
+    dist = np.full(500, 0.25)
+    assert np.array_equal(caster.occluded(o, d, dist), copy.occluded(o, d, dist))

@@ -398,3 +398,25 @@ def test_seeds_on_a_local_ray_pick_by_the_selection_rule(tmp_path):
     with pytest.raises(ValueError, match="no-ray"):
         train_seeds(cfg, [0, 1], tmp_path / "here", use_ray=False, address="auto")
     assert not (tmp_path / "here").exists()
+
+
+@pytest.mark.slow  # two PPO runs
+def test_a_run_on_the_batched_envs_is_the_run_on_subprocess_envs(tmp_path):
+    """train(vec_env="batch") (the default for n_envs > 1) and "subprocess" train the same
+    network, to the bit, and log the same episodes."""
+    import zipfile
+
+    from inspectsdk.rl import train
+
+    cfg = _smoke_config(n_envs=2, total_timesteps=1024, surface_length_m=0.12)
+    nets, logs = [], []
+    for vec_env in ("batch", "subprocess"):
+        path = train(cfg, tmp_path / vec_env, progress=False, evaluate_parts=False, vec_env=vec_env)
+        with zipfile.ZipFile(path.parent / "model.zip") as z:
+            nets.append(z.read("policy.pth"))
+        meta = json.loads(path.with_suffix(".json").read_text())["training"]
+        logs.append((meta["episodes"], meta.get("final_mean_reward")))
+    assert nets[0] == nets[1]
+    assert logs[0] == logs[1] and logs[0][0] >= 1
+    with pytest.raises(ValueError, match="vec_env='threads'"):
+        train(cfg, tmp_path / "bad", vec_env="threads")

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import gymnasium as gym
 import numpy as np
 
@@ -57,21 +59,32 @@ class ProfilometerEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (action_dim(self.config),), np.float32)
         self._scan: BatchScan | None = None
         self._training_piece: Part | None = None
+        #: where reset takes its scan from, given its seed (a vector env's worker,
+        #: :class:`~inspectsdk.rl.vec.ScanVecEnv`); None: :meth:`new_scan`
+        self.fetch: Callable[[int | None], BatchScan] | None = None
+        #: the result of this env's row of a batched step, which :meth:`step` returns
+        #: (:class:`~inspectsdk.rl.vec.ScanVecEnv`)
+        self.stepped: tuple | None = None
+
+    def training_piece(self) -> Part:
+        """The training piece (:func:`~inspectsdk.parts.training_piece`), built once."""
+        if self._training_piece is None:
+            self._training_piece = training_piece()
+        return self._training_piece
 
     def _draw_part(self) -> Part:
         if self.fixed_part is not None:
             return self.fixed_part
         if self.np_random.random() < self.p_training_piece:
-            if self._training_piece is None:
-                self._training_piece = training_piece()
-            return self._training_piece
+            return self.training_piece()
         across = "any" if self.config.roll else None
         return random_surface(self.np_random, self.surface_length_m, across=across)
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+    def new_scan(self) -> BatchScan:
+        """The next episode's scan, after its first profile: a surface and a noise seed
+        drawn from :attr:`np_random`."""
         part = self._draw_part()
-        self._scan = BatchScan(
+        scan = BatchScan(
             part,
             [centre_pass(part)],
             self.sensor,
@@ -79,11 +92,21 @@ class ProfilometerEnv(gym.Env):
             backend=self.backend,
             seed=int(self.np_random.integers(2**31)),
         )
-        self._obs = self._scan.reset()[0]
+        scan.reset()
+        return scan
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._scan = self.new_scan() if self.fetch is None else self.fetch(seed)
+        self._obs = self._scan.observation()[0]
         return self._obs, {}
 
     def step(self, action):
         assert self._scan is not None, "call reset() first"
+        if self.stepped is not None:  # a vector env stepped this env's row
+            row, self.stepped = self.stepped, None
+            self._obs = row[0]
+            return row
         a = np.asarray(action, np.float64)
         if self.residual:  # the agent corrects the controller's action
             a = residual_action(self._obs, a, self.base)

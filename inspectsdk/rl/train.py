@@ -28,7 +28,9 @@ from .selection import measure, select_checkpoint, selection_reference
 log = logging.getLogger(__name__)
 
 
-def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path):
+def _make_env(
+    cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path, reset: bool = True
+):
     def thunk():
         from stable_baselines3.common.monitor import Monitor
 
@@ -42,7 +44,8 @@ def _make_env(cfg: TrainConfig, sensor: SensorSpec, rank: int, monitor_dir: Path
             backend=cfg.backend,
         )
         wrapped = Monitor(env, str(monitor_dir / f"env{rank}"), info_keywords=("success",))
-        wrapped.reset(seed=cfg.seed + rank)
+        if reset:
+            wrapped.reset(seed=cfg.seed + rank)
         return wrapped
 
     return thunk
@@ -77,8 +80,13 @@ def train(
     sensor: SensorSpec | None = None,
     progress: bool = True,
     evaluate_parts: bool = True,
+    vec_env: str = "batch",
 ) -> Path:
-    """Train a PPO policy, export it and measure it. Returns the ONNX file's path."""
+    """Train a PPO policy, export it and measure it. Returns the ONNX file's path.
+
+    ``vec_env``: how the ``n_envs`` > 1 envs step — "batch", together in this process
+    (:class:`~inspectsdk.rl.vec.ScanVecEnv`), or "subprocess", one process each (SB3's
+    ``SubprocVecEnv``). Both give the same run, to the bit."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
@@ -90,8 +98,19 @@ def train(
     out = Path(out_dir)
     (out / "monitor").mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
-    fns = [_make_env(config, sensor, i, out / "monitor") for i in range(config.n_envs)]
-    venv = SubprocVecEnv(fns) if config.n_envs > 1 else DummyVecEnv(fns)
+    if vec_env not in ("batch", "subprocess"):
+        raise ValueError(f"train(vec_env={vec_env!r}): use 'batch' or 'subprocess'")
+    batch = vec_env == "batch" and config.n_envs > 1
+    fns = [
+        _make_env(config, sensor, i, out / "monitor", reset=not batch) for i in range(config.n_envs)
+    ]
+    venv: DummyVecEnv | SubprocVecEnv
+    if batch:
+        from .vec import ScanVecEnv
+
+        venv = ScanVecEnv(fns)
+    else:
+        venv = SubprocVecEnv(fns) if config.n_envs > 1 else DummyVecEnv(fns)
 
     class Bar(BaseCallback):
         def _on_training_start(self) -> None:

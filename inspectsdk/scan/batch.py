@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -14,7 +15,7 @@ from ..part import Part
 from ..passes import END_LANES, Pass, strip_heights
 from ..sensor import SensorSpec
 from ..simulate import get_raycaster
-from ..simulate.profiles import _simulate
+from ..simulate.profiles import RowCasters, _simulate
 from .config import PREVIEW_RAYS, EnvConfig, observation_mask
 from .rules import (
     clip_action,
@@ -30,6 +31,14 @@ from .rules import (
 #: headway [m] (:meth:`BatchScan._stalled`): a policy held at a limit moves it a fraction of
 #: a millimetre; one working slowly down a pocket's wall, 3 mm in 100 profiles.
 STALL_M = 1e-3
+
+#: A scan's state, one row per pass: what :meth:`BatchScan.stack` joins and
+#: :meth:`BatchScan.put` replaces.
+PER_SCAN = (
+    "d", "up", "R0", "origin", "u0", "u_end", "u", "h0", "h", "theta", "phi", "beta",
+    "prev_c", "blind", "sighted", "_strip", "_gap_steps", "_anchor", "_anchor_step", "near",
+    "steps", "max_steps", "D", "alpha", "ds", "seen", "centroid", "alpha_ahead", "D_ahead",
+)  # fmt: skip
 
 
 @dataclass
@@ -143,6 +152,10 @@ class BatchScan:
             + 10
         )
         self._calls = 0
+        #: a stack's rows (:meth:`stack`): each one's caster, noise seed and calls so far
+        self._rows: list | None = None
+        self._row_seed = np.zeros(0, dtype=np.int64)
+        self._row_calls = np.zeros(0, dtype=np.int64)
         self.D = np.full(n, np.nan)
         self.alpha = np.zeros(n)
         self.ds = np.zeros(n)
@@ -151,6 +164,54 @@ class BatchScan:
         self.alpha_ahead = np.zeros(n)
         self.D_ahead = np.full(n, np.nan)
         self._preview_rays = replace(self.sensor, n_points=PREVIEW_RAYS).ray_directions_sensor
+
+    # -- many parts -------------------------------------------------------------------------
+    @classmethod
+    def stack(cls, scans: Sequence[BatchScan]) -> BatchScan:
+        """One batch of one-pass scans of their own parts (the training envs, one scan
+        each): row i steps as ``scans[i]`` would alone, to the bit — its rays cast on its
+        own part, its noise drawn from its own seed and count of profiles. The scans share
+        their sensor and config, and watch no floor nor housing."""
+        if not scans:
+            raise ValueError("BatchScan.stack: no scans")
+        first = scans[0]
+        for k, sc in enumerate(scans):
+            if sc.n != 1:
+                raise ValueError(
+                    f"BatchScan.stack: scan {k} has {sc.n} passes; stack one-pass scans"
+                )
+            if (sc.sensor, sc.config) != (first.sensor, first.config):
+                raise ValueError(f"BatchScan.stack: scan {k}'s sensor or config is not scan 0's")
+            if sc.floor_z_m is not None or sc.housing_check is not None:
+                raise ValueError(f"BatchScan.stack: scan {k} watches a floor or housing")
+        out = copy.copy(first)
+        out.passes = [sc.passes[0] for sc in scans]
+        out.n = len(scans)
+        for name in PER_SCAN:
+            setattr(out, name, np.concatenate([getattr(sc, name) for sc in scans]))
+        out._rows = [sc._caster for sc in scans]
+        out._row_seed = np.array([sc.seed for sc in scans], dtype=np.int64)
+        out._row_calls = np.array([sc._calls for sc in scans], dtype=np.int64)
+        return out
+
+    def put(self, i: int, scan: BatchScan) -> None:
+        """Row ``i`` of a stack (:meth:`stack`) becomes the one-pass ``scan``, as it is."""
+        if self._rows is None or scan.n != 1:
+            raise ValueError("BatchScan.put: put a one-pass scan into a stack")
+        for name in PER_SCAN:
+            getattr(self, name)[i] = getattr(scan, name)[0]
+        self.passes = [*self.passes[:i], scan.passes[0], *self.passes[i + 1 :]]
+        self._rows[i] = scan._caster
+        self._row_seed[i], self._row_calls[i] = scan.seed, scan._calls
+
+    def _cast(self, idx: np.ndarray):
+        """The caster, noise seed and stream of the next profile of scans ``idx``."""
+        if self._rows is None:
+            self._calls += 1
+            return self._caster, self.seed, self._calls - 1
+        calls = self._row_calls[idx].copy()
+        self._row_calls[idx] += 1
+        return RowCasters([self._rows[i] for i in idx]), self._row_seed[idx], calls
 
     # -- geometry ---------------------------------------------------------------------------
     def poses(self, idx: np.ndarray | None = None) -> np.ndarray:
@@ -273,10 +334,8 @@ class BatchScan:
         T = self.poses(idx)
         self.last_poses = T  # the poses of the profiles just simulated, for idx
         # rigid by construction: skip the pose checks and the per-call caster lookup
-        prof = _simulate(
-            self._caster, T, self.obs_sensor, self.config.noise, self.seed, 1, self._calls
-        )
-        self._calls += 1
+        caster, seed, stream = self._cast(idx)
+        prof = _simulate(caster, T, self.obs_sensor, self.config.noise, seed, 1, stream)
         v = prof.valid
         cnt = v.sum(axis=1)
         seen = cnt > 0
@@ -304,9 +363,9 @@ class BatchScan:
             close = (prof.depth < self.sensor.depth_min_m).any(axis=1)
         self.near[idx] = ~seen & close
         if self.config.preview_m > 0:
-            self._preview(idx, T)
+            self._preview(idx, T, caster)
 
-    def _preview(self, idx: np.ndarray, T: np.ndarray) -> None:
+    def _preview(self, idx: np.ndarray, T: np.ndarray, caster) -> None:
         """α and D ``preview_m`` ahead along each pass (EnvConfig.preview_m): D and α
         (D by EnvConfig.depth_statistic) of the first hits, inside the measuring range, of
         :data:`PREVIEW_RAYS` rays of the laser fan cast from the mesh at the present height
@@ -316,9 +375,11 @@ class BatchScan:
         R, o = T[:, :3, :3], T[:, :3, 3] + self.config.preview_m * self.d[idx]
         ds = self._preview_rays
         m, k = len(idx), len(ds)
-        t, _, normal = self._caster.first_hit(
-            np.repeat(o, k, axis=0), (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
-        )
+        o, d = np.repeat(o, k, axis=0), (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
+        if isinstance(caster, RowCasters):
+            t, _, normal = caster.first_hit(o, d, np.arange(m).repeat(k))
+        else:
+            t, _, normal = caster.first_hit(o, d)
         depth = (t.reshape(m, k) * ds[:, 2]).reshape(-1)
         with np.errstate(invalid="ignore"):
             v = (np.isfinite(t) & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)).reshape(m, k)

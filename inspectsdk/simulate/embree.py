@@ -17,19 +17,31 @@ class EmbreeCaster:
     thread_safe = True
 
     def __init__(self, mesh: trimesh.Trimesh):
-        from embreex import mesh_construction, rtcore_scene
-
         # centre the float32 copy on the part for the best precision
         self._offset = np.asarray(mesh.bounds, dtype=np.float64).mean(axis=0)
-        self._scene = rtcore_scene.EmbreeScene()
-        mesh_construction.TriangleMesh(
-            scene=self._scene,
-            vertices=(np.asarray(mesh.vertices) - self._offset).astype(np.float32),
-            indices=np.asarray(mesh.faces, dtype=np.int32),
-        )
+        self._vertices = (np.asarray(mesh.vertices) - self._offset).astype(np.float32)
+        self._faces = np.asarray(mesh.faces, dtype=np.int32)
         self._normals = np.ascontiguousarray(mesh.face_normals, dtype=np.float64)
         # each face's plane: n·x = c
         self._plane_c = np.einsum("ij,ij->i", self._normals, mesh.triangles[:, 0, :])
+        self._build()
+
+    def _build(self) -> None:
+        from embreex import mesh_construction, rtcore_scene
+
+        self._scene = rtcore_scene.EmbreeScene()
+        mesh_construction.TriangleMesh(
+            scene=self._scene, vertices=self._vertices, indices=self._faces
+        )
+
+    # pickled as its arrays (a worker process sets up a scan, :mod:`inspectsdk.rl.vec`);
+    # the scene is built again from them
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in vars(self).items() if k != "_scene"}
+
+    def __setstate__(self, state: dict) -> None:
+        vars(self).update(state)
+        self._build()
 
     def first_hit(
         self, origins: np.ndarray, directions: np.ndarray

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -102,17 +104,62 @@ def simulate_profiles(
     return _simulate(get_raycaster(part, backend), T, sensor, noise, seed, threads, noise_stream)
 
 
+class RowCasters:
+    """One ray caster per profile row, for n scans of n parts simulated in one call
+    (:meth:`inspectsdk.scan.BatchScan.stack`): the rays of row r are cast on
+    ``casters[r]``, each run of rows that share a caster in one query."""
+
+    thread_safe = False
+
+    def __init__(self, casters: Sequence[RayCaster]):
+        self.casters = list(casters)
+        # each row's first row with the same caster: runs of equal keys share a query
+        first: dict[int, int] = {}
+        self._key = np.array([first.setdefault(id(c), r) for r, c in enumerate(self.casters)])
+
+    def _runs(self, rows: np.ndarray) -> list[tuple[int, int, RayCaster]]:
+        """(start, stop, caster) over the rays, ``rows`` (ascending) the row of each."""
+        if len(rows) == 0:
+            return []
+        key = self._key[rows]
+        cut = np.concatenate([[0], np.flatnonzero(key[1:] != key[:-1]) + 1, [len(rows)]])
+        return [(int(a), int(b), self.casters[rows[a]]) for a, b in itertools.pairwise(cut)]
+
+    def first_hit(
+        self, origins: np.ndarray, directions: np.ndarray, rows: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`RayCaster.first_hit` of each ray on the caster of its row."""
+        hits = [c.first_hit(origins[a:b], directions[a:b]) for a, b, c in self._runs(rows)]
+        if not hits:
+            return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        t, face, normal = zip(*hits, strict=True)
+        return np.concatenate(t), np.concatenate(face), np.concatenate(normal)
+
+    def occluded(
+        self, origins: np.ndarray, directions: np.ndarray, max_distance: np.ndarray, rows
+    ) -> np.ndarray:
+        """:meth:`RayCaster.occluded` of each ray on the caster of its row."""
+        out = np.zeros(len(rows), dtype=bool)
+        for a, b, c in self._runs(rows):
+            out[a:b] = c.occluded(origins[a:b], directions[a:b], max_distance[a:b])
+        return out
+
+
 def _simulate(
-    caster: RayCaster,
+    caster: RayCaster | RowCasters,
     T: np.ndarray,
     sensor: SensorSpec,
     noise: bool,
-    seed: int,
+    seed: int | np.ndarray,
     threads: int | None,
-    noise_stream: int,
+    noise_stream: int | np.ndarray,
 ) -> Profiles:
     """:func:`simulate_profiles` on checked (n, 4, 4) poses and a ready caster (the
-    planner's inner loop builds its poses itself and calls this once per step)."""
+    planner's inner loop builds its poses itself and calls this once per step).
+
+    With :class:`RowCasters`, ``seed`` and ``noise_stream`` are (n,) arrays: each row is
+    simulated, noise included, as it would be alone, as the only pose of a call with its
+    seed and stream."""
     n, N = len(T), sensor.n_points
     out = Profiles(
         T_part_sensor=T,
@@ -139,13 +186,13 @@ def _simulate(
 class _ChunkWork:
     def __init__(
         self,
-        caster: RayCaster,
+        caster: RayCaster | RowCasters,
         sensor: SensorSpec,
         T: np.ndarray,
         out: Profiles,
         noise: bool,
-        seed: int,
-        stream: int = 0,
+        seed: int | np.ndarray,
+        stream: int | np.ndarray = 0,
     ):
         self.caster, self.sensor, self.T, self.out = caster, sensor, T, out
         self.noise, self.seed, self.stream = noise, seed, stream
@@ -160,27 +207,36 @@ class _ChunkWork:
         R, o = T[:, :3, :3], T[:, :3, 3]
         d = (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
         orig = np.repeat(o, N, axis=0)
-        t, face, normal = self.caster.first_hit(orig, d)
+        if isinstance(self.caster, RowCasters):
+            t, face, normal = self.caster.first_hit(orig, d, np.arange(i0, i1).repeat(N))
+        else:
+            t, face, normal = self.caster.first_hit(orig, d)
         cam = o + R @ s.camera_position_sensor  # (m, 3)
         depth, p, idx, c_o, c_u, c_len = compiled(profile_rays)(
             np.ascontiguousarray(t, dtype=np.float64), np.ascontiguousarray(o), d,
             np.ascontiguousarray(normal, dtype=np.float64), self.ds_z, cam, N, s.depth_min_m,
             s.depth_max_m, self.cos_max, _CAMERA_RAY_EPS_M,
         )  # fmt: skip
-        blocked = self.caster.occluded(c_o, c_u, c_len)
+        if isinstance(self.caster, RowCasters):
+            blocked = self.caster.occluded(c_o, c_u, c_len, i0 + idx // N)
+        else:
+            blocked = self.caster.occluded(c_o, c_u, c_len)
         valid = np.zeros(m * N, dtype=bool)
         valid[idx[~blocked]] = True
         if self.noise:
             vi = np.flatnonzero(valid)
-            rng = np.random.default_rng([self.seed, self.stream, i0])
-            dz = rng.normal(0.0, s.depth_noise_sigma_m, len(vi)) + speckle(
-                p[vi],
-                s.speckle_amplitude_m,
-                s.speckle_correlation_m,
-                s.speckle_octaves,
-                s.speckle_persistence,
-                self.seed,
-            )
+            if isinstance(
+                self.caster, RowCasters
+            ):  # each row's noise as the only pose of its own call
+                cut = np.searchsorted(vi, np.arange(m + 1) * N)
+                seeds, streams = np.asarray(self.seed), np.asarray(self.stream)
+                dz = np.zeros(len(vi))
+                for r in range(i0, i1):
+                    a, b = cut[r - i0], cut[r - i0 + 1]
+                    if b > a:
+                        dz[a:b] = self._noise(p[vi[a:b]], int(seeds[r]), int(streams[r]), 0)
+            else:
+                dz = self._noise(p[vi], self.seed, self.stream, i0)
             # the measured point moves along its laser ray
             compiled(move_along_rays)(depth, p, d, vi, dz, self.ds_z, N)
         out.depth[i0:i1] = depth.reshape(m, N)
@@ -188,3 +244,17 @@ class _ChunkWork:
         out.normals[i0:i1] = normal.reshape(m, N, 3)
         out.face_ids[i0:i1] = face.reshape(m, N)
         out.valid[i0:i1] = valid.reshape(m, N)
+
+    def _noise(self, points: np.ndarray, seed, stream, key: int) -> np.ndarray:
+        """Depth offsets [m] of the points of one chunk: Gaussian draws of the stream
+        ``[seed, stream, key]``, plus the seed's speckle."""
+        s = self.sensor
+        rng = np.random.default_rng([seed, stream, key])
+        return rng.normal(0.0, s.depth_noise_sigma_m, len(points)) + speckle(
+            points,
+            s.speckle_amplitude_m,
+            s.speckle_correlation_m,
+            s.speckle_octaves,
+            s.speckle_persistence,
+            seed,
+        )
