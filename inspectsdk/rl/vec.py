@@ -69,19 +69,25 @@ class ScanVecEnv(DummyVecEnv):
             for i, e in enumerate(self._envs):
                 e.fetch = partial(self._prefetch.fetch, i)
         self._batch: BatchScan | None = None
-        self._rewards = np.zeros(self.num_envs)
 
     def seed(self, seed: int | None = None):
         out = super().seed(seed)
-        if self._prefetch is not None:  # the first scans of the seeds reset will take
-            for i, s in enumerate(self._seeds):
-                self._prefetch.prepare(i, s)
+        if self._prefetch is not None:  # the worker's share of the first scans reset takes
+            for i in range(self.num_envs - FIRST_IN_WORKER, self.num_envs):
+                self._prefetch.prepare(i, self._seeds[i])
         return out
 
     def reset(self):
-        obs = super().reset()
+        # the envs whose first scans this process sets up first, while the worker starts
+        n = self.num_envs
+        for i in sorted(range(n), key=lambda i: i >= n - FIRST_IN_WORKER):
+            options = {"options": self._options[i]} if self._options[i] else {}
+            obs, self.reset_infos[i] = self.envs[i].reset(seed=self._seeds[i], **options)
+            self._save_obs(i, obs)
+        self._reset_seeds()
+        self._reset_options()
         self._batch = BatchScan.stack([e._scan for e in self._envs])  # type: ignore[misc]
-        return obs
+        return self._obs_from_buf()
 
     def step_wait(self):
         assert self._batch is not None, "call reset() first"
@@ -121,6 +127,11 @@ class ScanVecEnv(DummyVecEnv):
         super().close()
 
 
+#: Of the first scans of a seeded reset, those of the last envs the worker sets up while
+#: it starts (its imports take as long as a few scans here); this process, the rest.
+FIRST_IN_WORKER = 2
+
+
 class Prefetch:
     """Each env's next scan (:meth:`ProfilometerEnv.new_scan`), set up one episode ahead
     in a worker process that holds copies of the envs and their random generators."""
@@ -148,11 +159,16 @@ class Prefetch:
             if self._asked[i] == seed:
                 return
             self._take(i)
+        self._send(i, seed)
+        self._asked[i] = seed
+
+    def _send(self, i: int, start: int | dict | None) -> None:
+        """Ask for env ``i``'s next scan from ``start``: a seed, a generator state, or
+        (None) where its generator stands."""
         try:
-            self._conn.send((i, seed))
+            self._conn.send((i, start))
         except OSError:
             raise RuntimeError("the envs' prefetch worker died") from None
-        self._asked[i] = seed
 
     def _take(self, i: int) -> BatchScan:
         while i not in self._ready:
@@ -173,7 +189,16 @@ class Prefetch:
 
     def fetch(self, i: int, seed: int | None) -> BatchScan:
         """Env ``i``'s next scan, as :meth:`prepare` describes; the one after it is set up
-        meanwhile."""
+        meanwhile. A seeded scan not asked for ahead is set up here, by the env just
+        seeded; the worker's copy of its generator then goes on from where it stands."""
+        if seed is not None and self._asked.get(i, -1) != seed:
+            if i in self._asked:  # set up from the generator before the seed
+                self._take(i)
+            env = self._envs[i]
+            scan = env.new_scan()
+            self._send(i, dict(env.np_random.bit_generator.state))
+            self._asked[i] = None
+            return scan
         self.prepare(i, seed)
         scan = self._take(i)
         self.prepare(i, None)
@@ -196,13 +221,15 @@ def _worker(conn, envs: list[ProfilometerEnv], folder: Path) -> None:
     count = 0
     while True:
         try:
-            i, seed = conn.recv()
+            i, start = conn.recv()
         except EOFError:
             return
         try:
             env = envs[i]
-            if seed is not None:
-                gym.Env.reset(env, seed=seed)  # seeds its generator, as its reset would
+            if isinstance(start, dict):  # the state of the generator in the training process
+                env.np_random.bit_generator.state = start
+            elif start is not None:
+                gym.Env.reset(env, seed=start)  # seeds its generator, as its reset would
             scan = env.new_scan()
             if scan.part is env._training_piece:
                 scan._caster = _TRAINING_PIECE
