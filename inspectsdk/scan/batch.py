@@ -15,7 +15,7 @@ from ..part import Part
 from ..passes import END_LANES, Pass, strip_heights
 from ..sensor import SensorSpec
 from ..simulate import get_raycaster
-from ..simulate.profiles import RowCasters, _simulate
+from ..simulate.profiles import RowCasters, _simulate, first_hit_by_row
 from .config import PREVIEW_RAYS, EnvConfig, observation_mask
 from .rules import (
     clip_action,
@@ -376,10 +376,7 @@ class BatchScan:
         ds = self._preview_rays
         m, k = len(idx), len(ds)
         o, d = np.repeat(o, k, axis=0), (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
-        if isinstance(caster, RowCasters):
-            t, _, normal = caster.first_hit(o, d, np.arange(m).repeat(k))
-        else:
-            t, _, normal = caster.first_hit(o, d)
+        t, _, normal = first_hit_by_row(caster, o, d, k)
         depth = (t.reshape(m, k) * ds[:, 2]).reshape(-1)
         with np.errstate(invalid="ignore"):
             v = (np.isfinite(t) & (depth >= s.depth_min_m) & (depth <= s.depth_max_m)).reshape(m, k)

@@ -145,6 +145,21 @@ class RowCasters:
         return out
 
 
+def first_hit_by_row(
+    caster: RayCaster | RowCasters,
+    origins: np.ndarray,
+    directions: np.ndarray,
+    per_row: int,
+    row0: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`RayCaster.first_hit` of rays laid out ``per_row`` to a profile row, the first
+    row ``row0``: with :class:`RowCasters`, each row's rays on its own caster."""
+    if isinstance(caster, RowCasters):
+        rows = np.arange(row0, row0 + len(origins) // per_row).repeat(per_row)
+        return caster.first_hit(origins, directions, rows)
+    return caster.first_hit(origins, directions)
+
+
 def _simulate(
     caster: RayCaster | RowCasters,
     T: np.ndarray,
@@ -207,10 +222,7 @@ class _ChunkWork:
         R, o = T[:, :3, :3], T[:, :3, 3]
         d = (ds @ R.transpose(0, 2, 1)).reshape(-1, 3)
         orig = np.repeat(o, N, axis=0)
-        if isinstance(self.caster, RowCasters):
-            t, face, normal = self.caster.first_hit(orig, d, np.arange(i0, i1).repeat(N))
-        else:
-            t, face, normal = self.caster.first_hit(orig, d)
+        t, face, normal = first_hit_by_row(self.caster, orig, d, N, i0)
         cam = o + R @ s.camera_position_sensor  # (m, 3)
         depth, p, idx, c_o, c_u, c_len = compiled(profile_rays)(
             np.ascontiguousarray(t, dtype=np.float64), np.ascontiguousarray(o), d,
@@ -225,9 +237,8 @@ class _ChunkWork:
         valid[idx[~blocked]] = True
         if self.noise:
             vi = np.flatnonzero(valid)
-            if isinstance(
-                self.caster, RowCasters
-            ):  # each row's noise as the only pose of its own call
+            if isinstance(self.caster, RowCasters):
+                # each row's noise as the only pose of its own call
                 cut = np.searchsorted(vi, np.arange(m + 1) * N)
                 seeds, streams = np.asarray(self.seed), np.asarray(self.stream)
                 dz = np.zeros(len(vi))
