@@ -328,54 +328,34 @@ def cover(kind: str, size: tuple[float, ...], vertices: np.ndarray | None):
 
 
 class HousingCheck:
-    """The sensor housing's (:attr:`SensorSpec.housing_box`) clearance to a part at sensor
-    poses: a cheap lower bound (:func:`covered_bound`) where that is enough, coal's exact
-    distance where it is not."""
+    """Whether the sensor housing (:attr:`SensorSpec.housing_box`) keeps a margin from a part
+    at sensor poses: coal's collision test with that margin (:class:`Within`), far cheaper
+    than the distance; :attr:`exact` gives the distance."""
 
-    def __init__(self, part, sensor, near_m: float = 0.05):
+    def __init__(self, part, sensor):
         size, self.T_sensor_box = sensor.housing_box
         self.exact = Distance(primitive("box", size), mesh(part.vertices, part.faces))
-        self.surface = SurfaceBound(part.vertices, part.faces, eps=0.2)
-        self.cover = cover("box", size, None)
-        self.sphere = sphere(*self.cover)
-        self.near_m = float(near_m)
-        #: a point of the box lies within this of the sensor's origin [m]
-        self.reach_m = float(np.linalg.norm(self.T_sensor_box[:3, 3] + self.sphere[0]))
-        self.reach_m += self.sphere[1]
-
-    def clearance(self, T_part_sensor: np.ndarray, margin_m: float) -> float:
-        """At the pose (4, 4): a lower bound on the clearance where it is at least
-        ``margin_m``, else the exact clearance [m] (negative: overlap)."""
-        Ts = T_part_sensor @ self.T_sensor_box
-        b = covered_bound(self.surface, Ts, self.sphere, self.cover, margin_m + self.near_m)
-        return b if b >= margin_m else self.exact(Ts)
+        self.within = Within(self.exact.shape, self.exact.obstacle)
 
     def clear(self, T_part_sensor: np.ndarray, margin_m: float) -> np.ndarray:
         """(k,) at each of the poses (k, 4, 4): the housing keeps ``margin_m`` from the part."""
-        return np.array([self.clearance(T, margin_m) >= margin_m for T in T_part_sensor], bool)
+        Ts = np.asarray(T_part_sensor, float) @ self.T_sensor_box
+        return np.array([not self.within(T, margin_m) for T in Ts], bool)
 
 
-def housing_clearance(
+def housing_hit(
     part,
     T_part_sensor: np.ndarray,
     sensor,
     margin_m: float,
-    near_m: float = 0.05,
     check: HousingCheck | None = None,
-) -> tuple[int | None, float]:
-    """The first pose at which the sensor housing comes closer than ``margin_m`` to the part,
-    along sensor poses (n, 4, 4) in the part frame, and that clearance; (None, the smallest
-    clearance found) where it stays clear. ``check``: the part's :class:`HousingCheck`
-    (built here by default)."""
+) -> int | None:
+    """The first of sensor poses (n, 4, 4) in the part frame at which the sensor housing
+    comes closer than ``margin_m`` to the part; None where it keeps the margin at every
+    pose. ``check``: the part's :class:`HousingCheck` (built here by default)."""
     T = np.asarray(T_part_sensor, dtype=float)
     if len(T) == 0:
-        return None, float("inf")
-    check = HousingCheck(part, sensor, near_m) if check is None else check
-    dp = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
-    travel = np.concatenate(
-        [[0.0], np.cumsum(dp + check.reach_m * turns(T[:-1, :3, :3], T[1:, :3, :3]))]
-    )
-    best, hits = advance(lambda i: check.clearance(T[i], margin_m), travel, margin_m)
-    if hits:
-        return hits[0][0], hits[0][1]
-    return None, best
+        return None
+    check = HousingCheck(part, sensor) if check is None else check
+    hit = np.flatnonzero(~check.clear(T, margin_m))
+    return int(hit[0]) if hit.size else None

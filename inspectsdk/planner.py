@@ -426,9 +426,9 @@ def _housing_stop(
     part: Part, traj: SensorTrajectory, k: int, sensor: SensorSpec, margin_m: float, check
 ) -> SensorTrajectory:
     """The trajectory up to the first pose at which the housing would touch the part."""
-    from ._coal import housing_clearance
+    from ._coal import housing_hit
 
-    first, _ = housing_clearance(part, traj.T_part_sensor, sensor, margin_m, check=check)
+    first = housing_hit(part, traj.T_part_sensor, sensor, margin_m, check=check)
     if first is None:
         return traj
     log.warning(

@@ -264,11 +264,29 @@ def test_a_pass_stops_before_the_housing_meets_a_tall_post():
     tr = plan[0]
     assert tr.status == "housing"
     # the last pose kept is clear of the post, which starts at x = 0.03 m
-    from inspectsdk._coal import housing_clearance
+    from inspectsdk._coal import housing_hit
 
-    first, _ = housing_clearance(part, tr.T_part_sensor, sensor, 0.005)
-    assert first is None
+    assert housing_hit(part, tr.T_part_sensor, sensor, 0.005) is None
     assert tr.T_part_sensor[-1, 0, 3] < 0.03
+
+
+def test_the_housing_check_finds_the_first_pose_within_the_margin_that_the_distance_finds():
+    """coal's collision test with a margin (what the planner asks at every step) against
+    coal's distance, pose by pose, down a tilted path onto a box's top face."""
+    part, sensor = box_part(), SensorSpec(n_points=64)
+    check = _coal.HousingCheck(part, sensor)
+    n, margin = 400, 0.005
+    T = np.tile(np.eye(4), (n, 1, 1))
+    c, s = np.cos(0.3), np.sin(0.3)  # pitched 0.3 rad about y: a corner leads down
+    T[:, :3, :3] = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    T[:, 0, 3] = np.linspace(-0.05, 0.05, n)
+    T[:, 2, 3] = np.linspace(0.25, 0.05, n)
+    d = np.array([check.exact(t @ check.T_sensor_box) for t in T])
+    assert d.max() > 0.05 and d.min() < 0  # from well clear to an overlap
+    np.testing.assert_array_equal(check.clear(T, margin), d >= margin)
+    assert _coal.housing_hit(part, T, sensor, margin) == int(np.flatnonzero(d < margin)[0])
+    assert _coal.housing_hit(part, T[:50], sensor, margin) is None
+    assert _coal.housing_hit(part, T[:0], sensor, margin) is None
 
 
 def test_find_placement_on_the_toy_arm():
@@ -314,7 +332,7 @@ def test_a_placement_whose_motion_cannot_be_timed_is_a_failed_finalist(monkeypat
 
 @pytest.mark.parametrize("policy, roll", [("default", None), ("feedback", None), ("paper", False)])
 def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(trough, policy, roll):
-    from inspectsdk._coal import housing_clearance
+    from inspectsdk._coal import housing_hit
     from inspectsdk.scan.config import HOLD_SLACK_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 
     part, sensor = trough, SensorSpec(n_points=256)
@@ -322,8 +340,8 @@ def test_a_pass_over_a_floor_with_no_room_at_the_standoff_backs_away(trough, pol
     plan = plan_passes(part, [p], sensor, policy=policy, roll=roll)
     tr = plan[0]
     assert tr.status == "complete" and len(tr) > 200  # from its first pose, rolling or not
-    first, _ = housing_clearance(part, tr.T_part_sensor, sensor, HOUSING_MARGIN_M)
-    assert first is None  # the housing keeps its margin from the walls all along
+    # the housing keeps its margin from the walls all along
+    assert housing_hit(part, tr.T_part_sensor, sensor, HOUSING_MARGIN_M) is None
     # the sensor stands off from the floor (z = 0.01) by the least lift that gives the
     # housing its margin (and the planner's slack) over the walls' tops, 5 mm above it at W_d
     over = tr.T_part_sensor[:, 2, 3] - 0.01 - sensor.working_distance_m

@@ -106,9 +106,10 @@ def test_residual_agent_starts_as_the_feedback_controller():
 
 
 @pytest.mark.slow  # a PPO run
-def test_residual_training_exports_the_executed_action(tmp_path):
+def test_residual_training_exports_the_executed_action(tmp_path, monkeypatch):
     """`train` with residual=True: the ONNX graph adds the feedback law exactly as the
     training env does, and the SB3 .zip (read with its policy.json) agrees with it."""
+    monkeypatch.setenv("INSPECTSDK_WORKERS", "2")  # the selection's candidates over 2 workers
     from inspectsdk.rl import TrainConfig, base_controller, train
     from inspectsdk.rl.selection import JITTER_TOLERANCE, selection_rank
     from inspectsdk.scan import obs_dim
@@ -157,6 +158,15 @@ def test_residual_training_exports_the_executed_action(tmp_path):
         key=lambda kv: (-kv[1]["complete"], not kv[1]["smooth"], kv[1]["worst_ratio"]),
     )
     assert sel["selected"] == ranked[0][0]
+    # train() scored the candidates over two workers, one candidate a job: in one process
+    # the same scores, to the bit
+    from inspectsdk.rl.selection import select_checkpoint, selection_reference
+
+    alone = select_checkpoint(
+        tmp_path / "run", isk.SensorSpec(), cfg.env,
+        reference=selection_reference(cfg, isk.SensorSpec()), workers=1,
+    )  # fmt: skip
+    assert alone == sel
     # a jittery candidate ranks after a smooth one, whatever its scan metrics
     smooth = {"complete": 1.0, "smooth": True, "worst_ratio": 1.2}
     assert selection_rank(smooth) < selection_rank({**smooth, "smooth": False, "worst_ratio": 0.9})

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from .. import control, parts
+from .._parallel import workers_for
 from ..control import Controller
 from ..metrics import evaluate, pitch_jitter_deg
 from ..part import Part
@@ -85,13 +86,15 @@ def validation_reward(
     cfg: EnvConfig,
     seed: int = 0,
     backend: str = "embree",
+    passes: list | None = None,
 ) -> dict[str, float]:
     """Deterministic episodes of ``policy`` (obs → action) on each surface's centre pass:
     the mean reward per step over all of them (failures at their penalty) and the share of
-    episodes that fail. Noise as in training."""
+    episodes that fail. Noise as in training. ``passes``: as for :func:`validation_metrics`."""
     total, steps, failed = 0.0, 0, 0
+    passes = [centre_pass(part) for part in surfaces] if passes is None else passes
     for k, part in enumerate(surfaces):
-        scan = BatchScan(part, [centre_pass(part)], sensor, cfg, backend=backend, seed=seed + k)
+        scan = BatchScan(part, [passes[k]], sensor, cfg, backend=backend, seed=seed + k)
         obs = scan.reset()
         while True:
             obs, r, term, trunc, info = scan.step(np.asarray(policy(obs), np.float64))
@@ -111,6 +114,7 @@ def validation_metrics(
     n_points: int | None = None,
     pitch_smoothing: float = 0.0,
     backend: str = "embree",
+    passes: list | None = None,
 ) -> dict[str, float]:
     """The scan metrics of ``policy`` on :func:`validation_surfaces`: each surface's centre
     pass planned (noise-free observations, as ``plan_passes`` plans, with its blind
@@ -119,17 +123,20 @@ def validation_metrics(
     profile), errors pooled over all surfaces' points; the share of
     passes planned to their end; the pitch jitter of the plans
     (:func:`~inspectsdk.metrics.pitch_jitter_deg`, pooled over all profiles); and the
-    surfaces' mean coverage and share of profile spacings within ±50 % of Δs_opt."""
+    surfaces' mean coverage and share of profile spacings within ±50 % of Δs_opt.
+    ``passes``: the surfaces' centre passes, one a surface (laid once for many policies;
+    laid here by default)."""
     if policy != "straight":  # load a file once, not once per surface
         policy = load_policy(policy, sensor, cfg)
     scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
     d_sum = a_sum = i_sum = 0.0
     n, complete = 0, 0
     trajectories, coverage, within = [], [], []
+    passes = [centre_pass(part) for part in surfaces] if passes is None else passes
     for k, part in enumerate(surfaces):
         plan = plan_passes(
             part,
-            [centre_pass(part)],
+            [passes[k]],
             sensor,
             policy=policy,
             config=cfg,
@@ -179,6 +186,53 @@ def selection_reference(cfg: TrainConfig, sensor: SensorSpec) -> Controller:
     return base_controller(cfg, sensor) if cfg.residual else control.feedback(sensor, cfg.env)
 
 
+#: The held-out surfaces and their centre passes a selection worker has laid, by
+#: (across,): laid once per process for all the candidates it scores.
+_LAID: dict[bool, tuple[list[Part], list]] = {}
+
+
+def _laid(across: bool) -> tuple[list[Part], list]:
+    if across not in _LAID:
+        surfaces = validation_surfaces(across=across)
+        _LAID[across] = surfaces, [centre_pass(part) for part in surfaces]
+    return _LAID[across]
+
+
+def _worker_start() -> None:
+    """A selection worker: torch and BLAS on one thread each (the workers share the cores)."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(1)
+    threadpool_limits(limits=1)
+
+
+def _score(job: tuple) -> dict[str, float]:
+    """One candidate's (or the reference's) figures on the held-out surfaces: a job of
+    :func:`select_checkpoint`, run in this process or a worker."""
+    by, policy, sensor, cfg, backend = job
+    surfaces, passes = _laid(cfg.roll)
+    policy = SB3Policy(policy) if isinstance(policy, Path) else policy
+    if by == "reward":
+        return validation_reward(policy, surfaces, sensor, cfg, backend=backend, passes=passes)
+    return validation_metrics(
+        policy, surfaces, sensor, cfg, n_points=SELECTION_RAYS, backend=backend, passes=passes
+    )
+
+
+def _score_all(jobs: list[tuple], workers: int) -> list[dict[str, float]]:
+    """:func:`_score` of each job, in order, over ``workers`` processes (forkserver: the
+    caller's ray-casting threads and torch are not inherited)."""
+    if workers <= 1:
+        return [_score(job) for job in jobs]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    context = multiprocessing.get_context("forkserver")
+    with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_start) as pool:
+        return list(pool.map(_score, jobs))
+
+
 def select_checkpoint(
     run_dir: str | Path,
     sensor: SensorSpec,
@@ -186,6 +240,7 @@ def select_checkpoint(
     by: str = "metrics",
     reference: Any = None,
     backend: str = "embree",
+    workers: int | None = None,
 ) -> dict[str, Any]:
     """Score the run's checkpoints and final model on :func:`validation_surfaces` and pick
     one; the controller ``reference`` (a policy; by default the feedback controller on
@@ -202,39 +257,34 @@ def select_checkpoint(
     under the roll the incidence MAE stands for the orientation's, and the surfaces have
     shapes across the pass.
     ``by="reward"``: the best mean reward per step (:func:`validation_reward`, the
-    paper's objective). Every scan goes through the ray caster ``backend``."""
+    paper's objective). Every scan goes through the ray caster ``backend``.
+
+    The candidates and the reference are scored over ``workers`` processes (None:
+    ``$INSPECTSDK_WORKERS``, else every core), each scoring whole candidates: the same
+    scores as in one process."""
     if by not in ("metrics", "reward"):
         raise ValueError(f"select_checkpoint(by={by!r}): use 'metrics' or 'reward'")
     run = Path(run_dir)
-    surfaces = validation_surfaces(across=cfg.roll)
     angle = "incidence_mae_deg" if cfg.roll else "orientation_mae_deg"
     candidates = sorted(
         (run / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])
     )
     candidates.append(run / "model.zip")
     feedback_policy = control.feedback(sensor, cfg) if reference is None else reference
+    jobs = [(by, p, sensor, cfg, backend) for p in [feedback_policy, *candidates]]
+    feedback, *figures = _score_all(jobs, workers_for(workers, len(jobs)))
+    names = [str(c.relative_to(run)) for c in candidates]
     if by == "reward":
-        scores = {
-            str(c.relative_to(run)): validation_reward(
-                SB3Policy(c), surfaces, sensor, cfg, backend=backend
-            )
-            for c in candidates
-        }
+        scores = dict(zip(names, figures, strict=True))
         best = max(scores, key=lambda c: scores[c]["reward_per_step"])
-        feedback = validation_reward(feedback_policy, surfaces, sensor, cfg, backend=backend)
         return {"by": by, "scores": scores, "selected": best, "feedback": feedback}
-    n = SELECTION_RAYS
-    feedback = validation_metrics(
-        feedback_policy, surfaces, sensor, cfg, n_points=n, backend=backend
-    )
     scores = {}
-    for c in candidates:
-        m = validation_metrics(SB3Policy(c), surfaces, sensor, cfg, n_points=n, backend=backend)
+    for name, m in zip(names, figures, strict=True):
         m["worst_ratio"] = max(
             m["distance_mae_mm"] / feedback["distance_mae_mm"],
             m[angle] / feedback[angle],
         )
         m["smooth"] = m["pitch_jitter_deg"] <= JITTER_TOLERANCE * feedback["pitch_jitter_deg"]
-        scores[str(c.relative_to(run))] = m
+        scores[name] = m
     best = min(scores, key=lambda c: selection_rank(scores[c]))
     return {"by": by, "scores": scores, "selected": best, "feedback": feedback}
