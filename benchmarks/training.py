@@ -16,9 +16,14 @@ process, DummyVecEnv; and in subprocesses, SubprocVecEnv): N steps each (16 384 
 median over ``--repeats``; and whether the two ways trained the same network, to the bit.
 Target (issue 21): >= 0.6 of the one-process trivial figure.
 
+``--selection RUN``: the checkpoint selection of a finished run folder, timed in one process
+and over the cores (``select_checkpoint(workers=...)``), median over ``--repeats``; whether
+both gave the same scores, and whether they are the scores the run recorded.
+
     python benchmarks/training.py [--out runs/benchmark] [--timesteps N]
     python benchmarks/training.py --report runs/default   # print an earlier run's figures
     python benchmarks/training.py --speed [--timesteps N] [--repeats 3]
+    python benchmarks/training.py --selection runs/default [--repeats 1]
 """
 
 from __future__ import annotations
@@ -50,8 +55,12 @@ def main() -> None:
     ap.add_argument("--report", help="print the figures of an earlier run folder instead")
     ap.add_argument("--roll", action="store_true", help="the shipped config with the roll")
     ap.add_argument("--speed", action="store_true", help="steps/s beside a trivial env's")
+    ap.add_argument("--selection", help="time the checkpoint selection of this run folder")
     ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args()
+    if args.selection:
+        selection_speed(Path(args.selection), args.repeats)
+        return
     if args.speed:
         speed(args.timesteps or 16384, args.repeats)
         return
@@ -235,6 +244,41 @@ def speed(steps: int, repeats: int) -> None:
         f"{med['ours'] / med['ours, subprocs']:.2f}"
     )
     print(f"the same network from both, to the bit: {sum(same)} of {repeats} runs")
+
+
+def selection_speed(run: Path, repeats: int) -> None:
+    """--selection: see the module's docstring."""
+    import os
+    import statistics
+    import time
+
+    meta = json.loads((run / "policy.json").read_text())
+    run_cfg = TrainConfig.from_dict(meta["train_config"])
+    sensor = SensorSpec(**meta["sensor"])
+    reference = selection_reference(run_cfg, sensor)
+    cores = os.cpu_count() or 1
+    print(f"machine: {machine()}")
+    seconds: dict[int, list[float]] = {1: [], cores: []}
+    picks = {}
+    for _ in range(repeats):
+        for workers in seconds:
+            t0 = time.perf_counter()
+            picks[workers] = select_checkpoint(
+                run, sensor, run_cfg.env, run_cfg.selection, reference, workers=workers
+            )
+            seconds[workers].append(time.perf_counter() - t0)
+    med = {w: statistics.median(v) for w, v in seconds.items()}
+    n = len(picks[1]["scores"]) + 1
+    print(
+        f"checkpoint selection of {run} ({n - 1} candidates and the reference), median of "
+        f"{repeats}: {med[1]:.1f} s in one process, {med[cores]:.1f} s over {cores} workers "
+        f"({med[1] / med[cores]:.2f}x); {med[cores] / n:.1f} s a candidate"
+    )
+    print(
+        f"the same scores both ways: {picks[1] == picks[cores]}; "
+        f"the scores the run recorded: {meta.get('selection') == picks[1]} "
+        f"(selected {picks[1]['selected']}, recorded {meta.get('exported')})"
+    )
 
 
 def motion_cost(path: Path) -> None:

@@ -125,6 +125,15 @@ def test_residual_training_exports_the_executed_action(tmp_path, monkeypatch):
     onnx_a = OnnxPolicy(onnx_path)(obs)
     zip_a = SB3Policy(exported)(obs)
     np.testing.assert_allclose(onnx_a, zip_a, atol=1e-5)
+    # SB3Policy's mean action is SB3's own deterministic predict, to the bit
+    zipped = SB3Policy(exported)
+    masked = obs * zipped.obs_mask
+    np.testing.assert_array_equal(
+        zipped.mean_action(masked), zipped.model.predict(masked, deterministic=True)[0]
+    )
+    np.testing.assert_array_equal(
+        zipped.mean_action(masked[0]), zipped.model.predict(masked[0], deterministic=True)[0]
+    )
     # the shipped config hides the position (u, v, h): both files ignore those entries
     assert not cfg.env.observe_position
     moved = obs.copy()

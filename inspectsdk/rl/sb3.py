@@ -85,9 +85,28 @@ class SB3Policy:
     def __str__(self) -> str:
         return str(self.path)
 
+    def mean_action(self, obs: np.ndarray) -> np.ndarray:
+        """The actor's mean action at (n, k) or (k,) observations (as given: not masked),
+        clipped to the action space: ``model.predict(obs, deterministic=True)``'s actions,
+        from the same network calls without its per-call checks and mode switch."""
+        import torch
+
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        x = np.asarray(obs, dtype=np.float32)
+        with torch.no_grad():
+            features = policy.extract_features(torch.as_tensor(x.reshape(-1, x.shape[-1])))
+            if isinstance(features, tuple):  # the actor's and the critic's, not shared
+                features = features[0]
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(features)).numpy()
+        space: Any = self.model.action_space  # a Box
+        action = np.clip(mean, space.low, space.high)
+        return action[0] if x.ndim == 1 else action
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32) * self.obs_mask
-        action, _ = self.model.predict(obs, deterministic=True)
+        action = self.mean_action(obs)
         if self.residual_on is not None:
             return residual_action(obs, action, self.residual_on)
         return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)

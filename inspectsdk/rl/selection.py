@@ -57,8 +57,12 @@ def measure(
     return out
 
 
+#: How many held-out surfaces :func:`validation_surfaces` draws by default.
+VALIDATION_SURFACES = 8
+
+
 def validation_surfaces(
-    n: int = 8,
+    n: int = VALIDATION_SURFACES,
     seed: int = 20_251_212,
     lengths_m: tuple[float, ...] = (0.4, 1.2),
     across: bool = False,
@@ -91,19 +95,39 @@ def validation_reward(
     """Deterministic episodes of ``policy`` (obs → action) on each surface's centre pass:
     the mean reward per step over all of them (failures at their penalty) and the share of
     episodes that fail. Noise as in training. ``passes``: as for :func:`validation_metrics`."""
-    total, steps, failed = 0.0, 0, 0
     passes = [centre_pass(part) for part in surfaces] if passes is None else passes
-    for k, part in enumerate(surfaces):
-        scan = BatchScan(part, [passes[k]], sensor, cfg, backend=backend, seed=seed + k)
-        obs = scan.reset()
-        while True:
-            obs, r, term, trunc, info = scan.step(np.asarray(policy(obs), np.float64))
-            total += float(r[0])
-            steps += 1
-            if term[0] or trunc[0]:
-                failed += int(not info["success"][0])
-                break
-    return {"reward_per_step": total / steps, "failed": failed / len(surfaces)}
+    return pool_rewards(
+        [
+            surface_rewards(policy, part, passes[k], sensor, cfg, seed + k, backend)
+            for k, part in enumerate(surfaces)
+        ]
+    )
+
+
+def surface_rewards(
+    policy: Any, part: Part, scan_pass, sensor: SensorSpec, cfg: EnvConfig, seed: int, backend
+) -> tuple[np.ndarray, bool]:
+    """One surface's share of :func:`validation_reward`: the rewards of its episode, and
+    whether it failed."""
+    scan = BatchScan(part, [scan_pass], sensor, cfg, backend=backend, seed=seed)
+    obs = scan.reset()
+    rewards = []
+    while True:
+        obs, r, term, trunc, info = scan.step(np.asarray(policy(obs), np.float64))
+        rewards.append(float(r[0]))
+        if term[0] or trunc[0]:
+            return np.array(rewards), not bool(info["success"][0])
+
+
+def pool_rewards(per_surface: list[tuple[np.ndarray, bool]]) -> dict[str, float]:
+    """:func:`validation_reward`'s figures from its surfaces' :func:`surface_rewards`."""
+    total, steps = 0.0, 0
+    for rewards, _ in per_surface:
+        for r in rewards.tolist():  # summed step by step, in order
+            total += r
+        steps += len(rewards)
+    failed = sum(f for _, f in per_surface)
+    return {"reward_per_step": total / steps, "failed": failed / len(per_surface)}
 
 
 def validation_metrics(
@@ -128,40 +152,74 @@ def validation_metrics(
     laid here by default)."""
     if policy != "straight":  # load a file once, not once per surface
         policy = load_policy(policy, sensor, cfg)
-    scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
-    d_sum = a_sum = i_sum = 0.0
-    n, complete = 0, 0
-    trajectories, coverage, within = [], [], []
     passes = [centre_pass(part) for part in surfaces] if passes is None else passes
-    for k, part in enumerate(surfaces):
-        plan = plan_passes(
-            part,
-            [passes[k]],
-            sensor,
-            policy=policy,
-            config=cfg,
-            pitch_smoothing=pitch_smoothing,
-            roll=cfg.roll,
-            backend=backend,
-        )
-        trajectories.append(plan[0])
-        m = evaluate(part, plan, scan_sensor, seed=k, backend=backend)
-        d_sum += float(np.abs(m.distance_errors_m.astype(np.float64)).sum())
-        a_sum += float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum())
-        i_sum += float(np.abs(m.incidence_rad.astype(np.float64)).sum())
-        n += m.n_points
-        complete += int(plan[0].status == "complete")
-        coverage.append(m.coverage)
-        within.append(m.spacing_within_50pct)
-    roll = {"incidence_mae_deg": float(np.degrees(i_sum / n))} if cfg.roll else {}
+    return pool_metrics(
+        [
+            surface_metrics(
+                policy, part, passes[k], k, sensor, cfg, n_points, pitch_smoothing, backend
+            )
+            for k, part in enumerate(surfaces)
+        ],
+        cfg.roll,
+    )
+
+
+def surface_metrics(
+    policy: Any,
+    part: Part,
+    scan_pass,
+    k: int,
+    sensor: SensorSpec,
+    cfg: EnvConfig,
+    n_points: int | None = None,
+    pitch_smoothing: float = 0.0,
+    backend: str = "embree",
+) -> dict[str, Any]:
+    """Surface ``k``'s share of :func:`validation_metrics` (``policy`` loaded): its plan's
+    trajectory and its scan's error sums."""
+    scan_sensor = sensor if n_points is None else replace(sensor, n_points=n_points)
+    plan = plan_passes(
+        part,
+        [scan_pass],
+        sensor,
+        policy=policy,
+        config=cfg,
+        pitch_smoothing=pitch_smoothing,
+        roll=cfg.roll,
+        backend=backend,
+    )
+    m = evaluate(part, plan, scan_sensor, seed=k, backend=backend)
+    return {
+        "trajectory": plan[0],
+        "distance": float(np.abs(m.distance_errors_m.astype(np.float64)).sum()),
+        "orientation": float(np.abs(m.orientation_errors_rad.astype(np.float64)).sum()),
+        "incidence": float(np.abs(m.incidence_rad.astype(np.float64)).sum()),
+        "points": m.n_points,
+        "coverage": m.coverage,
+        "within": m.spacing_within_50pct,
+    }
+
+
+def pool_metrics(per_surface: list[dict[str, Any]], roll: bool) -> dict[str, float]:
+    """:func:`validation_metrics`' figures from its surfaces' :func:`surface_metrics`, in
+    order."""
+    d_sum = a_sum = i_sum = 0.0
+    n = 0
+    for m in per_surface:
+        d_sum += m["distance"]
+        a_sum += m["orientation"]
+        i_sum += m["incidence"]
+        n += m["points"]
+    trajectories = [m["trajectory"] for m in per_surface]
+    incidence = {"incidence_mae_deg": float(np.degrees(i_sum / n))} if roll else {}
     return {
         "distance_mae_mm": d_sum / n * 1e3,
         "orientation_mae_deg": float(np.degrees(a_sum / n)),
-        **roll,
-        "complete": complete / len(surfaces),
+        **incidence,
+        "complete": sum(t.status == "complete" for t in trajectories) / len(per_surface),
         "pitch_jitter_deg": pitch_jitter_deg(trajectories),
-        "coverage": float(np.mean(coverage)),
-        "spacing_within_50pct": float(np.mean(within)),
+        "coverage": float(np.mean([m["coverage"] for m in per_surface])),
+        "spacing_within_50pct": float(np.mean([m["within"] for m in per_surface])),
     }
 
 
@@ -207,30 +265,50 @@ def _worker_start() -> None:
     threadpool_limits(limits=1)
 
 
-def _score(job: tuple) -> dict[str, float]:
-    """One candidate's (or the reference's) figures on the held-out surfaces: a job of
-    :func:`select_checkpoint`, run in this process or a worker."""
-    by, policy, sensor, cfg, backend = job
+#: The candidates a selection worker has loaded, by path: each scores several surfaces.
+_LOADED: dict[Path, SB3Policy] = {}
+
+
+def _score(job: tuple) -> Any:
+    """One policy's share of one held-out surface (:func:`surface_metrics` or
+    :func:`surface_rewards`): a job of :func:`select_checkpoint`, run in this process or
+    a worker."""
+    by, policy, k, sensor, cfg, backend = job
     surfaces, passes = _laid(cfg.roll)
-    policy = SB3Policy(policy) if isinstance(policy, Path) else policy
+    if isinstance(policy, Path):
+        if policy not in _LOADED:
+            _LOADED.clear()  # the candidates come in order: one held at a time
+            _LOADED[policy] = SB3Policy(policy)
+        policy = _LOADED[policy]
     if by == "reward":
-        return validation_reward(policy, surfaces, sensor, cfg, backend=backend, passes=passes)
-    return validation_metrics(
-        policy, surfaces, sensor, cfg, n_points=SELECTION_RAYS, backend=backend, passes=passes
+        return surface_rewards(policy, surfaces[k], passes[k], sensor, cfg, k, backend)
+    return surface_metrics(
+        policy, surfaces[k], passes[k], k, sensor, cfg, SELECTION_RAYS, 0.0, backend
     )
 
 
-def _score_all(jobs: list[tuple], workers: int) -> list[dict[str, float]]:
-    """:func:`_score` of each job, in order, over ``workers`` processes (forkserver: the
-    caller's ray-casting threads and torch are not inherited)."""
+def _score_all(
+    by: str, policies: list, sensor: SensorSpec, cfg: EnvConfig, backend: str, workers: int
+) -> list[dict[str, float]]:
+    """Each policy's figures on the held-out surfaces (:func:`validation_metrics` at
+    :data:`SELECTION_RAYS`, or :func:`validation_reward`), one job a policy and surface,
+    over ``workers`` processes (forkserver: the caller's ray-casting threads and torch are
+    not inherited); the same figures as in one process."""
+    n = VALIDATION_SURFACES
+    jobs = [(by, p, k, sensor, cfg, backend) for p in policies for k in range(n)]
     if workers <= 1:
-        return [_score(job) for job in jobs]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+        out = [_score(job) for job in jobs]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
 
-    context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_start) as pool:
-        return list(pool.map(_score, jobs))
+        context = multiprocessing.get_context("forkserver")
+        with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_start) as ex:
+            out = list(ex.map(_score, jobs))
+    per = [out[i * n : (i + 1) * n] for i in range(len(policies))]
+    if by == "reward":
+        return [pool_rewards(p) for p in per]
+    return [pool_metrics(p, cfg.roll) for p in per]
 
 
 def select_checkpoint(
@@ -260,7 +338,7 @@ def select_checkpoint(
     paper's objective). Every scan goes through the ray caster ``backend``.
 
     The candidates and the reference are scored over ``workers`` processes (None:
-    ``$INSPECTSDK_WORKERS``, else every core), each scoring whole candidates: the same
+    ``$INSPECTSDK_WORKERS``, else every core), one policy and surface a job: the same
     scores as in one process."""
     if by not in ("metrics", "reward"):
         raise ValueError(f"select_checkpoint(by={by!r}): use 'metrics' or 'reward'")
@@ -271,8 +349,15 @@ def select_checkpoint(
     )
     candidates.append(run / "model.zip")
     feedback_policy = control.feedback(sensor, cfg) if reference is None else reference
-    jobs = [(by, p, sensor, cfg, backend) for p in [feedback_policy, *candidates]]
-    feedback, *figures = _score_all(jobs, workers_for(workers, len(jobs)))
+    policies = [feedback_policy, *candidates]
+    feedback, *figures = _score_all(
+        by,
+        policies,
+        sensor,
+        cfg,
+        backend,
+        workers_for(workers, len(policies) * VALIDATION_SURFACES),
+    )
     names = [str(c.relative_to(run)) for c in candidates]
     if by == "reward":
         scores = dict(zip(names, figures, strict=True))
