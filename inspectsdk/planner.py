@@ -35,6 +35,9 @@ PITCH_SMOOTHING = 1.0
 #: covers this share more of the surface that no other pass covers than the rolled plan's,
 #: and a band as long as the laser line and as wide as the coverage radius more at the least.
 ROLL_EACH_GAIN = 0.02
+#: The statuses of a pass whose planner made no headway (its step cap, or stalled):
+#: :func:`choose_plans` keeps such a pass only where no plan of it ran in full.
+NO_HEADWAY = ("step_cap", "stalled")
 #: ``choose_plans``: of the candidates that cover about as much as the one its coverage rule
 #: picks (as little less as that rule asks more), one whose noise-free scan's mean distance
 #: error ``|z_s - W_d|`` is at most this share of the pick's, and :data:`DISTANCE_LEAST_M`
@@ -336,15 +339,16 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
     more at the least (1.5 cm² with the default sensor); passes taken in order, then each
     decided once more against all the others. Where the first candidate's pass stopped
     (its status not "complete") and another's ran in full, the first that did takes the
-    first candidate's place: a pass that stalled or stopped is kept only where it covers
-    that much more, or where no plan of it ran in full. Of the candidates that cover about as
-    much as the one so picked (as little less as it asks more) and ran in full if it did,
-    one whose scan keeps the sensor's points clearly nearer the standoff takes its place
-    (:data:`DISTANCE_SHARE`: a rolled line square to a wall beside a level one across it).
-    Surface samples (:func:`~inspectsdk.coverage.sample_surface`) at the coverage radius; a
-    sample is covered within that radius of a scan point
-    (:func:`~inspectsdk.coverage.pass_coverage`). The plan's name is the first
-    candidate's."""
+    first candidate's place: a pass that stopped is kept only where it covers that much
+    more, or where no plan of it ran in full; one whose planner made no headway
+    (:data:`NO_HEADWAY`: its step cap, stalled) only where none ran in full. Of the
+    candidates that cover about as much as the one so picked (as little less as it asks
+    more) and ran in full if it did, one whose scan keeps the sensor's points clearly
+    nearer the standoff takes its place (:data:`DISTANCE_SHARE`: a rolled line square to a
+    wall beside a level one across it). Surface samples
+    (:func:`~inspectsdk.coverage.sample_surface`) at the coverage radius; a sample is
+    covered within that radius of a scan point (:func:`~inspectsdk.coverage.pass_coverage`).
+    The plan's name is the first candidate's."""
     from .coverage import coverage_radius_m, pass_coverage, sample_surface
 
     if not candidates:
@@ -382,8 +386,11 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
         for i, b in same.items():
             cov[c, i], error[c, i] = cov[b, i], error[b, i]
     # per pass, the candidate in the first one's place: the first that ran in full
-    done = np.array([[plan[i].status == "complete" for plan in candidates] for i in range(n)])
+    status = np.array([[plan[i].status for plan in candidates] for i in range(n)])
+    done = status == "complete"
     first = np.argmax(done, axis=1)  # 0 where none did
+    # a pass whose planner made no headway is not kept where another ran in full
+    headless = np.isin(status, NO_HEADWAY) & done.any(axis=1, keepdims=True)
     pick = first.copy()
     count = np.zeros(len(samples), dtype=np.int64)  # passes, as chosen, covering each sample
     for sweep in range(2):
@@ -392,6 +399,7 @@ def choose_plans(part: Part, candidates: Sequence[Plan], backend: str = "embree"
                 count -= cov[pick[i], i]
             free = count == 0
             gain = np.array([float(w[cov[c, i] & free].sum()) for c in range(len(candidates))])
+            gain[headless[i]] = -1.0  # never above the first's
             g0 = gain[first[i]]
             bar = max(g0 * (1.0 + ROLL_EACH_GAIN), g0 + least)
             best = int(np.argmax(gain))

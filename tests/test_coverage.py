@@ -612,7 +612,8 @@ def test_a_pass_that_ran_in_full_is_chosen_over_one_that_stopped(plate):
     """Two candidates that cover alike: the first is kept, unless its pass stopped (a
     stalled planner, its step cap) and the other's ran in full; where both stopped, the
     first. A pass that stopped but covers clearly more than the one that ran in full (one
-    that stopped at a wall, most of it scanned) is kept."""
+    that stopped at the housing, most of it scanned) is kept; one whose planner made no
+    headway (its step cap, stalled) is not."""
     p = isk.default_passes(plate, SENSOR)[0]
     plan = isk.plan_passes(plate, [p, p.reversed()], SENSOR)
     assert [t.status for t in plan] == ["complete", "complete"]
@@ -628,8 +629,13 @@ def test_a_pass_that_ran_in_full_is_chosen_over_one_that_stopped(plate):
     short = isk.Plan(
         (plan[0].take(slice(0, len(plan[0]) // 3)), plan[1]), SENSOR, plan.planner
     )  # "complete", a third as long
-    chosen = isk.planner.choose_plans(plate, (stalled, short))
-    assert chosen[0] is stalled[0]
+    stopped = isk.Plan((plan[0].take(slice(None), status="housing"), plan[1]), SENSOR, plan.planner)
+    chosen = isk.planner.choose_plans(plate, (stopped, short))
+    assert chosen[0] is stopped[0]  # stopped, and it covers three times as much
+    for status in isk.planner.NO_HEADWAY:  # no headway: the full run, whatever it covers
+        capped = isk.Plan((plan[0].take(slice(None), status=status), plan[1]), SENSOR, plan.planner)
+        assert isk.planner.choose_plans(plate, (capped, short))[0] is short[0]
+        assert isk.planner.choose_plans(plate, (short, capped))[0] is short[0]
 
 
 def test_of_plans_that_cover_alike_the_one_at_the_standoff_is_chosen():
