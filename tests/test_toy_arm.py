@@ -1,5 +1,7 @@
 """IK, timing and export through the core alone, on the toy arm of inspectsdk.testing."""
 
+import dataclasses
+
 import numpy as np
 
 import inspectsdk as isk
@@ -191,5 +193,17 @@ def test_a_pass_that_stopped_at_its_start_is_summarised_and_drawn(tmp_path):
     plan = isk.Plan((plan[0], plan[1].take(slice(0, 0), status="housing")), sensor, plan.planner)
     (line,) = _stop_summary(plan)
     assert line.startswith("pass 1 stopped at its start: the sensor housing would have touched")
+    # a pass stopped halfway, its last pose pitched 30°: where its profile's centre stopped
+    # (110 of 220 mm), not the sensor, which stands W_d sin 30° further on
+    half = plan[0].take(slice(0, len(plan[0]) // 2), status="housing")
+    T = half.T_part_sensor.copy()
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    T[-1, :3, :3] = np.array([[c, 0, -s], [0, -1, 0], [-s, 0, -c]])  # z_s down and back
+    centre = np.array([0.0, 0.0, 0.05])  # on the pass, 110 mm from its start
+    T[-1, :3, 3] = centre - sensor.working_distance_m * T[-1, :3, 2]
+    assert T[-1, 0, 3] > 0.04  # the sensor itself, W_d / 2 further on
+    pitched = dataclasses.replace(half, T_part_sensor=T)
+    line = _stop_summary(isk.Plan((pitched, plan[1]), sensor, plan.planner))[0]
+    assert line.startswith("pass 0 stopped after") and "110 of 220 mm along it" in line, line
     write_report(tmp_path, part, {"feedback": (plan, isk.evaluate(part, plan, sensor))})
     assert (tmp_path / "trajectory_3d.png").stat().st_size > 0

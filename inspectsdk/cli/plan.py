@@ -165,7 +165,11 @@ def _stop_summary(plan: Plan) -> list[str]:
         if len(tr) == 0:
             lines.append(f"pass {k} stopped at its start: {STOP_REASONS.get(tr.status, tr.status)}")
             continue
-        u = float((tr.T_part_sensor[-1, :3, 3] - np.asarray(p.start)) @ p.direction)
+        # where the last profile's centre (the point at W_d on the optical axis, which
+        # travels the pass) stopped; the sensor itself stands off it by its pitch
+        T = tr.T_part_sensor[-1]
+        centre = T[:3, 3] + plan.sensor.working_distance_m * T[:3, 2]
+        u = float((centre - np.asarray(p.start)) @ p.direction)
         lines.append(
             f"pass {k} stopped after {len(tr)} profiles, {1e3 * u:.0f} of "
             f"{1e3 * p.length_m:.0f} mm along it: {STOP_REASONS.get(tr.status, tr.status)}"
