@@ -297,7 +297,10 @@ def _score_all(
     n = VALIDATION_SURFACES
     jobs = [(by, p, k, sensor, cfg, backend) for p in policies for k in range(n)]
     if workers <= 1:
-        out = [_score(job) for job in jobs]
+        try:
+            out = [_score(job) for job in jobs]
+        finally:
+            _LOADED.clear()  # a run's files may be written again before the next selection
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
