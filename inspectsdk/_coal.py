@@ -175,9 +175,7 @@ class SurfaceBound:
     a sphere's centre to the nearest of the surface's points (its vertices, and a grid on each
     face longer than ``max_edge_m``; a KD-tree), less how far a point of a face can lie from
     the nearest of them (at most max_edge/√3), less the radius. Beyond ``reach_m`` from the
-    surface the bound is ``reach_m`` less the radius. ``eps`` > 0: the nearest point found
-    only to within 1 + eps of its distance (far faster far above a dense surface, where
-    thousands are about as near), the bound divided by that."""
+    surface the bound is ``reach_m`` less the radius."""
 
     def __init__(
         self,
@@ -186,14 +184,13 @@ class SurfaceBound:
         max_edge_m: float = 0.01,
         reach_m: float = 0.2,
         pool=None,
-        eps: float = 0.0,
     ):
         """``pool``: an executor to build the KD-tree on (it lets the interpreter go, so
         other work goes on beside it); :meth:`wait` for it, or the first bound asked does."""
         from scipy.spatial import cKDTree
 
         points, self.slack_m = surface_points(vertices, faces, max_edge_m)
-        self.reach_m, self.eps = float(reach_m), float(eps)
+        self.reach_m = float(reach_m)
         self._building = None if pool is None else pool.submit(cKDTree, points)
         self._tree = cKDTree(points) if pool is None else None
 
@@ -209,10 +206,9 @@ class SurfaceBound:
 
     def __call__(self, centres: np.ndarray, radius: float) -> np.ndarray:
         """(n,) lower bounds on the distance from spheres (n, 3) of this radius [m]."""
-        eps = self.eps
         far = self.reach_m + self.slack_m
-        d = self.tree().query(centres, eps=eps, distance_upper_bound=far * (1 + eps))[0]
-        return np.minimum(d / (1 + eps), far) - self.slack_m - radius
+        d = self.tree().query(centres, distance_upper_bound=far)[0]
+        return np.minimum(d, far) - self.slack_m - radius
 
 
 def advance(

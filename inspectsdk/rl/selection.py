@@ -106,7 +106,7 @@ def validation_reward(
 
 def surface_rewards(
     policy: Any, part: Part, scan_pass, sensor: SensorSpec, cfg: EnvConfig, seed: int, backend
-) -> tuple[np.ndarray, bool]:
+) -> tuple[list[float], bool]:
     """One surface's share of :func:`validation_reward`: the rewards of its episode, and
     whether it failed."""
     scan = BatchScan(part, [scan_pass], sensor, cfg, backend=backend, seed=seed)
@@ -116,14 +116,14 @@ def surface_rewards(
         obs, r, term, trunc, info = scan.step(np.asarray(policy(obs), np.float64))
         rewards.append(float(r[0]))
         if term[0] or trunc[0]:
-            return np.array(rewards), not bool(info["success"][0])
+            return rewards, not bool(info["success"][0])
 
 
-def pool_rewards(per_surface: list[tuple[np.ndarray, bool]]) -> dict[str, float]:
+def pool_rewards(per_surface: list[tuple[list[float], bool]]) -> dict[str, float]:
     """:func:`validation_reward`'s figures from its surfaces' :func:`surface_rewards`."""
     total, steps = 0.0, 0
     for rewards, _ in per_surface:
-        for r in rewards.tolist():  # summed step by step, in order
+        for r in rewards:  # summed step by step, in order
             total += r
         steps += len(rewards)
     failed = sum(f for _, f in per_surface)
