@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from importlib.metadata import entry_points
+from functools import cache
+from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
 from .errors import PluginNotFoundError
@@ -16,9 +17,16 @@ _INSTALL_HINTS = {
 }
 
 
+@cache
+def _group(group: str) -> tuple[EntryPoint, ...]:
+    """The entry points of ``group``, read from the installed packages' metadata once a
+    process (a read takes ~15 ms: every ray caster a training reset builds asks)."""
+    return tuple(entry_points(group=group))
+
+
 def available(group: str) -> list[str]:
     """Names registered in an entry-point group, sorted."""
-    return sorted({ep.name for ep in entry_points(group=group)})
+    return sorted({ep.name for ep in _group(group)})
 
 
 def require(group: str, name: str, what: str = "") -> None:
@@ -31,7 +39,7 @@ def require(group: str, name: str, what: str = "") -> None:
 
 def load(group: str, name: str) -> Any:
     """Load the object that plugin ``name`` registers in ``group`` (imports it on first use)."""
-    for ep in entry_points(group=group):
+    for ep in _group(group):
         if ep.name == name:
             return ep.load()
     raise PluginNotFoundError(group, name, available(group), _INSTALL_HINTS.get((group, name), ""))
