@@ -187,6 +187,24 @@ def test_compiled_speckle_equals_numpy_to_the_bit():
     assert np.array_equal(fused, noise.perlin3_numpy(lattice, perm).reshape(4, -1))
 
 
+def test_gaussian_rows_draw_what_numpys_own_seeded_generators_draw():
+    """Each row's draws are ``default_rng(key).normal``'s to the bit, for keys of one to
+    six words up to 2**32 - 1 (the compiled seed hashing), and past it (numpy's own)."""
+    pytest.importorskip("numba")
+    from inspectsdk.simulate.noise import gaussian_rows
+
+    rng = np.random.default_rng(3)
+    for top in (9, 2**16, 2**31, 2**32 - 1, 2**40):
+        for width in range(1, 7):
+            keys = rng.integers(0, top, (5, width), endpoint=True)
+            sizes = rng.integers(0, 70, 5)
+            rows = gaussian_rows(keys, 2e-5, sizes)
+            for k, m, got in zip(keys, sizes, rows, strict=True):
+                want = np.random.default_rng([int(v) for v in k]).normal(0.0, 2e-5, m)
+                assert got.shape == (m,) and np.array_equal(got, want)
+    assert gaussian_rows(np.zeros((0, 3), int), 1e-5, []) == []
+
+
 def test_same_seed_same_scan_other_seed_differs(box):
     T = np.stack([sensor_pose([x, 0.0, 0.1]) for x in np.linspace(-0.1, 0.1, 70)])
     a = isk.simulate_profiles(box, T, noise=True, seed=7)

@@ -6,6 +6,7 @@ the measured point's surface coordinates, so neighbouring points share it (spati
 
 from __future__ import annotations
 
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -175,10 +176,19 @@ def speckle(
     if amplitude_m == 0 or len(points) == 0:
         return np.zeros(len(points))
     perm, shifts = _tables(seed, octaves)
-    freq = 2.0 ** np.arange(octaves) / correlation_m
+    freq, w, w_sum = _octave_weights(octaves, correlation_m, persistence)
     values = octave_noise(points, freq, shifts, perm)
+    return amplitude_m * (w @ values) / w_sum
+
+
+@lru_cache(maxsize=8)
+def _octave_weights(octaves: int, correlation_m: float, persistence: float):
+    """Each octave's frequency [1/m] and float32 weight, and the weights' sum."""
+    freq = 2.0 ** np.arange(octaves) / correlation_m
     w = persistence ** np.arange(octaves, dtype=np.float32)
-    return amplitude_m * (w @ values) / w.sum()
+    freq.setflags(write=False)
+    w.setflags(write=False)
+    return freq, w, w.sum()
 
 
 @lru_cache(maxsize=32)
@@ -189,3 +199,86 @@ def _tables(seed: int, octaves: int) -> tuple[np.ndarray, np.ndarray]:
     perm.setflags(write=False)
     shifts.setflags(write=False)
     return perm, shifts
+
+
+# numpy's SeedSequence (O'Neill's seed_seq hashing, pool of 4 words) and PCG64's seeding
+_INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43B0D7E5, 0x931E8875, 0x8B51F9DD, 0x58F38DED
+_MIX_L, _MIX_R, _M32 = 0xCA01F9DD, 0x4973F715, 0xFFFFFFFF
+_PCG_MULT, _M128 = 0x2360ED051FC65DA44385DF649FCCF645, (1 << 128) - 1
+
+
+def _seed_words(words):  # compiled by gaussian_rows
+    """(r, 8) uint32: ``SeedSequence(row).generate_state(4, np.uint64)`` of each row of
+    ``words`` (r, n) — n entropy words a row — as uint32 words."""
+    r, n = words.shape
+    out = np.empty((r, 8), np.uint32)
+    pool = np.empty(4, np.uint64)
+    for row in range(r):
+        hc = np.uint64(_INIT_A)
+        for i in range(4):
+            v = np.uint64(words[row, i]) if i < n else np.uint64(0)
+            v ^= hc
+            hc = (hc * np.uint64(_MULT_A)) & np.uint64(_M32)
+            v = (v * hc) & np.uint64(_M32)
+            pool[i] = v ^ (v >> np.uint64(16))
+        for i_src in range(max(n, 4)):
+            for i_dst in range(4):
+                if i_src < 4 and i_src == i_dst:
+                    continue
+                v = pool[i_src] if i_src < 4 else np.uint64(words[row, i_src])
+                v ^= hc
+                hc = (hc * np.uint64(_MULT_A)) & np.uint64(_M32)
+                v = (v * hc) & np.uint64(_M32)
+                v ^= v >> np.uint64(16)
+                # MIX_L x - MIX_R y (mod 2**32), kept non-negative in uint64
+                m = (
+                    np.uint64(_MIX_L) * pool[i_dst] + (np.uint64(1 << 32) - v) * np.uint64(_MIX_R)
+                ) & np.uint64(_M32)
+                pool[i_dst] = m ^ (m >> np.uint64(16))
+        hb = np.uint64(_INIT_B)
+        for i in range(8):
+            v = pool[i % 4] ^ hb
+            hb = (hb * np.uint64(_MULT_B)) & np.uint64(_M32)
+            v = (v * hb) & np.uint64(_M32)
+            out[row, i] = np.uint32(v ^ (v >> np.uint64(16)))
+    return out
+
+
+#: each thread's generator of :func:`gaussian_rows`, set to each row's state in turn
+_LOCAL = threading.local()
+
+
+def gaussian_rows(keys: np.ndarray, sigma: float, sizes) -> list[np.ndarray]:
+    """Each row's ``np.random.default_rng(list(keys[r])).normal(0, sigma, sizes[r])``, to
+    the bit, for (r, n) integer ``keys`` in [0, 2**32): the seed hashing of all rows in one
+    compiled call and one generator set to each row's seeded state, instead of a generator
+    built a row (≈ 25 µs)."""
+    keys = np.asarray(keys)
+    words = None
+    if keys.ndim == 2 and keys.size and keys.min() >= 0 and keys.max() <= _M32:
+        try:
+            words = compiled(_seed_words)(np.ascontiguousarray(keys, dtype=np.uint32))
+        except ImportError:  # numba
+            pass
+    if words is None:
+        return [
+            np.random.default_rng([int(v) for v in k]).normal(0.0, sigma, m)
+            for k, m in zip(keys, sizes, strict=True)
+        ]
+    if not hasattr(_LOCAL, "gen"):
+        _LOCAL.gen = np.random.Generator(np.random.PCG64(0))
+    gen = _LOCAL.gen
+    bits = gen.bit_generator
+    out = []
+    for w, m in zip(words.view(np.uint64).tolist(), sizes, strict=True):
+        inc = (((w[2] << 64) | w[3]) << 1 | 1) & _M128
+        # PCG's seeding: from state 0 one step (to inc), the seed added, one step
+        state = (((inc + ((w[0] << 64) | w[1])) & _M128) * _PCG_MULT + inc) & _M128
+        bits.state = {
+            "bit_generator": "PCG64",
+            "state": {"state": state, "inc": inc},
+            "has_uint32": 0,
+            "uinteger": 0,
+        }
+        out.append(gen.normal(0.0, sigma, m))
+    return out

@@ -16,7 +16,7 @@ from .._jit import compiled
 from ..errors import PoseError
 from ..sensor import SensorSpec
 from ._kernels import move_along_rays, profile_rays
-from .noise import speckle
+from .noise import gaussian_rows, speckle
 from .raycaster import RayCaster, get_raycaster
 
 #: Poses per work chunk; noise is drawn per chunk, so results do not depend on threading.
@@ -242,10 +242,14 @@ class _ChunkWork:
                 cut = np.searchsorted(vi, np.arange(m + 1) * N)
                 seeds, streams = np.asarray(self.seed), np.asarray(self.stream)
                 dz = np.zeros(len(vi))
-                for r in range(i0, i1):
-                    a, b = cut[r - i0], cut[r - i0 + 1]
-                    if b > a:
-                        dz[a:b] = self._noise(p[vi[a:b]], int(seeds[r]), int(streams[r]), 0)
+                rows = np.flatnonzero(cut[1:] > cut[:-1])
+                keys = np.stack([seeds[i0 + rows], streams[i0 + rows], 0 * rows], axis=1)
+                sizes = cut[rows + 1] - cut[rows]
+                # the Gaussian draws of stream [seed, stream, 0] of each row: _noise's
+                gauss = gaussian_rows(keys, s.depth_noise_sigma_m, sizes)
+                for r, g in zip(rows.tolist(), gauss, strict=True):
+                    a, b = cut[r], cut[r + 1]
+                    dz[a:b] = g + self._speckle(p[vi[a:b]], int(seeds[i0 + r]))
             else:
                 dz = self._noise(p[vi], self.seed, self.stream, i0)
             # the measured point moves along its laser ray
@@ -261,7 +265,11 @@ class _ChunkWork:
         ``[seed, stream, key]``, plus the seed's speckle."""
         s = self.sensor
         rng = np.random.default_rng([seed, stream, key])
-        return rng.normal(0.0, s.depth_noise_sigma_m, len(points)) + speckle(
+        return rng.normal(0.0, s.depth_noise_sigma_m, len(points)) + self._speckle(points, seed)
+
+    def _speckle(self, points: np.ndarray, seed) -> np.ndarray:
+        s = self.sensor
+        return speckle(
             points,
             s.speckle_amplitude_m,
             s.speckle_correlation_m,
