@@ -70,6 +70,17 @@ def to_float32(a, offset):
     return out
 
 
+def to_float32_runs(a, offsets, cut):
+    """:func:`to_float32` of each run ``a[cut[j]:cut[j + 1]]`` with its own ``offsets[j]``."""
+    out = np.empty((a.shape[0], 3), np.float32)
+    for j in range(offsets.shape[0]):
+        for k in range(cut[j], cut[j + 1]):
+            out[k, 0] = np.float32(a[k, 0] - offsets[j, 0])
+            out[k, 1] = np.float32(a[k, 1] - offsets[j, 1])
+            out[k, 2] = np.float32(a[k, 2] - offsets[j, 2])
+    return out
+
+
 def plane_hits(face, o, d, normals, plane_c):
     """Each ray's distance to the plane of the face it hit, and that face's normal: (t (m,),
     n (m, 3)); inf and NaN where it missed (``face`` < 0). The dot products as numpy's

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import trimesh
 
 from .._jit import compiled
-from ._kernels import plane_hits, to_float32
+from ._kernels import plane_hits, to_float32, to_float32_runs
 
 
 class EmbreeCaster:
@@ -76,3 +78,50 @@ class EmbreeCaster:
             query="OCCLUDED",
         )
         return np.asarray(res) != -1
+
+
+def first_hit_runs(
+    casters: Sequence[EmbreeCaster], origins: np.ndarray, directions: np.ndarray, cut: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`EmbreeCaster.first_hit` of each run of rays ``cut[j]:cut[j + 1]`` on
+    ``casters[j]``, the same to the bit; the rays converted to float32 in one call."""
+    o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
+    d = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
+    offsets = np.array([c._offset for c in casters])
+    o32 = compiled(to_float32_runs)(o, offsets, cut)
+    d32 = d.astype(np.float32)
+    m = len(o)
+    t, face, n = np.empty(m), np.empty(m, dtype=np.int64), np.empty((m, 3))
+    solve = compiled(plane_hits)
+    for c, a, b in zip(casters, cut[:-1].tolist(), cut[1:].tolist(), strict=True):
+        face[a:b] = c._scene.run(o32[a:b], d32[a:b])
+        t[a:b], n[a:b] = solve(face[a:b], o[a:b], d[a:b], c._normals, c._plane_c)
+    # grazing hits where the plane solve is ill-posed keep Embree's own distance
+    bad = (face >= 0) & ~(t >= 0)
+    if bad.any():
+        for c, a, b in zip(casters, cut[:-1].tolist(), cut[1:].tolist(), strict=True):
+            k = a + np.flatnonzero(bad[a:b])
+            if k.size:
+                t[k] = c._scene.run(o32[k], d32[k], query="DISTANCE")
+    return t, face, n
+
+
+def occluded_runs(
+    casters: Sequence[EmbreeCaster],
+    origins: np.ndarray,
+    directions: np.ndarray,
+    max_distance: np.ndarray,
+    cut: np.ndarray,
+) -> np.ndarray:
+    """:meth:`EmbreeCaster.occluded` of each run of rays ``cut[j]:cut[j + 1]`` on
+    ``casters[j]``, the same to the bit."""
+    o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
+    o32 = compiled(to_float32_runs)(o, np.array([c._offset for c in casters]), cut)
+    d32 = np.asarray(directions, dtype=np.float32)
+    dist = np.asarray(max_distance, dtype=np.float32)
+    out = np.zeros(len(o), dtype=bool)
+    for c, a, b in zip(casters, cut[:-1].tolist(), cut[1:].tolist(), strict=True):
+        if b > a:
+            res = c._scene.run(o32[a:b], d32[a:b], dists=dist[a:b], query="OCCLUDED")
+            out[a:b] = np.asarray(res) != -1
+    return out

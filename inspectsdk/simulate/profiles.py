@@ -16,6 +16,7 @@ from .._jit import compiled
 from ..errors import PoseError
 from ..sensor import SensorSpec
 from ._kernels import move_along_rays, profile_rays
+from .embree import EmbreeCaster, first_hit_runs, occluded_runs
 from .noise import gaussian_rows, speckle
 from .raycaster import RayCaster, get_raycaster
 
@@ -129,7 +130,11 @@ class RowCasters:
         self, origins: np.ndarray, directions: np.ndarray, rows: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`RayCaster.first_hit` of each ray on the caster of its row."""
-        hits = [c.first_hit(origins[a:b], directions[a:b]) for a, b, c in self._runs(rows)]
+        runs = self._runs(rows)
+        if runs and all(type(c) is EmbreeCaster for _, _, c in runs):
+            cut = np.array([a for a, _, _ in runs] + [runs[-1][1]])
+            return first_hit_runs([c for _, _, c in runs], origins, directions, cut)
+        hits = [c.first_hit(origins[a:b], directions[a:b]) for a, b, c in runs]
         if not hits:
             return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
         t, face, normal = zip(*hits, strict=True)
@@ -139,8 +144,12 @@ class RowCasters:
         self, origins: np.ndarray, directions: np.ndarray, max_distance: np.ndarray, rows
     ) -> np.ndarray:
         """:meth:`RayCaster.occluded` of each ray on the caster of its row."""
+        runs = self._runs(rows)
+        if runs and all(type(c) is EmbreeCaster for _, _, c in runs):
+            cut = np.array([a for a, _, _ in runs] + [runs[-1][1]])
+            return occluded_runs([c for _, _, c in runs], origins, directions, max_distance, cut)
         out = np.zeros(len(rows), dtype=bool)
-        for a, b, c in self._runs(rows):
+        for a, b, c in runs:
             out[a:b] = c.occluded(origins[a:b], directions[a:b], max_distance[a:b])
         return out
 
