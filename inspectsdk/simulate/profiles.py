@@ -131,9 +131,9 @@ class RowCasters:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`RayCaster.first_hit` of each ray on the caster of its row."""
         runs = self._runs(rows)
-        if runs and all(type(c) is EmbreeCaster for _, _, c in runs):
-            cut = np.array([a for a, _, _ in runs] + [runs[-1][1]])
-            return first_hit_runs([c for _, _, c in runs], origins, directions, cut)
+        embree = _embree_runs(runs)
+        if embree is not None:
+            return first_hit_runs(embree[0], origins, directions, embree[1])
         hits = [c.first_hit(origins[a:b], directions[a:b]) for a, b, c in runs]
         if not hits:
             return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
@@ -145,13 +145,22 @@ class RowCasters:
     ) -> np.ndarray:
         """:meth:`RayCaster.occluded` of each ray on the caster of its row."""
         runs = self._runs(rows)
-        if runs and all(type(c) is EmbreeCaster for _, _, c in runs):
-            cut = np.array([a for a, _, _ in runs] + [runs[-1][1]])
-            return occluded_runs([c for _, _, c in runs], origins, directions, max_distance, cut)
+        embree = _embree_runs(runs)
+        if embree is not None:
+            return occluded_runs(embree[0], origins, directions, max_distance, embree[1])
         out = np.zeros(len(rows), dtype=bool)
         for a, b, c in runs:
             out[a:b] = c.occluded(origins[a:b], directions[a:b], max_distance[a:b])
         return out
+
+
+def _embree_runs(runs) -> tuple[list[EmbreeCaster], np.ndarray] | None:
+    """The casters of ``runs`` and the runs' bounds where every caster is the built-in
+    Embree one (queried together, :func:`~inspectsdk.simulate.embree.first_hit_runs`)."""
+    casters = [c for _, _, c in runs]
+    if not casters or not all(type(c) is EmbreeCaster for c in casters):
+        return None
+    return casters, np.array([a for a, _, _ in runs] + [runs[-1][1]])
 
 
 def first_hit_by_row(
