@@ -104,15 +104,15 @@ def by_view(m, passes) -> str:
     """The distance MAE of the cloud's points (every ``cloud_stride``-th ray) of the passes
     seen from straight above and of those from tilted or level views, and each share of
     the summed error: where the whole scan's error comes from."""
-    top = np.array([float(-np.asarray(p.approach)[2]) > 0.999 for p in passes])
+    top = np.array([float(-np.asarray(p.approach)[2]) > 0.999 for p in passes], dtype=bool)
     e = np.abs(m.cloud_distance_errors_m) * 1e3
-    of_top = top[m.cloud_pass] if len(passes) else np.zeros(0, bool)
     parts_ = []
-    for name, sel in (("top", of_top), ("tilted", ~of_top)):
-        n = int(top.sum() if name == "top" else (~top).sum())
+    for name, mine in (("top", top), ("tilted", ~top)):
+        sel = mine[m.cloud_pass]
         if sel.any():
             parts_.append(
-                f"{name} {n} passes {e[sel].mean():.3f} mm ({100 * e[sel].sum() / e.sum():.0f}%)"
+                f"{name} {mine.sum()} passes {e[sel].mean():.3f} mm "
+                f"({100 * e[sel].sum() / e.sum():.0f}%)"
             )
     return "distance MAE of the cloud by view: " + ("; ".join(parts_) or "no points")
 

@@ -15,8 +15,6 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-import gymnasium as gym
-
 from ..scan import BatchScan
 from ..simulate import get_raycaster
 from .env import ProfilometerEnv
@@ -37,26 +35,22 @@ class Prefetch:
         self._proc = ctx.Process(target=_worker, args=(child, self._envs, self._dir), daemon=True)
         self._proc.start()
         child.close()
-        #: env -> the seed its one scan asked for was asked with (None: its generator's
-        #: next), while that scan is on its way or ready
-        self._asked: dict[int, int | None] = {}
+        #: the envs whose next scan is on its way or ready
+        self._asked: set[int] = set()
         self._ready: dict[int, BatchScan] = {}
 
-    def prepare(self, i: int, seed: int | None) -> None:
-        """Start setting up env ``i``'s next scan: with a ``seed``, the first of its
-        generator seeded so; else its generator's next. What was on its way is dropped."""
-        if i in self._asked:
-            if self._asked[i] == seed:
-                return
-            self._take(i)
-        self._send(i, seed)
-        self._asked[i] = seed
+    def prepare(self, i: int) -> None:
+        """Start setting up env ``i``'s next scan from where the worker's copy of its
+        generator stands, unless one is on its way."""
+        if i not in self._asked:
+            self._send(i, None)
+            self._asked.add(i)
 
-    def _send(self, i: int, start: int | dict | None) -> None:
-        """Ask for env ``i``'s next scan from ``start``: a seed, a generator state, or
-        (None) where its generator stands."""
+    def _send(self, i: int, state: dict | None) -> None:
+        """Ask for env ``i``'s next scan from its generator set to ``state`` (None: where
+        it stands)."""
         try:
-            self._conn.send((i, start))
+            self._conn.send((i, state))
         except OSError:
             raise RuntimeError("the envs' prefetch worker died") from None
 
@@ -74,24 +68,25 @@ class Prefetch:
             if scan._caster == _TRAINING_PIECE:  # this process's own, built once
                 scan._caster = get_raycaster(self._envs[j].training_piece(), scan.backend)
             self._ready[j] = scan
-        del self._asked[i]
+        self._asked.discard(i)
         return self._ready.pop(i)
 
     def fetch(self, i: int, seed: int | None) -> BatchScan:
-        """Env ``i``'s next scan, as :meth:`prepare` describes; the one after it is set up
-        meanwhile. A seeded scan not asked for ahead is set up here, by the env just
-        seeded; the worker's copy of its generator then goes on from where it stands."""
-        if seed is not None and self._asked.get(i, -1) != seed:
-            if i in self._asked:  # set up from the generator before the seed
+        """Env ``i``'s next scan; the one after it is set up meanwhile. With a ``seed`` (the
+        env's generator just seeded), the scan is set up here, and what was on its way
+        from the generator before the seed is dropped; the worker's copy of the generator
+        then goes on from where it stands."""
+        if seed is not None:
+            if i in self._asked:
                 self._take(i)
             env = self._envs[i]
             scan = env.new_scan()
             self._send(i, dict(env.np_random.bit_generator.state))
-            self._asked[i] = None
+            self._asked.add(i)
             return scan
-        self.prepare(i, seed)
+        self.prepare(i)
         scan = self._take(i)
-        self.prepare(i, None)
+        self.prepare(i)
         return scan
 
     def close(self) -> None:
@@ -111,15 +106,13 @@ def _worker(conn, envs: list[ProfilometerEnv], folder: Path) -> None:
     count = 0
     while True:
         try:
-            i, start = conn.recv()
+            i, state = conn.recv()
         except EOFError:
             return
         try:
             env = envs[i]
-            if isinstance(start, dict):  # the state of the generator in the training process
-                env.np_random.bit_generator.state = start
-            elif start is not None:
-                gym.Env.reset(env, seed=start)  # seeds its generator, as its reset would
+            if state is not None:  # the state of the generator in the training process
+                env.np_random.bit_generator.state = state
             scan = env.new_scan()
             if scan.part is env._training_piece:
                 scan._caster = _TRAINING_PIECE

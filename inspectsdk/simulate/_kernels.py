@@ -59,19 +59,9 @@ def move_along_rays(depth, p, d, vi, dz, ds_z, n_rays):
         p[k, 2] += f * d[k, 2]
 
 
-def to_float32(a, offset):
-    """(m, 3) float32 of ``a - offset`` (float64 rows, each row's offset subtracted in float64)."""
-    m = a.shape[0]
-    out = np.empty((m, 3), np.float32)
-    for k in range(m):
-        out[k, 0] = np.float32(a[k, 0] - offset[0])
-        out[k, 1] = np.float32(a[k, 1] - offset[1])
-        out[k, 2] = np.float32(a[k, 2] - offset[2])
-    return out
-
-
 def to_float32_runs(a, offsets, cut):
-    """:func:`to_float32` of each run ``a[cut[j]:cut[j + 1]]`` with its own ``offsets[j]``."""
+    """(m, 3) float32 of each run ``a[cut[j]:cut[j + 1]]`` (float64 rows) less its own
+    ``offsets[j]``, subtracted in float64."""
     out = np.empty((a.shape[0], 3), np.float32)
     for j in range(offsets.shape[0]):
         for k in range(cut[j], cut[j + 1]):

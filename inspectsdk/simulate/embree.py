@@ -8,7 +8,7 @@ import numpy as np
 import trimesh
 
 from .._jit import compiled
-from ._kernels import plane_hits, to_float32, to_float32_runs
+from ._kernels import plane_hits, to_float32_runs
 
 
 class EmbreeCaster:
@@ -48,43 +48,25 @@ class EmbreeCaster:
     def first_hit(
         self, origins: np.ndarray, directions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
-        d = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
-        face = self._scene.run(self._f32(o), d.astype(np.float32)).astype(np.int64)
-        t, n = compiled(plane_hits)(face, o, d, self._normals, self._plane_c)
-        # grazing hits where the plane solve is ill-posed keep Embree's own distance
-        bad = np.flatnonzero((face >= 0) & ~(t >= 0))
-        if bad.size:
-            t[bad] = self._scene.run(
-                self._f32(o[bad]),
-                d[bad].astype(np.float32),
-                query="DISTANCE",
-            )
-        return t, face, n
-
-    def _f32(self, a: np.ndarray) -> np.ndarray:
-        """float32 coordinates of float64 points, relative to the part's centre."""
-        return compiled(to_float32)(a, self._offset)
+        return first_hit_runs([self], origins, directions, _one_run(origins))
 
     def occluded(
         self, origins: np.ndarray, directions: np.ndarray, max_distance: np.ndarray
     ) -> np.ndarray:
-        if len(origins) == 0:
-            return np.zeros(0, dtype=bool)
-        res = self._scene.run(
-            self._f32(np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)),
-            np.asarray(directions, dtype=np.float32),
-            dists=np.asarray(max_distance, dtype=np.float32),
-            query="OCCLUDED",
-        )
-        return np.asarray(res) != -1
+        return occluded_runs([self], origins, directions, max_distance, _one_run(origins))
+
+
+def _one_run(origins: np.ndarray) -> np.ndarray:
+    """The bounds of one run over all of ``origins``' rays."""
+    return np.array([0, np.size(origins) // 3])
 
 
 def first_hit_runs(
     casters: Sequence[EmbreeCaster], origins: np.ndarray, directions: np.ndarray, cut: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:meth:`EmbreeCaster.first_hit` of each run of rays ``cut[j]:cut[j + 1]`` on
-    ``casters[j]``, the same to the bit; the rays converted to float32 in one call."""
+    """:meth:`~inspectsdk.simulate.RayCaster.first_hit` of each run of rays
+    ``cut[j]:cut[j + 1]`` on ``casters[j]`` (the rays converted to float32 in one call):
+    Embree's hit face, its distance solved again in float64 against that face's plane."""
     o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
     d = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
     offsets = np.array([c._offset for c in casters])
@@ -113,8 +95,8 @@ def occluded_runs(
     max_distance: np.ndarray,
     cut: np.ndarray,
 ) -> np.ndarray:
-    """:meth:`EmbreeCaster.occluded` of each run of rays ``cut[j]:cut[j + 1]`` on
-    ``casters[j]``, the same to the bit."""
+    """:meth:`~inspectsdk.simulate.RayCaster.occluded` of each run of rays
+    ``cut[j]:cut[j + 1]`` on ``casters[j]``."""
     o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
     o32 = compiled(to_float32_runs)(o, np.array([c._offset for c in casters]), cut)
     d32 = np.asarray(directions, dtype=np.float32)

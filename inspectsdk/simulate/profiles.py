@@ -261,7 +261,7 @@ class _ChunkWork:
                 seeds, streams = np.asarray(self.seed), np.asarray(self.stream)
                 dz = np.zeros(len(vi))
                 rows = np.flatnonzero(cut[1:] > cut[:-1])
-                keys = np.stack([seeds[i0 + rows], streams[i0 + rows], 0 * rows], axis=1)
+                keys = np.stack([seeds[i0 + rows], streams[i0 + rows], np.zeros_like(rows)], axis=1)
                 sizes = cut[rows + 1] - cut[rows]
                 # the Gaussian draws of stream [seed, stream, 0] of each row: _noise's
                 gauss = gaussian_rows(keys, s.depth_noise_sigma_m, sizes)
