@@ -271,6 +271,35 @@ def test_interrupted_runs_end_in_one_line_and_leave_nothing(tmp_path, sig, code)
     assert not list(tmp_path.glob(".inspectsdk-*"))
 
 
+def test_a_signal_that_lands_in_a_compiled_loop_still_ends_as_that_signal(monkeypatch, capsys):
+    """A signal that arrives while a numba loop runs comes out of its call as a SystemError
+    caused by the signal's exception; the run ends as interrupted (or terminated), and any
+    other error stays an internal one."""
+    cli = sys.modules["inspectsdk.cli.main"]
+
+    def landing(cause):
+        def cmd(args):
+            try:
+                raise cause
+            except BaseException as exc:
+                raise SystemError("CPUDispatcher(<function plane_hits>) returned a result "
+                                  "with an exception set") from exc  # fmt: skip
+
+        return cmd
+
+    for cause, code, word in (
+        (KeyboardInterrupt(), EXIT_INTERRUPTED, "interrupted"),
+        (cli._Terminated(), EXIT_TERMINATED, "terminated"),
+    ):
+        monkeypatch.setattr(cli, "cmd_parts", landing(cause))
+        assert main(["parts", "list"]) == code
+        err = capsys.readouterr().err
+        assert f"inspectsdk: {word}; no output was changed" in err and "internal" not in err
+    monkeypatch.setattr(cli, "cmd_parts", landing(ValueError("a bug")))
+    assert main(["parts", "list"]) == 1
+    assert "internal error: SystemError" in capsys.readouterr().err
+
+
 def test_policy_actions_out_of_range_are_clipped_with_a_warning(box):
     import inspectsdk as isk
     from inspectsdk.errors import PolicyRangeWarning

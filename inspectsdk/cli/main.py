@@ -331,6 +331,29 @@ def _cli_signals_and_warnings(verbose: bool) -> Iterator[None]:
             signal.signal(signal.SIGTERM, old_term)
 
 
+def _signal_cause(exc: BaseException) -> BaseException | None:
+    """The KeyboardInterrupt or :class:`_Terminated` that ``exc`` was raised from, if any:
+    a signal that lands while a compiled (numba) loop runs comes out of its call as a
+    SystemError ("returned a result with an exception set") caused by it."""
+    seen = set()
+    at: BaseException | None = exc
+    while at is not None and id(at) not in seen:
+        if isinstance(at, KeyboardInterrupt | _Terminated):
+            return at
+        seen.add(id(at))
+        at = at.__cause__ or at.__context__
+    return None
+
+
+def _signalled_exit(exc: BaseException) -> int:
+    """The exit of a run that a signal (``exc``) ended."""
+    if isinstance(exc, _Terminated):
+        print("inspectsdk: terminated; no output was changed", file=sys.stderr)
+        return EXIT_TERMINATED
+    print("inspectsdk: interrupted; no output was changed", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
 def _is_main_thread() -> bool:
     import threading
 
@@ -352,13 +375,12 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # a disk that fills up, a folder removed under us
         print(f"inspectsdk: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
-    except KeyboardInterrupt:
-        print("inspectsdk: interrupted; no output was changed", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except _Terminated:
-        print("inspectsdk: terminated; no output was changed", file=sys.stderr)
-        return EXIT_TERMINATED
+    except (KeyboardInterrupt, _Terminated) as exc:
+        return _signalled_exit(exc)
     except Exception as exc:
+        signalled = _signal_cause(exc)
+        if signalled is not None:
+            return _signalled_exit(signalled)
         if args.verbose:
             traceback.print_exc()
         print(
