@@ -205,6 +205,27 @@ def test_gaussian_rows_draw_what_numpys_own_seeded_generators_draw():
     assert gaussian_rows(np.zeros((0, 3), int), 1e-5, []) == []
 
 
+def test_speckle_rows_is_each_runs_own_speckle_to_the_bit():
+    """Runs of points under their own seeds (empty runs among them) get what speckle gives
+    each run alone, the compiled octaves of all runs in one call."""
+    pytest.importorskip("numba")
+    from inspectsdk.simulate.noise import speckle, speckle_rows
+
+    rng = np.random.default_rng(5)
+    sizes = [7, 0, 64, 1, 0, 33]
+    cut = np.concatenate([[0], np.cumsum(sizes)])
+    points = rng.uniform(-0.2, 0.2, (cut[-1], 3))
+    seeds = rng.integers(0, 2**31, len(sizes))
+    s = isk.SensorSpec()
+    args = (s.speckle_amplitude_m, s.speckle_correlation_m, s.speckle_octaves)
+    got = speckle_rows(points, cut, *args, s.speckle_persistence, seeds)
+    for a, b, seed in zip(cut[:-1], cut[1:], seeds, strict=True):
+        want = speckle(points[a:b], *args, s.speckle_persistence, int(seed))
+        assert np.array_equal(got[a:b], want)
+    assert np.abs(got).max() > 0.1 * s.speckle_amplitude_m
+    assert not speckle_rows(points, cut, 0.0, *args[1:], 0.5, seeds).any()
+
+
 def test_same_seed_same_scan_other_seed_differs(box):
     T = np.stack([sensor_pose([x, 0.0, 0.1]) for x in np.linspace(-0.1, 0.1, 70)])
     a = isk.simulate_profiles(box, T, noise=True, seed=7)

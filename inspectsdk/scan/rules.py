@@ -8,7 +8,9 @@ from typing import Any
 import numpy as np
 
 from .._array import NUMPY, ArrayOps
+from .._jit import compiled
 from ..sensor import SensorSpec
+from ..simulate._kernels import row_medians
 from .config import EnvConfig
 
 
@@ -27,13 +29,7 @@ def profile_d_alpha(
         alpha = np.where(seen, np.arctan2(n_s[:, 1], -n_s[:, 2]), np.nan)
         if statistic == "mean":
             return np.where(seen, np.where(valid, depth, 0.0).sum(axis=1) / cnt, np.nan), alpha
-    # the median of each row's valid depths: sorted with the invalid ones last (np.nanmedian
-    # costs 20× as much on these small arrays)
-    x = np.sort(np.where(valid, depth, np.inf), axis=1)
-    c = np.maximum(cnt, 1)[:, None]
-    lo = np.take_along_axis(x, (c - 1) // 2, axis=1)[:, 0]
-    hi = np.take_along_axis(x, c // 2, axis=1)[:, 0]
-    return np.where(seen, 0.5 * (lo + hi), np.nan), alpha
+    return compiled(row_medians)(depth, valid), alpha
 
 
 def _mean_normal_sensor(normals: np.ndarray, valid: np.ndarray, R: np.ndarray) -> np.ndarray:

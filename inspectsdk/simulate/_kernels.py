@@ -96,3 +96,23 @@ def plane_hits(face, o, d, normals, plane_c):
         else:
             t[k] = np.inf if (num > 0.0) == (np.copysign(1.0, denom) > 0.0) else -np.inf
     return t, n
+
+
+def row_medians(x, valid):
+    """(m,) the median of each row's valid values of ``x`` (m, k): the mean of the middle
+    two of an even count; NaN in a row without one."""
+    m, k = x.shape
+    out = np.empty(m)
+    buf = np.empty(k)
+    for r in range(m):
+        c = 0
+        for j in range(k):
+            if valid[r, j]:
+                buf[c] = x[r, j]
+                c += 1
+        if c == 0:
+            out[r] = np.nan
+            continue
+        s = np.sort(buf[:c])
+        out[r] = 0.5 * (s[(c - 1) // 2] + s[c // 2])
+    return out

@@ -6,6 +6,7 @@ the measured point's surface coordinates, so neighbouring points share it (spati
 
 from __future__ import annotations
 
+import itertools
 import threading
 from functools import lru_cache
 
@@ -58,8 +59,7 @@ def perlin3(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
     kernel = _compiled()
     if kernel is None:
         return perlin3_numpy(points, perm)
-    one = (np.ones(1), np.zeros((1, 3)))
-    return kernel(np.ascontiguousarray(points, dtype=np.float64), *one, perm, _GX, _GY, _GZ)[0]
+    return octave_noise(points, np.ones(1), np.zeros((1, 3)), perm)[0]
 
 
 def octave_noise(points: np.ndarray, freq: np.ndarray, shifts: np.ndarray, perm: np.ndarray):
@@ -70,7 +70,9 @@ def octave_noise(points: np.ndarray, freq: np.ndarray, shifts: np.ndarray, perm:
     if kernel is None:
         lattice = (points[None, :, :] * freq[:, None, None] + shifts[:, None, :]).reshape(-1, 3)
         return perlin3_numpy(lattice, perm).reshape(len(freq), len(points))
-    return kernel(points, freq, shifts, perm, _GX, _GY, _GZ)
+    cut = np.array([0, len(points)])
+    out = kernel(points, cut, freq, shifts[None], perm[None], _GX, _GY, _GZ)
+    return out.reshape(len(freq), len(points))
 
 
 def perlin3_numpy(points: np.ndarray, perm: np.ndarray) -> np.ndarray:
@@ -108,55 +110,61 @@ def _compiled():
         return None
 
 
-def _octaves_compiled(points, freq, shifts, perm, gx, gy, gz):  # compiled by _compiled
-    """:func:`octave_noise` point by point: numpy's float64 lattice coordinates, then each
-    float32 operation of :func:`perlin3_numpy` in numpy's order. The table is indexed
-    unsigned (its entries and indices are >= 0): no negative-index wrap to test."""
-    k, m = freq.shape[0], points.shape[0]
-    out = np.empty((k, m), np.float32)
+def _octaves_compiled(points, cut, freq, shifts, perms, gx, gy, gz):  # compiled by _compiled
+    """:func:`octave_noise` point by point, for each run of points ``cut[r]:cut[r + 1]``
+    with its own tables ``shifts[r]`` (k, 3) and ``perms[r]``: numpy's float64 lattice
+    coordinates, then each float32 operation of :func:`perlin3_numpy` in numpy's order.
+    Flat float32 out: run r's (k, its length) values, C order, from ``k * cut[r]``. The
+    table is indexed unsigned (its entries and indices are >= 0): no negative-index wrap
+    to test."""
+    k = freq.shape[0]
+    out = np.empty(k * points.shape[0], np.float32)
     six, fifteen, ten = np.float32(6), np.float32(15), np.float32(10)
-    p = perm.view(np.uint32)
     one, mask, low = np.uint32(1), np.uint32(255), np.uint32(15)
-    for o in range(k):
-        f, sx, sy, sz = freq[o], shifts[o, 0], shifts[o, 1], shifts[o, 2]
-        for n in range(m):
-            px, py, pz = points[n, 0] * f + sx, points[n, 1] * f + sy, points[n, 2] * f + sz
-            cx, cy, cz = np.floor(px), np.floor(py), np.floor(pz)
-            fx, fy, fz = np.float32(px - cx), np.float32(py - cy), np.float32(pz - cz)
-            x = np.uint32(np.int32(cx)) & mask
-            y = np.uint32(np.int32(cy)) & mask
-            z = np.uint32(np.int32(cz)) & mask
-            a = p[x] + y
-            b = p[x + one] + y
-            aa, ab, ba, bb = p[a] + z, p[a + one] + z, p[b] + z, p[b + one] + z
-            # the 8 corners, x fastest (numpy's order): gradient · offset
-            ex, ey, ez = fx - np.float32(1), fy - np.float32(1), fz - np.float32(1)
-            h = p[aa] & low
-            g0 = gx[h] * fx + gy[h] * fy + gz[h] * fz
-            h = p[ba] & low
-            g1 = gx[h] * ex + gy[h] * fy + gz[h] * fz
-            h = p[ab] & low
-            g2 = gx[h] * fx + gy[h] * ey + gz[h] * fz
-            h = p[bb] & low
-            g3 = gx[h] * ex + gy[h] * ey + gz[h] * fz
-            h = p[aa + one] & low
-            g4 = gx[h] * fx + gy[h] * fy + gz[h] * ez
-            h = p[ba + one] & low
-            g5 = gx[h] * ex + gy[h] * fy + gz[h] * ez
-            h = p[ab + one] & low
-            g6 = gx[h] * fx + gy[h] * ey + gz[h] * ez
-            h = p[bb + one] & low
-            g7 = gx[h] * ex + gy[h] * ey + gz[h] * ez
-            ux = fx * fx * fx * (fx * (fx * six - fifteen) + ten)
-            uy = fy * fy * fy * (fy * (fy * six - fifteen) + ten)
-            uz = fz * fz * fz * (fz * (fz * six - fifteen) + ten)
-            x00 = g0 + ux * (g1 - g0)
-            x10 = g2 + ux * (g3 - g2)
-            x01 = g4 + ux * (g5 - g4)
-            x11 = g6 + ux * (g7 - g6)
-            y0 = x00 + uy * (x10 - x00)
-            y1 = x01 + uy * (x11 - x01)
-            out[o, n] = y0 + uz * (y1 - y0)
+    for r in range(cut.shape[0] - 1):
+        p = perms[r].view(np.uint32)
+        n0, m = cut[r], cut[r + 1] - cut[r]
+        for o in range(k):
+            f, sx, sy, sz = freq[o], shifts[r, o, 0], shifts[r, o, 1], shifts[r, o, 2]
+            for n in range(m):
+                q = n0 + n
+                px, py, pz = points[q, 0] * f + sx, points[q, 1] * f + sy, points[q, 2] * f + sz
+                cx, cy, cz = np.floor(px), np.floor(py), np.floor(pz)
+                fx, fy, fz = np.float32(px - cx), np.float32(py - cy), np.float32(pz - cz)
+                x = np.uint32(np.int32(cx)) & mask
+                y = np.uint32(np.int32(cy)) & mask
+                z = np.uint32(np.int32(cz)) & mask
+                a = p[x] + y
+                b = p[x + one] + y
+                aa, ab, ba, bb = p[a] + z, p[a + one] + z, p[b] + z, p[b + one] + z
+                # the 8 corners, x fastest (numpy's order): gradient · offset
+                ex, ey, ez = fx - np.float32(1), fy - np.float32(1), fz - np.float32(1)
+                h = p[aa] & low
+                g0 = gx[h] * fx + gy[h] * fy + gz[h] * fz
+                h = p[ba] & low
+                g1 = gx[h] * ex + gy[h] * fy + gz[h] * fz
+                h = p[ab] & low
+                g2 = gx[h] * fx + gy[h] * ey + gz[h] * fz
+                h = p[bb] & low
+                g3 = gx[h] * ex + gy[h] * ey + gz[h] * fz
+                h = p[aa + one] & low
+                g4 = gx[h] * fx + gy[h] * fy + gz[h] * ez
+                h = p[ba + one] & low
+                g5 = gx[h] * ex + gy[h] * fy + gz[h] * ez
+                h = p[ab + one] & low
+                g6 = gx[h] * fx + gy[h] * ey + gz[h] * ez
+                h = p[bb + one] & low
+                g7 = gx[h] * ex + gy[h] * ey + gz[h] * ez
+                ux = fx * fx * fx * (fx * (fx * six - fifteen) + ten)
+                uy = fy * fy * fy * (fy * (fy * six - fifteen) + ten)
+                uz = fz * fz * fz * (fz * (fz * six - fifteen) + ten)
+                x00 = g0 + ux * (g1 - g0)
+                x10 = g2 + ux * (g3 - g2)
+                x01 = g4 + ux * (g5 - g4)
+                x11 = g6 + ux * (g7 - g6)
+                y0 = x00 + uy * (x10 - x00)
+                y1 = x01 + uy * (x11 - x01)
+                out[k * n0 + o * m + n] = y0 + uz * (y1 - y0)
     return out
 
 
@@ -179,6 +187,45 @@ def speckle(
     freq, w, w_sum = _octave_weights(octaves, correlation_m, persistence)
     values = octave_noise(points, freq, shifts, perm)
     return amplitude_m * (w @ values) / w_sum
+
+
+def speckle_rows(
+    points: np.ndarray,
+    cut: np.ndarray,
+    amplitude_m: float,
+    correlation_m: float,
+    octaves: int,
+    persistence: float,
+    seeds: np.ndarray,
+) -> np.ndarray:
+    """(m,) :func:`speckle` of each run of (m, 3) ``points`` ``cut[r]:cut[r + 1]`` under
+    its own ``seeds[r]``, to the bit: the Perlin octaves of all runs in one compiled call."""
+    out = np.zeros(len(points))
+    kernel = _compiled()
+    if amplitude_m == 0 or len(points) == 0:
+        return out
+    bounds = list(itertools.pairwise(np.asarray(cut).tolist()))
+    if kernel is None:
+        for (a, b), seed in zip(bounds, np.asarray(seeds).tolist(), strict=True):
+            out[a:b] = speckle(points[a:b], amplitude_m, correlation_m, octaves, persistence, seed)
+        return out
+    tables = [_tables(int(seed), octaves) for seed in seeds]
+    freq, w, w_sum = _octave_weights(octaves, correlation_m, persistence)
+    flat = kernel(
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.asarray(cut, dtype=np.int64),
+        freq,
+        np.stack([t[1] for t in tables]),
+        np.stack([t[0] for t in tables]),
+        _GX,
+        _GY,
+        _GZ,
+    )
+    for a, b in bounds:
+        if b > a:  # each run's octaves summed as speckle sums them
+            values = flat[octaves * a : octaves * b].reshape(octaves, b - a)
+            out[a:b] = amplitude_m * (w @ values) / w_sum
+    return out
 
 
 @lru_cache(maxsize=8)

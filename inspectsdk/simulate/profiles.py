@@ -17,7 +17,7 @@ from ..errors import PoseError
 from ..sensor import SensorSpec
 from ._kernels import move_along_rays, profile_rays
 from .embree import EmbreeCaster, first_hit_runs, occluded_runs
-from .noise import gaussian_rows, speckle
+from .noise import gaussian_rows, speckle, speckle_rows
 from .raycaster import RayCaster, get_raycaster
 
 #: Poses per work chunk; noise is drawn per chunk, so results do not depend on threading.
@@ -259,15 +259,22 @@ class _ChunkWork:
                 # each row's noise as the only pose of its own call
                 cut = np.searchsorted(vi, np.arange(m + 1) * N)
                 seeds, streams = np.asarray(self.seed), np.asarray(self.stream)
-                dz = np.zeros(len(vi))
                 rows = np.flatnonzero(cut[1:] > cut[:-1])
                 keys = np.stack([seeds[i0 + rows], streams[i0 + rows], np.zeros_like(rows)], axis=1)
                 sizes = cut[rows + 1] - cut[rows]
                 # the Gaussian draws of stream [seed, stream, 0] of each row: _noise's
                 gauss = gaussian_rows(keys, s.depth_noise_sigma_m, sizes)
-                for r, g in zip(rows.tolist(), gauss, strict=True):
-                    a, b = cut[r], cut[r + 1]
-                    dz[a:b] = g + self._speckle(p[vi[a:b]], int(seeds[i0 + r]))
+                dz = speckle_rows(
+                    p[vi],
+                    cut,
+                    s.speckle_amplitude_m,
+                    s.speckle_correlation_m,
+                    s.speckle_octaves,
+                    s.speckle_persistence,
+                    seeds[i0:i1],
+                )
+                if gauss:  # the rows with points, in order: all of vi
+                    dz += np.concatenate(gauss)
             else:
                 dz = self._noise(p[vi], self.seed, self.stream, i0)
             # the measured point moves along its laser ray
