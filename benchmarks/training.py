@@ -13,7 +13,9 @@ motion time). Target (issue 3): <= 15 min on 2 cores.
 (ScanVecEnv, the default) and one process each (SubprocVecEnv) — beside SB3's PPO on a
 trivial environment of the same spaces, the same PPO settings and envs, in the same run (one
 process, DummyVecEnv; and in subprocesses, SubprocVecEnv): N steps each (16 384 by default),
-median over ``--repeats``; and whether the two ways trained the same network, to the bit.
+each trivial run just after the run of ours it is compared with, the ratios of the pairs'
+median over ``--repeats``; the same after the first reset (PPO's setup, left out of both);
+and whether the two ways trained the same network, to the bit.
 Target (issue 21): >= 0.6 of the one-process trivial figure.
 
 ``--selection RUN``: the checkpoint selection of a finished run folder, timed in one process
@@ -175,6 +177,7 @@ def speed(steps: int, repeats: int) -> None:
     import numpy as np
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from inspectsdk.scan import action_dim, obs_dim
@@ -197,38 +200,56 @@ def speed(steps: int, repeats: int) -> None:
             self.t += 1
             return np.zeros(dims[0], np.float32), 0.0, self.t >= 1000, False, {}
 
-    def trivial(vec) -> float:
+    class Setup(BaseCallback):
+        """The time from learn()'s start to the first step: PPO's setup, the envs' reset."""
+
+        def _on_training_start(self) -> None:
+            self.setup_s = time.perf_counter() - self.t0
+
+        def _on_step(self) -> bool:
+            return True
+
+    def trivial(vec) -> tuple[float, float]:
         torch.set_num_threads(1)
         venv = vec([Trivial for _ in range(cfg.n_envs)])
         model = PPO("MlpPolicy", venv, **ppo_settings(cfg))
-        t0 = time.perf_counter()
-        model.learn(steps)
+        setup = Setup()
+        t0 = setup.t0 = time.perf_counter()
+        model.learn(steps, callback=setup)
         dt = time.perf_counter() - t0
         venv.close()
-        return steps / dt
+        return steps / dt, steps / (dt - setup.setup_s)
 
     print(f"machine: {machine()}")
-    runs: dict[str, list[float]] = {
-        "ours": [],
-        "ours, subprocs": [],
-        "trivial, one process": [],
-        "trivial, subprocs": [],
-    }
-    same = []
+    keys = ("ours", "trivial, one process", "ours, subprocs", "trivial, subprocs")
+    runs: dict[str, list[float]] = {k: [] for k in keys}
+    steady: dict[str, list[float]] = {k: [] for k in keys}  # after the first reset
+    same: list[bool] = []
+    setup: list[float] = []  # ours' setup and its whole run [s]
+    seconds: list[float] = []
     for _ in range(repeats):
+        # ours beside the trivial env run just after it: the machine's speed drifts
         with tempfile.TemporaryDirectory() as tmp:
             nets = []
-            for key, vec_env in (("ours", "batch"), ("ours, subprocs", "subprocess")):
+            for key, vec_env, trivial_vec, trivial_key in (
+                ("ours", "batch", DummyVecEnv, "trivial, one process"),
+                ("ours, subprocs", "subprocess", SubprocVecEnv, "trivial, subprocs"),
+            ):
                 path = train(
                     cfg, Path(tmp) / key, progress=False, evaluate_parts=False, vec_env=vec_env
                 )
-                meta = json.loads(path.with_suffix(".json").read_text())
-                runs[key].append(meta["training"]["steps_per_second"])
+                tr = json.loads(path.with_suffix(".json").read_text())["training"]
+                runs[key].append(tr["steps_per_second"])
+                steady[key].append(steps / (tr["seconds"] - tr["setup_seconds"]))
+                if key == "ours":
+                    setup.append(tr["setup_seconds"])
+                    seconds.append(tr["seconds"])
                 with zipfile.ZipFile(path.parent / "model.zip") as z:
                     nets.append(z.read("policy.pth"))
+                full, after = trivial(trivial_vec)
+                runs[trivial_key].append(full)
+                steady[trivial_key].append(after)
             same.append(nets[0] == nets[1])
-        runs["trivial, one process"].append(trivial(DummyVecEnv))
-        runs["trivial, subprocs"].append(trivial(SubprocVecEnv))
     med = {k: statistics.median(v) for k, v in runs.items()}
     print(
         f"training speed, {cfg.n_envs} envs, {steps} steps, median of {repeats}: ours "
@@ -236,12 +257,26 @@ def speed(steps: int, repeats: int) -> None:
         f"trivial env {med['trivial, one process']:.0f} steps/s in one process, "
         f"{med['trivial, subprocs']:.0f} in subprocesses"
     )
-    ratio = med["ours"] / med["trivial, one process"]
+
+    def paired(a: str, b: str, of: dict[str, list[float]]) -> list[float]:
+        return [x / y for x, y in zip(of[a], of[b], strict=True)]
+
+    pairs = paired("ours", "trivial, one process", runs)
+    ratio = statistics.median(pairs)
+    vs_subprocs = statistics.median(paired("ours", "ours, subprocs", runs))
     print(
-        f"ratio to the one-process trivial env {ratio:.2f} (target >= 0.6: "
+        f"ratio to the one-process trivial env run just after it, median of {repeats} "
+        f"({', '.join(f'{r:.2f}' for r in pairs)}): {ratio:.2f} (target >= 0.6: "
         f"{'met' if ratio >= 0.6 else 'NOT met'}); to the subprocess one "
-        f"{med['ours'] / med['trivial, subprocs']:.2f}; ScanVecEnv / SubprocVecEnv "
-        f"{med['ours'] / med['ours, subprocs']:.2f}"
+        f"{statistics.median(paired('ours', 'trivial, subprocs', runs)):.2f}; "
+        f"ScanVecEnv / SubprocVecEnv {vs_subprocs:.2f}"
+    )
+    after = paired("ours", "trivial, one process", steady)
+    print(
+        f"after the first reset (PPO's setup left out of both): ours "
+        f"{statistics.median(steady['ours']):.0f} steps/s, ratio "
+        f"{statistics.median(after):.2f} ({', '.join(f'{r:.2f}' for r in after)}); its "
+        f"setup {statistics.median(setup):.2f} s of {statistics.median(seconds):.1f} s"
     )
     print(f"the same network from both, to the bit: {sum(same)} of {repeats} runs")
 

@@ -114,6 +114,7 @@ def train(
 
     class Bar(BaseCallback):
         def _on_training_start(self) -> None:
+            self.setup_s = time.perf_counter() - t0  # PPO's setup: the envs' first reset
             self.bar = tqdm(
                 total=config.total_timesteps, unit="step", desc="train", disable=not progress
             )
@@ -126,13 +127,14 @@ def train(
             self.bar.close()
 
     model = PPO("MlpPolicy", venv, **ppo_settings(config))
+    bar = Bar()
     ckpt = CheckpointCallback(
         max(config.checkpoint_every // config.n_envs, 1),
         str(out / "checkpoints"),
         name_prefix="ppo",
     )
     t0 = time.perf_counter()
-    model.learn(config.total_timesteps, callback=[Bar(), ckpt])
+    model.learn(config.total_timesteps, callback=[bar, ckpt])
     train_s = time.perf_counter() - t0
     venv.close()
     model.save(str(out / "model.zip"))
@@ -146,6 +148,7 @@ def train(
             "seconds": train_s,
             "timesteps": config.total_timesteps,
             "steps_per_second": config.total_timesteps / train_s,
+            "setup_seconds": bar.setup_s,
             **episodes,
         },
         "observation": list(obs_names(config.env)),
