@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from .coverage import (
 from .part import Part
 from .passes import Pass
 from .planner import FLOOR_MARGIN_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
-from .scan.config import EnvConfig
+from .scan.config import HOLD_SLACK_M, EnvConfig
 from .sensor import SensorSpec
 from .simulate import get_raycaster
 
@@ -241,7 +241,7 @@ def plan_coverage(
                         part, patch, views[j], sensor, overlap, margin_m, gap_m, j,
                         roll_limit_deg, floor, lift_m / 2,
                     )  # fmt: skip
-        return out
+        return _startable(part, out, sensor, floor - FLOOR_MARGIN_M, lift_m)
 
     segments = lay(assign, chosen)
     # samples no pass of their view was laid over (no room for the housing at W_d there, a
@@ -290,6 +290,42 @@ def plan_coverage(
         unseen_m2=unseen,
         air_m=air,
     )
+
+
+def _startable(
+    part: Part, segments: list[Segment], sensor: SensorSpec, floor_z_m: float, lift_m: float
+) -> list[Segment]:
+    """``segments`` without those whose pass the planner cannot start from either end: its
+    first pose, held back as the planner holds it (:meth:`~inspectsdk.scan.BatchScan.reset`,
+    the roll on and off, the table at ``floor_z_m``, backing away up to ``lift_m``), brings
+    the housing within the planner's margin of the part by coal's test, the one the planner
+    stops a pass by. The layout's own housing tests cast rays through the housing's box, and
+    a thin part (a rotor guard's ring) can pass between them."""
+    if not segments:
+        return segments
+    from .planner import _housing_check
+    from .scan import BatchScan
+
+    check = _housing_check(part, sensor)
+    passes = [seg[0] for seg in segments]
+    both = passes + [p.reversed() for p in passes]
+    clear = np.zeros(len(both), dtype=bool)
+    for roll in (False, True):
+        scan = BatchScan(
+            part,
+            both,
+            sensor,
+            replace(EnvConfig(), roll=roll),
+            floor_z_m=floor_z_m,
+            floor_margin_m=FLOOR_MARGIN_M,
+            housing_check=check,
+            housing_margin_m=HOUSING_MARGIN_M + HOLD_SLACK_M,
+            lift_m=lift_m,
+        )
+        scan.reset()
+        clear |= check.clear(scan.poses(), HOUSING_MARGIN_M)
+    n = len(passes)
+    return [seg for seg, a, b in zip(segments, clear[:n], clear[n:], strict=True) if a or b]
 
 
 def _pick_views(

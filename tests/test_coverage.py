@@ -372,6 +372,33 @@ def test_a_thin_wall_between_the_housing_lines_is_found():
     ]
 
 
+def test_a_pass_the_housing_cannot_start_at_either_end_is_not_laid():
+    """A rod 2 mm thick hangs along a pass over a plate, 25 mm beside its line and 135 mm
+    above it: inside the housing's box at the standoff and backed away by the planner's
+    whole lift, but between the layout's housing lines. coal's test, the one the planner
+    stops a pass by, finds it: that pass is left out; one clear of the rod is laid."""
+    from inspectsdk.coverage import housing_clear
+    from inspectsdk.coverage_passes import ROOM_M, _startable
+    from inspectsdk.passes import Pass
+    from inspectsdk.planner import HOUSING_LIFT_M
+
+    with pytest.warns(isk.errors.MultipleBodiesWarning):
+        part = boxes_part(
+            "rod", ((0.3, 0.3, 0.01), (0.0, 0.0, 0.005)), ((0.002, 0.4, 0.002), (0.025, 0, 0.145))
+        )
+    down, y = np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
+    W_d = SENSOR.working_distance_m
+    on_plate = np.array([[0.0, y0, 0.01] for y0 in (-0.08, 0.0, 0.08)])
+    assert housing_clear(part, on_plate, down, y, SENSOR, W_d, -np.inf, ROOM_M).all()
+    segments = [
+        (Pass((x, -0.08, 0.2), (x, 0.08, 0.2), (0.0, 0.0, -1.0), "strip"), None, None, 0)
+        for x in (0.0, -0.1)
+    ]
+    kept = _startable(part, segments, SENSOR, 0.0, HOUSING_LIFT_M)
+    assert [seg[0].start[0] for seg in kept] == [-0.1]
+    assert _startable(part, [], SENSOR, 0.0, HOUSING_LIFT_M) == []
+
+
 def test_a_pass_splits_where_the_patch_jumps_in_depth():
     """A view's samples along a pass: a wall, then 15 mm on a second wall 95 mm farther
     along the view — two passes; a slope as steep as the incidence limit allows — one."""
