@@ -26,7 +26,7 @@ from .coverage import (
     region_views,
 )
 from .part import Part
-from .passes import Pass
+from .passes import END_LANES, Pass, strip_heights
 from .planner import FLOOR_MARGIN_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 from .scan.config import HOLD_SLACK_M, EnvConfig
 from .sensor import SensorSpec
@@ -299,8 +299,11 @@ def _startable(
     first pose, held back as the planner holds it (:meth:`~inspectsdk.scan.BatchScan.reset`,
     the roll on and off, the table at ``floor_z_m``, backing away up to ``lift_m``), brings
     the housing within the planner's margin of the part by coal's test, the one the planner
-    stops a pass by. The layout's own housing tests cast rays through the housing's box, and
-    a thin part (a rotor guard's ring) can pass between them."""
+    stops a pass by (the layout's own housing tests cast rays through the housing's box, and
+    a thin part, a rotor guard's ring, can pass between them); or, the sensor held at its
+    start height over the first half line width, no lane under the line
+    (:func:`~inspectsdk.passes.strip_heights`) lies within the measuring range — another
+    surface nearer than it over the whole line (the planner would stop it blind)."""
     if not segments:
         return segments
     from .planner import _housing_check
@@ -324,8 +327,18 @@ def _startable(
         )
         scan.reset()
         clear |= check.clear(scan.poses(), HOUSING_MARGIN_M)
+    # the planner holds a strip pass's height until it first sees its surface, for half a
+    # line width at the most: within that, some lane under the line must lie in range
+    sees = np.zeros(len(both), dtype=bool)
+    for k, p in enumerate(both):
+        u, h = strip_heights(part, p, sensor, lanes=END_LANES)
+        window = (u >= scan.u0[k]) & (u <= scan.u0[k] + sensor.line_width_m / 2)
+        with np.errstate(invalid="ignore"):
+            depth = scan.h0[k] - h[window]
+            sees[k] = bool(((depth >= sensor.depth_min_m) & (depth <= sensor.depth_max_m)).any())
+    ok = clear & sees
     n = len(passes)
-    return [seg for seg, a, b in zip(segments, clear[:n], clear[n:], strict=True) if a or b]
+    return [seg for seg, a, b in zip(segments, ok[:n], ok[n:], strict=True) if a or b]
 
 
 def _pick_views(

@@ -399,6 +399,33 @@ def test_a_pass_the_housing_cannot_start_at_either_end_is_not_laid():
     assert _startable(part, [], SENSOR, 0.0, HOUSING_LIFT_M) == []
 
 
+def test_a_pass_for_a_floor_under_a_shelf_nearer_than_its_range_is_not_laid():
+    """Passes laid for a plate's top (its height given, as a patch's), under a shelf 50 mm
+    above it: where the shelf spans the whole pass, every lane under the line lies 50 mm
+    nearer than the plate's standoff, inside the measuring range's near end, for all of the
+    first half line width either way — the planner would hold its height blind and stop it.
+    Rims 10 mm wide at a pass's ends, the plate between them, leave it laid."""
+    from inspectsdk.coverage_passes import _startable
+    from inspectsdk.passes import Pass
+    from inspectsdk.planner import HOUSING_LIFT_M
+
+    with pytest.warns(isk.errors.MultipleBodiesWarning):
+        part = boxes_part(
+            "shelf",
+            ((0.4, 0.4, 0.01), (0.0, 0.0, 0.005)),
+            ((0.12, 0.3, 0.005), (-0.1, 0.0, 0.0575)),  # over the pass at x = -0.1
+            ((0.12, 0.01, 0.005), (0.1, -0.085, 0.0575)),  # rims at the ends of x = 0.1
+            ((0.12, 0.01, 0.005), (0.1, 0.085, 0.0575)),
+        )
+    assert SENSOR.working_distance_m - 0.05 < SENSOR.depth_min_m
+    segments = [
+        (Pass((x, -0.09, 0.2), (x, 0.09, 0.2), (0, 0, -1.0), "strip", (0.01, 0.01)), None, None, 0)
+        for x in (-0.1, 0.1)
+    ]
+    kept = _startable(part, segments, SENSOR, 0.0, HOUSING_LIFT_M)
+    assert [seg[0].start[0] for seg in kept] == [0.1]
+
+
 def test_a_pass_splits_where_the_patch_jumps_in_depth():
     """A view's samples along a pass: a wall, then 15 mm on a second wall 95 mm farther
     along the view — two passes; a slope as steep as the incidence limit allows — one."""
