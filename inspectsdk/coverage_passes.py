@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,9 @@ from .planner import FLOOR_MARGIN_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 from .scan.config import HOLD_SLACK_M, EnvConfig
 from .sensor import SensorSpec
 from .simulate import get_raycaster
+
+if TYPE_CHECKING:
+    from ._coal import HousingCheck
 
 #: Tilts of the candidate views from straight down [deg] (0: the top view).
 TILTS_DEG = (0.0, 30.0, 60.0, 75.0, 90.0)
@@ -232,6 +236,10 @@ def plan_coverage(
     chosen = _pick_views(clear, cos, w, limits, min_gain * total, max_views)
     assign = _assign(clear, cos, chosen)
 
+    from ._coal import HousingCheck
+
+    housing = HousingCheck(part, sensor)  # the planner's test, for every round's passes
+
     def lay(assign: np.ndarray, picked: list[int], least_m2: float = 0.0) -> list[Segment]:
         out: list[Segment] = []
         for j in picked:  # in the order picked: the tour starts from the first pass laid
@@ -241,7 +249,7 @@ def plan_coverage(
                         part, patch, views[j], sensor, overlap, margin_m, gap_m, j,
                         roll_limit_deg, floor, lift_m / 2,
                     )  # fmt: skip
-        return _startable(part, out, sensor, floor - FLOOR_MARGIN_M, lift_m)
+        return _startable(part, out, sensor, floor - FLOOR_MARGIN_M, lift_m, housing)
 
     segments = lay(assign, chosen)
     # samples no pass of their view was laid over (no room for the housing at W_d there, a
@@ -293,7 +301,12 @@ def plan_coverage(
 
 
 def _startable(
-    part: Part, segments: list[Segment], sensor: SensorSpec, floor_z_m: float, lift_m: float
+    part: Part,
+    segments: list[Segment],
+    sensor: SensorSpec,
+    floor_z_m: float,
+    lift_m: float,
+    check: HousingCheck | None = None,
 ) -> list[Segment]:
     """``segments`` without those whose pass the planner cannot start from either end: its
     first pose, held back as the planner holds it (:meth:`~inspectsdk.scan.BatchScan.reset`,
@@ -303,13 +316,14 @@ def _startable(
     a thin part, a rotor guard's ring, can pass between them); or, the sensor held at its
     start height over the first half line width, no lane under the line
     (:func:`~inspectsdk.passes.strip_heights`) lies within the measuring range — another
-    surface nearer than it over the whole line (the planner would stop it blind)."""
+    surface nearer than it over the whole line (the planner would stop it blind).
+    ``check``: the part's :class:`~inspectsdk._coal.HousingCheck` (built here by default)."""
     if not segments:
         return segments
-    from .planner import _housing_check
+    from ._coal import HousingCheck
     from .scan import BatchScan
 
-    check = _housing_check(part, sensor)
+    check = HousingCheck(part, sensor) if check is None else check
     passes = [seg[0] for seg in segments]
     both = passes + [p.reversed() for p in passes]
     clear = np.zeros(len(both), dtype=bool)
@@ -329,14 +343,13 @@ def _startable(
         clear |= check.clear(scan.poses(), HOUSING_MARGIN_M)
     # the planner holds a strip pass's height until it first sees its surface, for half a
     # line width at the most: within that, some lane under the line must lie in range
-    sees = np.zeros(len(both), dtype=bool)
-    for k, p in enumerate(both):
-        u, h = strip_heights(part, p, sensor, lanes=END_LANES)
+    ok = np.zeros(len(both), dtype=bool)  # the housing clear, and the line sees the part
+    for k in np.flatnonzero(clear):
+        u, h = strip_heights(part, both[k], sensor, lanes=END_LANES)
         window = (u >= scan.u0[k]) & (u <= scan.u0[k] + sensor.line_width_m / 2)
         with np.errstate(invalid="ignore"):
             depth = scan.h0[k] - h[window]
-            sees[k] = bool(((depth >= sensor.depth_min_m) & (depth <= sensor.depth_max_m)).any())
-    ok = clear & sees
+            ok[k] = bool(((depth >= sensor.depth_min_m) & (depth <= sensor.depth_max_m)).any())
     n = len(passes)
     return [seg for seg, a, b in zip(segments, ok[:n], ok[n:], strict=True) if a or b]
 

@@ -201,9 +201,9 @@ def speckle_rows(
     """(m,) :func:`speckle` of each run of (m, 3) ``points`` ``cut[r]:cut[r + 1]`` under
     its own ``seeds[r]``, to the bit: the Perlin octaves of all runs in one compiled call."""
     out = np.zeros(len(points))
-    kernel = _compiled()
     if amplitude_m == 0 or len(points) == 0:
         return out
+    kernel = _compiled()
     bounds = list(itertools.pairwise(np.asarray(cut).tolist()))
     if kernel is None:
         for (a, b), seed in zip(bounds, np.asarray(seeds).tolist(), strict=True):
