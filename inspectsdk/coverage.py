@@ -345,9 +345,11 @@ def housing_above(
     margin_m: float = 0.0,
 ) -> np.ndarray:
     """(m,) for each point: with the sensor looking along the unit ``approach``, its scan
-    direction along the unit ``y`` and the point ``depth_m`` ahead of it, the housing
-    (grown by ``margin_m`` on every side) lies above z = ``floor_z_m``."""
-    a = np.asarray(approach, dtype=np.float64)
+    direction along the unit ``y`` (each (3,), or one per point, (m, 3)) and the point
+    ``depth_m`` ahead of it, the housing (grown by ``margin_m`` on every side) lies above
+    z = ``floor_z_m``."""
+    a = np.broadcast_to(np.asarray(approach, dtype=np.float64), np.shape(points))
+    y = np.broadcast_to(np.asarray(y, dtype=np.float64), a.shape)
     window = points - a * (depth_m - margin_m)
     L, W, D = (
         sensor.housing_length_m + 2 * margin_m,
@@ -356,7 +358,11 @@ def housing_above(
     )
     gy = sensor.housing_offset_m + np.array([-0.5, 0.5]) * W
     x = np.cross(y, a)
-    low = -0.5 * L * abs(x[2]) + min(gy[0] * y[2], gy[1] * y[2]) + min(0.0, -a[2] * D)
+    low = (
+        -0.5 * L * np.abs(x[:, 2])
+        + np.minimum(gy[0] * y[:, 2], gy[1] * y[:, 2])
+        + np.minimum(0.0, -a[:, 2] * D)
+    )
     return window[:, 2] + low >= floor_z_m
 
 
@@ -371,7 +377,8 @@ def housing_clear(
     margin_m: float = 0.0,
 ) -> np.ndarray:
     """(m,) for each point: with the sensor looking along the unit ``approach``, its scan
-    direction (y_s) along the unit ``y`` and the point ``depth_m`` ahead of it, the housing
+    direction (y_s) along the unit ``y`` (each (3,), or one per point, (m, 3)) and the
+    point ``depth_m`` ahead of it, the housing
     (:attr:`SensorSpec.housing_box`) has room: no part of the part lies on 3 × 3 lines
     through the housing's depth (corners, edges and centre of its footprint), nor does such
     a line start inside the part (the first surface behind the window is a back face), nor
@@ -381,7 +388,8 @@ def housing_clear(
     ``margin_m``: the box grown by this on every side."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
-    a = np.asarray(approach, dtype=np.float64)
+    a = np.broadcast_to(np.asarray(approach, dtype=np.float64), np.shape(points))
+    y = np.broadcast_to(np.asarray(y, dtype=np.float64), a.shape)
     caster = get_raycaster(part, "embree")
     floor = part.bounds[0, 2] if floor_z_m is None else floor_z_m
     window = points - a * (depth_m - margin_m)  # (m, 3)
@@ -393,30 +401,32 @@ def housing_clear(
     )
     gx = np.linspace(-0.5, 0.5, 3) * L
     gy = off + np.linspace(-0.5, 0.5, 3) * W
-    x = np.cross(y, a)
-    offsets = (gx[:, None, None] * x + gy[None, :, None] * y).reshape(-1, 3)  # (9, 3)
-    o = (window[:, None, :] + offsets[None]).reshape(-1, 3)
-    back = np.broadcast_to(-a, o.shape)
+    x = np.cross(y, a)  # (m, 3)
+    grid = np.stack(np.meshgrid(gx, gy, indexing="ij"), -1).reshape(-1, 2)  # (9, 2)
+    offsets = grid[None, :, :1] * x[:, None] + grid[None, :, 1:] * y[:, None]  # (m, 9, 3)
+    o = (window[:, None, :] + offsets).reshape(-1, 3)
+    back = np.repeat(-a, len(grid), axis=0)
     t, _, n = caster.first_hit(o, back)
     with np.errstate(invalid="ignore"):  # a surface within the depth, or inside the part
         inside = np.isfinite(t) & (np.einsum("ij,ij->i", n, back) > 0)
-    hit = ((t <= D) | inside).reshape(len(points), len(offsets)).any(axis=1)
+    hit = ((t <= D) | inside).reshape(len(points), len(grid)).any(axis=1)
     # lines across the window: along x at its two long sides and its middle, along y at its
     # two short sides and its middle (where the lines through the depth found nothing)
-    starts, dirs, lengths = [], [], []
-    for yy in (off - W / 2, off, off + W / 2):
-        starts.append(-L / 2 * x + yy * y)
-        dirs.append(x)
-        lengths.append(L)
-    for xx in (-L / 2, 0.0, L / 2):
-        starts.append(xx * x + (off - W / 2) * y)
-        dirs.append(y)
-        lengths.append(W)
     todo = np.flatnonzero(~hit)
     if todo.size:
+        xt, yt = x[todo], y[todo]
+        starts, dirs, lengths = [], [], []
+        for yy in (off - W / 2, off, off + W / 2):
+            starts.append(-L / 2 * xt + yy * yt)
+            dirs.append(xt)
+            lengths.append(L)
+        for xx in (-L / 2, 0.0, L / 2):
+            starts.append(xx * xt + (off - W / 2) * yt)
+            dirs.append(yt)
+            lengths.append(W)
         k = len(starts)
-        o = (window[todo, None, :] + np.asarray(starts)[None]).reshape(-1, 3)
-        dv = np.ascontiguousarray(np.broadcast_to(np.asarray(dirs)[None], (todo.size, k, 3)))
+        o = (window[todo, None, :] + np.stack(starts, axis=1)).reshape(-1, 3)
+        dv = np.ascontiguousarray(np.stack(dirs, axis=1))
         t, _, _ = caster.first_hit(o, dv.reshape(-1, 3))
         hit[todo] = (t.reshape(todo.size, k) <= np.asarray(lengths)[None]).any(axis=1)
     return ~hit & housing_above(points, a, y, sensor, depth_m, floor, margin_m)

@@ -46,8 +46,9 @@ ROLL_LIMIT_DEG = math.degrees(EnvConfig.roll_limit_rad)
 #: The room the layout leaves around the housing [m]: the planner's margin
 #: (:func:`~inspectsdk.plan_passes`' ``housing_margin_m``) and 2 mm.
 ROOM_M = HOUSING_MARGIN_M + 0.002
-#: A laid pass: the pass, its start and end at the standoff, and its view.
-Segment = tuple[Pass, np.ndarray, np.ndarray, int]
+#: A laid pass: the pass, its start and end at the standoff, its view, and whether the
+#: housing has room along it run the other way too (else the tour keeps its way).
+Segment = tuple[Pass, np.ndarray, np.ndarray, int, bool]
 
 
 def candidate_views(
@@ -402,7 +403,7 @@ def _in_strips(
     ``half_width_m`` of its line across it, between its ends along it (seen along its
     approach)."""
     inside = np.zeros(len(points), dtype=bool)
-    for p, _, _, j in segments:
+    for p, _, _, j, _ in segments:
         idx = np.flatnonzero(view == j)
         inside[idx] |= in_strip(points[idx], p, half_width_m)[0]
     return inside
@@ -476,7 +477,8 @@ def _raster(
     and cut where the housing, ``lift_m`` beyond the standoff, would meet the part or come
     below ``floor_z_m``."""
     line = sensor.line_width_m
-    d, shrink = _patch_direction(
+    flat = abs(float(a[2])) < 1.0 - 1e-6 and _flat(patch)  # a flat face seen from aside
+    d, shrink, one_way, level = _patch_direction(
         patch,
         a,
         sensor,
@@ -486,7 +488,47 @@ def _raster(
         part=part,
         floor_z_m=floor_z_m,
         lift_m=lift_m,
+        one_way=flat,
     )
+    args = (part, patch, a, sensor, overlap, margin_m, gap_m, view, floor_z_m, lift_m)
+    out = _lay(*args, d, shrink, one_way)
+    if one_way:  # down the face, where its passes reach as much of it as those along it
+        along = _lay(*args, *level, False)
+        half = sensor.line_width_m / 2
+        if (
+            _laid_m2(patch, out, half)
+            < _laid_m2(patch, along, half) - LAID_SLACK * patch.area_m2.sum()
+        ):
+            out = along
+    return out
+
+
+def _laid_m2(patch: SurfaceSamples, segments: list[Segment], half_width_m: float) -> float:
+    """The area of ``patch`` within the strips of ``segments`` (laid over it) [m²]."""
+    inside = np.zeros(len(patch), dtype=bool)
+    for seg in segments:
+        inside |= in_strip(patch.points, seg[0], half_width_m)[0]
+    return float(patch.area_m2[inside].sum())
+
+
+def _lay(
+    part: Part,
+    patch: SurfaceSamples,
+    a: np.ndarray,
+    sensor: SensorSpec,
+    overlap: float,
+    margin_m: float,
+    gap_m: float | None,
+    view: int,
+    floor_z_m: float,
+    lift_m: float,
+    d: np.ndarray,
+    shrink: float,
+    one_way: bool,
+) -> list[Segment]:
+    """:func:`_raster`'s passes along the scan direction ``d`` (the footprint's share of
+    the line ``shrink``), one way where ``one_way``."""
+    line = sensor.line_width_m
     # a rolled line lies along the surface: its footprint, seen along a, is narrower
     width = line * shrink
     spacing = width * (1.0 - overlap)
@@ -512,8 +554,9 @@ def _raster(
         if inside.size == 0:
             continue
         moved = _room_across(
-            part, patch.points[inside], d, c, a, vi, mid, width / 2, sensor, floor_z_m, lift_m
-        )
+            part, patch.points[inside], d, c, a, vi, mid, width / 2, sensor, floor_z_m, lift_m,
+            one_way=one_way,
+        )  # fmt: skip
         if moved != vi:
             vi = moved
             inside = np.flatnonzero(np.abs(v - vi) <= width / 2)
@@ -526,31 +569,147 @@ def _raster(
         jump = sensor.measuring_range_m
         runs = [r for g in runs for r in _depth_runs(g, u, h, patch.spacing_m, jump)]
         runs = [r for g in runs for r in _height_runs(g, u, h, patch.spacing_m, rise)]
-        runs = [
+        laid = [
             r
             for g in runs
-            for r in _roomy_runs(part, patch, g, d, c, a, vi, sensor, gap, floor_z_m, lift_m)
+            for r in _roomy_runs(
+                part, patch, g, d, c, a, vi, sensor, gap, floor_z_m, lift_m, one_way=one_way
+            )
         ]
-        for run in runs:
+        for run, way, both in laid:
             base_i = vi * c + (top + 0.01) * up
             u0, u1 = _on_patch(part, patch_faces, base_i, d, a, u[run], width / 2)
             u0, u1 = u0 - margin_m, u1 + margin_m
+            ur, hr = u[run], h[run]
             short = min_length - (u1 - u0)
             if short > 0:  # a planner needs a run-up: a few mm of pass end before they stop
                 u0, u1 = u0 - short / 2, u1 + short / 2
             base = vi * c + top * up
             standoff = vi * c + (float(h[run].mean()) + sensor.working_distance_m) * up
-            ur, hr = u[run], h[run]
             ends = (  # the patch's height over its first and last centimetre
                 float(np.median(hr[ur <= ur.min() + 0.01])),
                 float(np.median(hr[ur >= ur.max() - 0.01])),
             )
-            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip", ends)
-            out.append((p, standoff + u0 * d, standoff + u1 * d, view))
+            cap = None
+            if one_way:  # the pitch the housing leaves room for along it
+                chk = run
+                if len(chk) > 200:
+                    chk = np.sort(np.random.default_rng(0).choice(run, 200, replace=False))
+                on_line = patch.points[chk] + np.outer(vi - patch.points[chk] @ c, c)
+                allowed = np.min(
+                    [
+                        _pitch_room(
+                            part, on_line, patch.normals[chk], a, d if k == 0 else -d, sensor,
+                            floor_z_m, lift_m,
+                        )
+                        for k in ((0, 1) if both else (way,))
+                    ],
+                    axis=0,
+                )  # fmt: skip
+                cap = _pitch_limits(u[chk], allowed, u0, u1)
+            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip", ends, cap)
+            seg = (p, standoff + u0 * d, standoff + u1 * d, view, both)
+            if way:  # the housing has room the other way only: the pass runs that way
+                seg = (p.reversed(), seg[2], seg[1], view, both)
+            out.append(seg)
     return out
 
 
-def _room_both_ways(
+#: The pitch limits a laid pass may get, from the planner's own down [deg]
+#: (:func:`_pitch_room`).
+PITCH_CAPS_DEG = (math.degrees(EnvConfig.pitch_limit_rad), 30.0, 20.0, 10.0, 0.0)
+
+
+def _pitch_room(
+    part: Part,
+    pts: np.ndarray,
+    normals: np.ndarray,
+    a: np.ndarray,
+    y: np.ndarray,
+    sensor: SensorSpec,
+    floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
+) -> np.ndarray:
+    """(m,) how far [deg] the planner may pitch over each of the points ``pts`` (on a pass's
+    line; their ``normals``) on a pass along ``y`` looking along ``a``: the largest of
+    :data:`PITCH_CAPS_DEG` at which, the sensor pitched to face the normal up to it, the
+    housing has room at W_d + ``lift_m`` (:data:`ROOM_M` to spare, above the floor); 0
+    where none does (the hold-back turns it back there)."""
+    up = -a
+    want = np.arctan2(normals @ y, np.maximum(normals @ up, 1e-9))
+    W_d = sensor.working_distance_m + lift_m
+    out = np.zeros(len(pts))
+    todo = np.arange(len(pts))
+    for cap in PITCH_CAPS_DEG:
+        if todo.size == 0:
+            break
+        t = np.clip(want[todo], -math.radians(cap), math.radians(cap))
+        at = np.cos(t)[:, None] * a - np.sin(t)[:, None] * y
+        yt = np.cos(t)[:, None] * y + np.sin(t)[:, None] * a
+        room = housing_clear(part, pts[todo], at, yt, sensor, W_d, -np.inf, ROOM_M)
+        if np.isfinite(floor_z_m):
+            room &= housing_above(pts[todo], at, yt, sensor, W_d, floor_z_m)
+        out[todo[room]] = cap
+        todo = todo[~room]
+    return out
+
+
+def _pitch_limits(
+    u: np.ndarray,
+    allowed: np.ndarray,
+    u0: float,
+    u1: float,
+    share: float = 0.95,
+    slack_deg: float = 5.0,
+) -> tuple[float, float] | None:
+    """A pass's pitch limits at its start ``u0`` and end ``u1`` (along ``d``) [deg], linear
+    between them, from the pitch each of its samples (at ``u``) allows (``allowed``,
+    :func:`_pitch_room`): through what its first and last centimetres allow, lowered (by
+    thirds) until it exceeds the allowance by no more than ``slack_deg`` at ``share`` of
+    the samples (the hold-back turns that much back, the line moving a few millimetres);
+    None where every sample allows the planner's own limit."""
+    top = PITCH_CAPS_DEG[0]
+    if len(u) == 0 or (allowed >= top).all():
+        return None
+    lo, hi = float(u.min()), float(u.max())
+    c0 = float(allowed[u <= lo + 0.01].min())
+    c1 = float(allowed[u >= hi - 0.01].min())
+    span = max(hi - lo, 1e-9)
+    for scale in (1.0, 2.0 / 3.0, 1.0 / 3.0, 0.0):
+        line = scale * (c0 + (u - lo) / span * (c1 - c0))
+        if (line <= allowed + slack_deg + 1e-9).mean() >= share:
+            break
+    ends = scale * (c0 + (np.array([u0, u1]) - lo) / span * (c1 - c0))
+    ends = np.clip(ends, 0.0, top)
+    return float(ends[0]), float(ends[1])
+
+
+#: A patch is flat where this share of its area has its normal within :data:`FLAT_DEG`
+#: of the patch's mean normal (:func:`_flat`).
+FLAT_SHARE, FLAT_DEG = 0.95, 5.0
+
+
+def _flat(patch: SurfaceSamples) -> bool:
+    """Whether ``patch`` is one flat face (:data:`FLAT_SHARE`, :data:`FLAT_DEG`). Seen from
+    a tilted or level view, a flat face's raster may run down it, one way (the housing lies
+    off-centre along the pass: the way that leaves it room), the line level across the face
+    whatever the pitch, the pitch held to what the housing leaves room for
+    (:func:`_pitch_room`), the scan direction chosen for the roll the housing leaves room
+    for (:func:`_roll_room`): a wall that rises from the table, where a line along it would
+    be rolled short of level. A curved patch, and any patch seen from straight above, keep
+    passes with room both ways and the planner's own pitch and roll."""
+    if len(patch) == 0:
+        return False
+    w = patch.area_m2
+    mean = (patch.normals * w[:, None]).sum(axis=0)
+    norm = float(np.linalg.norm(mean))
+    if norm < 1e-12:
+        return False
+    cos = patch.normals @ (mean / norm)
+    return float(w[cos >= math.cos(math.radians(FLAT_DEG))].sum()) >= FLAT_SHARE * float(w.sum())
+
+
+def _room_ways(
     part: Part,
     pts: np.ndarray,
     a: np.ndarray,
@@ -559,17 +718,28 @@ def _room_both_ways(
     floor_z_m: float = -np.inf,
     lift_m: float = 0.0,
 ) -> np.ndarray:
-    """(m,) for each point: the housing has room (:data:`ROOM_M` to spare) with the sensor
-    at W_d + ``lift_m`` from it looking along ``a``, the pass run either way along ``d``
+    """(2, m) for each point and each way of a pass along ``d`` (along ``d``, then against
+    it): the housing has room (:data:`ROOM_M` to spare) with the sensor at W_d + ``lift_m``
+    from the point looking along ``a`` (the unit approach, or one per point, (m, 3))
     (:func:`~inspectsdk.coverage.housing_clear`), and stays above z = ``floor_z_m``
-    (:func:`~inspectsdk.coverage.housing_above`; no floor by default)."""
+    (:func:`~inspectsdk.coverage.housing_above`; no floor by default). The housing lies
+    off-centre along the scan direction, so by a wall rising from the table one way may
+    leave it room where the other does not."""
     W_d = sensor.working_distance_m + lift_m
-    room = np.ones(len(pts), dtype=bool)
-    for y in (d, -d):
+    room = np.ones((2, len(pts)), dtype=bool)
+    for k, y in enumerate((d, -d)):
         if np.isfinite(floor_z_m):
-            room &= housing_above(pts, a, y, sensor, W_d, floor_z_m)
-        room &= housing_clear(part, pts, a, y, sensor, W_d, -np.inf, ROOM_M)
+            room[k] &= housing_above(pts, a, y, sensor, W_d, floor_z_m)
+        room[k] &= housing_clear(part, pts, a, y, sensor, W_d, -np.inf, ROOM_M)
     return room
+
+
+def _better_way(room: np.ndarray, w: np.ndarray | None = None) -> int:
+    """0 (along the pass) or 1 (against it): the way of ``room`` ((2, m),
+    :func:`_room_ways`) that leaves the less area (``w``, (m,); each point alike by default)
+    without room; along the pass where they tie."""
+    w = np.ones(room.shape[1]) if w is None else w
+    return int(float(w[~room[1]].sum()) < float(w[~room[0]].sum()))
 
 
 def _bin_medians(
@@ -634,29 +804,46 @@ def _roomy_runs(
     floor_z_m: float = -np.inf,
     lift_m: float = 0.0,
     checks: int = 400,
-) -> list[np.ndarray]:
+    one_way: bool = False,
+) -> list[tuple[np.ndarray, int, bool]]:
     """``run`` (sample ids sorted along ``d``) without the stretches where the housing, at
-    W_d + ``lift_m`` over the samples moved onto the pass's line (run either way), has no room: the
-    planner stops a pass at its first collision, so a pass over such a stretch is cut there
-    and goes on after it (pieces shorter than ``gap`` dropped)."""
+    W_d + ``lift_m`` over the samples moved onto the pass's line, has no room: the planner
+    stops a pass at its first collision, so a pass over such a stretch is cut there and
+    goes on after it (pieces shorter than ``gap`` dropped). Each piece is run the way that
+    leaves the housing room over more of it (:func:`_better_way`; by a wall, towards it
+    where the housing's short side leads) and cut where that way has none; returned with its
+    way (0 along ``d``, 1 against it) and whether the other way has room all along it too."""
     pts = patch.points[run]
     pick = np.arange(len(run))
     if len(pick) > checks:
         pick = np.sort(np.random.default_rng(0).choice(len(run), checks, replace=False))
     on_line = pts[pick] + np.outer(vi - pts[pick] @ c, c)
-    room = _room_both_ways(part, on_line, a, d, sensor, floor_z_m, lift_m)
+    room = _room_ways(part, on_line, a, d, sensor, floor_z_m, lift_m)
+    if not one_way:  # the pass may be run either way: both need room
+        room[:] = room.all(axis=0)
     if room.all():
-        return [run]
+        return [(run, 0, True)]
     if len(pick) == 1:
-        return []
+        way = _better_way(room)
+        return [(run, way, False)] if room[way].all() else []
     # each sample takes the verdict of the nearest checked one along the pass
     us = pts @ d
     j = np.clip(np.searchsorted(us[pick], us), 1, len(pick) - 1)
     near = np.where(np.abs(us - us[pick][j - 1]) <= np.abs(us - us[pick][j]), j - 1, j)
-    ok = room[near]
+    out = []
+    for piece in _pieces(np.asarray(room[:, near].any(axis=0))):  # room one way or the other
+        way = _better_way(room[:, near[piece]])
+        for part_of in _pieces(room[way, near[piece]]):
+            k = piece[part_of]
+            if np.ptp(us[k]) >= gap:
+                out.append((run[k], way, bool(room[1 - way, near[k]].all())))
+    return out
+
+
+def _pieces(ok: np.ndarray) -> list[np.ndarray]:
+    """The index runs of consecutive True entries of ``ok``."""
     cut = np.flatnonzero(np.diff(ok.astype(np.int8))) + 1
-    pieces = zip(np.split(run, cut), np.split(ok, cut), np.split(us, cut), strict=True)
-    return [piece for piece, keep, along in pieces if keep[0] and np.ptp(along) >= gap]
+    return [k for k in np.split(np.arange(len(ok)), cut) if ok[k[0]]]
 
 
 def _room_across(
@@ -673,11 +860,13 @@ def _room_across(
     lift_m: float = 0.0,
     step_m: float = 5e-3,
     checks: int = 200,
+    one_way: bool = False,
 ) -> float:
     """Where across the raster a pass over the samples ``pts`` has room for the housing,
     ``lift_m`` beyond the standoff, all along it (``pts`` moved onto its line, the pass run
-    either way along ``d``): ``vi``, or the least move from it towards the patch's middle
-    ``mid`` (up to ``reach``, in ``step_m`` steps) that makes room — beside a tall wall the
+    either way along ``d``, or with ``one_way`` one way or the other): ``vi``, or the least
+    move from it towards the patch's middle ``mid`` (up to ``reach``, in ``step_m`` steps)
+    that makes room — beside a tall wall the
     pass moves away from it, its line's edge reaching as far towards it as the housing
     allows. ``vi`` where no move makes room."""
     if len(pts) > checks:
@@ -686,7 +875,8 @@ def _room_across(
     for k in range(int(reach / step_m + 1e-6) + 1):
         v = vi + toward * k * step_m
         on_line = pts + np.outer(v - pts @ c, c)
-        if _room_both_ways(part, on_line, a, d, sensor, floor_z_m, lift_m).all():
+        room = _room_ways(part, on_line, a, d, sensor, floor_z_m, lift_m)
+        if room.all(axis=1).any() if one_way else room.all():
             return v
     return vi
 
@@ -731,13 +921,16 @@ def _patch_direction(
     blocked_slack: float = 0.05,
     floor_z_m: float = -np.inf,
     lift_m: float = 0.0,
-) -> tuple[np.ndarray, float]:
-    """The scan direction of a patch's raster, and the share of the line's width its
-    footprint spans across the passes, seen along ``a`` (1 without roll; ``cos`` of the
-    levelled tilt, area-weighted, with it): the slopes along the passes, as
-    :func:`~inspectsdk.passes.raster_direction` puts them (least area-weighted mean
-    ``|tan|`` of the across-line tilt), and among the directions within ``slack`` of the
-    least, the one that needs the fewest passes (on a flat patch: along its long side).
+    one_way: bool = False,
+) -> tuple[np.ndarray, float, bool, tuple[np.ndarray, float]]:
+    """The scan direction of a patch's raster, the share of the line's width its footprint
+    spans across the passes, seen along ``a`` (1 without roll; ``cos`` of the levelled
+    tilt, area-weighted, with it), whether its passes run one way only, and the direction
+    and share picked without that (the same where they do not): the slopes
+    along the passes, as :func:`~inspectsdk.passes.raster_direction` puts them (least
+    area-weighted mean ``|tan|`` of the across-line tilt), and among the directions within
+    ``slack`` of the least, the one that needs the fewest passes (on a flat patch: along its
+    long side).
 
     With ``roll_limit_deg`` the planner rolls to level each line: the tilt counted is then
     what is left across one line's footprint (the patch's samples within one sample spacing
@@ -751,7 +944,16 @@ def _patch_direction(
     standoff (``lift_m`` beyond it) with :data:`ROOM_M` to spare and turned by the scan
     direction (either way along it), has no room
     (:func:`~inspectsdk.coverage.housing_clear`, on up to ``max_checks`` samples): by a tall
-    wall, passes along it rather than towards it."""
+    wall, passes along it rather than towards it.
+
+    With ``one_way`` (a flat face seen from aside, :func:`_flat`) and the roll, where the
+    housing would leave the line so picked rolled short of level (:func:`_roll_room`: by a
+    wall that rises from the table, :data:`ROLL_SHORT` more ``|tan|`` than levelled), the
+    directions are weighed again with the tilt the housing's room leaves and a pass run
+    one way or the other (the way that leaves the housing room over more of the patch):
+    one that leaves :data:`ROLL_SHORT` less tilt, as much of the patch without room at the
+    most (1 % of it more), is taken instead (down the wall, the line level across it), its
+    passes one way."""
     e1, e2 = _level_axes(a)
     n, w, pts = patch.normals, patch.area_m2, patch.points
     cos_up = n @ -a
@@ -760,16 +962,26 @@ def _patch_direction(
     check = np.arange(len(pts))
     if len(check) > max_checks:
         check = np.sort(np.random.default_rng(0).choice(len(pts), max_checks, replace=False))
-    rows = []
+    weigh = one_way and part is not None and roll_limit_deg is not None and len(check) > 0
+    near = None  # each sample's nearest checked one
+    if weigh and len(check) < len(pts):
+        from scipy.spatial import cKDTree
+
+        near = cKDTree(pts[check]).query(pts)[1]
+    wsum = max(float(w.sum()), 1e-12)
+    rows = []  # (cost, passes, d, shrink, blocked either way, way, blocked that way, level)
     for phi in np.radians(np.arange(0.0, 180.0 - 1e-9, step_deg)):
         d = math.cos(phi) * e1 + math.sin(phi) * e2
         c = np.cross(d, a)
-        blocked = 0.0
+        blocked, way, blocked_way = 0.0, 0, 0.0
         if part is not None and len(check):
-            room = _room_both_ways(part, pts[check], a, d, sensor, floor_z_m, lift_m)
-            blocked = float(w[check][~room].sum() / max(w[check].sum(), 1e-12))
+            room = _room_ways(part, pts[check], a, d, sensor, floor_z_m, lift_m)
+            wc = max(float(w[check].sum()), 1e-12)
+            blocked = float(w[check][~room.all(axis=0)].sum()) / wc
+            way = _better_way(room, w[check])
+            blocked_way = float(w[check][~room[way]].sum()) / wc
         tilt = np.arctan2(n @ c, cos_up)
-        shrink = 1.0
+        shrink, level = 1.0, np.zeros(len(tilt))
         if roll_limit_deg is not None and len(tilt):
             _, cell = np.unique(
                 np.stack(
@@ -782,17 +994,84 @@ def _patch_direction(
             mean = np.bincount(cell, w * tilt) / np.bincount(cell, w)
             lim = math.radians(roll_limit_deg)
             level = np.clip(mean, -lim, lim)[cell]
-            tilt = tilt - level
-            shrink = float((np.cos(level) * w).sum() / max(w.sum(), 1e-12))
-        cost = float((np.abs(np.tan(tilt)) * w).sum() / max(w.sum(), 1e-12))
+            shrink = float((np.cos(level) * w).sum() / wsum)
+        cost = float((np.abs(np.tan(tilt - level)) * w).sum() / wsum)
         span = float(np.ptp(patch.points @ c))
         step = spacing * shrink
         passes = max(1, math.ceil(max(span - width * shrink, 0.0) / step - 1e-6) + 1)
-        rows.append((cost, passes, d, shrink, blocked))
-    rows = [r for r in rows if r[4] <= min(r[4] for r in rows) + blocked_slack]
-    least = min(r[0] for r in rows)
-    pick = min((r for r in rows if r[0] <= least + slack), key=lambda r: (r[1], r[0]))
-    return pick[2], pick[3]
+        rows.append((cost, passes, d, shrink, blocked, way, blocked_way, level, tilt))
+    kept = [r for r in rows if r[4] <= min(r[4] for r in rows) + blocked_slack]
+    least = min(r[0] for r in kept)
+    pick = min((r for r in kept if r[0] <= least + slack), key=lambda r: (r[1], r[0]))
+    if not weigh or part is None:
+        return pick[2], pick[3], False, (pick[2], pick[3])
+
+    def held(r) -> tuple[float, float]:
+        """A row's cost and shrink with the roll the housing leaves room for, its way."""
+        share = _roll_room(part, pts[check], a, r[2], r[7][check], sensor, r[5], floor_z_m, lift_m)
+        level = r[7] * (share if near is None else share[near])
+        return (
+            float((np.abs(np.tan(r[8] - level)) * w).sum() / wsum),
+            float((np.cos(level) * w).sum() / wsum),
+        )
+
+    pick_cost, _ = held(pick)
+    if pick_cost <= pick[0] + ROLL_SHORT:  # the housing leaves the roll room to level it
+        return pick[2], pick[3], False, (pick[2], pick[3])
+    best = None
+    for r in rows:
+        if r[6] > pick[4] + 0.01:  # no more of the patch without room than the pick leaves
+            continue
+        cost, shrink = held(r)
+        if cost <= pick_cost - ROLL_SHORT and (best is None or (cost, r[1]) < best[:2]):
+            best = (cost, r[1], r[2], shrink)
+    if best is None:
+        return pick[2], pick[3], False, (pick[2], pick[3])
+    return best[2], best[3], True, (pick[2], pick[3])
+
+
+#: A flat face's raster runs down it only where its passes' strips take in as much of it
+#: as those along it, this share of its area less at the most (:func:`_raster`): their
+#: stretches near the table are cut where the housing, at the view's own pitch, has no room,
+#: while the planner pitches back and reaches most of them.
+LAID_SLACK = 0.03
+#: How much more area-weighted mean ``|tan|`` of the tilt across the line the housing's room
+#: leaves a rolled line than levelled, and another direction must leave less, before a flat
+#: face's raster runs down it (:func:`_patch_direction`).
+ROLL_SHORT = 0.05
+
+
+def _roll_room(
+    part: Part,
+    pts: np.ndarray,
+    a: np.ndarray,
+    d: np.ndarray,
+    level: np.ndarray,
+    sensor: SensorSpec,
+    way: int,
+    floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
+    shares: Sequence[float] = (1.0, 2.0 / 3.0, 1.0 / 3.0),
+) -> np.ndarray:
+    """(m,) for each point: the largest of ``shares`` (else 0) of its roll ``level`` [rad]
+    (about the scan direction ``d``, levelling the line, as the planner rolls about the
+    line's centre) at which the housing has room, the pass run ``way`` (:func:`_room_ways`):
+    by a wall that rises from the table the planner turns a roll that would put the housing
+    below the table top back towards the view's (:meth:`~inspectsdk.scan.BatchScan.hold_back`),
+    and the line stays tilted."""
+    out = np.zeros(len(pts))
+    todo = np.flatnonzero(np.abs(level) > 1e-3)
+    out[np.abs(level) <= 1e-3] = 1.0
+    c = np.cross(d, a)
+    for share in shares:
+        if todo.size == 0:
+            break
+        t = share * level[todo]
+        ar = np.cos(t)[:, None] * a - np.sin(t)[:, None] * c  # the view rolled about d
+        ok = _room_ways(part, pts[todo], ar, d, sensor, floor_z_m, lift_m)[way]
+        out[todo[ok]] = share
+        todo = todo[~ok]
+    return out
 
 
 def _level_axes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -807,12 +1086,14 @@ def _level_axes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _order(segments: list[Segment], lever_m: float) -> tuple[list[int], float]:
     """A greedy nearest-neighbour tour over the passes, each run either way (reversing a
-    pass in place): from the end of one, the nearest start of another, a turn of the approach
-    counting as the arc of radius ``lever_m`` (W_d) the turn sweeps."""
+    pass in place) where the housing has room both ways (a segment's last entry): from the
+    end of one, the nearest start of another, a turn of the approach counting as the arc of
+    radius ``lever_m`` (W_d) the turn sweeps."""
     if not segments:
         return [], 0.0
     n = len(segments)
     ends = np.asarray([[s[1], s[2]] for s in segments])  # (n, 2, 3)
+    free = np.asarray([s[4] for s in segments], dtype=bool)
     approach = np.asarray([s[0].approach for s in segments])
     left = set(range(1, n))
     order, air = [0], 0.0
@@ -822,12 +1103,13 @@ def _order(segments: list[Segment], lever_m: float) -> tuple[list[int], float]:
         turn = np.arccos(np.clip(approach[idx] @ a_here, -1.0, 1.0)) * lever_m
         d0 = np.linalg.norm(ends[idx, 0] - here, axis=1) + turn
         d1 = np.linalg.norm(ends[idx, 1] - here, axis=1) + turn
+        d1[~free[idx]] = np.inf  # a pass the housing has room for one way only keeps it
         k = int(np.argmin(np.minimum(d0, d1)))
         nxt, flip = int(idx[k]), bool(d1[k] < d0[k])
         air += float(min(d0[k], d1[k]))
         if flip:
-            p, s0, s1, view = segments[nxt]
-            segments[nxt] = (p.reversed(), s1, s0, view)
+            p, s0, s1, view, both = segments[nxt]
+            segments[nxt] = (p.reversed(), s1, s0, view, both)
             ends[nxt] = ends[nxt, ::-1]
         order.append(nxt)
         left.remove(nxt)

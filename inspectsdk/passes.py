@@ -48,6 +48,11 @@ class Pass:
     surface the pass is for where it starts and where it ends; the planner starts at the
     standoff from it rather than from the first surface under the line (a pocket's floor
     behind its rim). None: from the surface under the line.
+
+    ``pitch_limit_deg`` (start, end): a closed-loop planner pitches at most this far from
+    ``approach`` on this pass [deg], the limit going linearly from the start's to the end's
+    along it (within its config's limit): down a wall that rises from the table, the
+    housing has no room to face the wall square at its foot. None: the config's limit.
     """
 
     start: Vec3
@@ -55,6 +60,7 @@ class Pass:
     approach: Vec3 = (0.0, 0.0, -1.0)
     ends: str = "centre"
     surface_m: tuple[float, float] | None = None
+    pitch_limit_deg: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _vec3(self.start, "start"))
@@ -76,6 +82,15 @@ class Pass:
                     None, f"surface_m must be 2 finite heights [m] or None, got {self.surface_m!r}"
                 )
             object.__setattr__(self, "surface_m", (float(h[0]), float(h[1])))
+        if self.pitch_limit_deg is not None:
+            lim = np.asarray(self.pitch_limit_deg, dtype=np.float64)
+            if lim.shape != (2,) or not ((lim >= 0) & (lim <= 90)).all():
+                raise PassError(
+                    None,
+                    f"pitch_limit_deg must be 2 limits in [0, 90] [deg] or None, "
+                    f"got {self.pitch_limit_deg!r}",
+                )
+            object.__setattr__(self, "pitch_limit_deg", (float(lim[0]), float(lim[1])))
 
     @property
     def approach_unit(self) -> np.ndarray:
@@ -108,7 +123,8 @@ class Pass:
     def reversed(self) -> Pass:
         """The same line travelled the other way."""
         h = None if self.surface_m is None else self.surface_m[::-1]
-        return Pass(self.end, self.start, self.approach, self.ends, h)
+        lim = None if self.pitch_limit_deg is None else self.pitch_limit_deg[::-1]
+        return Pass(self.end, self.start, self.approach, self.ends, h, lim)
 
 
 def _top_height(part: Part, approach: np.ndarray) -> float:

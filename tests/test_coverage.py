@@ -224,20 +224,77 @@ def test_the_cube_top_and_every_side_is_covered(cube_scan):
     assert full.share < 0.3
 
 
+def test_the_cube_sides_are_scanned_down_them_with_the_line_level(cube_scan):
+    """The cube's sides rise from the table: a line along a side, rolled level, would put
+    the housing below the table top near the side's foot, where the planner turns the roll
+    back and the line stays tilted (2.7 mm distance MAE on the sides). Their passes run down
+    the sides instead, one way, the line level across the face whatever the pitch, the pitch
+    the planner may take going to 0 at the foot; the sides' points lie near the standoff."""
+    _, passes, plan, m = cube_scan
+    tilted = [i for i, p in enumerate(passes) if p.approach[2] > -0.99]
+    assert len(tilted) >= 4
+    for i in tilted:
+        p = passes[i]
+        assert p.direction[2] < -0.8  # down the side
+        assert p.pitch_limit_deg is not None
+        assert p.pitch_limit_deg[1] < p.pitch_limit_deg[0]  # less room near the table
+        t = plan[i]
+        assert t.status == "complete"
+        assert np.degrees(np.abs(t.pitch_rad)).max() <= p.pitch_limit_deg[0] + 1.0
+    sel = np.isin(m.cloud_pass, tilted)
+    assert sel.any()
+    assert float(np.abs(m.cloud_distance_errors_m[sel]).mean()) < 1e-3
+    assert m.surface_coverage >= 0.95
+
+
+def test_a_flat_face_and_the_pitch_its_housing_leaves_room_for():
+    """A plate is flat, a cylinder's side is not; a pass's pitch limits follow what its
+    samples allow, within 5°, down to 0 where the foot allows none over a longer stretch."""
+    from inspectsdk.coverage import sample_surface
+    from inspectsdk.coverage_passes import _flat, _pitch_limits
+
+    plate = box_part((0.2, 0.1, 0.01), (0.0, 0.0, 0.005), name="plate")
+    top = sample_surface(plate, select_faces(plate, normal=(0, 0, 1), angle_deg=1.0), 3e-3)
+    assert _flat(top)
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    c = trimesh.creation.cylinder(radius=0.05, height=0.1, sections=64)
+    drum = from_arrays(c.vertices, c.faces, name="drum")
+    side = sample_surface(drum, select_faces(drum, normal=(1, 0, 0), angle_deg=60.0), 3e-3)
+    assert not _flat(side)
+    u = np.linspace(0.0, 0.1, 11)
+    foot = np.array([45.0] * 6 + [20.0, 20.0, 10.0, 0.0, 0.0])
+    assert _pitch_limits(u, foot, 0.0, 0.1) == pytest.approx((45.0, 0.0))
+    assert _pitch_limits(u, np.full(11, 45.0), 0.0, 0.1) is None
+    longer = np.array([45.0] * 5 + [0.0] * 6)
+    assert _pitch_limits(u, longer, 0.0, 0.1) == pytest.approx((0.0, 0.0))
+
+
 def test_the_passes_are_ordered_nearest_first(cube_scan):
     """Five parallel passes, laid out of order and all one way: the tour takes them side by
     side, each the other way from the last (a boustrophedon), with 4 spacings of air."""
     from inspectsdk.coverage_passes import _order
 
-    segs = []
-    for y in (0.0, 0.3, 0.1, 0.4, 0.2):
-        s0, s1 = np.array([0.0, y, 0.1]), np.array([0.5, y, 0.1])
-        segs.append((isk.Pass(tuple(s0), tuple(s1)), s0, s1, 0))
+    def laid(both: bool = True):
+        segs = []
+        for y in (0.0, 0.3, 0.1, 0.4, 0.2):
+            s0, s1 = np.array([0.0, y, 0.1]), np.array([0.5, y, 0.1])
+            segs.append((isk.Pass(tuple(s0), tuple(s1)), s0, s1, 0, both))
+        return segs
+
+    segs = laid()
     order, air = _order(segs, lever_m=0.1)
     assert order == [0, 2, 4, 1, 3]
     assert air == pytest.approx(0.4)
     starts = [segs[k][0].start[0] for k in order]
     assert starts == [0.0, 0.5, 0.0, 0.5, 0.0]
+    # passes the housing has room for one way only keep it: each starts at x = 0
+    segs = laid(both=False)
+    order, air = _order(segs, lever_m=0.1)
+    assert [segs[k][0].start[0] for k in order] == [0.0] * 5
+    assert air == pytest.approx(4 * np.hypot(0.5, 0.1))
     _, passes, _, _ = cube_scan
     assert len(passes.view_of_pass) == len(passes)
     assert "passes from" in passes.report()
@@ -455,10 +512,19 @@ def test_a_pass_is_cut_where_the_housing_has_no_room():
     normal = np.tile([0.0, 0.0, 1.0], (len(x), 1))
     samples = SurfaceSamples(pts, normal, np.zeros(len(x), int), np.full(len(x), 1e-5), 3e-3)
     down, d, c = np.array([0.0, 0, -1]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
-    pieces = _roomy_runs(part, samples, np.arange(len(x)), d, c, down, 0.0, SENSOR, 0.05)
+    laid = _roomy_runs(part, samples, np.arange(len(x)), d, c, down, 0.0, SENSOR, 0.05)
+    assert [(way, both) for _, way, both in laid] == [(0, True), (0, True)]
+    pieces = [run for run, _, _ in laid]
     assert len(pieces) == 2
     assert x[pieces[0]].max() < -0.09 and x[pieces[1]].min() > 0.09
     assert x[pieces[0]].min() == x[0] and x[pieces[1]].max() == x[-1]
+    # one way or the other: each side's pass runs towards the wall, the housing's short side
+    # (50 of its 140 mm ahead of the line) leading, and reaches 40 mm nearer to it
+    one = _roomy_runs(part, samples, np.arange(len(x)), d, c, down, 0.0, SENSOR, 0.05, one_way=True)
+    assert [(way, both) for _, way, both in one] == [(0, False), (1, False)]
+    assert x[one[0][0]].max() > x[pieces[0]].max() + 0.035
+    assert x[one[1][0]].min() < x[pieces[1]].min() - 0.035
+    assert x[one[0][0]].min() == x[0] and x[one[1][0]].max() == x[-1]
 
 
 def test_a_pass_up_a_rise_taller_than_the_planners_workspace_is_cut():

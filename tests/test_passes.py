@@ -15,8 +15,10 @@ def test_pass_frame_is_right_handed():
     np.testing.assert_allclose(R[:, 2], [0, 0, -1])  # z_s: the approach
     assert p.length_m == pytest.approx(0.5)
     assert p.reversed().start == p.end
-    q = isk.Pass((0, 0, 0.1), (0.3, 0.4, 0.2), surface_m=(0.01, 0.03))
+    q = isk.Pass((0, 0, 0.1), (0.3, 0.4, 0.2), surface_m=(0.01, 0.03), pitch_limit_deg=(30, 0))
     assert q.reversed().surface_m == (0.03, 0.01)
+    assert q.reversed().pitch_limit_deg == (0.0, 30.0)
+    assert p.pitch_limit_deg is None and p.reversed().pitch_limit_deg is None
 
 
 def test_a_pass_starts_at_the_standoff_from_the_surface_it_is_for():
@@ -51,6 +53,9 @@ def test_a_pass_starts_at_the_standoff_from_the_surface_it_is_for():
         ({"start": (0, 0, 0), "end": (1, 0, 0), "ends": "edge"}, "ends must be one of"),
         ({"start": (0, 0, 0), "end": (1, 0, 0), "surface_m": (0.1,)}, "surface_m must be 2"),
         ({"start": (0, 0, 0), "end": (1, 0, 0), "surface_m": (0.1, np.inf)}, "surface_m must"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "pitch_limit_deg": (10, -1)}, "pitch_limit_deg"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "pitch_limit_deg": (np.nan, 5)}, "2 limits"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "pitch_limit_deg": 10}, "in \\[0, 90\\]"),
     ],
 )
 def test_bad_pass(kwargs, words):

@@ -125,6 +125,31 @@ def test_a_coverage_pass_up_a_slope_has_the_step_cap_of_the_surface_under_it():
     assert caps["strip"] == pytest.approx(2.0 * length, rel=0.05)
 
 
+def test_the_planner_keeps_a_pass_within_its_pitch_limits():
+    """A ramp at 20° along a pass: the planner pitches to face it; given the pass's pitch
+    limits it pitches no farther than them, 5° all along, or from 0 at the start to 20° at
+    the end, linear between (the limit at each profile's place along the pass)."""
+    from inspectsdk.part import from_arrays
+    from inspectsdk.parts import heightfield_solid
+
+    xs, ys = np.linspace(-0.1, 0.1, 201), np.linspace(-0.1, 0.1, 21)
+    z = 0.02 + math.tan(math.radians(20)) * (xs[:, None] + 0.1) * np.ones((1, len(ys)))
+    part = from_arrays(*heightfield_solid(xs, ys, z), name="ramp")
+    sensor = isk.SensorSpec()
+    start, end = (-0.08, 0.0, 0.3), (0.08, 0.0, 0.3)
+    kw = dict(policy="feedback", pitch_smoothing=0)
+    free = isk.plan_passes(part, [isk.Pass(start, end)], sensor, **kw)[0]
+    assert np.degrees(np.abs(free.pitch_rad)).max() > 15.0
+    for lim in ((5.0, 5.0), (0.0, 20.0)):
+        p = isk.Pass(start, end, pitch_limit_deg=lim)
+        t = isk.plan_passes(part, [p], sensor, **kw)[0]
+        assert t.status == "complete"
+        f = np.clip((t.T_part_sensor[:, 0, 3] - start[0]) / p.length_m, 0.0, 1.0)
+        allowed = lim[0] + f * (lim[1] - lim[0])
+        assert (np.degrees(np.abs(t.pitch_rad)) <= allowed + 0.5).all(), lim
+        assert np.degrees(np.abs(t.pitch_rad)).max() > 0.8 * max(lim)  # it pitches up to it
+
+
 def test_a_coverage_pass_that_makes_no_headway_stops():
     """A policy that does not move the sensor: a pass laid over a patch (ends "strip")
     stops "stalled" after half a line width's profiles; a pass of the paper's runs to its

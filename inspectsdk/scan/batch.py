@@ -36,8 +36,9 @@ STALL_M = 1e-3
 #: :meth:`BatchScan.put` replaces.
 PER_SCAN = (
     "d", "up", "R0", "origin", "u0", "u_end", "u", "h0", "h", "theta", "phi", "beta",
-    "prev_c", "blind", "sighted", "_strip", "_gap_steps", "_anchor", "_anchor_step", "near",
-    "steps", "max_steps", "D", "alpha", "ds", "seen", "centroid", "alpha_ahead", "D_ahead",
+    "pitch_cap", "length", "prev_c", "blind", "sighted", "_strip", "_gap_steps", "_anchor",
+    "_anchor_step", "near", "steps", "max_steps", "D", "alpha", "ds", "seen", "centroid",
+    "alpha_ahead", "D_ahead",
 )  # fmt: skip
 
 
@@ -117,6 +118,19 @@ class BatchScan:
         self.h0 = h_start + self.sensor.working_distance_m
         self.h = self.h0.copy()
         self.theta = np.zeros(n)
+        #: each scan's pitch limit at its pass's start and end: the config's, or its pass's
+        #: where less (:attr:`~inspectsdk.passes.Pass.pitch_limit_deg`), and its length
+        lim = self.config.pitch_limit_rad
+        self.pitch_cap = np.array(
+            [
+                np.minimum(lim, np.radians(p.pitch_limit_deg))
+                if p.pitch_limit_deg is not None
+                else (lim, lim)
+                for p in self.passes
+            ],
+            dtype=np.float64,
+        ).reshape(n, 2)
+        self.length = np.array([p.length_m for p in self.passes])
         self.phi = np.zeros(n)
         self.beta = np.zeros(n)
         self.prev_c = np.full(n, np.nan)
@@ -477,7 +491,8 @@ class BatchScan:
         # y_s = cos θ d - sin θ up ; z_s = -sin θ d - cos θ up   (in the pass's (d, up) plane)
         self.u[idx] += dy * np.cos(th) - dz * np.sin(th)
         self.h[idx] += -dy * np.sin(th) - dz * np.cos(th)
-        lim_t = self.config.pitch_limit_rad
+        f = np.clip(self.u[idx] / self.length[idx], 0.0, 1.0)
+        lim_t = self.pitch_cap[idx, 0] + f * (self.pitch_cap[idx, 1] - self.pitch_cap[idx, 0])
         self.theta[idx] = np.clip(th + dth, -lim_t, lim_t)
         self.hold_back(idx)
         self.steps[idx] += 1
