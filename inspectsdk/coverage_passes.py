@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -490,10 +490,10 @@ def _raster(
         lift_m=lift_m,
         one_way=flat,
     )
-    args = (part, patch, a, sensor, overlap, margin_m, gap_m, view, floor_z_m, lift_m)
-    out = _lay(*args, d, shrink, one_way)
+    job = _Raster(part, patch, a, sensor, overlap, margin_m, gap_m, view, floor_z_m, lift_m)
+    out = _lay(job, d, shrink, one_way)
     if one_way:  # down the face, where its passes reach as much of it as those along it
-        along = _lay(*args, *level, False)
+        along = _lay(job, *level, False)
         half = sensor.line_width_m / 2
         if (
             _laid_m2(patch, out, half)
@@ -511,23 +511,25 @@ def _laid_m2(patch: SurfaceSamples, segments: list[Segment], half_width_m: float
     return float(patch.area_m2[inside].sum())
 
 
-def _lay(
-    part: Part,
-    patch: SurfaceSamples,
-    a: np.ndarray,
-    sensor: SensorSpec,
-    overlap: float,
-    margin_m: float,
-    gap_m: float | None,
-    view: int,
-    floor_z_m: float,
-    lift_m: float,
-    d: np.ndarray,
-    shrink: float,
-    one_way: bool,
-) -> list[Segment]:
+class _Raster(NamedTuple):
+    """What :func:`_raster` lays a patch's passes with (its arguments)."""
+
+    part: Part
+    patch: SurfaceSamples
+    a: np.ndarray
+    sensor: SensorSpec
+    overlap: float
+    margin_m: float
+    gap_m: float | None
+    view: int
+    floor_z_m: float
+    lift_m: float
+
+
+def _lay(job: _Raster, d: np.ndarray, shrink: float, one_way: bool) -> list[Segment]:
     """:func:`_raster`'s passes along the scan direction ``d`` (the footprint's share of
     the line ``shrink``), one way where ``one_way``."""
+    part, patch, a, sensor, overlap, margin_m, gap_m, view, floor_z_m, lift_m = job
     line = sensor.line_width_m
     # a rolled line lies along the surface: its footprint, seen along a, is narrower
     width = line * shrink
@@ -637,7 +639,6 @@ def _pitch_room(
     where none does (the hold-back turns it back there)."""
     up = -a
     want = np.arctan2(normals @ y, np.maximum(normals @ up, 1e-9))
-    W_d = sensor.working_distance_m + lift_m
     out = np.zeros(len(pts))
     todo = np.arange(len(pts))
     for cap in PITCH_CAPS_DEG:
@@ -646,9 +647,7 @@ def _pitch_room(
         t = np.clip(want[todo], -math.radians(cap), math.radians(cap))
         at = np.cos(t)[:, None] * a - np.sin(t)[:, None] * y
         yt = np.cos(t)[:, None] * y + np.sin(t)[:, None] * a
-        room = housing_clear(part, pts[todo], at, yt, sensor, W_d, -np.inf, ROOM_M)
-        if np.isfinite(floor_z_m):
-            room &= housing_above(pts[todo], at, yt, sensor, W_d, floor_z_m)
+        room = _room_ways(part, pts[todo], at, yt, sensor, floor_z_m, lift_m)[0]
         out[todo[room]] = cap
         todo = todo[~room]
     return out
