@@ -494,21 +494,14 @@ def _raster(
     out = _lay(job, d, shrink, one_way)
     if one_way:  # down the face, where its passes reach as much of it as those along it
         along = _lay(job, *level, False)
-        half = sensor.line_width_m / 2
-        if (
-            _laid_m2(patch, out, half)
-            < _laid_m2(patch, along, half) - LAID_SLACK * patch.area_m2.sum()
-        ):
+        of = np.full(len(patch), view)
+        laid_down, laid_along = (
+            float(patch.area_m2[_in_strips(patch.points, of, segs, line / 2)].sum())
+            for segs in (out, along)
+        )
+        if laid_down < laid_along - LAID_SLACK * float(patch.area_m2.sum()):
             out = along
     return out
-
-
-def _laid_m2(patch: SurfaceSamples, segments: list[Segment], half_width_m: float) -> float:
-    """The area of ``patch`` within the strips of ``segments`` (laid over it) [m²]."""
-    inside = np.zeros(len(patch), dtype=bool)
-    for seg in segments:
-        inside |= in_strip(patch.points, seg[0], half_width_m)[0]
-    return float(patch.area_m2[inside].sum())
 
 
 class _Raster(NamedTuple):
@@ -647,7 +640,7 @@ def _pitch_room(
         t = np.clip(want[todo], -math.radians(cap), math.radians(cap))
         at = np.cos(t)[:, None] * a - np.sin(t)[:, None] * y
         yt = np.cos(t)[:, None] * y + np.sin(t)[:, None] * a
-        room = _room_ways(part, pts[todo], at, yt, sensor, floor_z_m, lift_m)[0]
+        room = _room(part, pts[todo], at, yt, sensor, floor_z_m, lift_m)
         out[todo[room]] = cap
         todo = todo[~room]
     return out
@@ -724,12 +717,24 @@ def _room_ways(
     (:func:`~inspectsdk.coverage.housing_above`; no floor by default). The housing lies
     off-centre along the scan direction, so by a wall rising from the table one way may
     leave it room where the other does not."""
+    return np.stack([_room(part, pts, a, y, sensor, floor_z_m, lift_m) for y in (d, -d)])
+
+
+def _room(
+    part: Part,
+    pts: np.ndarray,
+    a: np.ndarray,
+    y: np.ndarray,
+    sensor: SensorSpec,
+    floor_z_m: float = -np.inf,
+    lift_m: float = 0.0,
+) -> np.ndarray:
+    """(m,) one way of :func:`_room_ways`: the pass's scan direction ``y`` ((3,) or one per
+    point)."""
     W_d = sensor.working_distance_m + lift_m
-    room = np.ones((2, len(pts)), dtype=bool)
-    for k, y in enumerate((d, -d)):
-        if np.isfinite(floor_z_m):
-            room[k] &= housing_above(pts, a, y, sensor, W_d, floor_z_m)
-        room[k] &= housing_clear(part, pts, a, y, sensor, W_d, -np.inf, ROOM_M)
+    room = housing_clear(part, pts, a, y, sensor, W_d, -np.inf, ROOM_M)
+    if np.isfinite(floor_z_m):
+        room &= housing_above(pts, a, y, sensor, W_d, floor_z_m)
     return room
 
 
@@ -968,7 +973,7 @@ def _patch_direction(
 
         near = cKDTree(pts[check]).query(pts)[1]
     wsum = max(float(w.sum()), 1e-12)
-    rows = []  # (cost, passes, d, shrink, blocked either way, way, blocked that way, level)
+    rows = []
     for phi in np.radians(np.arange(0.0, 180.0 - 1e-9, step_deg)):
         d = math.cos(phi) * e1 + math.sin(phi) * e2
         c = np.cross(d, a)
@@ -998,35 +1003,55 @@ def _patch_direction(
         span = float(np.ptp(patch.points @ c))
         step = spacing * shrink
         passes = max(1, math.ceil(max(span - width * shrink, 0.0) / step - 1e-6) + 1)
-        rows.append((cost, passes, d, shrink, blocked, way, blocked_way, level, tilt))
-    kept = [r for r in rows if r[4] <= min(r[4] for r in rows) + blocked_slack]
-    least = min(r[0] for r in kept)
-    pick = min((r for r in kept if r[0] <= least + slack), key=lambda r: (r[1], r[0]))
+        rows.append(_Direction(cost, passes, d, shrink, blocked, way, blocked_way, level, tilt))
+    kept = [r for r in rows if r.blocked <= min(r.blocked for r in rows) + blocked_slack]
+    least = min(r.cost for r in kept)
+    pick = min((r for r in kept if r.cost <= least + slack), key=lambda r: (r.passes, r.cost))
+    as_picked = pick.d, pick.shrink, False, (pick.d, pick.shrink)
     if not weigh or part is None:
-        return pick[2], pick[3], False, (pick[2], pick[3])
+        return as_picked
 
-    def held(r) -> tuple[float, float]:
+    def held(r: _Direction) -> tuple[float, float]:
         """A row's cost and shrink with the roll the housing leaves room for, its way."""
-        share = _roll_room(part, pts[check], a, r[2], r[7][check], sensor, r[5], floor_z_m, lift_m)
-        level = r[7] * (share if near is None else share[near])
+        share = _roll_room(
+            part, pts[check], a, r.d, r.level[check], sensor, r.way, floor_z_m, lift_m
+        )
+        level = r.level * (share if near is None else share[near])
         return (
-            float((np.abs(np.tan(r[8] - level)) * w).sum() / wsum),
+            float((np.abs(np.tan(r.tilt - level)) * w).sum() / wsum),
             float((np.cos(level) * w).sum() / wsum),
         )
 
     pick_cost, _ = held(pick)
-    if pick_cost <= pick[0] + ROLL_SHORT:  # the housing leaves the roll room to level it
-        return pick[2], pick[3], False, (pick[2], pick[3])
+    if pick_cost <= pick.cost + ROLL_SHORT:  # the housing leaves the roll room to level it
+        return as_picked
     best = None
     for r in rows:
-        if r[6] > pick[4] + 0.01:  # no more of the patch without room than the pick leaves
+        if r is pick or r.blocked_way > pick.blocked + 0.01:  # no more of it without room
             continue
         cost, shrink = held(r)
-        if cost <= pick_cost - ROLL_SHORT and (best is None or (cost, r[1]) < best[:2]):
-            best = (cost, r[1], r[2], shrink)
+        if cost <= pick_cost - ROLL_SHORT and (best is None or (cost, r.passes) < best[:2]):
+            best = (cost, r.passes, r.d, shrink)
     if best is None:
-        return pick[2], pick[3], False, (pick[2], pick[3])
-    return best[2], best[3], True, (pick[2], pick[3])
+        return as_picked
+    return best[2], best[3], True, (pick.d, pick.shrink)
+
+
+class _Direction(NamedTuple):
+    """A scan direction :func:`_patch_direction` weighs: its mean ``|tan|`` of the tilt the
+    levelling roll leaves, its passes, the footprint's share of the line, the share of the
+    patch without room run either way, the way with more room and the share without room
+    that way, each sample's levelling roll and tilt across the line [rad]."""
+
+    cost: float
+    passes: int
+    d: np.ndarray
+    shrink: float
+    blocked: float
+    way: int
+    blocked_way: float
+    level: np.ndarray
+    tilt: np.ndarray
 
 
 #: A flat face's raster runs down it only where its passes' strips take in as much of it
@@ -1067,7 +1092,7 @@ def _roll_room(
             break
         t = share * level[todo]
         ar = np.cos(t)[:, None] * a - np.sin(t)[:, None] * c  # the view rolled about d
-        ok = _room_ways(part, pts[todo], ar, d, sensor, floor_z_m, lift_m)[way]
+        ok = _room(part, pts[todo], ar, d if way == 0 else -d, sensor, floor_z_m, lift_m)
         out[todo[ok]] = share
         todo = todo[~ok]
     return out
