@@ -14,7 +14,9 @@ the roll and the way chosen per pass, ``plan_passes(..., roll="each", way="each"
 ``inspectsdk plan --passes coverage`` plans them), planning seconds (layout +
 plan_passes), ``on shared``: the distance MAE of the cloud points (every 8th ray) that lie
 within the coverage radius of the default scan's cloud, the error on the surface both
-layouts scanned, and for the coverage plan what stays uncovered and why.
+layouts scanned, ``merged`` and ``m. shared``: the same two of the merged clouds (where
+passes overlap, the points measured nearest the standoff, ``Metrics.cloud_merged``), and
+for the coverage plan what stays uncovered and why, and the merged cloud's coverage.
 
 Target (issue 18): plan_coverage >= 95 % of the region, distance MAE no worse than the
 default passes'.
@@ -42,19 +44,21 @@ from inspectsdk.passes import default_passes
 HELD_OUT_SEED = 20_261_217
 
 
-def shared_mae_mm(m, default) -> float:
+def shared_mae_mm(m, default, merged: bool = False) -> float:
     """Distance MAE [mm] of the scan ``m``'s cloud points that lie within the coverage radius
-    of a point of the ``default`` scan's cloud: the error on the surface both scanned."""
+    of a point of the ``default`` scan's cloud: the error on the surface both scanned
+    (``merged``: of each merged cloud, ``Metrics.cloud_merged``)."""
     from scipy.spatial import cKDTree
 
-    if len(default.cloud_points) == 0 or len(m.cloud_points) == 0:
+    mine = m.cloud_merged if merged else slice(None)
+    theirs = default.cloud_merged if merged else slice(None)
+    p, e, q = m.cloud_points[mine], m.cloud_distance_errors_m[mine], default.cloud_points[theirs]
+    if len(q) == 0 or len(p) == 0:
         return float("nan")
     r = coverage_radius_m(SensorSpec())
-    dist, _ = cKDTree(default.cloud_points).query(
-        m.cloud_points, distance_upper_bound=r, workers=-1
-    )
+    dist, _ = cKDTree(q).query(p, distance_upper_bound=r, workers=-1)
     near = np.isfinite(dist)
-    return float(1e3 * np.abs(m.cloud_distance_errors_m[near]).mean()) if near.any() else np.nan
+    return float(1e3 * np.abs(e[near]).mean()) if near.any() else np.nan
 
 
 def below_table(part, plan, sensor: SensorSpec, margin_m: float = 0.01) -> int:
@@ -87,16 +91,25 @@ def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
     trajectories = [(t.T_part_sensor, t.scan_pass) for t in plan]
     cov = surface_coverage(part, m.cloud_points, views, sensor, trajectories=trajectories)
     stopped = sum(t.status != "complete" for t in plan)
+    base = m if default is None else default
     line = (
         f"{name:<18}{layout:<10}{len(passes):>7}{m.n_profiles:>9}{100 * cov.share:>8.1f}%"
         f"{1e4 * cov.region_m2:>10.1f}{m.distance_mae_mm:>10.3f}{m.incidence_mae_deg:>10.2f}"
         f"{stopped:>8}{below_table(part, plan, sensor):>6}{t_plan:>8.1f}s"
-        f"{shared_mae_mm(m, m if default is None else default):>10.3f}"
+        f"{shared_mae_mm(m, base):>10.3f}{m.merged_distance_mae_mm:>8.3f}"
+        f"{shared_mae_mm(m, base, merged=True):>10.3f}"
     )
     if layout == "coverage":
         why = [f"{r} {100 * a / cov.region_m2:.1f}%" for r, a in cov.uncovered_m2.items() if a > 0]
         line += "\n" + " " * 18 + "uncovered: " + ("; ".join(why) or "none")
         line += "\n" + " " * 18 + by_view(m, passes)
+        merged = surface_coverage(
+            part, m.cloud_points[m.cloud_merged], views, sensor, trajectories=trajectories
+        )
+        line += (
+            "\n" + " " * 18 + f"merged cloud: {100 * m.cloud_merged.mean():.0f}% of the points, "
+            f"coverage {100 * merged.share:.1f}%"
+        )
     return line, m
 
 
@@ -129,6 +142,7 @@ def main() -> None:
     print(
         f"{'part':<18}{'passes':<10}{'passes':>7}{'profiles':>9}{'cov':>9}{'cm²':>10}"
         f"{'dist MAE':>10}{'inc MAE':>10}{'stopped':>8}{'low':>6}{'plan':>9}{'on shared':>10}"
+        f"{'merged':>8}{'m. shared':>10}"
     )
     shapes = []
     for kind in (k for k in args.kinds.split(",") if k):

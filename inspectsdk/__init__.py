@@ -12,6 +12,7 @@ from .coverage import select_faces
 from .coverage_passes import plan_coverage
 from .errors import InspectError
 from .export import export
+from .merge import merge_passes
 from .metrics import Metrics, evaluate
 from .part import Part, load_part
 from .passes import Pass, boustrophedon, centre_pass, default_passes, raster_direction
@@ -47,6 +48,7 @@ __all__ = [
     "fit_to_robot",
     "load_part",
     "load_robot",
+    "merge_passes",
     "parts",
     "plan_coverage",
     "plan_passes",

@@ -301,6 +301,7 @@ PLY_PROPERTIES = (
     ("profile", "uint", "<u4", "cloud_profile", None),
     ("distance_error", "float", "<f4", "cloud_distance_errors_m", None),
     ("orientation_error", "float", "<f4", "cloud_orientation_errors_rad", None),
+    ("merged", "uchar", "u1", "cloud_merged", None),
 )
 
 
@@ -320,6 +321,7 @@ def _ply(f: IO[bytes], m: Any) -> None:
         "comment inspectsdk simulated scan, part frame",
         "comment units: x y z distance_error in m, orientation_error in rad",
         "comment nx ny nz: unit surface normal; pass, profile: indices from 0",
+        "comment merged: 1 where the passes' merged cloud keeps the point",
         f"comment stride {stride}: {which}",
         f"element vertex {n}",
         *(f"property {ply} {name}" for name, ply, _, _, _ in PLY_PROPERTIES),
@@ -342,7 +344,8 @@ def _pcd(f: IO[bytes], m: Any) -> None:
     kind = {"f": "F", "u": "U", "i": "I"}
     header = [
         "# .PCD v0.7 - inspectsdk simulated scan, part frame; x y z distance_error in m, "
-        "orientation_error in rad, normal_*: unit surface normal, pass and profile from 0",
+        "orientation_error in rad, normal_*: unit surface normal, pass and profile from 0, "
+        "merged: 1 where the passes' merged cloud keeps the point",
         "VERSION 0.7",
         "FIELDS " + " ".join(name for name, *_ in props),
         "SIZE " + " ".join(str(np.dtype(typ).itemsize) for _, typ, _, _ in props),

@@ -12,6 +12,7 @@ import numpy as np
 
 from ._jit import compiled
 from .coverage import SurfaceCoverage, coverage_radius_m, select_faces, surface_coverage
+from .merge import merge_passes
 from .part import Part
 from .passes import Pass, surface_heights
 from .plan import Plan, SensorTrajectory
@@ -62,6 +63,10 @@ class Metrics:
         cloud_profile: (k,) uint32 the profile of each point within its pass.
         cloud_distance_errors_m: (k,) float32 their distance errors [m].
         cloud_orientation_errors_rad: (k,) float32 their orientation errors [rad].
+        cloud_merged: (k,) bool the points the passes' merged cloud keeps: where passes
+            overlap, those measured nearest the standoff
+            (:func:`~inspectsdk.merge.merge_passes`).
+        merged_distance_mae_mm: mean absolute e_d of the merged cloud's points [mm].
         density_maps: per pass, (n_u, n_w) int counts of points per cell (NaN-free), with -1
             marking target cells that hold no part.
         coverage_map: the region's samples, which are covered, each face's covered share and
@@ -95,6 +100,8 @@ class Metrics:
     cloud_profile: np.ndarray = field(repr=False)
     cloud_distance_errors_m: np.ndarray = field(repr=False)
     cloud_orientation_errors_rad: np.ndarray = field(repr=False)
+    cloud_merged: np.ndarray = field(repr=False)
+    merged_distance_mae_mm: float
     density_maps: tuple[np.ndarray, ...] = field(repr=False)
     coverage_map: SurfaceCoverage = field(repr=False)
 
@@ -114,6 +121,7 @@ class Metrics:
             "spacing_within_50pct",
             "coverage",
             "surface_coverage",
+            "merged_distance_mae_mm",
             "density_per_mm2",
             "n_points",
             "n_profiles",
@@ -278,6 +286,10 @@ def evaluate(
         deg = 180 / np.pi
         distance, orientation = _mae_median(ed, 1e3), _mae_median(ea, deg)
         incidence, across = _mae_median(inc, deg, absolute=False), _mae_median(ex, deg)
+        cloud_pass = _join(cloud["pass"], np.uint16)
+        cloud_d = ed if cloud_stride == 1 else _join(cloud["d"], np.float32)
+        kept = merge_passes(cloud_points, cloud_d, cloud_pass)
+        merged = _mae_median(cloud_d[kept], 1e3)[0]
         cov = cov_of_cloud.result()
     return Metrics(
         distance_mae_mm=distance[0],
@@ -303,10 +315,12 @@ def evaluate(
         cloud_stride=cloud_stride,
         cloud_points=cloud_points,
         cloud_normals=_join(cloud["n"], np.float32, (3,)),
-        cloud_pass=_join(cloud["pass"], np.uint16),
+        cloud_pass=cloud_pass,
         cloud_profile=_join(cloud["profile"], np.uint32),
-        cloud_distance_errors_m=ed if cloud_stride == 1 else _join(cloud["d"], np.float32),
+        cloud_distance_errors_m=cloud_d,
         cloud_orientation_errors_rad=ea if cloud_stride == 1 else _join(cloud["a"], np.float32),
+        cloud_merged=kept,
+        merged_distance_mae_mm=merged,
         density_maps=tuple(maps),
         coverage_map=cov,
     )

@@ -457,7 +457,8 @@ def write_report(
         draw(out / name)
     rows = "".join(
         f"<tr><td>{html.escape(n)}</td><td>{r.distance_mae_mm:.3f}</td>"
-        f"<td>{r.distance_median_mm:.3f}</td><td>{r.orientation_mae_deg:.3f}</td>"
+        f"<td>{r.distance_median_mm:.3f}</td><td>{r.merged_distance_mae_mm:.3f}</td>"
+        f"<td>{r.orientation_mae_deg:.3f}</td>"
         f"<td>{r.orientation_median_deg:.3f}</td><td>{r.incidence_mae_deg:.3f}</td>"
         f"<td>{100 * r.surface_coverage:.1f} %</td><td>{100 * r.coverage:.1f} %</td>"
         f"<td>{r.spacing_mean_mm:.3f}</td><td>{r.n_points:,}</td></tr>"
@@ -479,6 +480,7 @@ table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:4px 8px;te
 inspectsdk.evaluate. Distance error z_s − W_d; orientation error in the pitch plane; incidence:
 the full angle between each point's normal and the optical axis.</p>
 <table><tr><th>planner</th><th>distance MAE [mm]</th><th>distance median [mm]</th>
+<th>merged cloud's distance MAE [mm]</th>
 <th>orientation MAE [°]</th><th>orientation median [°]</th><th>incidence MAE [°]</th>
 <th>surface coverage</th><th>strip coverage</th>
 <th>spacing [mm]</th><th>points</th></tr>{rows}</table><ul>{more}</ul>

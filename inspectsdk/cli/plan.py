@@ -181,6 +181,12 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
     rows = [
         ("distance MAE", f"{metrics.distance_mae_mm:.3f} mm"),
         ("distance median", f"{metrics.distance_median_mm:.3f} mm"),
+        (
+            "merged cloud",
+            f"distance MAE {metrics.merged_distance_mae_mm:.3f} mm, "
+            f"{100 * metrics.cloud_merged.mean() if len(metrics.cloud_merged) else 0:.0f} % of "
+            "the cloud's points (where passes overlap, those nearest the standoff)",
+        ),
         ("orientation MAE", f"{metrics.orientation_mae_deg:.3f}°"),
         ("orientation median", f"{metrics.orientation_median_deg:.3f}°"),
         (
