@@ -125,10 +125,13 @@ def test_a_coverage_pass_up_a_slope_has_the_step_cap_of_the_surface_under_it():
     assert caps["strip"] == pytest.approx(2.0 * length, rel=0.05)
 
 
-def test_the_planner_keeps_a_pass_within_its_pitch_limits():
+@pytest.mark.parametrize("policy", ["feedback", None])
+def test_the_planner_keeps_a_pass_within_its_pitch_limits(policy):
     """A ramp at 20° along a pass: the planner pitches to face it; given the pass's pitch
     limits it pitches no farther than them, 5° all along, or from 0 at the start to 20° at
-    the end, linear between (the limit at each profile's place along the pass)."""
+    the end, linear between (the limit at each profile's place along the pass). Held at a
+    limit, the shipped policy (None), which was trained without them, still keeps the
+    profiles about Δs_opt apart and runs the pass in full."""
     from inspectsdk.part import from_arrays
     from inspectsdk.parts import heightfield_solid
 
@@ -137,7 +140,7 @@ def test_the_planner_keeps_a_pass_within_its_pitch_limits():
     part = from_arrays(*heightfield_solid(xs, ys, z), name="ramp")
     sensor = isk.SensorSpec()
     start, end = (-0.08, 0.0, 0.3), (0.08, 0.0, 0.3)
-    kw = dict(policy="feedback", pitch_smoothing=0)
+    kw = dict(pitch_smoothing=0, **({} if policy is None else {"policy": policy}))
     free = isk.plan_passes(part, [isk.Pass(start, end)], sensor, **kw)[0]
     assert np.degrees(np.abs(free.pitch_rad)).max() > 15.0
     for lim in ((5.0, 5.0), (0.0, 20.0)):
@@ -148,6 +151,9 @@ def test_the_planner_keeps_a_pass_within_its_pitch_limits():
         allowed = lim[0] + f * (lim[1] - lim[0])
         assert (np.degrees(np.abs(t.pitch_rad)) <= allowed + 0.5).all(), lim
         assert np.degrees(np.abs(t.pitch_rad)).max() > 0.8 * max(lim)  # it pitches up to it
+        m = isk.evaluate(part, [t], sensor, noise=False)
+        assert m.spacing_mean_mm == pytest.approx(0.5, abs=0.1), lim
+        assert m.distance_mae_mm < 0.5, lim
 
 
 def test_a_coverage_pass_that_makes_no_headway_stops():

@@ -462,6 +462,25 @@ class BatchScan:
         waited = self.steps[idx] - self._anchor_step[idx]
         return self._strip[idx] & (waited >= self._stall_steps)
 
+    def pitch_cap_at(self, idx: np.ndarray) -> np.ndarray:
+        """(k,) the pitch limit [rad] of scans ``idx`` at the sensor's place along its pass:
+        its pass's (start, end) limits, linear between (the task's limit by default)."""
+        f = np.clip(self.u[idx] / self.length[idx], 0.0, 1.0)
+        return self.pitch_cap[idx, 0] + f * (self.pitch_cap[idx, 1] - self.pitch_cap[idx, 0])
+
+    def _held_advance(self, idx: np.ndarray, dy: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+        """The step's Δy [m] (``dy``, (k,)) of scans ``idx``, at least the spacing law's
+        ``2 Δs_opt - Δs`` (within the step limit) where a pass's own pitch limit, below the
+        task's, holds back the ``pitch`` a step would take: a learned policy, trained
+        without such limits, slows down there."""
+        cap = self.pitch_cap_at(idx)
+        held = (cap < self.config.pitch_limit_rad) & (np.abs(pitch) > cap) & self.seen[idx]
+        if not held.any():
+            return dy
+        opt = self.sensor.profile_spacing_m
+        want = np.clip(2 * opt - self.ds[idx], 0.0, self.config.step_limits[0])
+        return np.where(held, np.maximum(dy, want), dy)
+
     def step(self, action: np.ndarray, idx: np.ndarray | None = None):
         """Apply (k, 3) actions in [-1, 1] to scans ``idx``, (k, 4) under
         :attr:`EnvConfig.roll`; returns obs, reward, terminated, truncated and info arrays
@@ -483,16 +502,16 @@ class BatchScan:
         )
         lim = np.asarray(cfg.step_limits)
         dy, dz, dth = (a[:, :3] * lim).T
+        th = self.theta[idx]
+        dy = self._held_advance(idx, dy, th + dth)
         if cfg.roll:
             self.phi[idx] = np.clip(
                 self.phi[idx] + a[:, 3] * cfg.roll_step_rad, -cfg.roll_limit_rad, cfg.roll_limit_rad
             )
-        th = self.theta[idx]
         # y_s = cos θ d - sin θ up ; z_s = -sin θ d - cos θ up   (in the pass's (d, up) plane)
         self.u[idx] += dy * np.cos(th) - dz * np.sin(th)
         self.h[idx] += -dy * np.sin(th) - dz * np.cos(th)
-        f = np.clip(self.u[idx] / self.length[idx], 0.0, 1.0)
-        lim_t = self.pitch_cap[idx, 0] + f * (self.pitch_cap[idx, 1] - self.pitch_cap[idx, 0])
+        lim_t = self.pitch_cap_at(idx)
         self.theta[idx] = np.clip(th + dth, -lim_t, lim_t)
         self.hold_back(idx)
         self.steps[idx] += 1
