@@ -117,6 +117,27 @@ def test_a_part_beyond_the_robots_reach_is_refused_before_planning(capsys):
     assert captured.out == ""  # nothing planned
 
 
+def test_where_no_placement_works_allow_incomplete_takes_the_closest(tmp_path, capsys):
+    # a block 365 mm tall: the UR3e reaches part of its top, from no placement all of it
+    mesh = trimesh.creation.box(extents=(400.0, 60.0, 365.0))
+    mesh.apply_translation([0, 0, 182.5])
+    path = tmp_path / "tall.stl"
+    mesh.export(path)
+    out = tmp_path / "out"
+    assert plan(str(path), *FAST, "--out", str(out)) == EXIT_ERROR
+    err = capsys.readouterr().err
+    assert "no placement on the table lets the ur3e scan the plan" in err
+    assert "--allow-incomplete takes the closest" in err
+    assert not out.exists()
+    assert plan(str(path), *FAST, "--allow-incomplete", "--out", str(out)) == EXIT_INCOMPLETE
+    said = capsys.readouterr().out
+    assert "--allow-incomplete: the closest" in said and "--part-pose" in said
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "incomplete" and m["pass_status"] == ["unreachable"]
+    assert "kept out" in m["stopped"][0] and len(m["T_base_part"]) == 4
+    assert m["n_points"] > 0
+
+
 def test_a_units_mistake_is_refused_at_once(tmp_path, block, capsys):
     out = tmp_path / "out"
     # millimetres read as metres: a 120 m block that would need thousands of passes
@@ -177,8 +198,10 @@ def test_the_ply_holds_every_point_with_its_normal_pass_and_profile(tmp_path, bl
     assert len(ply.vertices) == m["n_points"]
     head = (out / "scan.ply").read_bytes().split(b"end_header")[0].decode()
     assert "comment stride 1: every valid point" in head and "units" in head
-    for prop in ("nx", "ny", "nz", "pass", "profile", "distance_error", "orientation_error"):
+    props = ("nx", "ny", "nz", "pass", "profile", "distance_error", "orientation_error", "merged")
+    for prop in props:
         assert f" {prop}\n" in head
+    assert set(np.unique(ply.metadata["_ply_raw"]["vertex"]["data"]["merged"])) <= {0, 1}
     assert f"{m['n_points']:,} points in scan.ply" in capsys.readouterr().out
     assert plan(str(block), *FAST, "--robot", "none", "--out", str(out), "--ply-stride", "8") == 0
     assert "thinned to every 8th ray" in capsys.readouterr().out

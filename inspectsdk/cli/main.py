@@ -181,7 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="with --robot: place, solve, check and write the robot program even where a pass "
         "stopped early (it scans each pass up to where it stopped; the program then starts "
-        "with a warning; exit 3)",
+        "with a warning; exit 3); where no placement lets the robot scan the whole plan, the "
+        "closest is taken, the poses the robot cannot take kept out",
     )
     plan.add_argument(
         "--no-robot-fit",

@@ -211,15 +211,32 @@ def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
     found = find_placement(plan, job.robot, part, job.sensor, table_z_m=args.table_z)
     best = found.best
     if best is None:
-        raise InspectError(
-            f"no placement on the table lets the {args.robot} scan the plan:\n{found.report()}"
+        # the closest: the finalists first, then by reach; none where nothing is reached
+        closest = found[0] if len(found) and found[0].reachable > 0 else None
+        if closest is None or not args.allow_incomplete:
+            raise InspectError(
+                f"no placement on the table lets the {args.robot} scan the plan:\n"
+                f"{found.report()}" + ("" if closest is None else _CLOSEST_HINT)
+            )
+        best = closest
+        print(
+            f"  no placement lets the {args.robot} scan the whole plan "
+            f"({found.searched} searched); --allow-incomplete: the closest, {best} "
+            f"(--part-pose {best.part_pose_argument}); the poses it cannot take are kept out"
         )
+        job.T_base_part = best.T_base_part
+        return None
     job.T_base_part = best.T_base_part
     print(
         f"  placement: {best} (best of {found.searched} searched; "
         f"--part-pose {best.part_pose_argument})"
     )
     return found
+
+
+_CLOSEST_HINT = (
+    "\n--allow-incomplete takes the closest and keeps out the poses the robot cannot take"
+)
 
 
 def _fitted(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> Plan:
