@@ -51,8 +51,10 @@ def merge_passes(
         ValueError: the arrays' shapes disagree, a point or an offset is not finite, or
             ``cell_m`` / ``slack_m`` is not a length > 0 / >= 0.
     """
-    p = np.asarray(points, dtype=np.float64)
-    e = np.abs(np.asarray(depth_errors_m, dtype=np.float64))
+    p = np.asarray(points)
+    if p.dtype.kind != "f":
+        p = p.astype(np.float64)
+    e = np.abs(np.asarray(depth_errors_m, dtype=np.float32))
     k = np.asarray(pass_index)
     n = len(p)
     if p.ndim != 2 or p.shape[1] != 3 or e.shape != (n,) or k.shape != (n,):
@@ -68,29 +70,59 @@ def merge_passes(
         raise ValueError("merge_passes: the points and their depth offsets must be finite")
     if n == 0:
         return np.zeros(0, dtype=bool)
-    ijk = np.floor(p / cell_m).astype(np.int64)
-    ijk -= ijk.min(axis=0)
-    span = ijk.max(axis=0) + 1
-    cell = (ijk[:, 0] * span[1] + ijk[:, 1]) * span[2] + ijk[:, 2]
-    _, cell = np.unique(cell, return_inverse=True)
-    # per cube, the two passes with points nearest the standoff: a point gives way to the
-    # best other pass, the best pass's points to the second
-    order = np.lexsort((e, k, cell))
-    c, q, eo = cell[order], k[order], e[order]
-    first = np.ones(n, dtype=bool)  # each (cube, pass)'s point nearest the standoff
-    first[1:] = (c[1:] != c[:-1]) | (q[1:] != q[:-1])
-    cc, qq, ee = c[first], q[first], eo[first]
-    by = np.lexsort((ee, cc))  # per cube, its passes by their best point
-    cc, qq, ee = cc[by], qq[by], ee[by]
-    head = np.ones(len(cc), dtype=bool)
-    head[1:] = cc[1:] != cc[:-1]
-    m = int(cell.max()) + 1
-    best_pass = np.full(m, -1, dtype=np.int64)
-    best_e = np.full(m, np.inf)
-    second_e = np.full(m, np.inf)
-    best_pass[cc[head]] = qq[head]
-    best_e[cc[head]] = ee[head]
+    if not np.issubdtype(k.dtype, np.integer) or int(k.min()) < 0:
+        raise ValueError("merge_passes: pass_index must hold integers >= 0")
+    passes = int(k.max()) + 1
+    # sorted by cube, then pass: the (cube, pass) groups, each group's nearest point
+    key = _cube_keys(p, cell_m, passes) * passes + k
+    order = np.argsort(key, kind="stable")  # runs of a pass's points: faster than quicksort
+    key = key[order]
+    starts = np.ones(n, dtype=bool)
+    starts[1:] = key[1:] != key[:-1]
+    group = np.cumsum(starts) - 1  # each sorted point's (cube, pass) group
+    at = np.flatnonzero(starts)
+    g_e = np.minimum.reduceat(e[order], at)
+    g_cube, g_pass = np.divmod(key[at], passes)
+    del key, starts
+    # per cube, the two passes whose nearest points lie nearest the standoff: a point gives
+    # way to the best other pass, the best pass's points to the second
+    new_cube = np.ones(len(at), dtype=bool)
+    new_cube[1:] = g_cube[1:] != g_cube[:-1]
+    cube_of = np.cumsum(new_cube) - 1  # each group's cube, numbered from 0
+    by = np.lexsort((g_e, cube_of))
+    head = np.ones(len(by), dtype=bool)
+    head[1:] = cube_of[by][1:] != cube_of[by][:-1]
+    m = int(cube_of[-1]) + 1
+    best_pass = g_pass[by][head]  # one per cube, in cube order
+    best_e = g_e[by][head]
+    second_e = np.full(m, np.inf, dtype=np.float32)
     nxt = np.flatnonzero(head[:-1] & ~head[1:]) + 1  # a cube's second pass, where it has one
-    second_e[cc[nxt]] = ee[nxt]
-    other = np.where(k == best_pass[cell], second_e[cell], best_e[cell])
-    return e <= other + slack_m
+    second_e[cube_of[by][nxt]] = g_e[by][nxt]
+    c = cube_of[group]
+    mine = g_pass[group] == best_pass[c]
+    other = np.where(mine, second_e[c], best_e[c])
+    keep = np.empty(n, dtype=bool)
+    keep[order] = e[order] <= other + np.float32(slack_m)
+    return keep
+
+
+def _cube_keys(p: np.ndarray, cell_m: float, passes: int) -> np.ndarray:
+    """(n,) int64: one number per ``cell_m`` cube of a grid fixed in the frame of ``p``,
+    below 2**62 / ``passes``."""
+    # per column: numpy reduces an (n, 3) array along its first axis far slower
+    lo = np.array([float(p[:, a].min()) for a in range(3)])
+    hi = np.array([float(p[:, a].max()) for a in range(3)])
+    lo = np.floor(lo / cell_m) * cell_m  # a corner of the grid
+    span = np.floor((hi - lo) / cell_m).astype(np.int64) + 2  # a cube to spare for rounding
+    if float(span[0]) * float(span[1]) * float(span[2]) * passes >= 2.0**62:
+        raise ValueError(
+            f"merge_passes: the points span {span.tolist()} cubes of {cell_m!r} m: too many"
+        )
+    key = np.zeros(len(p), dtype=np.int64)
+    for axis in range(3):
+        # from the grid's corner every offset is >= 0: truncation is the floor
+        i = ((p[:, axis] - p.dtype.type(lo[axis])) * p.dtype.type(1.0 / cell_m)).astype(np.int64)
+        np.clip(i, 0, span[axis] - 1, out=i)
+        key *= span[axis]
+        key += i
+    return key
