@@ -48,8 +48,9 @@ def merge_passes(
         (n,) bool: True for the points kept.
 
     Raises:
-        ValueError: the arrays' shapes disagree, a point or an offset is not finite, or
-            ``cell_m`` / ``slack_m`` is not a length > 0 / >= 0.
+        ValueError: the arrays' shapes disagree, a point or an offset is not finite, a
+            pass index is not an integer >= 0, or ``cell_m`` / ``slack_m`` is not a length
+            > 0 / >= 0.
     """
     p = np.asarray(points)
     if p.dtype.kind != "f":
@@ -89,15 +90,15 @@ def merge_passes(
     new_cube = np.ones(len(at), dtype=bool)
     new_cube[1:] = g_cube[1:] != g_cube[:-1]
     cube_of = np.cumsum(new_cube) - 1  # each group's cube, numbered from 0
-    by = np.lexsort((g_e, cube_of))
+    by = np.lexsort((g_e, cube_of))  # each cube's groups, nearest the standoff first
+    by_cube, by_e = cube_of[by], g_e[by]
     head = np.ones(len(by), dtype=bool)
-    head[1:] = cube_of[by][1:] != cube_of[by][:-1]
-    m = int(cube_of[-1]) + 1
+    head[1:] = by_cube[1:] != by_cube[:-1]
     best_pass = g_pass[by][head]  # one per cube, in cube order
-    best_e = g_e[by][head]
-    second_e = np.full(m, np.inf, dtype=np.float32)
+    best_e = by_e[head]
+    second_e = np.full(int(cube_of[-1]) + 1, np.inf, dtype=np.float32)
     nxt = np.flatnonzero(head[:-1] & ~head[1:]) + 1  # a cube's second pass, where it has one
-    second_e[cube_of[by][nxt]] = g_e[by][nxt]
+    second_e[by_cube[nxt]] = by_e[nxt]
     c = cube_of[group]
     mine = g_pass[group] == best_pass[c]
     other = np.where(mine, second_e[c], best_e[c])

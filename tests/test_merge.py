@@ -57,6 +57,10 @@ def test_bad_input_to_the_merge_is_refused():
         merge_passes(p, e, k, cell_m=0.0)
     with pytest.raises(ValueError, match="slack_m"):
         merge_passes(p, e, k, slack_m=-1e-3)
+    with pytest.raises(ValueError, match="integers >= 0"):
+        merge_passes(p, e, np.array([0, -1, 2]))
+    with pytest.raises(ValueError, match="integers >= 0"):
+        merge_passes(p, e, np.array([0.0, 0.5, 1.0]))
     assert merge_passes(np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)).shape == (0,)
 
 
