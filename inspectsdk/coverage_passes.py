@@ -602,7 +602,9 @@ def _lay(job: _Raster, d: np.ndarray, shrink: float, one_way: bool) -> list[Segm
                     axis=0,
                 )  # fmt: skip
                 cap = _pitch_limits(u[chk], allowed, u0, u1)
-            p = Pass(tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip", ends, cap)
+            p = Pass(
+                tuple(base + u0 * d), tuple(base + u1 * d), tuple(a), "strip", ends, cap, not both
+            )
             seg = (p, standoff + u0 * d, standoff + u1 * d, view, both)
             if way:  # the housing has room the other way only: the pass runs that way
                 seg = (p.reversed(), seg[2], seg[1], view, both)

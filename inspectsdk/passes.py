@@ -53,6 +53,10 @@ class Pass:
     ``approach`` on this pass [deg], the limit going linearly from the start's to the end's
     along it (within its config's limit): down a wall that rises from the table, the
     housing has no room to face the wall square at its foot. None: the config's limit.
+
+    ``one_way``: the pass is run from ``start`` to ``end`` only: ``plan_passes(way="each")``
+    plans it as given (down a wall from its top: the other way starts at its foot, where the
+    housing has no room).
     """
 
     start: Vec3
@@ -61,6 +65,7 @@ class Pass:
     ends: str = "centre"
     surface_m: tuple[float, float] | None = None
     pitch_limit_deg: tuple[float, float] | None = None
+    one_way: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _vec3(self.start, "start"))
@@ -91,6 +96,9 @@ class Pass:
                     f"got {self.pitch_limit_deg!r}",
                 )
             object.__setattr__(self, "pitch_limit_deg", (float(lim[0]), float(lim[1])))
+        if not isinstance(self.one_way, bool | np.bool_):
+            raise PassError(None, f"one_way must be True or False, got {self.one_way!r}")
+        object.__setattr__(self, "one_way", bool(self.one_way))
 
     @property
     def approach_unit(self) -> np.ndarray:
@@ -121,10 +129,10 @@ class Pass:
         return np.stack([np.cross(y, z), y, z], axis=1)
 
     def reversed(self) -> Pass:
-        """The same line travelled the other way."""
+        """The same line travelled the other way (one way still, if it was)."""
         h = None if self.surface_m is None else self.surface_m[::-1]
         lim = None if self.pitch_limit_deg is None else self.pitch_limit_deg[::-1]
-        return Pass(self.end, self.start, self.approach, self.ends, h, lim)
+        return Pass(self.end, self.start, self.approach, self.ends, h, lim, self.one_way)
 
 
 def _top_height(part: Part, approach: np.ndarray) -> float:

@@ -180,7 +180,8 @@ def plan_passes(
             the way whose noise-free scan covers more of the part's surface that the other
             passes do not (the given way unless the other covers clearly more,
             :func:`choose_plans`); with ``roll="each"`` the four plans of a pass are chosen
-            among together. A trajectory's ``scan_pass`` is the pass the way it travels.
+            among together; a pass that runs one way (``Pass.one_way``) is planned as given.
+            A trajectory's ``scan_pass`` is the pass the way it travels.
         housing_margin_m: The closed-loop planners hold their pitch and roll back towards
             the pass's nominal orientation wherever the sensor housing
             (:attr:`SensorSpec.housing_box`) would come closer than this to the part; a
@@ -294,17 +295,20 @@ def _plan_each(
     kwargs: dict[str, Any],
 ) -> Plan:
     """``plan_passes`` with ``roll="each"`` or ``way="each"``: the candidate plans (with the
-    roll and without it, ``passes`` and each reversed), chosen per pass by
-    :func:`choose_plans`."""
+    roll and without it, ``passes`` and each reversed but those that run one way,
+    ``Pass.one_way``), chosen per pass by :func:`choose_plans`."""
     name = policy_name(kwargs["policy"])
     if isinstance(roll, str):
         if roll != "each":
             raise ValueError(f"roll must be True, False, None or 'each', got {roll!r}")
         if not rolls(kwargs["policy"], None):
             raise PolicyError(name, "does not roll: roll='each' needs a planner that rolls")
-    ways = [list(passes)] + ([[p.reversed() for p in passes]] if way == "each" else [])
+    # the other way: every pass but those that run one way only (their own way stands in)
+    back = [k for k, p in enumerate(passes) if not p.one_way] if way == "each" else []
+    ways = [list(passes)] + ([[passes[k].reversed() for k in back]] if back else [])
     candidates = []
-    for ps in ways:
+    given: dict[Any, Plan] = {}  # the passes as given, per roll
+    for w, ps in enumerate(ways):
         for r in (True, False) if roll == "each" else (roll,):
             try:
                 plan = plan_passes(part, ps, sensor, backend=backend, roll=r, **kwargs)
@@ -314,6 +318,13 @@ def _plan_each(
                 raise PolicyError(
                     name, f"cannot plan without the roll ({e}): not roll='each'"
                 ) from e
+            if w == 0:
+                given[r] = plan
+            elif len(back) < len(passes):
+                trajs = list(given[r].trajectories)
+                for j, k in enumerate(back):
+                    trajs[k] = plan[j]
+                plan = Plan(tuple(trajs), plan.sensor, plan.planner)
             candidates.append(plan)
     what = " and ".join(w for w, each in (("roll", roll == "each"), ("way", way == "each")) if each)
     plan = choose_plans(part, candidates, backend)

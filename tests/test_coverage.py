@@ -236,6 +236,7 @@ def test_the_cube_sides_are_scanned_down_them_with_the_line_level(cube_scan):
     for i in tilted:
         p = passes[i]
         assert p.direction[2] < -0.8  # down the side
+        assert p.one_way  # planned only the way it was laid
         assert p.pitch_limit_deg is not None
         assert p.pitch_limit_deg[1] < p.pitch_limit_deg[0]  # less room near the table
         t = plan[i]

@@ -19,6 +19,7 @@ def test_pass_frame_is_right_handed():
     assert q.reversed().surface_m == (0.03, 0.01)
     assert q.reversed().pitch_limit_deg == (0.0, 30.0)
     assert p.pitch_limit_deg is None and p.reversed().pitch_limit_deg is None
+    assert not p.one_way and isk.Pass(p.start, p.end, one_way=True).reversed().one_way
 
 
 def test_a_pass_starts_at_the_standoff_from_the_surface_it_is_for():
@@ -56,6 +57,7 @@ def test_a_pass_starts_at_the_standoff_from_the_surface_it_is_for():
         ({"start": (0, 0, 0), "end": (1, 0, 0), "pitch_limit_deg": (10, -1)}, "pitch_limit_deg"),
         ({"start": (0, 0, 0), "end": (1, 0, 0), "pitch_limit_deg": (np.nan, 5)}, "2 limits"),
         ({"start": (0, 0, 0), "end": (1, 0, 0), "pitch_limit_deg": 10}, "in \\[0, 90\\]"),
+        ({"start": (0, 0, 0), "end": (1, 0, 0), "one_way": "yes"}, "one_way must be True"),
     ],
 )
 def test_bad_pass(kwargs, words):

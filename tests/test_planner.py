@@ -222,3 +222,28 @@ def test_a_coverage_pass_past_its_end_at_its_step_cap_is_complete():
             assert term[0] and info["success"][0]
         else:
             assert trunc[0] and not term[0] and not info["success"][0]
+
+
+def test_a_pass_that_runs_one_way_is_planned_only_that_way(monkeypatch):
+    """``way="each"`` plans every pass reversed too but one that runs one way
+    (``Pass.one_way``): its own plan stands in for it among the reversed candidates."""
+    from inspectsdk import planner
+    from inspectsdk.testing import box_part
+
+    box = box_part()
+    sensor = isk.SensorSpec(n_points=128)
+    down = isk.Pass((-0.1, -0.05, 0.1), (0.1, -0.05, 0.1), one_way=True)
+    both = isk.Pass((0.1, 0.05, 0.1), (-0.1, 0.05, 0.1))
+    calls = []
+    inner = planner.plan_passes
+
+    def spy(part, passes, *args, **kwargs):
+        calls.append(list(passes))
+        return inner(part, passes, *args, **kwargs)
+
+    monkeypatch.setattr(planner, "plan_passes", spy)
+    plan = inner(box, [down, both], sensor, policy="feedback", way="each")
+    # the given passes, then the reversed ones: the second alone
+    assert calls == [[down, both], [both.reversed()]]
+    assert plan[0].scan_pass == down and len(plan) == 2
+    assert all(t.status == "complete" for t in plan)
