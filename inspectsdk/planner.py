@@ -306,6 +306,45 @@ def _plan_each(
     # the other way: every pass but those that run one way only (their own way stands in)
     back = [k for k, p in enumerate(passes) if not p.one_way] if way == "each" else []
     ways = [list(passes)] + ([[passes[k].reversed() for k in back]] if back else [])
+    quiet = _AsInfo()  # a candidate's stops are told only where the chosen plan keeps them
+    log.addFilter(quiet)
+    try:
+        candidates = _candidates(part, ways, back, sensor, roll, backend, kwargs, name)
+    finally:
+        log.removeFilter(quiet)
+    what = " and ".join(w for w, each in (("roll", roll == "each"), ("way", way == "each")) if each)
+    plan = choose_plans(part, candidates, backend)
+    for k, t in enumerate(plan):
+        if t.status != "complete":
+            log.warning(
+                "pass %d: stopped early (%s) after %d profiles (the plan kept of its %d)",
+                k, t.status, len(t), len(candidates),
+            )  # fmt: skip
+    return Plan(plan.trajectories, plan.sensor, f"{plan.planner} ({what} per pass)")
+
+
+class _AsInfo(logging.Filter):
+    """Tells a logger's warnings as info."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno == logging.WARNING:
+            record.levelno, record.levelname = logging.INFO, "INFO"
+        return True
+
+
+def _candidates(
+    part: Part,
+    ways: list[list[Pass]],
+    back: list[int],
+    sensor: SensorSpec,
+    roll: bool | str | None,
+    backend: str,
+    kwargs: dict[str, Any],
+    name: str,
+) -> list[Plan]:
+    """:func:`_plan_each`'s candidate plans: each of ``ways`` (the passes as given, then
+    those of ``back`` reversed, the others standing in as given) with each roll."""
+    n = len(ways[0])
     candidates = []
     given: dict[Any, Plan] = {}  # the passes as given, per roll
     for w, ps in enumerate(ways):
@@ -320,15 +359,13 @@ def _plan_each(
                 ) from e
             if w == 0:
                 given[r] = plan
-            elif len(back) < len(passes):
+            elif len(back) < n:
                 trajs = list(given[r].trajectories)
                 for j, k in enumerate(back):
                     trajs[k] = plan[j]
                 plan = Plan(tuple(trajs), plan.sensor, plan.planner)
             candidates.append(plan)
-    what = " and ".join(w for w, each in (("roll", roll == "each"), ("way", way == "each")) if each)
-    plan = choose_plans(part, candidates, backend)
-    return Plan(plan.trajectories, plan.sensor, f"{plan.planner} ({what} per pass)")
+    return candidates
 
 
 def _fitted(plan: Plan, robot: Any, part: Part, T_base_part: np.ndarray | None) -> Plan:

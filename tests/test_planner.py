@@ -247,3 +247,27 @@ def test_a_pass_that_runs_one_way_is_planned_only_that_way(monkeypatch):
     assert calls == [[down, both], [both.reversed()]]
     assert plan[0].scan_pass == down and len(plan) == 2
     assert all(t.status == "complete" for t in plan)
+
+
+@pytest.mark.filterwarnings("ignore:Part 'two' holds 2 separate bodies")
+def test_with_way_each_only_the_kept_plans_stops_are_warned_of(caplog):
+    """A pass that goes blind over a gap both ways: the candidates' stops are told as info,
+    the kept plan's once, as a warning, under the pass's own index."""
+    from inspectsdk.testing import boxes_part
+
+    part = boxes_part(
+        "two", ((0.06, 0.06, 0.03), (-0.05, 0, 0.015)), ((0.06, 0.06, 0.03), (0.1, 0, 0.015))
+    )
+    p = isk.Pass((-0.07, 0.0, 0.1), (0.12, 0.0, 0.1))
+    with caplog.at_level("INFO", logger="inspectsdk.planner"):
+        plan = isk.plan_passes(
+            part, [p, p], isk.SensorSpec(n_points=64), policy="feedback", way="each"
+        )
+    assert [t.status for t in plan] == ["blind", "blind"]
+    warned = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert warned == [
+        f"pass {k}: stopped early (blind) after {len(plan[k])} profiles (the plan kept of its 2)"
+        for k in (0, 1)
+    ]
+    told = [r.getMessage() for r in caplog.records if r.levelname == "INFO"]
+    assert sum("planning stopped early (blind)" in m for m in told) == 4
