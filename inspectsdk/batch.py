@@ -37,6 +37,7 @@ COLUMNS = (
     "passes",
     "n_profiles",
     "distance_mae_mm",
+    "merged_distance_mae_mm",
     "incidence_mae_deg",
     "surface_coverage",
     "motion_s",

@@ -40,6 +40,7 @@ def test_a_batch_on_a_local_ray_equals_one_process(three_parts, tmp_path):
     assert [row["part"] for row in rows] == ["block", "broken", "cube"]
     assert rows[1]["status"] == "failed" and "holds no faces" in rows[1]["error"]
     assert float(rows[0]["surface_coverage"]) > 0.9
+    assert float(rows[0]["merged_distance_mae_mm"]) < 0.1  # the merged cloud's figure beside it
     assert (tmp_path / "ray" / "logs" / "broken.log").read_text().startswith("inspectsdk: error")
     assert "2 of 3 parts done" in (tmp_path / "ray" / "batch.html").read_text()
 
