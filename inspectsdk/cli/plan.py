@@ -206,7 +206,8 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
 
 
 def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> Any:
-    """The placement search; its best placement becomes the job's part pose."""
+    """The placement search; its best placement (where none works, with
+    ``--allow-incomplete``, the closest) becomes the job's part pose."""
     print(f"  searching where the part goes for the {args.robot} …")
     found = find_placement(plan, job.robot, part, job.sensor, table_z_m=args.table_z)
     best = found.best
@@ -224,13 +225,12 @@ def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
             f"({found.searched} searched); --allow-incomplete: the closest, {best} "
             f"(--part-pose {best.part_pose_argument}); the poses it cannot take are kept out"
         )
-        job.T_base_part = best.T_base_part
-        return None
+    else:
+        print(
+            f"  placement: {best} (best of {found.searched} searched; "
+            f"--part-pose {best.part_pose_argument})"
+        )
     job.T_base_part = best.T_base_part
-    print(
-        f"  placement: {best} (best of {found.searched} searched; "
-        f"--part-pose {best.part_pose_argument})"
-    )
     return found
 
 
@@ -278,7 +278,7 @@ def _solve_and_time(
     """IK along the plan, toppra timing and the collision check of the timed motion (the
     placement search's own, where it chose the pose and ``reuse``: the plan is the one it
     timed); raises if any pose is unreachable."""
-    if found is not None and reuse:
+    if found is not None and found.best is not None and reuse:
         traj, collisions = found.best.trajectory, found.best.collisions
     else:
         joints = job.robot.solve(plan, job.T_base_part, workers=None)
@@ -479,7 +479,8 @@ def _write_plan_outputs(
             for i, line in enumerate(stops):
                 extra[f"stopped ({i + 1})"] = line
             if found is not None:
-                extra["placement"] = f"{found.best} (searched {found.searched})"
+                taken = found.best or f"none works; --allow-incomplete: the closest, {found[0]}"
+                extra["placement"] = f"{taken} (searched {found.searched})"
             if collisions is not None:
                 extra["collision check"] = collisions.report().splitlines()[0]
                 for k in sorted(collisions.clearance_m):

@@ -36,9 +36,9 @@ STALL_M = 1e-3
 #: :meth:`BatchScan.put` replaces.
 PER_SCAN = (
     "d", "up", "R0", "origin", "u0", "u_end", "u", "h0", "h", "theta", "phi", "beta",
-    "pitch_cap", "length", "prev_c", "blind", "sighted", "_strip", "_gap_steps", "_anchor",
-    "_anchor_step", "near", "steps", "max_steps", "D", "alpha", "ds", "seen", "centroid",
-    "alpha_ahead", "D_ahead",
+    "pitch_cap", "own_cap", "length", "prev_c", "blind", "sighted", "_strip", "_gap_steps",
+    "_anchor", "_anchor_step", "near", "steps", "max_steps", "D", "alpha", "ds", "seen",
+    "centroid", "alpha_ahead", "D_ahead",
 )  # fmt: skip
 
 
@@ -130,6 +130,8 @@ class BatchScan:
             ],
             dtype=np.float64,
         ).reshape(n, 2)
+        #: scans whose pass has a pitch limit of its own, below the config's
+        self.own_cap: np.ndarray = np.asarray((self.pitch_cap < lim).any(axis=1))
         self.length = np.array([p.length_m for p in self.passes])
         self.phi = np.zeros(n)
         self.beta = np.zeros(n)
@@ -473,6 +475,8 @@ class BatchScan:
         ``2 Δs_opt - Δs`` (within the step limit) where a pass's own pitch limit, below the
         task's, holds back the ``pitch`` a step would take: a learned policy, trained
         without such limits, slows down there."""
+        if not self.own_cap[idx].any():  # training's scans, and every pass without limits
+            return dy
         cap = self.pitch_cap_at(idx)
         held = (cap < self.config.pitch_limit_rad) & (np.abs(pitch) > cap) & self.seen[idx]
         if not held.any():
