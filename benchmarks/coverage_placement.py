@@ -7,9 +7,16 @@ and the UR3e: whether a placement works (every pose reached, timed, collision-fr
 motion time and clearance, or the closest candidate's failure.
 
 The shapes: the first two held-out shapes of each kind of ``benchmarks/surface_coverage.py``
-(seeds [20261217, k]), which the layout's settings were not tuned on.
+(seeds [20261217, k]), which the layout's settings were not tuned on, and the built-in parts
+of ``--parts``.
+
+With ``--setups``, where no placement works for a whole plan, the plan is split in two
+setups (the part turned between them) both ways, by the sign of each pass's approach along
+the part's X and along its Y (a pass that leans neither way, a top pass, goes with +), and each
+half gets its own search: two setups work where both halves of one split find a placement.
 
     python benchmarks/coverage_placement.py [--kinds box,bracket] [--shapes 2]
+        [--parts pen_holder] [--robots ur5,ur3e] [--setups]
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from surface_coverage import HELD_OUT_SEED, below_table
 
 import inspectsdk as isk
 from inspectsdk import parts
+from inspectsdk.plan import Plan
 from inspectsdk.robot import load_robot
 
 
@@ -31,40 +39,79 @@ def main() -> None:
     ap.add_argument("--kinds", default=",".join(parts.CLOSED_SHAPES), help="shape kinds")
     ap.add_argument("--shapes", type=int, default=2, help="held-out shapes of each kind")
     ap.add_argument("--robots", default="ur5,ur3e")
+    ap.add_argument("--parts", default="", help="built-in parts too, comma-separated")
+    ap.add_argument("--setups", action="store_true", help="two setups where one fails")
     args = ap.parse_args()
     sensor = isk.SensorSpec()
     robots = [(name, load_robot(name)) for name in args.robots.split(",") if name]
     print(f"# coverage plans on robots, {machine()}")
     works = {name: 0 for name, _ in robots}
+    two = {name: 0 for name, _ in robots}
     total = 0
-    for kind in (k for k in args.kinds.split(",") if k):
-        for k in range(args.shapes):
-            part = parts.closed_shape(np.random.default_rng([HELD_OUT_SEED, k]), kind)
-            passes = isk.plan_coverage(part, sensor)
-            plan = isk.plan_passes(part, passes, sensor, roll="each", way="each")
-            stopped = sum(t.status != "complete" for t in plan)
-            low = below_table(part, plan, sensor)
-            total += 1
-            print(
-                f"{kind} {k}: {len(plan)} passes, {stopped} stopped, "
-                f"{low} with the housing within 10 mm of the table",
-                flush=True,
-            )
-            for name, robot in robots:
-                t0 = time.perf_counter()
-                found = isk.find_placement(plan, robot, part, sensor)
-                t = time.perf_counter() - t0
-                best = found.best
-                if best is not None:
-                    works[name] += 1
-                    print(f"  {name}: works ({t:.0f} s search): {best}", flush=True)
-                else:
-                    closest = found.ranked[0] if found.ranked else "no candidate"
-                    print(
-                        f"  {name}: no placement ({t:.0f} s search); closest: {closest}", flush=True
-                    )
+    shapes = [
+        (f"{kind} {k}", parts.closed_shape(np.random.default_rng([HELD_OUT_SEED, k]), kind))
+        for kind in (k for k in args.kinds.split(",") if k)
+        for k in range(args.shapes)
+    ] + [(name, parts.get(name)) for name in args.parts.split(",") if name]
+    for label, part in shapes:
+        passes = isk.plan_coverage(part, sensor)
+        plan = isk.plan_passes(part, passes, sensor, roll="each", way="each")
+        stopped = sum(t.status != "complete" for t in plan)
+        low = below_table(part, plan, sensor)
+        total += 1
+        print(
+            f"{label}: {len(plan)} passes, {stopped} stopped, "
+            f"{low} with the housing within 10 mm of the table",
+            flush=True,
+        )
+        for name, robot in robots:
+            t0 = time.perf_counter()
+            found = isk.find_placement(plan, robot, part, sensor)
+            t = time.perf_counter() - t0
+            best = found.best
+            if best is not None:
+                works[name] += 1
+                print(f"  {name}: works ({t:.0f} s search): {best}", flush=True)
+            else:
+                closest = found.ranked[0] if found.ranked else "no candidate"
+                print(f"  {name}: no placement ({t:.0f} s search); closest: {closest}", flush=True)
+                if args.setups:
+                    two[name] += two_setups(plan, robot, part, sensor)
     for name, n in works.items():
         print(f"{name}: a placement works for {n} of {total} coverage plans")
+        if args.setups:
+            print(f"{name}: two setups work for {two[name]} of the {total - n} others")
+
+
+def two_setups(plan, robot, part, sensor) -> bool:
+    """Whether one of the two splits of ``plan`` (by the sign of the passes' approach along
+    the part's X, then Y) finds a placement for each half; prints each half's search."""
+    a = np.array([t.scan_pass.approach_unit for t in plan])
+    for axis in (0, 1):
+        side = a[:, axis] >= 0
+        ok = True
+        for sign, sel in (("+", side), ("-", ~side)):
+            sub = Plan(tuple(t for t, k in zip(plan, sel, strict=True) if k), plan.sensor,
+                       plan.planner)  # fmt: skip
+            if len(sub) == 0:
+                continue
+            t0 = time.perf_counter()
+            found = isk.find_placement(sub, robot, part, sensor)
+            t = time.perf_counter() - t0
+            best = found.best
+            what = (
+                best
+                if best is not None
+                else (f"none; closest: {found.ranked[0] if found.ranked else 'no candidate'}")
+            )
+            print(
+                f"    setup {'XY'[axis]}{sign} ({len(sub)} passes, {t:.0f} s search): {what}",
+                flush=True,
+            )
+            ok &= best is not None
+        if ok:
+            return True
+    return False
 
 
 if __name__ == "__main__":

@@ -22,10 +22,12 @@ Target (issue 18): plan_coverage >= 95 % of the region, distance MAE no worse th
 default passes'.
 
 The procedural shapes are drawn from their own seed; the layout's settings were tuned on
-seeds 0-1 of each kind (``--tune``), never on the held-out ones.
+seeds 0-1 of each kind (``--tune``), never on the held-out ones. ``--primitives`` adds solids
+of other kinds, which nothing was tuned on (:func:`primitives`: a torus, a cone, a capsule on
+its side, a ring, spheres Ø 200 and 400 mm).
 
     python benchmarks/surface_coverage.py [--parts pen_holder,drone_body,car_door] [--shapes 3]
-        [--kinds box,cylinder,...] [--tune]
+        [--kinds box,cylinder,...] [--tune] [--primitives]
 """
 
 from __future__ import annotations
@@ -130,12 +132,38 @@ def by_view(m, passes) -> str:
     return "distance MAE of the cloud by view: " + ("; ".join(parts_) or "no points")
 
 
+def primitives() -> list[tuple[str, object]]:
+    """Solids of kinds ``parts.closed_shape`` does not make, each resting on z = 0 centred on
+    x = y = 0: a torus (Ø 210 mm, tube Ø 50 mm) lying flat, a cone (Ø 120 mm, 120 mm tall),
+    a capsule (Ø 80 mm, 230 mm long) on its side, a ring (Ø 140 / 60 mm, 40 mm tall), and
+    spheres of Ø 200 and 400 mm (their lower half overhangs the table)."""
+    import trimesh
+
+    from inspectsdk.part import from_arrays
+
+    def on_table(m: trimesh.Trimesh, name: str):
+        m.apply_translation([-m.bounds[:, 0].mean(), -m.bounds[:, 1].mean(), -m.bounds[0, 2]])
+        return name, from_arrays(m.vertices, m.faces, name=name)
+
+    capsule = trimesh.creation.capsule(0.15, 0.04)
+    capsule.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    return [
+        on_table(trimesh.creation.torus(0.08, 0.025), "torus"),
+        on_table(trimesh.creation.cone(0.06, 0.12, sections=64), "cone"),
+        on_table(capsule, "capsule"),
+        on_table(trimesh.creation.annulus(0.03, 0.07, 0.04), "ring"),
+        on_table(trimesh.creation.icosphere(4, 0.1), "sphere 200"),
+        on_table(trimesh.creation.icosphere(4, 0.2), "sphere 400"),
+    ]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", default="pen_holder,drone_body,car_door")
     ap.add_argument("--shapes", type=int, default=3, help="held-out shapes of each kind")
     ap.add_argument("--kinds", default=",".join(parts.CLOSED_SHAPES), help="shape kinds")
     ap.add_argument("--tune", action="store_true", help="the tuning shapes (seeds 0-1) instead")
+    ap.add_argument("--primitives", action="store_true", help="a torus, a cone... too")
     args = ap.parse_args()
     sensor = SensorSpec()
     print(f"# coverage, {machine()}")
@@ -150,6 +178,8 @@ def main() -> None:
             rng = np.random.default_rng(k if args.tune else [HELD_OUT_SEED, k])
             shapes.append((f"{kind} {k}", parts.closed_shape(rng, kind)))
     builtin = [(n, parts.get(n)) for n in args.parts.split(",") if n]
+    if args.primitives:
+        builtin += primitives()
     for name, part in shapes + builtin:
         line, default = row(name, part, sensor, "default")
         print(line, flush=True)
