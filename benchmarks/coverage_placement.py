@@ -11,9 +11,11 @@ The shapes: the first two held-out shapes of each kind of ``benchmarks/surface_c
 of ``--parts``.
 
 With ``--setups``, where no placement works for a whole plan, the plan is split in two
-setups (the part turned between them) both ways, by the sign of each pass's approach along
-the part's X and along its Y (a pass that leans neither way, a top pass, goes with +), and each
-half gets its own search: two setups work where both halves of one split find a placement.
+setups (the part moved between them): the passes that the closest placement's IK reaches in
+full and the rest; by the sign of each pass's approach along the part's X; along its Y (a
+pass that leans neither way, a top pass, goes with +). Each half gets its own search, the
+splits in that order until one works: two setups work where both halves of a split find a
+placement.
 
     python benchmarks/coverage_placement.py [--kinds box,bracket] [--shapes 2]
         [--parts pen_holder] [--robots ur5,ur3e] [--setups]
@@ -76,24 +78,34 @@ def main() -> None:
                 closest = found.ranked[0] if found.ranked else "no candidate"
                 print(f"  {name}: no placement ({t:.0f} s search); closest: {closest}", flush=True)
                 if args.setups:
-                    two[name] += two_setups(plan, robot, part, sensor)
+                    two[name] += two_setups(
+                        plan, robot, part, sensor, found.ranked[0] if found.ranked else None
+                    )
     for name, n in works.items():
         print(f"{name}: a placement works for {n} of {total} coverage plans")
         if args.setups:
             print(f"{name}: two setups work for {two[name]} of the {total - n} others")
 
 
-def two_setups(plan, robot, part, sensor) -> bool:
-    """Whether one of the two splits of ``plan`` (by the sign of the passes' approach along
-    the part's X, then Y) finds a placement for each half; prints each half's search."""
+def two_setups(plan, robot, part, sensor, closest) -> bool:
+    """Whether one split of ``plan`` in two setups finds a placement for each half; prints
+    each half's search. The splits, in turn: the passes the ``closest`` placement's IK
+    reaches in full and the rest (R1 / R2); by the sign of the passes' approach along the
+    part's X, then its Y (X+ / X-, Y+ / Y-)."""
     a = np.array([t.scan_pass.approach_unit for t in plan])
-    for axis in (0, 1):
-        side = a[:, axis] >= 0
+    splits = []
+    if closest is not None:
+        joints = robot.solve(plan, closest.T_base_part, workers=None)
+        splits.append(("R", np.array([p.ok for p in joints], dtype=bool), ("1", "2")))
+    splits += [(axis, a[:, k] >= 0, ("+", "-")) for k, axis in enumerate("XY")]
+    for label, first, signs in splits:
         ok = True
-        for sign, sel in (("+", side), ("-", ~side)):
+        for sign, sel in zip(signs, (first, ~first), strict=True):
             sub = Plan(tuple(t for t, k in zip(plan, sel, strict=True) if k), plan.sensor,
                        plan.planner)  # fmt: skip
             if len(sub) == 0:
+                ok = False
+                print(f"    setup {label}{sign}: no passes", flush=True)
                 continue
             t0 = time.perf_counter()
             found = isk.find_placement(sub, robot, part, sensor)
@@ -102,10 +114,10 @@ def two_setups(plan, robot, part, sensor) -> bool:
             what = (
                 best
                 if best is not None
-                else (f"none; closest: {found.ranked[0] if found.ranked else 'no candidate'}")
+                else f"none; closest: {found.ranked[0] if found.ranked else 'no candidate'}"
             )
             print(
-                f"    setup {'XY'[axis]}{sign} ({len(sub)} passes, {t:.0f} s search): {what}",
+                f"    setup {label}{sign} ({len(sub)} passes, {t:.0f} s search): {what}",
                 flush=True,
             )
             ok &= best is not None

@@ -107,9 +107,12 @@ class Placement:
             )
         if self.failure:
             return f"{where}: {self.failure}"
+        near = ""
+        if 0.0 <= self.manipulability < MIN_MANIPULABILITY and self.reachable > 0:
+            near = f" (below {MIN_MANIPULABILITY:g}: near a singularity)"
         return (
             f"{where}: {100 * self.reachable:.0f} % of the sampled poses reached, "
-            f"manipulability {self.manipulability:.3f}"
+            f"manipulability {self.manipulability:.3f}{near}"
         )
 
 

@@ -306,6 +306,18 @@ def test_find_placement_on_the_toy_arm():
         find_placement(plan, robot, part, sensor, yaws=0)
 
 
+def test_a_placement_near_a_singularity_says_so():
+    from inspectsdk.placement import MIN_MANIPULABILITY, Placement
+
+    T = np.eye(4)
+    near = Placement(T, 0.1, 0.0, 0.0, 1.0, 0.5 * MIN_MANIPULABILITY, 0.1)
+    assert not near.screened
+    assert str(near).endswith(f"(below {MIN_MANIPULABILITY:g}: near a singularity)")
+    clear = Placement(T, 0.1, 0.0, 0.0, 0.9, 2 * MIN_MANIPULABILITY, 0.1)
+    assert "singularity" not in str(clear) and "90 % of the sampled poses" in str(clear)
+    assert "singularity" not in str(Placement(T, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0))  # none reached
+
+
 def test_a_placement_whose_motion_cannot_be_timed_is_a_failed_finalist(monkeypatch):
     """toppra may find a move infeasible at one placement (an instance that is not
     controllable): that finalist fails with the reason, the search goes on to the next."""
