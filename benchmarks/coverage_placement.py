@@ -11,11 +11,12 @@ The shapes: the first two held-out shapes of each kind of ``benchmarks/surface_c
 of ``--parts``.
 
 With ``--setups``, where no placement works for a whole plan, the plan is split in two
-setups (the part moved between them): the passes that the closest placement's IK reaches in
-full and the rest; by the sign of each pass's approach along the part's X; along its Y (a
-pass that leans neither way, a top pass, goes with +). Each half gets its own search, the
-splits in that order until one works: two setups work where both halves of a split find a
-placement.
+setups (the part moved between them): as ``inspectsdk plan --setups 2`` splits it
+(``split_setups``: the passes that the closest placement's IK reaches in full and the rest,
+else the passes either side along the part's longer side); by the sign of each pass's
+approach along the part's X; along its Y (a pass that leans neither way, a top pass, goes
+with +). Each half gets its own search, the splits in that order until one works: two
+setups work where both halves of a split find a placement.
 
     python benchmarks/coverage_placement.py [--kinds box,bracket] [--shapes 2]
         [--parts pen_holder] [--robots ur5,ur3e] [--setups]
@@ -32,6 +33,7 @@ from surface_coverage import HELD_OUT_SEED, below_table
 
 import inspectsdk as isk
 from inspectsdk import parts
+from inspectsdk.placement import PlacementError, split_setups
 from inspectsdk.plan import Plan
 from inspectsdk.robot import load_robot
 
@@ -89,41 +91,48 @@ def main() -> None:
 
 def two_setups(plan, robot, part, sensor, closest) -> bool:
     """Whether one split of ``plan`` in two setups finds a placement for each half; prints
-    each half's search. The splits, in turn: the passes the ``closest`` placement's IK
-    reaches in full and the rest (R1 / R2); by the sign of the passes' approach along the
-    part's X, then its Y (X+ / X-, Y+ / Y-)."""
+    each half's search. The splits, in turn: ``split_setups`` (S1 / S2, as ``inspectsdk
+    plan --setups 2`` splits, from the ``closest`` placement); by the sign of the passes'
+    approach along the part's X, then its Y (X+ / X-, Y+ / Y-)."""
     a = np.array([t.scan_pass.approach_unit for t in plan])
-    splits = []
     if closest is not None:
-        joints = robot.solve(plan, closest.T_base_part, workers=None)
-        splits.append(("R", np.array([p.ok for p in joints], dtype=bool), ("1", "2")))
-    splits += [(axis, a[:, k] >= 0, ("+", "-")) for k, axis in enumerate("XY")]
-    for label, first, signs in splits:
+        t0 = time.perf_counter()
+        try:
+            halves = split_setups(plan, robot, part, sensor, closest)
+        except PlacementError as e:
+            print(f"    setup S: {e}", flush=True)
+        else:
+            t = time.perf_counter() - t0
+            for k, h in enumerate(halves):
+                print(f"    setup S{k + 1} ({len(h.passes)} passes, {t:.0f} s split and "
+                      f"search): {_found(h.placements)}", flush=True)  # fmt: skip
+            if all(h.best is not None for h in halves):
+                return True
+    for k, axis in enumerate("XY"):
         ok = True
-        for sign, sel in zip(signs, (first, ~first), strict=True):
-            sub = Plan(tuple(t for t, k in zip(plan, sel, strict=True) if k), plan.sensor,
-                       plan.planner)  # fmt: skip
+        for sign, half in zip("+-", (a[:, k] >= 0, a[:, k] < 0), strict=True):
+            sub = Plan(tuple(t for t, keep in zip(plan, half, strict=True) if keep),
+                       plan.sensor, plan.planner)  # fmt: skip
             if len(sub) == 0:
                 ok = False
-                print(f"    setup {label}{sign}: no passes", flush=True)
+                print(f"    setup {axis}{sign}: no passes", flush=True)
                 continue
             t0 = time.perf_counter()
             found = isk.find_placement(sub, robot, part, sensor)
             t = time.perf_counter() - t0
-            best = found.best
-            what = (
-                best
-                if best is not None
-                else f"none; closest: {found.ranked[0] if found.ranked else 'no candidate'}"
-            )
-            print(
-                f"    setup {label}{sign} ({len(sub)} passes, {t:.0f} s search): {what}",
-                flush=True,
-            )
-            ok &= best is not None
+            print(f"    setup {axis}{sign} ({len(sub)} passes, {t:.0f} s search): "
+                  f"{_found(found)}", flush=True)  # fmt: skip
+            ok &= found.best is not None
         if ok:
             return True
     return False
+
+
+def _found(found) -> str:
+    """A search's working placement, or its closest candidate."""
+    if found.best is not None:
+        return str(found.best)
+    return f"none; closest: {found.ranked[0] if found.ranked else 'no candidate'}"
 
 
 if __name__ == "__main__":

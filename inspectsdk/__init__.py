@@ -16,7 +16,7 @@ from .merge import merge_passes
 from .metrics import Metrics, evaluate
 from .part import Part, load_part
 from .passes import Pass, boustrophedon, centre_pass, default_passes, raster_direction
-from .placement import find_placement
+from .placement import find_placement, split_setups
 from .plan import Plan, SensorTrajectory
 from .planner import plan_passes
 from .robot import check_reach, load_robot
@@ -55,5 +55,6 @@ __all__ = [
     "raster_direction",
     "select_faces",
     "simulate_profiles",
+    "split_setups",
     "time_parameterize",
 ]

@@ -9,6 +9,9 @@ Each is screened on a sample of every pass's poses (analytic reach, IK, manipula
 collisions); the survivors, in order of their joint-space path length, are solved in full,
 timed (toppra) and checked for collisions until ``finalists`` of them work; those are ranked
 by motion time.
+
+Where no placement works for a whole plan, :func:`split_setups` splits it in two setups (the
+part moved between them) by what the closest candidate reaches, each searched in turn.
 """
 
 from __future__ import annotations
@@ -33,9 +36,18 @@ from .simulate import check_poses
 log = logging.getLogger(__name__)
 
 #: Screening: a candidate whose sampled poses have a smallest Jacobian singular value below
-#: this (at the sensor's origin; m/rad and rad/rad mixed, as in the Jacobian) is too near a
-#: singularity.
+#: this (:func:`manipulability`: at the sensor's origin, the linear rows in units of the arm's
+#: reach) is too near a singularity.
 MIN_MANIPULABILITY = 0.02
+
+
+def manipulability(J: np.ndarray, reach_m: float) -> float:
+    """The smallest singular value of Jacobians ``J`` (n, 6, dof; linear velocity, then
+    angular), their linear rows divided by ``reach_m``: the arm's size taken out, so that one
+    bound (:data:`MIN_MANIPULABILITY`) holds for a small arm and a large one alike."""
+    J = np.array(J, dtype=float)
+    J[:, :3] /= reach_m
+    return float(np.linalg.svd(J, compute_uv=False).min())
 
 
 class PlacementError(SubjectError, ValueError):
@@ -52,7 +64,8 @@ class Placement:
         T_base_part: (4, 4) the part's pose in the robot base frame.
         x_m, y_m, yaw_rad: Where on the table, and the turn about z.
         reachable: Share of the sampled poses that IK reaches, in one branch along each pass.
-        manipulability: The smallest singular value of the Jacobian over those poses.
+        manipulability: The smallest singular value of the Jacobian over those poses, its
+            linear rows in units of the arm's reach (:func:`manipulability`).
         limit_margin_rad: Their smallest distance to a joint limit [rad or m].
         path_rad: The sampled joint paths' length (the screening's proxy for motion time).
         collides: The sampled poses, or the joint moves between them, hit an obstacle.
@@ -318,7 +331,7 @@ def find_placement(
         if not ok.any():
             return Placement(T, x, y, yaw, share, 0.0, 0.0)
         J = scene.chain.jacobian(q[ok], (d.T_flange_sensor[:3, 3]))
-        manip = float(np.linalg.svd(J, compute_uv=False).min())
+        manip = manipulability(J, reach)
         limit = float(np.minimum(q[ok] - d.lower, d.upper - q[ok]).min())
         p = Placement(T, x, y, yaw, share, manip, limit, _path_length(joints))
         if p.screened:  # the sampled poses (and straight joint moves between them) clear
@@ -342,6 +355,82 @@ def find_placement(
     working = sorted((f for f in finals if f.ok), key=lambda f: f.motion_s or np.inf)
     failed = [f for f in finals if not f.ok]
     return Placements(tuple(working + failed + rest), d.name, len(cands))
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One placement of the part in a plan split in setups (the part moved between them):
+    the plan's passes it scans (their indices) and their placement search."""
+
+    passes: tuple[int, ...]
+    placements: Placements
+
+    @property
+    def best(self) -> Placement | None:
+        """The working placement of least motion time; None if none works."""
+        return self.placements.best
+
+    def plan(self, plan: Plan) -> Plan:
+        """This setup's passes of ``plan``."""
+        return _take(plan, self.passes)
+
+
+def _take(plan: Plan, passes) -> Plan:
+    return Plan(tuple(plan[i] for i in passes), plan.sensor, plan.planner)
+
+
+def split_setups(
+    plan: Plan,
+    robot: Robot,
+    part: trimesh.Trimesh,
+    sensor: SensorSpec | None = None,
+    closest: Placement | None = None,
+    **search: Any,
+) -> tuple[Setup, Setup]:
+    """The plan in two setups, where no one placement lets the robot scan it all, each with
+    its own placement search (:func:`find_placement`, ``search`` its other arguments). The
+    splits, in turn until both setups of one work (have a :attr:`Setup.best`): the passes
+    that the closest candidate's IK reaches in full, then the rest; the passes on either
+    side of the median of their midpoints along the part's longer side (its x or y). Returns
+    the first split that works, else the first tried.
+
+    Args:
+        plan, robot, part, sensor: As :func:`find_placement`.
+        closest: The whole plan's closest candidate (``find_placement(...)[0]``); searched
+            if None.
+
+    Raises:
+        PlacementError: The plan has one pass: nothing to split.
+    """
+    if len(plan) < 2:
+        raise PlacementError("plan", f"has {len(plan)} pass: nothing to split in two setups")
+    if closest is None:
+        found = find_placement(plan, robot, part, sensor, **search)
+        closest = found[0] if len(found) else None
+    splits = []
+    if closest is not None:
+        with _quiet("inspectsdk.robot.ik"):
+            joints = robot.solve(plan, closest.T_base_part, workers=search.get("workers"))
+        reached = [k for k, jp in enumerate(joints) if jp.ok]
+        if 0 < len(reached) < len(plan):
+            splits.append((reached, [k for k in range(len(plan)) if k not in set(reached)]))
+    extent = np.ptp(np.asarray(part.vertices)[:, :2], axis=0)
+    side = int(np.argmax(extent))
+    mid = [0.5 * (t.scan_pass.start[side] + t.scan_pass.end[side]) for t in plan]
+    order = [int(k) for k in np.argsort(mid, kind="stable")]
+    half = (len(order) + 1) // 2
+    splits.append((sorted(order[:half]), sorted(order[half:])))
+    first: tuple[Setup, Setup] | None = None
+    for a, b in splits:
+        one, two = (
+            Setup(tuple(idx), find_placement(_take(plan, idx), robot, part, sensor, **search))
+            for idx in (a, b)
+        )
+        if one.best is not None and two.best is not None:
+            return one, two
+        first = first or (one, two)
+    assert first is not None
+    return first
 
 
 @contextmanager

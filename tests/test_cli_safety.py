@@ -128,6 +128,7 @@ def test_where_no_placement_works_allow_incomplete_takes_the_closest(tmp_path, c
     err = capsys.readouterr().err
     assert "no placement on the table lets the ur3e scan the plan" in err
     assert "--allow-incomplete takes the closest" in err
+    assert "--setups 2" not in err  # one pass: nothing to split
     assert not out.exists()
     assert plan(str(path), *FAST, "--allow-incomplete", "--out", str(out)) == EXIT_INCOMPLETE
     said = capsys.readouterr().out
@@ -136,6 +137,35 @@ def test_where_no_placement_works_allow_incomplete_takes_the_closest(tmp_path, c
     assert m["status"] == "incomplete" and m["pass_status"] == ["unreachable"]
     assert "kept out" in m["stopped"][0] and len(m["T_base_part"]) == 4
     assert m["n_points"] > 0
+
+
+def test_where_no_placement_works_two_setups_each_get_a_program(tmp_path, capsys):
+    # a bar 1.1 m long: its passes across it reach past the UR3e from any one placement
+    mesh = trimesh.creation.box(extents=(1100.0, 40.0, 40.0))
+    mesh.apply_translation([0, 0, 20])
+    path = tmp_path / "bar.stl"
+    mesh.export(path)
+    out = tmp_path / "out"
+    raster = ["--passes", "boustrophedon", "--direction", "0,1,0", "--out", str(out)]
+    assert plan(str(path), *FAST, *raster) == EXIT_ERROR
+    assert "--setups 2 splits the plan in two setups" in capsys.readouterr().err
+    assert plan(str(path), *FAST, *raster, "--setups", "2") == 0
+    said = capsys.readouterr().out
+    assert "setup 1, passes" in said and "setup 2, passes" in said
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "complete" and "T_base_part" not in m
+    setups = m["setups"]
+    assert sorted(setups[0]["passes"] + setups[1]["passes"]) == list(range(m["passes"]))
+    assert not np.allclose(setups[0]["T_base_part"], setups[1]["T_base_part"])
+    for k, s in enumerate(setups, 1):
+        assert s["collisions"]["ok"] and s["motion_s"] > 0
+        program = (out / f"setup{k}_program.script").read_text()
+        assert "WARNING" not in program and "movej" in program
+        assert program.startswith(f"# setup {k} of 2: the plan's pass")
+        rows = (out / f"setup{k}_trajectory.csv").read_text().splitlines()
+        assert float(rows[-1].split(",")[0]) == pytest.approx(s["motion_s"], abs=0.01)
+    assert m["motion_s"] == pytest.approx(setups[0]["motion_s"] + setups[1]["motion_s"])
+    assert not (out / "program.script").exists()
 
 
 def test_a_units_mistake_is_refused_at_once(tmp_path, block, capsys):

@@ -306,6 +306,38 @@ def test_find_placement_on_the_toy_arm():
         find_placement(plan, robot, part, sensor, yaws=0)
 
 
+def test_a_plan_no_placement_reaches_splits_in_two_setups_that_do():
+    """Passes 0.7 m apart on the toy arm's gantry of +-0.3 m: no one placement takes both,
+    one setup per pass does (split by what the closest candidate reaches, or by where the
+    passes lie); one pass is not split."""
+    from inspectsdk import Pass
+    from inspectsdk.placement import Placement, PlacementError, find_placement, split_setups
+
+    robot, part = toy_robot(reach_m=0.3), box_part((0.9, 0.1, 0.05), (0.0, 0.0, 0.025))
+    sensor = SensorSpec(n_points=64)
+    passes = [Pass((x, -0.04, 0.0), (x, 0.04, 0.0)) for x in (-0.35, 0.35)]
+    plan = plan_passes(part, passes, sensor, policy="feedback")
+    search = dict(step_m=0.1, yaws=1, finalists=1)
+    whole = find_placement(plan, robot, part, sensor, **search)
+    assert whole.best is None and whole[0].reachable == pytest.approx(0.5)
+    one, two = split_setups(plan, robot, part, sensor, whole[0], **search)
+    assert sorted(one.passes + two.passes) == [0, 1] and len(one.passes) == 1
+    for setup in (one, two):
+        assert setup.best is not None and setup.best.ok
+        sub = setup.plan(plan)
+        assert len(sub) == 1 and sub[0] is plan[setup.passes[0]]
+        assert robot.solve(sub, setup.best.T_base_part).ok
+    # a closest candidate that reaches no pass: the passes either side along the part's length
+    far = np.eye(4)
+    far[0, 3] = 5.0
+    nowhere = Placement(far, 5.0, 0.0, 0.0, 0.0, -1.0, 0.0)
+    one, two = split_setups(plan, robot, part, sensor, nowhere, **search)
+    assert (one.passes, two.passes) == ((0,), (1,))
+    assert one.best is not None and two.best is not None
+    with pytest.raises(PlacementError, match="has 1 pass: nothing to split"):
+        split_setups(plan_passes(part, passes[:1], sensor, policy="feedback"), robot, part)
+
+
 def test_a_placement_near_a_singularity_says_so():
     from inspectsdk.placement import MIN_MANIPULABILITY, Placement
 
@@ -316,6 +348,24 @@ def test_a_placement_near_a_singularity_says_so():
     clear = Placement(T, 0.1, 0.0, 0.0, 0.9, 2 * MIN_MANIPULABILITY, 0.1)
     assert "singularity" not in str(clear) and "90 % of the sampled poses" in str(clear)
     assert "singularity" not in str(Placement(T, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0))  # none reached
+
+
+def test_manipulability_takes_the_arms_size_out():
+    """The linear rows count in units of the arm's reach: an arm twice as large (its
+    Jacobian's linear rows doubled) scores the same, and a lost direction scores 0."""
+    from inspectsdk.placement import manipulability
+
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(4, 6, 6))
+    big = J.copy()
+    big[:, :3] *= 2.0
+    assert manipulability(big, 1.4) == pytest.approx(manipulability(J, 0.7), rel=1e-12)
+    for L in (0.5, 1.0, 1.5):
+        assert manipulability(np.diag([L, L, L, 1, 1, 1])[None], L) == pytest.approx(1.0)
+    J[2, :, 4] = 0.0  # one joint that moves nothing: a singularity
+    kept = J.copy()
+    assert manipulability(J, 0.7) == pytest.approx(0.0, abs=1e-12)
+    assert np.array_equal(J, kept) and manipulability(J[:2], 0.7) > 0.0
 
 
 def test_a_placement_whose_motion_cannot_be_timed_is_a_failed_finalist(monkeypatch):

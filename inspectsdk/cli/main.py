@@ -185,6 +185,16 @@ def build_parser() -> argparse.ArgumentParser:
         "closest is taken, the poses the robot cannot take kept out",
     )
     plan.add_argument(
+        "--setups",
+        type=int,
+        choices=(1, 2),
+        default=1,
+        help="with --robot: where no one placement lets the robot scan the whole plan, 2 "
+        "splits its passes in two setups, the part moved between them (the passes the "
+        "closest placement reaches, then the rest), each with its own placement and robot "
+        "program (setup1_program.script, setup2_program.script; default 1)",
+    )
+    plan.add_argument(
         "--no-robot-fit",
         action="store_true",
         help="with --robot: keep the plan as the planner made it (by default it is fitted to "

@@ -7,6 +7,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from ..metrics import Metrics, evaluate
 from ..outputs import OutputFolder, dumps
 from ..part import Part
 from ..passes import Pass, boustrophedon, centre_pass, default_passes
-from ..placement import find_placement
+from ..placement import PlacementError, Setup, find_placement, split_setups
 from ..planner import Plan, plan_passes, rolls
 from ..policy import load_policy
 from ..report import write_report
@@ -205,19 +206,30 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
         print(f"  {k:<20}{v}")
 
 
-def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> Any:
-    """The placement search; its best placement (where none works, with
-    ``--allow-incomplete``, the closest) becomes the job's part pose."""
+def _placed(
+    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace
+) -> tuple[Any, tuple[Setup, Setup] | None]:
+    """The placement search; its best placement (where none works, with ``--setups 2``,
+    two setups that work; else with ``--allow-incomplete``, the closest) becomes the job's
+    part pose. Returns the search and the setups (None: one placement)."""
     print(f"  searching where the part goes for the {args.robot} …")
     found = find_placement(plan, job.robot, part, job.sensor, table_z_m=args.table_z)
     best = found.best
     if best is None:
         # the closest: the finalists first, then by reach; none where nothing is reached
         closest = found[0] if len(found) and found[0].reachable > 0 else None
+        split = ""
+        if closest is not None and args.setups == 2:
+            setups, split = _two_setups(job, part, plan, args, found, closest)
+            if setups is not None:
+                return found, setups
         if closest is None or not args.allow_incomplete:
+            hint = "" if closest is None else _CLOSEST_HINT
+            if closest is not None and args.setups == 1 and len(plan) > 1:
+                hint += _SETUPS_HINT
             raise InspectError(
                 f"no placement on the table lets the {args.robot} scan the plan:\n"
-                f"{found.report()}" + ("" if closest is None else _CLOSEST_HINT)
+                f"{found.report()}{split}{hint}"
             )
         best = closest
         print(
@@ -231,16 +243,64 @@ def _placed(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
             f"--part-pose {best.part_pose_argument})"
         )
     job.T_base_part = best.T_base_part
-    return found
+    return found, None
 
 
 _CLOSEST_HINT = (
     "\n--allow-incomplete takes the closest and keeps out the poses the robot cannot take"
 )
+_SETUPS_HINT = "\n--setups 2 splits the plan in two setups, the part moved between them"
 
 
-def _fitted(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> Plan:
-    """The plan fitted to the robot at the job's part pose, each pass's fit printed."""
+def _two_setups(
+    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace, found: Any, closest: Any
+) -> tuple[tuple[Setup, Setup] | None, str]:
+    """The plan in two setups (:func:`~inspectsdk.placement.split_setups`) where both work;
+    else None and why, for the error."""
+    print(
+        f"  no placement lets the {args.robot} scan the whole plan ({found.searched} "
+        "searched); --setups 2: its passes in two setups, each searched …"
+    )
+    try:
+        setups = split_setups(plan, job.robot, part, job.sensor, closest, table_z_m=args.table_z)
+    except PlacementError as e:
+        return None, f"\n--setups 2: {e}"
+    if any(s.best is None for s in setups):
+        why = "".join(
+            f"\n  setup {k + 1} ({_pass_list(s.passes)}): "
+            + (str(s.best) if s.best is not None else f"none works; closest: {s.placements[0]}")
+            for k, s in enumerate(setups)
+        )
+        return None, f"\n--setups 2: the passes in two setups do not both find a placement:{why}"
+    for k, s in enumerate(setups):
+        print(
+            f"  setup {k + 1}, {_pass_list(s.passes)}: {s.best} "
+            f"(--part-pose {s.best.part_pose_argument})"  # type: ignore[union-attr]
+        )
+    return setups, ""
+
+
+def _pass_list(passes: Sequence[int]) -> str:
+    """``passes 0-3, 7`` for (0, 1, 2, 3, 7)."""
+    runs: list[list[int]] = []
+    for k in passes:
+        if runs and k == runs[-1][-1] + 1:
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    text = ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
+    return f"pass{'es' if len(passes) > 1 else ''} {text}"
+
+
+def _fitted(
+    job: _PlanJob,
+    part: Part,
+    plan: Plan,
+    args: argparse.Namespace,
+    passes: Sequence[int] | None = None,
+) -> Plan:
+    """The plan fitted to the robot at the job's part pose, each pass's fit printed (as
+    ``passes``, their numbers in the whole plan; by default 0, 1, …)."""
     from ..robot.reach import ReachError
     from ..robot_fit import fit_to_robot
 
@@ -266,10 +326,61 @@ def _fitted(job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace) -> 
         f"  fitted to the {args.robot}: scan motion {motion:.1f} s{before}, {ratio} × "
         f"the sensor's {floor:.1f} s (--no-robot-fit keeps the plan as planned)"
     )
-    for k, f in enumerate(fits):
+    for k, f in zip(passes or range(len(fits)), fits, strict=True):
         if len(fits) <= 12 or f.ratio > args.time_factor or f.kept_out:
             print(f"    pass {k}: {f}")
     return fitted
+
+
+@dataclass
+class _SetupRun:
+    """One setup of a plan split in two: its passes' plan (fitted), motion and check."""
+
+    setup: Setup
+    plan: Plan
+    traj: Any = None
+    collisions: Any = None
+
+    @property
+    def T_base_part(self) -> np.ndarray:
+        assert self.setup.best is not None
+        return self.setup.best.T_base_part
+
+
+def _fitted_setups(
+    job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace, setups: Sequence[Setup]
+) -> tuple[Plan, list[_SetupRun]]:
+    """Each setup's passes fitted to the robot at its placement (unless --no-robot-fit),
+    and the whole plan of them, in its passes' order."""
+    trajs = list(plan)
+    runs = []
+    for k, s in enumerate(setups):
+        sub = s.plan(plan)
+        run = _SetupRun(s, sub)
+        if not args.no_robot_fit:
+            job.T_base_part = run.T_base_part
+            print(f"  setup {k + 1}:")
+            run.plan = _fitted(job, part, sub, args, s.passes)
+        for i, tr in zip(s.passes, run.plan, strict=True):
+            trajs[i] = tr
+        runs.append(run)
+    job.T_base_part = None
+    return Plan(tuple(trajs), plan.sensor, plan.planner), runs
+
+
+def _solve_setups(
+    job: _PlanJob, part: Part, runs: Sequence[_SetupRun], args: argparse.Namespace
+) -> None:
+    """IK, timing and the collision check of each setup (the search's own where the plan
+    was not fitted)."""
+    for k, run in enumerate(runs):
+        job.T_base_part = run.T_base_part
+        passes = _pass_list(run.setup.passes)
+        print(f"  setup {k + 1} ({passes}, numbered from 0 in its program):")
+        run.traj, run.collisions = _solve_and_time(
+            job, part, run.plan, args, run.setup.placements, reuse=args.no_robot_fit
+        )
+    job.T_base_part = None
 
 
 def _solve_and_time(
@@ -361,11 +472,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
         f"({plan.planner})"
     )
     complete = all(t.status == "complete" for t in plan)
-    found = None
+    found = setups = None
     if job.robot is not None and job.T_base_part is None and (complete or args.allow_incomplete):
-        found = _placed(job, part, plan, args)  # before the scan is scored: fails fast
+        found, setups = _placed(job, part, plan, args)  # before the scan is scored: fails fast
+    runs: list[_SetupRun] = []
     fit = job.robot is not None and job.T_base_part is not None and not args.no_robot_fit
-    if fit:
+    if setups is not None:
+        plan, runs = _fitted_setups(job, part, plan, args, setups)
+        found = None  # each setup has its own search
+    elif fit:
         planned, plan = plan, _fitted(job, part, plan, args)
         if args.part_pose and any(t.status == "unreachable" for t in plan):
             print(_nearest(job, part, planned, args).strip())
@@ -387,7 +502,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print("  the scan has no valid point: check the part's --units and the passes")
     traj = collisions = None
     if job.robot is not None and metrics.n_points > 0 and (not stops or args.allow_incomplete):
-        traj, collisions = _solve_and_time(job, part, plan, args, found, reuse=not fit)
+        if runs:
+            _solve_setups(job, part, runs, args)
+        else:
+            traj, collisions = _solve_and_time(job, part, plan, args, found, reuse=not fit)
     label = policy_label(args.policy)
     results = {label: (plan, metrics)}
     if not args.no_report and not args.no_compare:
@@ -408,21 +526,26 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     part, p_other, job.sensor, seed=args.seed, progress=True, backend=args.backend
                 )
                 results[other] = (p_other, m_other)
-    _write_plan_outputs(job, args, part, plan, metrics, results, traj, stops, collisions, found)
-    if collisions is not None and not collisions.ok:
+    _write_plan_outputs(
+        job, args, part, plan, metrics, results, traj, stops, collisions, found, runs
+    )
+    checks = [collisions] if collisions is not None else [r.collisions for r in runs]
+    hits = sum(len(c.hits) for c in checks if c is not None)
+    if hits:
         what = (
             "wrote it anyway (--allow-collisions)"
             if args.allow_collisions
             else ("wrote no robot program (--allow-collisions writes it anyway)")
         )
         print(
-            f"inspectsdk: the robot's motion collides ({len(collisions.hits)} hits, see "
-            f"collisions.txt); {what} (exit {EXIT_INCOMPLETE})",
+            f"inspectsdk: the robot's motion collides ({hits} hits, see "
+            f"{'collisions.txt' if runs == [] else 'setup*_collisions.txt'}); {what} "
+            f"(exit {EXIT_INCOMPLETE})",
             file=sys.stderr,
         )
         return EXIT_INCOMPLETE
     if incomplete:
-        if traj is not None:
+        if traj is not None or any(r.traj is not None for r in runs):
             what = "wrote the robot program anyway (--allow-incomplete)"
         elif job.robot is not None and metrics.n_points > 0:
             what = "no robot program is ready (--allow-incomplete writes it for what was planned)"
@@ -446,6 +569,7 @@ def _write_plan_outputs(
     stops: list[str],
     collisions: Any = None,
     found: Any = None,
+    runs: Sequence[_SetupRun] = (),
 ) -> None:
     summary: dict[str, Any] = {
         "part": part.name,
@@ -467,7 +591,11 @@ def _write_plan_outputs(
         summary["collisions"] = collisions.summary()
     if job.T_base_part is not None:
         summary["T_base_part"] = np.asarray(job.T_base_part).tolist()
-    program = traj is not None and (collisions is None or collisions.ok or args.allow_collisions)
+    if runs:
+        summary["robot"] = args.robot
+        summary["setups"] = [_setup_summary(r) for r in runs]
+        if all(r.traj is not None for r in runs):
+            summary["motion_s"] = sum(r.traj.duration_s for r in runs)
     with job.out.staging() as stage:
         (stage / "metrics.json").write_text(dumps(summary))
         for fmt in args.cloud_formats:
@@ -481,6 +609,13 @@ def _write_plan_outputs(
             if found is not None:
                 taken = found.best or f"none works; --allow-incomplete: the closest, {found[0]}"
                 extra["placement"] = f"{taken} (searched {found.searched})"
+            for k, r in enumerate(runs):
+                motion = "" if r.traj is None else f"; motion {r.traj.duration_s:.1f} s"
+                check = "" if r.collisions is None else f"; {r.collisions.report().splitlines()[0]}"
+                pose = r.setup.best.part_pose_argument if r.setup.best is not None else "-"
+                extra[f"setup {k + 1}"] = (
+                    f"{_pass_list(r.setup.passes)}, the part at --part-pose {pose}{motion}{check}"
+                )
             if collisions is not None:
                 extra["collision check"] = collisions.report().splitlines()[0]
                 for k in sorted(collisions.clearance_m):
@@ -491,6 +626,10 @@ def _write_plan_outputs(
             if found is not None:
                 title = "Where the part can go (placement search)"
                 figures.append(("reachability.png", title, lambda p: found.plot(p, part)))
+            for k, r in enumerate(runs):
+                title = f"Where the part can go for setup {k + 1} ({_pass_list(r.setup.passes)})"
+                draw = partial(r.setup.placements.plot, part=part)
+                figures.append((f"setup{k + 1}_reachability.png", title, draw))
             write_report(
                 stage,
                 part,
@@ -502,21 +641,23 @@ def _write_plan_outputs(
                 trajectory=traj,
                 T_base_part=job.T_base_part,
             )
-        if collisions is not None:
-            (stage / "collisions.txt").write_text(collisions.report(most=10_000) + "\n")
         if found is not None and args.no_report:
             found.plot(stage / "reachability.png", part)
-        if program:
-            mount = job.robot.description.T_flange_sensor
-            export(traj, stage / "program.script", T_flange_sensor=mount)
-            if collisions is not None and not collisions.ok:
-                _mark_colliding(stage / "program.script", len(collisions.hits))
-            if stops:
-                _mark_incomplete(stage / "program.script", stops)
-            export(traj, stage / "trajectory.csv")
-            export(traj, stage / "trajectory.json")
-            export(traj, stage / "trajectory.yaml")  # ROS 2, at the program's waypoints
-            export(traj, stage / "trajectory_goal.yaml", "ros-goal")
+        _write_robot_files(stage, "", job, args, traj, collisions, stops)
+        for k, r in enumerate(runs):
+            prefix = f"setup{k + 1}_"
+            if args.no_report:
+                r.setup.placements.plot(stage / f"{prefix}reachability.png", part)
+            _write_robot_files(stage, prefix, job, args, r.traj, r.collisions, stops)
+            program = stage / f"{prefix}program.script"
+            if program.exists():
+                assert r.setup.best is not None
+                program.write_text(
+                    f"# setup {k + 1} of {len(runs)}: the plan's {_pass_list(r.setup.passes)} "
+                    f"(numbered from 0 below), the part at --part-pose "
+                    f"{r.setup.best.part_pose_argument} (x,y,z,roll,pitch,yaw; m, deg)\n"
+                    + program.read_text()
+                )
         names = sorted(p.name for p in stage.iterdir())
     clouds = ", ".join(f"scan.{f}" for f in args.cloud_formats)
     thinned = "" if args.ply_stride == 1 else f"; thinned to every {args.ply_stride}th ray"
@@ -524,3 +665,45 @@ def _write_plan_outputs(
         f"wrote {', '.join(names)} to {job.out.path}/ ({len(metrics.cloud_points):,} points in "
         f"{clouds}{thinned})"
     )
+
+
+def _setup_summary(run: _SetupRun) -> dict[str, Any]:
+    """metrics.json's entry of one setup."""
+    out: dict[str, Any] = {
+        "passes": list(run.setup.passes),
+        "T_base_part": np.asarray(run.T_base_part).tolist(),
+        "placement": str(run.setup.best),
+    }
+    if run.traj is not None:
+        out["motion_s"] = run.traj.duration_s
+    if run.collisions is not None:
+        out["collisions"] = run.collisions.summary()
+    return out
+
+
+def _write_robot_files(
+    stage: Path,
+    prefix: str,
+    job: _PlanJob,
+    args: argparse.Namespace,
+    traj: Any,
+    collisions: Any,
+    stops: Sequence[str],
+) -> None:
+    """The collision check's report and, where it passed (or --allow-collisions), the robot
+    program and the trajectory in each format, their names after ``prefix``."""
+    if collisions is not None:
+        (stage / f"{prefix}collisions.txt").write_text(collisions.report(most=10_000) + "\n")
+    if traj is None or not (collisions is None or collisions.ok or args.allow_collisions):
+        return
+    mount = job.robot.description.T_flange_sensor
+    program = stage / f"{prefix}program.script"
+    export(traj, program, T_flange_sensor=mount)
+    if collisions is not None and not collisions.ok:
+        _mark_colliding(program, len(collisions.hits))
+    if stops:
+        _mark_incomplete(program, stops)
+    export(traj, stage / f"{prefix}trajectory.csv")
+    export(traj, stage / f"{prefix}trajectory.json")
+    export(traj, stage / f"{prefix}trajectory.yaml")  # ROS 2, at the program's waypoints
+    export(traj, stage / f"{prefix}trajectory_goal.yaml", "ros-goal")
