@@ -10,16 +10,16 @@ The shapes: the first two held-out shapes of each kind of ``benchmarks/surface_c
 (seeds [20261217, k]), which the layout's settings were not tuned on, and the built-in parts
 of ``--parts``.
 
-With ``--setups``, where no placement works for a whole plan, the plan is split in two
-setups (the part moved between them): as ``inspectsdk plan --setups 2`` splits it
-(``split_setups``: the passes that the closest placement's IK reaches in full and the rest,
-else the passes either side along the part's longer side); by the sign of each pass's
-approach along the part's X; along its Y (a pass that leans neither way, a top pass, goes
-with +). Each half gets its own search, the splits in that order until one works: two
-setups work where both halves of a split find a placement.
+With ``--setups [N]``, where no placement works for a whole plan, the plan is split in
+setups (the part moved between them): in up to N (default 2) as ``inspectsdk plan --setups
+N`` splits it (``split_setups``: the passes that the closest placement's IK reaches in full
+and the rest, else the passes either side along the part's longer side, a side that fails
+split again); in two by the sign of each pass's approach along the part's X; along its Y (a
+pass that leans neither way, a top pass, goes with +). Each setup gets its own search, the
+splits in that order until one works: the setups work where each finds a placement.
 
     python benchmarks/coverage_placement.py [--kinds box,bracket] [--shapes 2]
-        [--parts pen_holder] [--robots ur5,ur3e] [--setups]
+        [--parts pen_holder] [--robots ur5,ur3e] [--setups [N]]
 """
 
 from __future__ import annotations
@@ -44,7 +44,14 @@ def main() -> None:
     ap.add_argument("--shapes", type=int, default=2, help="held-out shapes of each kind")
     ap.add_argument("--robots", default="ur5,ur3e")
     ap.add_argument("--parts", default="", help="built-in parts too, comma-separated")
-    ap.add_argument("--setups", action="store_true", help="two setups where one fails")
+    ap.add_argument(
+        "--setups",
+        type=int,
+        nargs="?",
+        const=2,
+        default=0,
+        help="where one placement fails, split in up to this many setups (default 2)",
+    )
     args = ap.parse_args()
     sensor = isk.SensorSpec()
     robots = [(name, load_robot(name)) for name in args.robots.split(",") if name]
@@ -81,24 +88,31 @@ def main() -> None:
                 print(f"  {name}: no placement ({t:.0f} s search); closest: {closest}", flush=True)
                 if args.setups:
                     two[name] += two_setups(
-                        plan, robot, part, sensor, found.ranked[0] if found.ranked else None
+                        args.setups,
+                        plan,
+                        robot,
+                        part,
+                        sensor,
+                        found.ranked[0] if found.ranked else None,
                     )
     for name, n in works.items():
         print(f"{name}: a placement works for {n} of {total} coverage plans")
         if args.setups:
-            print(f"{name}: two setups work for {two[name]} of the {total - n} others")
+            print(
+                f"{name}: up to {args.setups} setups work for {two[name]} of the {total - n} others"
+            )
 
 
-def two_setups(plan, robot, part, sensor, closest) -> bool:
-    """Whether one split of ``plan`` in two setups finds a placement for each half; prints
-    each half's search. The splits, in turn: ``split_setups`` (S1 / S2, as ``inspectsdk
-    plan --setups 2`` splits, from the ``closest`` placement); by the sign of the passes'
-    approach along the part's X, then its Y (X+ / X-, Y+ / Y-)."""
+def two_setups(most, plan, robot, part, sensor, closest) -> bool:
+    """Whether a split of ``plan`` in setups finds a placement for each; prints each
+    setup's search. The splits, in turn: ``split_setups`` in up to ``most`` setups (S1, S2,
+    …, as ``inspectsdk plan --setups N`` splits, from the ``closest`` placement); in two by
+    the sign of the passes' approach along the part's X, then its Y (X+ / X-, Y+ / Y-)."""
     a = np.array([t.scan_pass.approach_unit for t in plan])
     if closest is not None:
         t0 = time.perf_counter()
         try:
-            halves = split_setups(plan, robot, part, sensor, closest)
+            halves = split_setups(plan, robot, part, sensor, closest, most=most)
         except PlacementError as e:
             print(f"    setup S: {e}", flush=True)
         else:

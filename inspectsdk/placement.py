@@ -385,52 +385,88 @@ def split_setups(
     part: trimesh.Trimesh,
     sensor: SensorSpec | None = None,
     closest: Placement | None = None,
+    most: int = 2,
     **search: Any,
-) -> tuple[Setup, Setup]:
-    """The plan in two setups, where no one placement lets the robot scan it all, each with
-    its own placement search (:func:`find_placement`, ``search`` its other arguments). The
-    splits, in turn until both setups of one work (have a :attr:`Setup.best`): the passes
-    that the closest candidate's IK reaches in full, then the rest; the passes on either
-    side of the median of their midpoints along the part's longer side (its x or y). Returns
-    the first split that works, else the first tried.
+) -> tuple[Setup, ...]:
+    """The plan in setups (the part moved between them), where no one placement lets the
+    robot scan it all, each with its own placement search (:func:`find_placement`,
+    ``search`` its other arguments). A plan is split in two, the splits in turn until both
+    sides work (each has a :attr:`Setup.best`): the passes that its closest candidate's IK
+    reaches in full, then the rest; the passes on either side of the median of their
+    midpoints along the part's longer side (its x or y). A side that finds no placement is
+    split again the same way while there are fewer than ``most`` setups.
 
     Args:
         plan, robot, part, sensor: As :func:`find_placement`.
         closest: The whole plan's closest candidate (``find_placement(...)[0]``); searched
             if None.
+        most: The most setups.
+
+    Returns:
+        Setups that all work, their passes in the plan's order within each; where none
+        found, the first split tried (some setup without a best).
 
     Raises:
-        PlacementError: The plan has one pass: nothing to split.
+        PlacementError: The plan has one pass (nothing to split), or ``most`` < 2.
     """
+    if most < 2:
+        raise PlacementError("most", f"{most}: split in 2 setups or more")
     if len(plan) < 2:
-        raise PlacementError("plan", f"has {len(plan)} pass: nothing to split in two setups")
+        raise PlacementError("plan", f"has {len(plan)} pass: nothing to split in setups")
+    side = int(np.argmax(np.ptp(np.asarray(part.vertices)[:, :2], axis=0)))
+    mid = [0.5 * (t.scan_pass.start[side] + t.scan_pass.end[side]) for t in plan]
+    searched: dict[tuple[int, ...], Placements] = {}
+
+    def setup(idx: tuple[int, ...]) -> Setup:
+        if idx not in searched:
+            searched[idx] = find_placement(_take(plan, idx), robot, part, sensor, **search)
+        return Setup(idx, searched[idx])
+
+    def splits(idx: tuple[int, ...], near: Placement | None):
+        if near is not None:
+            with _quiet("inspectsdk.robot.ik"):
+                joints = robot.solve(
+                    _take(plan, idx), near.T_base_part, workers=search.get("workers")
+                )
+            reached = tuple(i for i, jp in zip(idx, joints, strict=True) if jp.ok)
+            if 0 < len(reached) < len(idx):
+                yield reached, tuple(i for i in idx if i not in set(reached))
+        order = sorted(idx, key=lambda i: mid[i])
+        half = (len(order) + 1) // 2
+        yield tuple(sorted(order[:half])), tuple(sorted(order[half:]))
+
+    first: list[tuple[Setup, ...]] = []
+
+    def solved(s: Setup, budget: int) -> list[Setup] | None:
+        """``s`` where it works, else its passes in at most ``budget`` setups that do."""
+        return [s] if s.best is not None else cover(s.passes, _closest(s), budget)
+
+    def cover(idx: tuple[int, ...], near: Placement | None, budget: int) -> list[Setup] | None:
+        """The passes ``idx`` (no one placement takes them all) in at most ``budget``
+        setups that work; None if none found."""
+        if budget < 2 or len(idx) < 2:
+            return None
+        for a, b in splits(idx, near):
+            one, two = setup(a), setup(b)
+            if not first:
+                first.append((one, two))
+            ones = solved(one, budget - 1)
+            if ones is None:
+                continue
+            twos = solved(two, budget - len(ones))
+            if twos is not None:
+                return [*ones, *twos]
+        return None
+
     if closest is None:
         found = find_placement(plan, robot, part, sensor, **search)
         closest = found[0] if len(found) else None
-    splits = []
-    if closest is not None:
-        with _quiet("inspectsdk.robot.ik"):
-            joints = robot.solve(plan, closest.T_base_part, workers=search.get("workers"))
-        reached = [k for k, jp in enumerate(joints) if jp.ok]
-        if 0 < len(reached) < len(plan):
-            splits.append((reached, [k for k in range(len(plan)) if k not in set(reached)]))
-    extent = np.ptp(np.asarray(part.vertices)[:, :2], axis=0)
-    side = int(np.argmax(extent))
-    mid = [0.5 * (t.scan_pass.start[side] + t.scan_pass.end[side]) for t in plan]
-    order = [int(k) for k in np.argsort(mid, kind="stable")]
-    half = (len(order) + 1) // 2
-    splits.append((sorted(order[:half]), sorted(order[half:])))
-    first: tuple[Setup, Setup] | None = None
-    for a, b in splits:
-        one, two = (
-            Setup(tuple(idx), find_placement(_take(plan, idx), robot, part, sensor, **search))
-            for idx in (a, b)
-        )
-        if one.best is not None and two.best is not None:
-            return one, two
-        first = first or (one, two)
-    assert first is not None
-    return first
+    done = cover(tuple(range(len(plan))), closest, most)
+    return tuple(done) if done is not None else first[0]
+
+
+def _closest(setup: Setup) -> Placement | None:
+    return setup.placements[0] if len(setup.placements) else None
 
 
 @contextmanager

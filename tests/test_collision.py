@@ -338,6 +338,25 @@ def test_a_plan_no_placement_reaches_splits_in_two_setups_that_do():
         split_setups(plan_passes(part, passes[:1], sensor, policy="feedback"), robot, part)
 
 
+def test_passes_no_two_setups_take_split_in_three():
+    from inspectsdk import Pass
+    from inspectsdk.placement import PlacementError, split_setups
+
+    robot, part = toy_robot(reach_m=0.3), box_part((1.6, 0.1, 0.05), (0.0, 0.0, 0.025))
+    sensor = SensorSpec(n_points=64)
+    passes = [Pass((x, -0.04, 0.0), (x, 0.04, 0.0)) for x in (0.7, -0.7, 0.0)]
+    plan = plan_passes(part, passes, sensor, policy="feedback")
+    search = dict(step_m=0.1, yaws=1, finalists=1)
+    two = split_setups(plan, robot, part, sensor, **search)
+    assert len(two) == 2 and any(s.best is None for s in two)  # the first split, failed
+    three = split_setups(plan, robot, part, sensor, most=3, **search)
+    assert sorted(s.passes for s in three) == [(0,), (1,), (2,)]
+    assert all(s.best is not None and robot.solve(s.plan(plan), s.best.T_base_part).ok
+               for s in three)  # fmt: skip
+    with pytest.raises(PlacementError, match="split in 2 setups or more"):
+        split_setups(plan, robot, part, sensor, most=1)
+
+
 def test_a_placement_near_a_singularity_says_so():
     from inspectsdk.placement import MIN_MANIPULABILITY, Placement
 

@@ -187,12 +187,12 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--setups",
         type=int,
-        choices=(1, 2),
+        choices=(1, 2, 3, 4),
         default=1,
-        help="with --robot: where no one placement lets the robot scan the whole plan, 2 "
-        "splits its passes in two setups, the part moved between them (the passes the "
-        "closest placement reaches, then the rest), each with its own placement and robot "
-        "program (setup1_program.script, setup2_program.script; default 1)",
+        help="with --robot: where no one placement lets the robot scan the whole plan, split "
+        "its passes in up to this many setups, the part moved between them (the passes the "
+        "closest placement reaches, then the rest; else either side along the part), each "
+        "with its own placement and robot program (setup1_program.script, …; default 1)",
     )
     plan.add_argument(
         "--no-robot-fit",

@@ -208,9 +208,9 @@ def _print_metrics(plan: Plan, metrics: Metrics) -> None:
 
 def _placed(
     job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace
-) -> tuple[Any, tuple[Setup, Setup] | None]:
-    """The placement search; its best placement (where none works, with ``--setups 2``,
-    two setups that work; else with ``--allow-incomplete``, the closest) becomes the job's
+) -> tuple[Any, tuple[Setup, ...] | None]:
+    """The placement search; its best placement (where none works, with ``--setups N``,
+    up to N setups that work; else with ``--allow-incomplete``, the closest) becomes the job's
     part pose. Returns the search and the setups (None: one placement)."""
     print(f"  searching where the part goes for the {args.robot} …")
     found = find_placement(plan, job.robot, part, job.sensor, table_z_m=args.table_z)
@@ -219,8 +219,8 @@ def _placed(
         # the closest: the finalists first, then by reach; none where nothing is reached
         closest = found[0] if len(found) and found[0].reachable > 0 else None
         split = ""
-        if closest is not None and args.setups == 2:
-            setups, split = _two_setups(job, part, plan, args, found, closest)
+        if closest is not None and args.setups > 1:
+            setups, split = _split(job, part, plan, args, found, closest)
             if setups is not None:
                 return found, setups
         if closest is None or not args.allow_incomplete:
@@ -249,29 +249,38 @@ def _placed(
 _CLOSEST_HINT = (
     "\n--allow-incomplete takes the closest and keeps out the poses the robot cannot take"
 )
-_SETUPS_HINT = "\n--setups 2 splits the plan in two setups, the part moved between them"
+_SETUPS_HINT = (
+    "\n--setups 2 splits the plan in two setups (3, 4: up to that many), the part moved "
+    "between them"
+)
 
 
-def _two_setups(
+def _split(
     job: _PlanJob, part: Part, plan: Plan, args: argparse.Namespace, found: Any, closest: Any
-) -> tuple[tuple[Setup, Setup] | None, str]:
-    """The plan in two setups (:func:`~inspectsdk.placement.split_setups`) where both work;
-    else None and why, for the error."""
+) -> tuple[tuple[Setup, ...] | None, str]:
+    """The plan in at most ``--setups`` setups (:func:`~inspectsdk.placement.split_setups`)
+    that all work; else None and why, for the error."""
+    n = args.setups
     print(
         f"  no placement lets the {args.robot} scan the whole plan ({found.searched} "
-        "searched); --setups 2: its passes in two setups, each searched …"
+        f"searched); --setups {n}: its passes in up to {n} setups, each searched …"
     )
     try:
-        setups = split_setups(plan, job.robot, part, job.sensor, closest, table_z_m=args.table_z)
+        setups = split_setups(
+            plan, job.robot, part, job.sensor, closest, most=n, table_z_m=args.table_z
+        )
     except PlacementError as e:
-        return None, f"\n--setups 2: {e}"
+        return None, f"\n--setups {n}: {e}"
     if any(s.best is None for s in setups):
         why = "".join(
             f"\n  setup {k + 1} ({_pass_list(s.passes)}): "
             + (str(s.best) if s.best is not None else f"none works; closest: {s.placements[0]}")
             for k, s in enumerate(setups)
         )
-        return None, f"\n--setups 2: the passes in two setups do not both find a placement:{why}"
+        return None, (
+            f"\n--setups {n}: no split in up to {n} setups finds a placement for each; the "
+            f"first split tried:{why}"
+        )
     for k, s in enumerate(setups):
         print(
             f"  setup {k + 1}, {_pass_list(s.passes)}: {s.best} "
