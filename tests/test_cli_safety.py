@@ -89,6 +89,11 @@ def test_a_rerun_replaces_only_its_own_outputs(tmp_path, block, capsys):
         (["--policy", "bogus"], "unknown policy"),
         (["--policy", "missing.onnx"], "no such file"),
         (["--out", "/proc/inspectsdk-out"], "cannot write in /proc"),
+        (
+            ["--setups", "2", "--robot", "none"],
+            "--setups splits the plan among a robot's placements",
+        ),
+        (["--setups", "2", "--part-pose", "0.3,0,0"], "--part-pose gives the one placement"),
     ],
 )
 def test_bad_arguments_are_refused_before_planning(tmp_path, block, capsys, args, message):

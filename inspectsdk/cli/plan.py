@@ -147,6 +147,15 @@ def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
         T = part_pose(args.part_pose, robot.description.T_base_part) if args.part_pose else None
     elif args.part_pose:
         raise InspectError("--part-pose places the part for a robot; --robot none has none")
+    if args.setups > 1 and robot is None:
+        raise InspectError(
+            "--setups splits the plan among a robot's placements; --robot none has none"
+        )
+    if args.setups > 1 and T is not None:
+        raise InspectError(
+            f"--setups {args.setups} splits the plan among searched placements; --part-pose "
+            "gives the one placement"
+        )
     return _PlanJob(sensor, out, robot, T)
 
 
