@@ -393,8 +393,9 @@ def split_setups(
     ``search`` its other arguments). A plan is split in two, the splits in turn until both
     sides work (each has a :attr:`Setup.best`): the passes that its closest candidate's IK
     reaches in full, then the rest; the passes on either side of the median of their
-    midpoints along the part's longer side (its x or y). A side that finds no placement is
-    split again the same way while there are fewer than ``most`` setups.
+    midpoints along the part's longer side (its x or y); the passes by the sign of their
+    approach along the part's x, then its y (a top view's goes with +). A side that finds no
+    placement is split again the same way while there are fewer than ``most`` setups.
 
     Args:
         plan, robot, part, sensor: As :func:`find_placement`.
@@ -415,6 +416,7 @@ def split_setups(
         raise PlacementError("plan", f"has {len(plan)} pass: nothing to split in setups")
     side = int(np.argmax(np.ptp(np.asarray(part.vertices)[:, :2], axis=0)))
     mid = [0.5 * (t.scan_pass.start[side] + t.scan_pass.end[side]) for t in plan]
+    approach = [t.scan_pass.approach_unit for t in plan]
     searched: dict[tuple[int, ...], Placements] = {}
 
     def setup(idx: tuple[int, ...]) -> Setup:
@@ -434,6 +436,10 @@ def split_setups(
         order = sorted(idx, key=lambda i: mid[i])
         half = (len(order) + 1) // 2
         yield tuple(sorted(order[:half])), tuple(sorted(order[half:]))
+        for k in (0, 1):  # the views: the approach's sign along the part's x, then y
+            ahead = tuple(i for i in idx if approach[i][k] >= 0)
+            if 0 < len(ahead) < len(idx):
+                yield ahead, tuple(i for i in idx if approach[i][k] < 0)
 
     first: list[tuple[Setup, ...]] = []
 
