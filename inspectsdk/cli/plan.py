@@ -352,7 +352,7 @@ def _fitted(
 
 @dataclass
 class _SetupRun:
-    """One setup of a plan split in two: its passes' plan (fitted), motion and check."""
+    """One setup of a plan split in setups: its passes' plan (fitted), motion and check."""
 
     setup: Setup
     plan: Plan
