@@ -122,12 +122,17 @@ def test_a_part_beyond_the_robots_reach_is_refused_before_planning(capsys):
     assert captured.out == ""  # nothing planned
 
 
+def standing_box(path, extents_mm):
+    """An STL box [mm] standing on z = 0."""
+    mesh = trimesh.creation.box(extents=extents_mm)
+    mesh.apply_translation([0, 0, extents_mm[2] / 2])
+    mesh.export(path)
+    return path
+
+
 def test_where_no_placement_works_allow_incomplete_takes_the_closest(tmp_path, capsys):
     # a block 365 mm tall: the UR3e reaches part of its top, from no placement all of it
-    mesh = trimesh.creation.box(extents=(400.0, 60.0, 365.0))
-    mesh.apply_translation([0, 0, 182.5])
-    path = tmp_path / "tall.stl"
-    mesh.export(path)
+    path = standing_box(tmp_path / "tall.stl", (400.0, 60.0, 365.0))
     out = tmp_path / "out"
     assert plan(str(path), *FAST, "--out", str(out)) == EXIT_ERROR
     err = capsys.readouterr().err
@@ -146,10 +151,7 @@ def test_where_no_placement_works_allow_incomplete_takes_the_closest(tmp_path, c
 
 def test_where_no_placement_works_two_setups_each_get_a_program(tmp_path, capsys):
     # a bar 1.1 m long: its passes across it reach past the UR3e from any one placement
-    mesh = trimesh.creation.box(extents=(1100.0, 40.0, 40.0))
-    mesh.apply_translation([0, 0, 20])
-    path = tmp_path / "bar.stl"
-    mesh.export(path)
+    path = standing_box(tmp_path / "bar.stl", (1100.0, 40.0, 40.0))
     out = tmp_path / "out"
     raster = ["--passes", "boustrophedon", "--direction", "0,1,0", "--out", str(out)]
     assert plan(str(path), *FAST, *raster) == EXIT_ERROR
