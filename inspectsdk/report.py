@@ -13,6 +13,7 @@ from __future__ import annotations
 import html
 import logging
 from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,7 @@ import numpy as np
 from .metrics import Metrics
 from .part import Part
 from .plan import Plan
+from .report_3d import SetupMotion
 
 log = logging.getLogger(__name__)
 
@@ -183,25 +185,35 @@ def fig_joints(robot: Any, trajectory: Any, path: Path) -> None:
     plt.close(fig)
 
 
-def _pass_table(plan: Plan, m: Metrics, trajectory: Any) -> str:
-    """One row per pass: profiles, length, robot time, status and the cloud's errors."""
+def _pass_table(plan: Plan, m: Metrics, trajectory: Any, setups: Sequence[SetupMotion] = ()) -> str:
+    """One row per pass: its setup (where split), profiles, length, robot time, status and
+    the cloud's errors."""
+    # pass → (its setup, its motion, its index in that motion)
+    where = {k: (-1, trajectory, k) for k in range(len(plan))}
+    for j, setup in enumerate(setups):
+        where.update({k: (j, setup.trajectory, i) for i, k in enumerate(setup.passes)})
     rows = []
     for k, tr in enumerate(plan):
         sel = m.cloud_pass == k
         ed = np.abs(m.cloud_distance_errors_m[sel].astype(float)) * 1e3
         ea = np.degrees(np.abs(m.cloud_orientation_errors_rad[sel].astype(float)))
+        j, motion, i = where[k]
         secs = "—"
-        if trajectory is not None:
-            pt = trajectory.profile_t[trajectory.profile_pass == k]
+        if motion is not None:
+            pt = motion.profile_t[motion.profile_pass == i]
             secs = f"{pt[-1] - pt[0]:.2f}" if len(pt) else "—"
         d, a = (f"{x.mean():.3f}" if len(x) else "—" for x in (ed, ea))
+        setup_cell = f"<td>{j + 1 if j >= 0 else '—'}</td>" if setups else ""
         rows.append(
-            f"<tr><td>{k}</td><td>{len(tr)}</td><td>{1e3 * tr.scan_pass.length_m:.0f}</td>"
+            f"<tr><td>{k}</td>{setup_cell}<td>{len(tr)}</td>"
+            f"<td>{1e3 * tr.scan_pass.length_m:.0f}</td>"
             f"<td>{secs}</td><td>{html.escape(tr.status)}</td><td>{d}</td><td>{a}</td>"
             f"<td>{int(sel.sum()):,}</td></tr>"
         )
     return (
-        "<h2>Passes</h2><table><tr><th>pass</th><th>profiles</th><th>length [mm]</th>"
+        "<h2>Passes</h2><table><tr><th>pass</th>"
+        + ("<th>setup</th>" if setups else "")
+        + "<th>profiles</th><th>length [mm]</th>"
         "<th>robot time [s]</th><th>status</th><th>distance MAE [mm]</th>"
         "<th>orientation MAE [°]</th><th>cloud points</th></tr>" + "".join(rows) + "</table>"
         "<p>Per-pass errors over the cloud's points (scan.ply).</p>"
@@ -356,7 +368,13 @@ def fig_trajectory_3d(part: Part, plan: Plan, name: str, path: Path) -> None:
 
 
 def _scene(
-    part: Part, plan: Plan, m: Metrics, robot: Any, trajectory: Any, T_base_part: Any
+    part: Part,
+    plan: Plan,
+    m: Metrics,
+    robot: Any,
+    trajectory: Any,
+    T_base_part: Any,
+    setups: Sequence[SetupMotion] = (),
 ) -> tuple[str, str]:
     """The 3-D view's HTML and the script tag of plotly.js; a note where plotly is missing."""
     import importlib.util
@@ -365,11 +383,18 @@ def _scene(
 
     if importlib.util.find_spec("plotly") is None:  # it comes with the report extra
         return "<p>(the 3-D view needs plotly: pip install 'inspectsdk[report]')</p>", ""
-    fig = report_3d.scene_figure(part, plan, m, robot, trajectory, T_base_part)
+    fig = report_3d.scene_figure(part, plan, m, robot, trajectory, T_base_part, setups=setups)
+    drawn = ""
+    if setups:
+        drawn = f", the passes coloured by setup ({len(setups)} setups)"
+        if robot is not None:
+            drawn += ", the robot at each setup's first profile, in the part's frame"
+    elif robot is not None:
+        drawn = ", the robot at its first and last profile"
     what = (
         "The part coloured by surface coverage or distance error (buttons), the scan "
         "coloured by distance error, what was missed and why, the passes and sensor frames"
-        + (", the robot at its first and last profile" if robot is not None else "")
+        + drawn
         + ". Drag to turn, scroll to zoom, click the legend to hide or show."
     )
     div = f"<h2>3-D view</h2><p>{html.escape(what)}</p>{report_3d.scene_html(fig)}"
@@ -409,6 +434,7 @@ def write_report(
     robot: Any = None,
     trajectory: Any = None,
     T_base_part: np.ndarray | None = None,
+    setups: Sequence[SetupMotion] = (),
 ) -> Path:
     """Write the figures and ``report.html`` into ``out``; returns the HTML's path.
 
@@ -424,6 +450,9 @@ def write_report(
         robot, trajectory, T_base_part: the robot, its timed motion of the main plan and the
             part's pose: the 3-D view draws the robot, and figures show the joints against
             their limits.
+        setups: the main plan's setups where it is split (``trajectory`` then None): the
+            pass table says each pass's setup and robot time, and the 3-D view draws each
+            setup's passes in a colour of its own and ``robot`` at its first profile.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -453,6 +482,12 @@ def write_report(
     if robot is not None and trajectory is not None:
         title = "Joints against their limits"
         figs.append(("joints.png", title, lambda p: fig_joints(robot, trajectory, p)))
+    for k, setup in enumerate(setups, 1):
+        if robot is not None and setup.trajectory is not None:
+            title = f"Joints against their limits, setup {k}"
+            figs.append(
+                (f"setup{k}_joints.png", title, partial(fig_joints, robot, setup.trajectory))
+            )
     for name, _, draw in figs:
         draw(out / name)
     rows = "".join(
@@ -469,7 +504,7 @@ def write_report(
     body = "".join(
         f"<h2>{html.escape(t)}</h2><img src='{n}' alt='{html.escape(t)}'>" for n, t, _ in figs
     )
-    scene, js = _scene(part, plan, m, robot, trajectory, T_base_part)
+    scene, js = _scene(part, plan, m, robot, trajectory, T_base_part, setups)
     page = f"""<!doctype html><html><head><meta charset="utf-8">
 <title>inspectsdk report: {html.escape(part.name)}</title>{js}
 <style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}img{{max-width:100%}}
@@ -484,7 +519,7 @@ the full angle between each point's normal and the optical axis.</p>
 <th>orientation MAE [°]</th><th>orientation median [°]</th><th>incidence MAE [°]</th>
 <th>surface coverage</th><th>strip coverage</th>
 <th>spacing [mm]</th><th>points</th></tr>{rows}</table><ul>{more}</ul>
-{_pass_table(plan, m, trajectory)}{body}</body></html>
+{_pass_table(plan, m, trajectory, setups)}{body}</body></html>
 """
     path = out / "report.html"
     path.write_text(page)

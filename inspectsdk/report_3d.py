@@ -5,14 +5,16 @@ mesh coloured by surface coverage or by distance error (a switch above the view)
 cloud coloured by distance error, the uncovered surface by reason, the sensor's path along
 each pass with its frames (optical axis and laser line) at a few profiles, and, given a timed
 robot motion, the robot's collision shapes and the sensor housing at chosen profiles (shown
-from the legend).
+from the legend). A plan split in setups (:class:`SetupMotion`) draws each setup's passes in a
+colour of its own and its robot at its first profile, both in the part frame.
 :func:`scene_html` renders it as a ``<div>`` for a page that holds plotly.js itself
 (:func:`plotlyjs`): the report opens from disk, with no server and no internet.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 import trimesh
@@ -28,6 +30,20 @@ MAX_POINTS = 60_000
 MAX_UNCOVERED = 20_000
 #: Sensor frames drawn along each pass.
 FRAMES_PER_PASS = 8
+#: The passes of setup 1, 2, … (neither the coverage greens and reds nor the laser lines' red).
+SETUP_COLOURS = ("#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+
+
+class SetupMotion(NamedTuple):
+    """One setup of a plan split in setups (:func:`~inspectsdk.placement.split_setups`), as
+    the report draws it."""
+
+    #: The plan's passes it scans, in its motion's order (its pass 0 is ``passes[0]``).
+    passes: tuple[int, ...]
+    #: Its timed motion (:func:`~inspectsdk.timing.time_parameterize`), or None.
+    trajectory: Any
+    #: The part's pose in the robot's base frame in this setup (4×4).
+    T_base_part: np.ndarray
 
 
 def plotlyjs() -> str:
@@ -124,6 +140,7 @@ def scene_figure(
     trajectory: Any = None,
     T_base_part: np.ndarray | None = None,
     robot_profiles: int = 2,
+    setups: Sequence[SetupMotion] = (),
 ) -> Any:
     """The 3-D view as a plotly Figure (see the module's docstring).
 
@@ -131,6 +148,8 @@ def scene_figure(
         robot, trajectory, T_base_part: A robot, its timed motion of the plan and the part's
             pose in its base frame: the robot is drawn at ``robot_profiles`` profiles spread
             over the scan (its first and last by default).
+        setups: The plan's setups, where it is split (``trajectory`` then None): each
+            setup's passes in its colour, and ``robot`` at the setup's first profile.
     """
     import plotly.graph_objects as go
 
@@ -222,9 +241,13 @@ def scene_figure(
                     name=f"uncovered: {label} ({1e4 * area:.1f} cm²)",
                 )
             )
-    traces += _pass_traces(plan)
+    traces += _pass_traces(plan, setups)
     if robot is not None and trajectory is not None and T_base_part is not None:
         traces += _robot_traces(robot, trajectory, T_base_part, plan.sensor, robot_profiles)
+    for k, setup in enumerate(setups):
+        if robot is not None and setup.trajectory is not None:
+            T, label = setup.T_base_part, f"setup {k + 1}"
+            traces += _robot_traces(robot, setup.trajectory, T, plan.sensor, 1, label)
     fig = go.Figure(traces)
     fig.update_layout(
         scene=dict(aspectmode="data", xaxis_title="x mm", yaxis_title="y mm", zaxis_title="z mm"),
@@ -257,11 +280,12 @@ def scene_figure(
     return fig
 
 
-def _pass_traces(plan: Plan) -> list[Any]:
+def _pass_traces(plan: Plan, setups: Sequence[SetupMotion] = ()) -> list[Any]:
     """The sensor's path along each pass, and its frames at a few profiles: the optical axis
-    to W_d (black) and the laser line there (red)."""
+    to W_d (black) and the laser line there (red); passes grouped by setup where given."""
     import plotly.graph_objects as go
 
+    group = {i: k for k, setup in enumerate(setups) for i in setup.passes}
     mm, W_d, half = 1e3, plan.sensor.working_distance_m, plan.sensor.line_width_m / 2
     out: list[Any] = []
     axes: list[np.ndarray] = []
@@ -274,18 +298,26 @@ def _pass_traces(plan: Plan) -> list[Any]:
             continue
         o = T[:, :3, 3] * mm
         label = f"pass {k} ({tr.status}, {len(T)} profiles)"
+        line: dict[str, Any] = dict(width=4)
+        name, legend, one = f"passes 0–{len(plan) - 1}" if many else label, "passes", many
+        if k in group:  # one legend entry per setup
+            j = group[k]
+            label = f"setup {j + 1}, {label}"
+            line["color"] = SETUP_COLOURS[j % len(SETUP_COLOURS)]
+            name, legend = f"setup {j + 1}: {pass_list(setups[j].passes)}", f"setup {j + 1}"
+            one = True
         out.append(
             go.Scatter3d(
                 x=o[:, 0],
                 y=o[:, 1],
                 z=o[:, 2],
                 mode="lines",
-                line=dict(width=4),
-                name=f"passes 0–{len(plan) - 1}" if many else label,
+                line=line,
+                name=name,
                 hovertext=label,
                 hoverinfo="text",
-                legendgroup="passes",
-                showlegend=not many or not out,
+                legendgroup=legend,
+                showlegend=not one or all(t.legendgroup != legend for t in out),
             )
         )
         for i in np.unique(np.linspace(0, len(T) - 1, FRAMES_PER_PASS).astype(int)):
@@ -310,8 +342,25 @@ def _pass_traces(plan: Plan) -> list[Any]:
     return out
 
 
+def pass_list(passes: Sequence[int]) -> str:
+    """``passes 0-3, 7`` for (0, 1, 2, 3, 7); ``pass 4`` for (4,)."""
+    runs: list[list[int]] = []
+    for k in passes:
+        if runs and k == runs[-1][-1] + 1:
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    text = ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
+    return f"pass{'es' if len(passes) > 1 else ''} {text}"
+
+
 def _robot_traces(
-    robot: Any, trajectory: Any, T_base_part: np.ndarray, sensor: Any, profiles: int
+    robot: Any,
+    trajectory: Any,
+    T_base_part: np.ndarray,
+    sensor: Any,
+    profiles: int,
+    setup: str = "",
 ) -> list[Any]:
     import plotly.graph_objects as go
 
@@ -333,7 +382,7 @@ def _robot_traces(
                 k=m.faces[:, 2],
                 color=["#4c72b0", "#dd8452", "#55a868"][n % 3],
                 opacity=0.5,
-                name=f"{robot.description.name} at {when}",
+                name=f"{robot.description.name}{', ' + setup if setup else ''} at {when}",
                 showlegend=True,
                 flatshading=True,
                 visible="legendonly",  # the part fills the view; a click adds the robot

@@ -156,7 +156,8 @@ def test_where_no_placement_works_two_setups_each_get_a_program(tmp_path, capsys
     raster = ["--passes", "boustrophedon", "--direction", "0,1,0", "--out", str(out)]
     assert plan(str(path), *FAST, *raster) == EXIT_ERROR
     assert "--setups 2 splits the plan in two setups" in capsys.readouterr().err
-    assert plan(str(path), *FAST, *raster, "--setups", "2") == 0
+    reported = [a for a in FAST if a != "--no-report"]
+    assert plan(str(path), *reported, *raster, "--setups", "2") == 0
     said = capsys.readouterr().out
     assert "setup 1, passes" in said and "setup 2, passes" in said
     m = json.loads((out / "metrics.json").read_text())
@@ -173,6 +174,10 @@ def test_where_no_placement_works_two_setups_each_get_a_program(tmp_path, capsys
         assert float(rows[-1].split(",")[0]) == pytest.approx(s["motion_s"], abs=0.01)
     assert m["motion_s"] == pytest.approx(setups[0]["motion_s"] + setups[1]["motion_s"])
     assert not (out / "program.script").exists()
+    # the report: each pass's setup, and each setup's robot and joints
+    page = (out / "report.html").read_text()
+    assert "<th>pass</th><th>setup</th>" in page and "ur3e, setup 2 at profile 0" in page
+    assert (out / "setup1_joints.png").exists() and (out / "setup2_reachability.png").exists()
 
 
 def test_a_units_mistake_is_refused_at_once(tmp_path, block, capsys):

@@ -207,3 +207,51 @@ def test_a_pass_that_stopped_at_its_start_is_summarised_and_drawn(tmp_path):
     assert line.startswith("pass 0 stopped after") and "110 of 220 mm along it" in line, line
     write_report(tmp_path, part, {"feedback": (plan, isk.evaluate(part, plan, sensor))})
     assert (tmp_path / "trajectory_3d.png").stat().st_size > 0
+
+
+def test_a_report_of_a_plan_in_two_setups_says_each_passs_setup_and_draws_its_robot(tmp_path):
+    """The report of a plan split in setups: the pass table names each pass's setup and its
+    robot time from that setup's motion; the 3-D view colours the passes by setup and draws
+    the robot of each setup where its part pose puts it, in the part frame."""
+    from inspectsdk.report import write_report
+    from inspectsdk.report_3d import SetupMotion, scene_figure
+    from inspectsdk.testing import box_part
+
+    part = box_part((0.2, 0.1, 0.05), (0.0, 0.0, 0.025))
+    sensor = isk.SensorSpec(n_points=64)
+    passes = [isk.Pass((-0.09, y, 0.05), (0.09, y, 0.05)) for y in (-0.03, 0.03)]
+    plan = isk.plan_passes(part, passes, sensor, policy="feedback")
+    robot = toy_robot()
+    setups = []
+    for shift, ks in (((0.2, 0.0, 0.0), (1,)), ((0.0, -0.3, 0.0), (0,))):
+        T = robot.description.T_base_part.copy()
+        T[:3, 3] += shift
+        sub = isk.Plan(tuple(plan[k] for k in ks), sensor, plan.planner)
+        joints = robot.solve(sub, T)
+        assert joints.ok, joints.report()
+        setups.append(SetupMotion(ks, isk.time_parameterize(joints, robot, sensor), T))
+    m = isk.evaluate(part, plan, sensor)
+    page = write_report(tmp_path, part, {"feedback": (plan, m)}, robot=robot, setups=setups)
+    text = page.read_text()
+    table = text[text.index("<h2>Passes</h2>") :]
+    assert "<th>pass</th><th>setup</th>" in table
+    for k, j in ((0, 2), (1, 1)):
+        motion = setups[j - 1].trajectory
+        secs = motion.profile_t[-1] - motion.profile_t[0]
+        assert f"<tr><td>{k}</td><td>{j}</td><td>{len(plan[k])}</td>" in table
+        assert f"<td>{secs:.2f}</td>" in table
+    assert "the passes coloured by setup (2 setups)" in text
+    assert (tmp_path / "setup1_joints.png").stat().st_size > 0
+    assert (tmp_path / "setup2_joints.png").stat().st_size > 0
+    assert not (tmp_path / "joints.png").exists()
+
+    fig = scene_figure(part, plan, m, robot, setups=setups)
+    lines = {t.name: t for t in fig.data if t.type == "scatter3d" and t.name.startswith("setup")}
+    assert set(lines) == {"setup 1: pass 1", "setup 2: pass 0"}
+    assert lines["setup 1: pass 1"].line.color != lines["setup 2: pass 0"].line.color
+    for j, (ks, _, _) in enumerate(setups):
+        (arm,) = [t for t in fig.data if t.name == f"toy, setup {j + 1} at profile 0 (t = 0.0 s)"]
+        v = np.stack([arm.x, arm.y, arm.z], axis=1)
+        # the sensor housing of this setup's robot at its first profile: at the sensor there
+        sensor_mm = 1e3 * plan[ks[0]].T_part_sensor[0, :3, 3]
+        assert np.linalg.norm(v - sensor_mm, axis=1).min() < 0.5e3 * sensor.housing_length_m

@@ -25,6 +25,7 @@ from ..placement import PlacementError, Setup, find_placement, split_setups
 from ..planner import Plan, plan_passes, rolls
 from ..policy import load_policy
 from ..report import write_report
+from ..report_3d import SetupMotion, pass_list
 from ..robot import check_reach, check_reach_anywhere
 from ..sensor import SensorSpec
 from ..timing import time_parameterize
@@ -282,7 +283,7 @@ def _split(
         return None, f"\n--setups {n}: {e}"
     if any(s.best is None for s in setups):
         why = "".join(
-            f"\n  setup {k + 1} ({_pass_list(s.passes)}): "
+            f"\n  setup {k + 1} ({pass_list(s.passes)}): "
             + (str(s.best) if s.best is not None else f"none works; closest: {s.placements[0]}")
             for k, s in enumerate(setups)
         )
@@ -292,22 +293,10 @@ def _split(
         )
     for k, s in enumerate(setups):
         print(
-            f"  setup {k + 1}, {_pass_list(s.passes)}: {s.best} "
+            f"  setup {k + 1}, {pass_list(s.passes)}: {s.best} "
             f"(--part-pose {s.best.part_pose_argument})"  # type: ignore[union-attr]
         )
     return setups, ""
-
-
-def _pass_list(passes: Sequence[int]) -> str:
-    """``passes 0-3, 7`` for (0, 1, 2, 3, 7)."""
-    runs: list[list[int]] = []
-    for k in passes:
-        if runs and k == runs[-1][-1] + 1:
-            runs[-1].append(k)
-        else:
-            runs.append([k])
-    text = ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
-    return f"pass{'es' if len(passes) > 1 else ''} {text}"
 
 
 def _fitted(
@@ -393,7 +382,7 @@ def _solve_setups(
     was not fitted)."""
     for k, run in enumerate(runs):
         job.T_base_part = run.T_base_part
-        passes = _pass_list(run.setup.passes)
+        passes = pass_list(run.setup.passes)
         print(f"  setup {k + 1} ({passes}, numbered from 0 in its program):")
         run.traj, run.collisions = _solve_and_time(
             job, part, run.plan, args, run.setup.placements, reuse=args.no_robot_fit
@@ -632,7 +621,7 @@ def _write_plan_outputs(
                 check = "" if r.collisions is None else f"; {r.collisions.report().splitlines()[0]}"
                 pose = r.setup.best.part_pose_argument if r.setup.best is not None else "-"
                 extra[f"setup {k + 1}"] = (
-                    f"{_pass_list(r.setup.passes)}, the part at --part-pose {pose}{motion}{check}"
+                    f"{pass_list(r.setup.passes)}, the part at --part-pose {pose}{motion}{check}"
                 )
             if collisions is not None:
                 extra["collision check"] = collisions.report().splitlines()[0]
@@ -645,7 +634,7 @@ def _write_plan_outputs(
                 title = "Where the part can go (placement search)"
                 figures.append(("reachability.png", title, lambda p: found.plot(p, part)))
             for k, r in enumerate(runs):
-                title = f"Where the part can go for setup {k + 1} ({_pass_list(r.setup.passes)})"
+                title = f"Where the part can go for setup {k + 1} ({pass_list(r.setup.passes)})"
                 draw = partial(r.setup.placements.plot, part=part)
                 figures.append((f"setup{k + 1}_reachability.png", title, draw))
             write_report(
@@ -655,9 +644,10 @@ def _write_plan_outputs(
                 main=policy_label(args.policy),
                 extra=extra,
                 figures=figures,
-                robot=job.robot if traj is not None else None,
+                robot=job.robot if traj is not None or runs else None,
                 trajectory=traj,
                 T_base_part=job.T_base_part,
+                setups=[SetupMotion(r.setup.passes, r.traj, r.T_base_part) for r in runs],
             )
         if found is not None and args.no_report:
             found.plot(stage / "reachability.png", part)
@@ -671,7 +661,7 @@ def _write_plan_outputs(
             if program.exists():
                 assert r.setup.best is not None
                 program.write_text(
-                    f"# setup {k + 1} of {len(runs)}: the plan's {_pass_list(r.setup.passes)} "
+                    f"# setup {k + 1} of {len(runs)}: the plan's {pass_list(r.setup.passes)} "
                     f"(numbered from 0 below), the part at --part-pose "
                     f"{r.setup.best.part_pose_argument} (x,y,z,roll,pitch,yaw; m, deg)\n"
                     + program.read_text()
