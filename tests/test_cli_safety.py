@@ -180,6 +180,31 @@ def test_where_no_placement_works_two_setups_each_get_a_program(tmp_path, capsys
     assert (out / "setup1_joints.png").exists() and (out / "setup2_reachability.png").exists()
 
 
+def test_place_where_no_placement_works_finds_one_per_setup(tmp_path, capsys):
+    """``inspectsdk place --setups 2`` on the 1.1 m bar: no placement for the whole, one for
+    each of two setups, each with its map and its working placements."""
+    path = standing_box(tmp_path / "bar.stl", (1100.0, 40.0, 40.0))
+    out = tmp_path / "out"
+    raster = ["--passes", "boustrophedon", "--direction", "0,1,0", "--out", str(out)]
+    fast = ["--policy", "feedback", "--n-points", "64", "--yaws", "2", "--top", "1"]
+    assert main(["place", str(path), *fast, *raster, "--part-pose", "0.3,0,0,0,0,0",
+                 "--setups", "2"]) == EXIT_ERROR  # fmt: skip
+    assert "--part-pose starts the search from one" in capsys.readouterr().err
+    assert main(["place", str(path), *fast, *raster]) == EXIT_INCOMPLETE
+    assert "no placement works" in capsys.readouterr().out
+    assert main(["place", str(path), *fast, *raster, "--setups", "2"]) == 0
+    said = capsys.readouterr().out
+    assert "2 setups work" in said and said.count("--part-pose ") >= 2
+    found = json.loads((out / "placements.json").read_text())
+    assert found["working"] == [] and len(found["setups"]) == 2
+    n = max(max(s["passes"]) for s in found["setups"]) + 1
+    assert sorted(found["setups"][0]["passes"] + found["setups"][1]["passes"]) == list(range(n))
+    for k, s in enumerate(found["setups"], 1):
+        assert s["working"] and s["working"][0]["reachable"] == 1.0
+        assert f"setup {k}, pass" in said and s["working"][0]["part_pose"] in said
+        assert (out / f"setup{k}_reachability.png").stat().st_size > 0
+
+
 def test_a_units_mistake_is_refused_at_once(tmp_path, block, capsys):
     out = tmp_path / "out"
     # millimetres read as metres: a 120 m block that would need thousands of passes

@@ -237,6 +237,14 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--force", action="store_true", help="as for plan")
     pl.add_argument("--top", type=count(1), default=3, help="working placements to find")
     pl.add_argument("--yaws", type=count(1), default=4, help="turns about z to try")
+    pl.add_argument(
+        "--setups",
+        type=int,
+        choices=(1, 2, 3, 4),
+        default=1,
+        help="where no one placement lets the robot scan the whole plan, split its passes in "
+        "up to this many setups, each searched (as for plan; default 1)",
+    )
     pl.set_defaults(func=cmd_place)
     ev = sub.add_parser("evaluate", help="score planners on a part (full-resolution noisy scan)")
     _part_arguments(ev)

@@ -1,14 +1,17 @@
 """``inspectsdk place``: plan a part's scan, then search where the part goes on the table
-for a robot; print the best placements and draw the reachability map."""
+for a robot; print the best placements and draw the reachability map (with ``--setups N``,
+where no one placement works, those of each setup of the plan split in up to N)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from ..errors import InspectError
 from ..outputs import OutputFolder, dumps
-from ..placement import find_placement
+from ..placement import PlacementError, Setup, find_placement, split_setups
 from ..planner import plan_passes
+from ..report_3d import pass_list
 from ..robot import check_reach_anywhere
 from .common import (
     EXIT_INCOMPLETE,
@@ -28,6 +31,11 @@ def cmd_place(args: argparse.Namespace) -> int:
     out = OutputFolder(args.out or f"out/{name}-place", force=args.force)
     part = load_part_argument(args.part, args.units, args.force_size)
     T_start = part_pose(args.part_pose, robot.description.T_base_part) if args.part_pose else None
+    if args.setups > 1 and T_start is not None:
+        raise InspectError(
+            f"--setups {args.setups} searches each setup's placement on the whole table; "
+            "--part-pose starts the search from one"
+        )
     floor = floor_z(args.table_z, T_start, part)
     passes = _passes(args, part, sensor, floor)
     check_reach_anywhere(robot, part, passes, sensor)
@@ -53,18 +61,50 @@ def cmd_place(args: argparse.Namespace) -> int:
         table_z_m=args.table_z,
     )
     print(found.report(most=args.top))
+    setups: tuple[Setup, ...] = ()
+    why = ""
+    if found.best is None and args.setups > 1:
+        n = args.setups
+        print(f"--setups {n}: the plan's passes in up to {n} setups, each searched …")
+        closest = found[0] if len(found) else None
+        try:
+            setups = split_setups(
+                plan, robot, part, sensor, closest, most=n, yaws=args.yaws, table_z_m=args.table_z
+            )
+        except PlacementError as e:
+            why = f"--setups {n}: {e}"
+        for k, setup in enumerate(setups, 1):
+            best, tried = setup.best, setup.placements
+            if best is not None:
+                taken = f"{best} (--part-pose {best.part_pose_argument})"
+            else:
+                taken = f"none works; closest: {tried[0] if len(tried) else '-'}"
+            print(f"  setup {k}, {pass_list(setup.passes)}: {taken}")
     rows = [_row(p) for p in found.working]
+    summary = {"robot": robot.description.name, "searched": found.searched, "working": rows}
+    if setups:
+        summary["setups"] = [
+            {"passes": list(t.passes), "working": [_row(p) for p in t.placements.working]}
+            for t in setups
+        ]
     with out.staging() as stage:
-        (stage / "placements.json").write_text(
-            dumps({"robot": robot.description.name, "searched": found.searched, "working": rows})
-        )
+        (stage / "placements.json").write_text(dumps(summary))
         found.plot(stage / "reachability.png", part)
-    print(f"wrote placements.json, reachability.png to {out.path}/")
+        for k, setup in enumerate(setups, 1):
+            setup.placements.plot(stage / f"setup{k}_reachability.png", part)
+    maps = ", ".join(
+        ["reachability.png"] + [f"setup{k}_reachability.png" for k in range(1, len(setups) + 1)]
+    )
+    print(f"wrote placements.json, {maps} to {out.path}/")
+    if why:
+        print(why)
+    if setups and all(t.best is not None for t in setups):
+        print(f"{len(setups)} setups work; each one's --part-pose is above")
+        return EXIT_OK
     if found.best is None:
         print("inspectsdk: no placement works", flush=True)
         return EXIT_INCOMPLETE
-    best = found.best
-    print(f"best: --part-pose {best.part_pose_argument}")
+    print(f"best: --part-pose {found.best.part_pose_argument}")
     return EXIT_OK
 
 
