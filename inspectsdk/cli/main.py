@@ -68,6 +68,17 @@ def _robot_arguments(p: argparse.ArgumentParser) -> None:
         "the planner keeps the sensor housing above it (under an upright --part-pose; else "
         "above the part's lowest point)",
     )
+    p.add_argument(
+        "--setups",
+        type=int,
+        choices=(1, 2, 3, 4),
+        default=1,
+        help="with a robot: where no one placement lets it scan the whole plan, split the "
+        "passes in up to this many setups, the part moved between them (the passes the "
+        "closest placement reaches, then the rest; else either side along the part; else by "
+        "view), each with its own placement (plan: and robot program, "
+        "setup1_program.script, …; default 1)",
+    )
 
 
 def _part_arguments(p: argparse.ArgumentParser) -> None:
@@ -185,16 +196,6 @@ def build_parser() -> argparse.ArgumentParser:
         "closest is taken, the poses the robot cannot take kept out",
     )
     plan.add_argument(
-        "--setups",
-        type=int,
-        choices=(1, 2, 3, 4),
-        default=1,
-        help="with --robot: where no one placement lets the robot scan the whole plan, split "
-        "its passes in up to this many setups, the part moved between them (the passes the "
-        "closest placement reaches, then the rest; else either side along the part), each "
-        "with its own placement and robot program (setup1_program.script, …; default 1)",
-    )
-    plan.add_argument(
         "--no-robot-fit",
         action="store_true",
         help="with --robot: keep the plan as the planner made it (by default it is fitted to "
@@ -237,14 +238,6 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--force", action="store_true", help="as for plan")
     pl.add_argument("--top", type=count(1), default=3, help="working placements to find")
     pl.add_argument("--yaws", type=count(1), default=4, help="turns about z to try")
-    pl.add_argument(
-        "--setups",
-        type=int,
-        choices=(1, 2, 3, 4),
-        default=1,
-        help="where no one placement lets the robot scan the whole plan, split its passes in "
-        "up to this many setups, each searched (as for plan; default 1)",
-    )
     pl.set_defaults(func=cmd_place)
     ev = sub.add_parser("evaluate", help="score planners on a part (full-resolution noisy scan)")
     _part_arguments(ev)
