@@ -300,12 +300,13 @@ def _pass_traces(plan: Plan, setups: Sequence[SetupMotion] = ()) -> list[Any]:
         label = f"pass {k} ({tr.status}, {len(T)} profiles)"
         line: dict[str, Any] = dict(width=4)
         name, legend, one = f"passes 0–{len(plan) - 1}" if many else label, "passes", many
+        rank = 1000  # plotly's default: the legend in the traces' order
         if k in group:  # one legend entry per setup
             j = group[k]
             label = f"setup {j + 1}, {label}"
             line["color"] = SETUP_COLOURS[j % len(SETUP_COLOURS)]
             name, legend = f"setup {j + 1}: {pass_list(setups[j].passes)}", f"setup {j + 1}"
-            one = True
+            one, rank = True, 1 + j  # setup 1 first in the legend
         out.append(
             go.Scatter3d(
                 x=o[:, 0],
@@ -317,6 +318,7 @@ def _pass_traces(plan: Plan, setups: Sequence[SetupMotion] = ()) -> list[Any]:
                 hovertext=label,
                 hoverinfo="text",
                 legendgroup=legend,
+                legendrank=rank,
                 showlegend=not one or all(t.legendgroup != legend for t in out),
             )
         )
