@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -332,3 +333,15 @@ def boustrophedon(
         p = _clipped_pass(part, d, c, a, v0 + i * spacing, width / 2, margin_m, i)
         passes.append(p if i % 2 == 0 else p.reversed())
     return passes
+
+
+def pass_list(passes: Sequence[int]) -> str:
+    """``passes 0-3, 7`` for (0, 1, 2, 3, 7); ``pass 4`` for (4,)."""
+    runs: list[list[int]] = []
+    for k in passes:
+        if runs and k == runs[-1][-1] + 1:
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    text = ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
+    return f"pass{'es' if len(passes) > 1 else ''} {text}"

@@ -10,8 +10,9 @@ collisions); the survivors, in order of their joint-space path length, are solve
 timed (toppra) and checked for collisions until ``finalists`` of them work; those are ranked
 by motion time.
 
-Where no placement works for a whole plan, :func:`split_setups` splits it in two setups (the
-part moved between them) by what the closest candidate reaches, each searched in turn.
+Where no placement works for a whole plan, :func:`split_setups` splits it in setups (the part
+moved between them; by what the closest candidate reaches, by position, by view), each
+searched in turn.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import trimesh
 from ._parallel import parallel_map, workers_for
 from .collision import MARGIN_M, CollisionReport, CollisionScene
 from .errors import SubjectError
+from .passes import pass_list
 from .plan import Plan
 from .robot import Robot
 from .sensor import SensorSpec
@@ -373,6 +375,13 @@ class Setup:
     def plan(self, plan: Plan) -> Plan:
         """This setup's passes of ``plan``."""
         return _take(plan, self.passes)
+
+    def __str__(self) -> str:
+        """Its passes and its placement, or the closest candidate where none works."""
+        best, tried = self.best, self.placements
+        if best is not None:
+            return f"{pass_list(self.passes)}: {best} (--part-pose {best.part_pose_argument})"
+        return f"{pass_list(self.passes)}: none works; closest: {tried[0] if len(tried) else '-'}"
 
 
 def _take(plan: Plan, passes) -> Plan:

@@ -21,6 +21,7 @@ import trimesh
 
 from .metrics import Metrics
 from .part import Part
+from .passes import pass_list
 from .plan import Plan
 
 #: At most this many faces of the part are drawn (a larger mesh is decimated for display).
@@ -342,18 +343,6 @@ def _pass_traces(plan: Plan, setups: Sequence[SetupMotion] = ()) -> list[Any]:
                 )
             )
     return out
-
-
-def pass_list(passes: Sequence[int]) -> str:
-    """``passes 0-3, 7`` for (0, 1, 2, 3, 7); ``pass 4`` for (4,)."""
-    runs: list[list[int]] = []
-    for k in passes:
-        if runs and k == runs[-1][-1] + 1:
-            runs[-1].append(k)
-        else:
-            runs.append([k])
-    text = ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
-    return f"pass{'es' if len(passes) > 1 else ''} {text}"
 
 
 def _robot_traces(

@@ -11,7 +11,6 @@ from ..errors import InspectError
 from ..outputs import OutputFolder, dumps
 from ..placement import PlacementError, Setup, find_placement, split_setups
 from ..planner import plan_passes
-from ..report_3d import pass_list
 from ..robot import check_reach_anywhere
 from .common import (
     EXIT_INCOMPLETE,
@@ -74,12 +73,7 @@ def cmd_place(args: argparse.Namespace) -> int:
         except PlacementError as e:
             why = f"--setups {n}: {e}"
         for k, setup in enumerate(setups, 1):
-            best, tried = setup.best, setup.placements
-            if best is not None:
-                taken = f"{best} (--part-pose {best.part_pose_argument})"
-            else:
-                taken = f"none works; closest: {tried[0] if len(tried) else '-'}"
-            print(f"  setup {k}, {pass_list(setup.passes)}: {taken}")
+            print(f"  setup {k}, {setup}")
     rows = [_row(p) for p in found.working]
     summary = {"robot": robot.description.name, "searched": found.searched, "working": rows}
     if setups:

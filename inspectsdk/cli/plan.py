@@ -20,12 +20,12 @@ from ..export import export
 from ..metrics import Metrics, evaluate
 from ..outputs import OutputFolder, dumps
 from ..part import Part
-from ..passes import Pass, boustrophedon, centre_pass, default_passes
+from ..passes import Pass, boustrophedon, centre_pass, default_passes, pass_list
 from ..placement import PlacementError, Setup, find_placement, split_setups
 from ..planner import Plan, plan_passes, rolls
 from ..policy import load_policy
 from ..report import write_report
-from ..report_3d import SetupMotion, pass_list
+from ..report_3d import SetupMotion
 from ..robot import check_reach, check_reach_anywhere
 from ..sensor import SensorSpec
 from ..timing import time_parameterize
@@ -281,21 +281,13 @@ def _split(
         )
     except PlacementError as e:
         return None, f"\n--setups {n}: {e}"
+    lines = [f"  setup {k}, {s}" for k, s in enumerate(setups, 1)]
     if any(s.best is None for s in setups):
-        why = "".join(
-            f"\n  setup {k + 1} ({pass_list(s.passes)}): "
-            + (str(s.best) if s.best is not None else f"none works; closest: {s.placements[0]}")
-            for k, s in enumerate(setups)
-        )
         return None, (
             f"\n--setups {n}: no split in up to {n} setups finds a placement for each; the "
-            f"first split tried:{why}"
+            "first split tried:\n" + "\n".join(lines)
         )
-    for k, s in enumerate(setups):
-        print(
-            f"  setup {k + 1}, {pass_list(s.passes)}: {s.best} "
-            f"(--part-pose {s.best.part_pose_argument})"  # type: ignore[union-attr]
-        )
+    print("\n".join(lines))
     return setups, ""
 
 
