@@ -124,6 +124,77 @@ class Distance:
         return float(self._distance(*args))
 
 
+#: The distance :class:`Refined` gives two meshes whose triangles cross [m]: an overlap of
+#: a depth not known (coal gives a depth between two convex shapes only).
+CROSSING_M = -1e-6
+
+
+def winding(triangles: np.ndarray, point: np.ndarray) -> float:
+    """The winding number of triangles (m, 3, 3) about a point (3,): 1 inside a closed mesh
+    wound outward, 0 outside, about 0.5 on the far side of a hole's rim (Van Oosterom and
+    Strackee's solid angle, summed)."""
+    a, b, c = (triangles - point).transpose(1, 0, 2)
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    dot = np.einsum("ij,ij->i", a, b), np.einsum("ij,ij->i", b, c), np.einsum("ij,ij->i", c, a)
+    den = la * lb * lc + dot[0] * lc + dot[1] * la + dot[2] * lb
+    return float(np.arctan2(det, den).sum() / (2 * np.pi))
+
+
+class Solid:
+    """One of the robot's shapes for :class:`Refined`: its coal shape (a mesh's convex hull,
+    or a primitive), and where it stands for a mesh, the mesh's own triangles (a BVH), a
+    point of it and whether a point lies inside it (:func:`winding`)."""
+
+    def __init__(self, shape, surface: tuple[np.ndarray, np.ndarray] | None = None):
+        self.shape = shape
+        self.triangles = None
+        if surface is None:
+            self.fine, self.point = shape, np.zeros(3)  # a primitive: centred on its frame
+        else:
+            v, f = np.asarray(surface[0], float), np.asarray(surface[1])
+            self.fine, self.point, self.triangles = mesh(v, f), v[f[0, 0]], v[f]
+
+    def inside(self, p: np.ndarray) -> bool:
+        """Whether point p (3,), in the shape's frame, lies inside it."""
+        if self.triangles is not None:
+            return abs(winding(self.triangles, p)) > 0.5
+        return Distance(self.shape, coal().Sphere(1e-9))(_translation(p)) < 0
+
+
+def _translation(p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = -np.asarray(p, float)  # the shape in a frame at p
+    return T
+
+
+class Refined:
+    """Distances between two of the robot's shapes, ``d(T)`` for ``a`` at pose T (4, 4) in
+    ``b``'s frame [m]: their coal shapes' where those keep apart (a mesh's convex hull
+    holds the mesh: a lower bound); where those meet and one of them is a mesh, the
+    meshes' own (:class:`Solid`): their triangles' distance, negative by that much where
+    one lies wholly inside the other, and :data:`CROSSING_M` where their triangles meet
+    (beside a primitive: where a triangle of the mesh touches or enters it)."""
+
+    def __init__(self, a: Solid, b: Solid):
+        self.a, self.b = a, b
+        self._coarse = Distance(a.shape, b.shape)
+        fine = a.triangles is not None or b.triangles is not None
+        self._fine = Distance(a.fine, b.fine) if fine else None
+
+    def __call__(self, T: np.ndarray) -> float:
+        d = self._coarse(T)
+        if d > 0 or self._fine is None:
+            return d
+        s = self._fine(T)
+        if s <= 0:
+            return CROSSING_M
+        R, t = T[:3, :3], T[:3, 3]
+        if self.b.inside(R @ self.a.point + t) or self.a.inside(R.T @ (self.b.point - t)):
+            return -s
+        return s
+
+
 class Within:
     """Whether one moving shape comes within a distance of one fixed obstacle:
     ``w(T, d)`` for the shape at pose T (4, 4) in the obstacle's frame, d [m] (coal's

@@ -83,7 +83,8 @@ class Hit:
             against itself: a link's name, as ``shape``).
         distance_m: The smallest clearance found in the run [m], an upper bound on the
             true smallest (poses inside a run are certified hits without a query each);
-            negative: they overlap by at least that much.
+            negative: they overlap by at least that much (two of the arm's meshes whose
+            triangles meet: :data:`~inspectsdk._coal.CROSSING_M`, a depth not known).
     """
 
     pass_index: int
@@ -98,11 +99,12 @@ class Hit:
         where = "move between passes" if self.pass_index < 0 else f"pass {self.pass_index}"
         at = f"poses {self.first}-{self.last}" if self.last > self.first else f"pose {self.first}"
         t = "" if self.time_s is None else f" (t = {self.time_s:.2f} s)"
-        gap = (
-            f"overlap >= {-1e3 * self.distance_m:.1f} mm"
-            if self.distance_m < 0
-            else f"{1e3 * self.distance_m:.1f} mm apart"
-        )
+        if self.distance_m >= 0:
+            gap = f"{1e3 * self.distance_m:.1f} mm apart"
+        elif self.distance_m > -5e-5:  # two meshes' triangles meet: a depth not known
+            gap = "overlap"
+        else:
+            gap = f"overlap >= {-1e3 * self.distance_m:.1f} mm"
         return f"{where}, {at}{t}: {self.shape} and the {self.obstacle}: {gap}"
 
 
@@ -170,7 +172,8 @@ class CollisionReport:
         if self.self_margin_m is not None:
             itself = f"; the arm against itself, margin {1e3 * self.self_margin_m:.0f} mm"
         lines = [
-            f"collision check ({', '.join(self.obstacles)}; margin {1e3 * self.margin_m:.0f} mm"
+            f"collision check ({', '.join(self.obstacles) or 'no obstacles'}; margin "
+            f"{1e3 * self.margin_m:.0f} mm"
             f"{itself}): " + ("clear" if self.ok else f"{len(self.hits)} hits")
         ]
         lines += [f"  {h}" for h in self.hits[:most]]
@@ -213,7 +216,10 @@ class CollisionScene:
     itself too, with :data:`SELF_MARGIN_M` (or the check's margin where smaller): every pair
     of its shapes on links two or more joints apart along the chain (the housing on the
     flange's), but those nearer than that at the description's home pose (built so close),
-    :attr:`self_pairs`.
+    :attr:`self_pairs`. Where two of them are checked against each other and their convex
+    hulls meet, a mesh link's own triangles settle it (:class:`~inspectsdk._coal.Refined`):
+    a link's hull can reach far beyond it (example-robot-data's UR5 upper arm's meets the
+    sensor housing where the arm's mesh keeps 26 mm from it).
     ``CollisionScene(robot, part, sensor, T_flange_sensor, table_z_m, fixture)``, then
     :meth:`check` (what :func:`check_collisions` and the placement search call). A mesh's
     coal BVH and surface bound are built once and kept while it lives unchanged (a car
@@ -265,6 +271,9 @@ class CollisionScene:
         ]
         box = _coal.primitive("box", size)
         self.shapes.append((HOUSING, len(links) - 1, T_flange_box, box, arms[links[-1]]))
+        # for the arm against itself: a mesh's own triangles where the hulls meet
+        surfaces = [s.surface for s in chain.shapes] + [None]
+        self.solids = [_coal.Solid(t[3], f) for t, f in zip(self.shapes, surfaces, strict=True)]
         # a mesh link's hull as triangles, and its diameter: see _coal.Distance's surface
         self.surface = {}
         for s in chain.shapes:
@@ -295,8 +304,15 @@ class CollisionScene:
     def _pair_distance(self, a: int, b: int, poses: np.ndarray) -> float:
         """Coal's distance between :attr:`shapes` a and b with the links at ``poses``
         (links, 4, 4): shape a in shape b's frame."""
-        (_, la, Ta, sa, _), (_, lb, Tb, sb, _) = self.shapes[a], self.shapes[b]
-        return _coal.Distance(sa, sb)(_in_frame_of(poses[lb] @ Tb, poses[la] @ Ta))
+        (_, la, Ta, _, _), (_, lb, Tb, _, _) = self.shapes[a], self.shapes[b]
+        return self._refined(a, b)(_in_frame_of(poses[lb] @ Tb, poses[la] @ Ta))
+
+    def _refined(self, a: int, b: int) -> _coal.Refined:
+        """The distance between :attr:`shapes` a and b, refined by their meshes (kept)."""
+        kept = self.__dict__.setdefault("_pair_refined", {})
+        if (a, b) not in kept:
+            kept[a, b] = _coal.Refined(self.solids[a], self.solids[b])
+        return kept[a, b]
 
     def home_room(self, home: np.ndarray, most_m: float) -> float:
         """:meth:`self_distance` at the home pose, up to ``most_m`` (kept)."""
@@ -364,7 +380,7 @@ class CollisionScene:
         relative to the earlier one's link, by the joints between the two links (their
         steps times its lever arms). A pair whose bounding spheres stay beyond the margin
         needs no query."""
-        (na, la, _, sa, arms_a), (nb, lb, _, sb, arms_b) = self.shapes[a], self.shapes[b]
+        (na, la, _, _, arms_a), (nb, lb, _, _, arms_b) = self.shapes[a], self.shapes[b]
         (A, ca), (B, cb) = placed[a], placed[b]
         gap = np.linalg.norm(ca - cb, axis=1) - self.sphere[na][1] - self.sphere[nb][1]
         used, is_exact = np.full(len(A), np.inf), np.zeros(len(A), bool)
@@ -373,7 +389,7 @@ class CollisionScene:
         arms = arms_b if lb > la else arms_a
         between = [k for k in self.chain._q_index[min(la, lb) : max(la, lb)] if k >= 0]
         travel = np.concatenate([[0.0], np.cumsum(dq[:, between] @ arms[between])])
-        dist = _PairClearance(sa, sb, A, B, gap, used, is_exact, margin_m, every)
+        dist = _PairClearance(self._refined(a, b), A, B, gap, used, is_exact, margin_m, every)
         _, hits = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
         for i, dh in hits:  # certified hits between queries
             if not is_exact[i]:
@@ -446,6 +462,8 @@ class CollisionScene:
             queries += int(is_exact.sum())
             if is_exact.any() and used[is_exact].min() < own[0]:
                 own = (float(used[is_exact].min()), (self.shapes[a][0], self.shapes[b][0]))
+        if not seen:  # no obstacles: the arm against itself alone
+            return out, np.inf, ("", ""), queries, True, own
         for _ in range(0 if out else refine):  # the smallest bound, until it is exact
             k, i = min(
                 ((k, int(np.argmin(t[2]))) for k, t in enumerate(seen)),
@@ -473,11 +491,11 @@ def _in_frame_of(B: np.ndarray, A: np.ndarray) -> np.ndarray:
 class _PairClearance:
     """i → the distance between two of the robot's shapes at pose i of a path (A, B: their
     poses), as cheaply as it can be settled against the margin: their bounding spheres' gap
-    ``bound`` (i,), then coal's distance (every pose: the distance itself). Fills ``used``
-    and ``is_exact``."""
+    ``bound`` (i,), then their distance (every pose: the distance itself), refined by
+    their meshes (:class:`~inspectsdk._coal.Refined`). Fills ``used`` and ``is_exact``."""
 
-    def __init__(self, shape, other, A, B, bound, used, is_exact, margin_m: float, every: bool):
-        self._exact = _coal.Distance(shape, other)
+    def __init__(self, exact, A, B, bound, used, is_exact, margin_m: float, every: bool):
+        self._exact = exact
         self.A, self.B, self.bound, self.used, self.is_exact = A, B, bound, used, is_exact
         self.margin_m, self.every = margin_m, every
 
@@ -572,7 +590,7 @@ def _runs(hits: list[tuple[int, float]]) -> list[tuple[int, int, float]]:
 def check_collisions(
     robot: Robot,
     traj_or_joints: JointTrajectory | JointPaths,
-    part: trimesh.Trimesh,
+    part: trimesh.Trimesh | None,
     T_base_part: np.ndarray | None = None,
     sensor: SensorSpec | None = None,
     margin_m: float = MARGIN_M,
@@ -588,7 +606,8 @@ def check_collisions(
         robot: The robot; its description's ``chain`` holds the links' collision shapes.
         traj_or_joints: A timed trajectory (every sample, the moves between passes too) or
             joint paths (each pass's poses, and the straight joint-space motion between them).
-        part: The part mesh, in its own frame.
+        part: The part mesh, in its own frame (None: no part; the table, a fixture and the
+            arm against itself are checked).
         T_base_part: (4, 4) the part's pose in the base frame; the joint paths' own by
             default, required with a trajectory.
         sensor: The sensor, whose :attr:`~inspectsdk.SensorSpec.housing_box` is checked on

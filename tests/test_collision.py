@@ -179,6 +179,63 @@ def test_a_piece_small_enough_to_lie_inside_a_shape_is_not_missed():
     assert _coal.Distance(shape, obstacle, surface)(np.eye(4)) > 0  # its surface does not
 
 
+def u_channel() -> trimesh.Trimesh:
+    """A U of three boxes (walls x in ±[0.03, 0.05], z 0–0.1 m; a floor 20 mm high): its
+    convex hull fills the mouth between the walls, 60 mm wide."""
+    boxes = []
+    for size, centre in (
+        ((0.02, 0.04, 0.1), (-0.04, 0.0, 0.05)),
+        ((0.02, 0.04, 0.1), (0.04, 0.0, 0.05)),
+        ((0.06, 0.04, 0.02), (0.0, 0.0, 0.01)),
+    ):
+        b = trimesh.creation.box(size)
+        b.apply_translation(centre)
+        boxes.append(b)
+    return trimesh.util.concatenate(boxes)
+
+
+def at(x: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[[0, 2], 3] = x, z
+    return T
+
+
+@pytest.mark.parametrize("as_mesh", [True, False], ids=["mesh", "primitive"])
+def test_two_of_the_arms_shapes_are_settled_by_the_mesh_where_its_hull_meets_the_other(as_mesh):
+    """A cube in the U's mouth is inside the U's hull but 20 mm from its walls; across a
+    wall their triangles cross; a small cube inside a wall is deeper than its distance to
+    the wall's faces. The cube as a mesh and as a coal box alike."""
+    u = u_channel()
+    wall = _coal.Solid(_coal.convex(u.vertices), (u.vertices, u.faces))
+
+    def cube(side: float) -> _coal.Solid:
+        c = trimesh.creation.box((side, side, side))
+        if as_mesh:
+            return _coal.Solid(_coal.convex(c.vertices), (c.vertices, c.faces))
+        return _coal.Solid(_coal.primitive("box", (side, side, side)))
+
+    d = _coal.Refined(cube(0.02), wall)
+    assert _coal.Distance(cube(0.02).shape, wall.shape)(at(0.0, 0.07)) < 0  # the hulls meet
+    assert d(at(0.0, 0.07)) == pytest.approx(0.02, abs=1e-9)  # 10 mm from each wall
+    assert d(at(0.0, 0.15)) == pytest.approx(0.04, abs=1e-9)  # above the hull: the hull's
+    assert d(at(0.03, 0.07)) == _coal.CROSSING_M  # through the inner face of a wall
+    inside = _coal.Refined(cube(0.004), wall)(at(0.04, 0.05))  # 8 mm from the wall's faces
+    assert inside == pytest.approx(-0.008, abs=1e-9)
+    assert _coal.Refined(wall, cube(0.004))(np.linalg.inv(at(0.04, 0.05))) == pytest.approx(inside)
+    housing = _coal.Solid(_coal.primitive("box", (0.1, 0.1, 0.1)))  # a primitive holds a mesh
+    small = trimesh.creation.box((0.004, 0.004, 0.004))
+    small = _coal.Solid(_coal.convex(small.vertices), (small.vertices, small.faces))
+    assert _coal.Refined(small, housing)(at(0.02, 0.0)) == _coal.CROSSING_M  # a hit
+
+
+def test_the_winding_number_says_inside_and_outside():
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.1)
+    tri = sphere.vertices[sphere.faces]
+    assert _coal.winding(tri, np.zeros(3)) == pytest.approx(1.0)
+    assert _coal.winding(tri[:, ::-1], np.zeros(3)) == pytest.approx(-1.0)  # wound inward
+    assert abs(_coal.winding(tri, np.array([0.3, 0.0, 0.0]))) < 1e-9
+
+
 def test_the_surface_bound_is_a_lower_bound():
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.1)  # ~16 mm edges: split
     bound = _coal.SurfaceBound(sphere.vertices, sphere.faces, max_edge_m=0.005)

@@ -24,8 +24,12 @@ class Shape:
         kind: One of :data:`SHAPE_KINDS`.
         size: Its dimensions [m] (see :data:`SHAPE_KINDS`); empty for a mesh.
         origin: (4, 4) its pose in the link frame.
-        vertices: (k, 3) a mesh's vertices in its own frame [m] (None for a primitive).
+        vertices: (k, 3) a mesh's vertices in its own frame [m] (None for a primitive): the
+            vertices of its convex hull, the shape the collision checks bound it by.
         name: How reports name it (the link's name, or the link's name and an index).
+        surface: A mesh's own triangles, (vertices (v, 3) [m], faces (f, 3)) in its own
+            frame, where the description gives them (None: the hull is the shape). The arm's
+            check against itself asks them where two hulls meet.
     """
 
     link: str
@@ -34,6 +38,7 @@ class Shape:
     origin: np.ndarray
     vertices: np.ndarray | None = None
     name: str = ""
+    surface: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in SHAPE_KINDS:
@@ -300,8 +305,11 @@ def _shape(link: str, label: str, el: ET.Element, urdf: Path) -> Shape:
 
         mesh = trimesh.load(_resolve(str(g.get("filename")), urdf), force="mesh")
         scale = _floats(g.get("scale"), 3) if g.get("scale") else np.ones(3)
-        hull = trimesh.Trimesh(np.asarray(mesh.vertices) * scale).convex_hull  # type: ignore[attr-defined]
-        return Shape(link, "mesh", (), origin, np.asarray(hull.vertices, float), label)
+        v = np.asarray(mesh.vertices, dtype=np.float64) * scale  # type: ignore[attr-defined]
+        faces = np.asarray(mesh.faces, np.int64)  # type: ignore[attr-defined]
+        hull = trimesh.Trimesh(v).convex_hull
+        surface = (v, faces) if len(faces) else None
+        return Shape(link, "mesh", (), origin, np.asarray(hull.vertices, float), label, surface)
     raise ValueError(f"{urdf.name}: link {link!r}: collision geometry <{g.tag}> is not supported")
 
 

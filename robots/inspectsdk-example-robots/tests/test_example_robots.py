@@ -157,3 +157,54 @@ def test_a_pass_starts_on_a_branch_that_keeps_the_arm_above_its_base():
     home = d.home
     found = [robot.kinematics.inverse(T @ np.linalg.inv(d.T_flange_sensor), home)]
     assert d.chain.lowest_z(np.array(found))[0] < BASE_CLEARANCE_M
+
+
+def test_the_ur5s_mesh_links_whose_hulls_meet_are_settled_by_their_meshes():
+    """At this pose the UR5's forearm and wrist 2 hulls overlap by 10 mm while the meshes
+    keep 11 mm apart (trimesh's closest points agree): the check against itself is clear.
+    Where the forearm's and wrist's meshes cross (points of one inside the other), it is a
+    hit."""
+    import trimesh
+
+    from inspectsdk import _coal
+    from inspectsdk.collision import CollisionScene, _in_frame_of, check_collisions
+    from inspectsdk.robot import JointPath, JointPaths
+
+    robot = load_robot("ur5", "pinocchio")
+    d = robot.description
+    scene = CollisionScene(robot, None, isk.SensorSpec(), d.T_flange_sensor, None, None)
+    names = [s[0] for s in scene.shapes]
+    q = np.array([-4.076, -5.392, -2.674, -5.415, -5.153, 4.198])
+    poses = d.chain.link_poses(q[None])[0]
+    a, b = names.index("forearm_link"), names.index("wrist_2_link")
+    (_, la, Ta, hull_a, _), (_, lb, Tb, hull_b, _) = scene.shapes[a], scene.shapes[b]
+    T = _in_frame_of(poses[lb] @ Tb, poses[la] @ Ta)  # the forearm in the wrist's frame
+    assert _coal.Distance(hull_a, hull_b)(T) < -0.009
+    fine = scene._pair_distance(a, b, poses)
+    surface = {s.name: s.surface for s in d.chain.shapes}
+    forearm = trimesh.Trimesh(*surface["forearm_link"])
+    wrist = trimesh.Trimesh(*surface["wrist_2_link"])
+    from scipy.spatial import cKDTree
+
+    def dense(m):  # points on the surface about 0.7 mm apart
+        return trimesh.sample.sample_surface_even(m, int(m.area / 5e-7), seed=0)[0]
+
+    near = cKDTree(dense(wrist)).query(dense(forearm) @ T[:3, :3].T + T[:3, 3])[0].min()
+    assert 0.01 < fine <= near + 1e-9 and near < fine + 0.002
+    assert scene.self_distance(q, 1.0) == pytest.approx(fine, abs=1e-9)
+
+    def own_hits(q_path):
+        jp = JointPath(q_path, np.ones(len(q_path), bool), (), 0, np.arange(len(q_path)))
+        paths = JointPaths((jp,), "ur5", np.eye(4), d.T_flange_sensor)
+        report = check_collisions(robot, paths, None, table_z_m=None, every_pose=True)
+        return report, [h for h in report.hits if h.obstacle in names]
+
+    report, hits = own_hits(q[None].repeat(3, axis=0))
+    assert not hits and report.self_clearance_m == pytest.approx(fine, abs=1e-9)
+    crossed = np.array([-0.847, 2.127, -0.485, 1.674, 5.874, 2.3])  # the meshes cross
+    poses = d.chain.link_poses(crossed[None])[0]
+    T = _in_frame_of(poses[lb] @ Tb, poses[la] @ Ta)
+    assert wrist.contains(dense(forearm) @ T[:3, :3].T + T[:3, 3]).any()
+    report, hits = own_hits(crossed[None].repeat(3, axis=0))
+    assert ("forearm_link", "wrist_2_link") in {(h.shape, h.obstacle) for h in hits}
+    assert "forearm_link and the wrist_2_link: overlap" in report.report()
