@@ -101,11 +101,17 @@ class Distance:
     to find for a long shape beside a large mesh: the shape's own query bounds it by one
     box at every node of the mesh's tree, the surface's by its own tree. Where the
     surfaces touch, the shape's own query gives the depth. ``shape``, ``obstacle``: the two
-    coal geometries."""
+    coal geometries.
 
-    def __init__(self, shape, obstacle, surface=None):
+    ``fine``: where the shape is a mesh's convex hull, the mesh's own BVH, asked where the
+    hull comes nearer than ``fine_below`` [m] (the same condition as ``surface``: no piece
+    of the obstacle fits inside the hull): the mesh's distance, or :data:`CROSSING_M`
+    where its triangles meet the obstacle's."""
+
+    def __init__(self, shape, obstacle, surface=None, fine=None, fine_below: float = 0.0):
         c = coal()
         self.shape, self.obstacle, self._surface = shape, obstacle, surface
+        self._fine, self._fine_below = fine, float(fine_below)
         self._req, self._res = c.DistanceRequest(), c.DistanceResult()
         self._eye = c.Transform3s()
         self._tf = c.Transform3s
@@ -113,6 +119,15 @@ class Distance:
 
     def __call__(self, T: np.ndarray) -> float:
         tf = self._tf(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+        d = self._coarse(tf)
+        if self._fine is None or d >= self._fine_below:
+            return d
+        self._res.clear()
+        args = (self._fine, tf, self.obstacle, self._eye, self._req, self._res)
+        s = float(self._distance(*args))
+        return s if s > 0 else CROSSING_M
+
+    def _coarse(self, tf) -> float:
         if self._surface is not None:
             self._res.clear()
             args = (self._surface, tf, self.obstacle, self._eye, self._req, self._res)

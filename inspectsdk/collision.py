@@ -99,13 +99,22 @@ class Hit:
         where = "move between passes" if self.pass_index < 0 else f"pass {self.pass_index}"
         at = f"poses {self.first}-{self.last}" if self.last > self.first else f"pose {self.first}"
         t = "" if self.time_s is None else f" (t = {self.time_s:.2f} s)"
+        gap = "overlap" if _crossing(self.distance_m) else _mm(self.distance_m, "overlap >= ")
         if self.distance_m >= 0:
-            gap = f"{1e3 * self.distance_m:.1f} mm apart"
-        elif self.distance_m > -5e-5:  # two meshes' triangles meet: a depth not known
-            gap = "overlap"
-        else:
-            gap = f"overlap >= {-1e3 * self.distance_m:.1f} mm"
+            gap = f"{gap} apart"
         return f"{where}, {at}{t}: {self.shape} and the {self.obstacle}: {gap}"
+
+
+def _crossing(d: float) -> bool:
+    """Whether a distance is :data:`~inspectsdk._coal.CROSSING_M`'s: meshes whose
+    triangles meet, a depth not known."""
+    return -5e-5 < d < 0
+
+
+def _mm(d: float, overlap: str = "") -> str:
+    """A distance [m] as text in mm; an overlap (negative) after ``overlap``, its depth
+    positive, where that is given."""
+    return f"{overlap}{-1e3 * d:.1f} mm" if overlap and d < 0 else f"{1e3 * d:.1f} mm"
 
 
 @dataclass(frozen=True)
@@ -158,8 +167,11 @@ class CollisionReport:
         return (float("inf"), True) if k is None else (self.clearance_m[k], self.exact.get(k, True))
 
     def clearance_text(self, k: int) -> str:
-        """Pass k's clearance as text: "42.0 mm", or ">= 60.3 mm" for a bound."""
-        return f"{'' if self.exact.get(k, True) else '>= '}{1e3 * self.clearance_m[k]:.1f} mm"
+        """Pass k's clearance as text: "42.0 mm", ">= 60.3 mm" for a bound, "overlap" where
+        two meshes' triangles meet."""
+        if _crossing(self.clearance_m[k]):
+            return "overlap"
+        return f"{'' if self.exact.get(k, True) else '>= '}{_mm(self.clearance_m[k])}"
 
     def smallest_text(self) -> str:
         """:meth:`smallest` as text (:meth:`clearance_text`); "none checked" for no pass."""
@@ -185,9 +197,10 @@ class CollisionReport:
             lines.append(f"  {where}: closest {self.clearance_text(k)} ({shape} to the {obstacle})")
         if self.self_closest is not None and np.isfinite(self.self_clearance_m):
             a, b = self.self_closest
+            d = self.self_clearance_m
             lines.append(
-                f"  the arm against itself: closest {1e3 * self.self_clearance_m:.1f} mm ({a} "
-                f"to the {b})"
+                f"  the arm against itself: closest {'overlap' if _crossing(d) else _mm(d)} "
+                f"({a} to the {b})"
             )
         return "\n".join(lines)
 
@@ -274,6 +287,7 @@ class CollisionScene:
         # for the arm against itself: a mesh's own triangles where the hulls meet
         surfaces = [s.surface for s in chain.shapes] + [None]
         self.solids = [_coal.Solid(t[3], f) for t, f in zip(self.shapes, surfaces, strict=True)]
+        self._index = {t[0]: k for k, t in enumerate(self.shapes)}
         # a mesh link's hull as triangles, and its diameter: see _coal.Distance's surface
         self.surface = {}
         for s in chain.shapes:
@@ -433,7 +447,10 @@ class CollisionScene:
                 is_exact = np.zeros(len(Ts), bool)
             surface, diameter = self.surface.get(name, (None, np.inf))
             # the hull's triangles stand for it where no piece of the mesh fits inside it
-            exact = _coal.Distance(shape, obstacle, surface if diameter < piece else None)
+            fits = diameter < piece  # no piece of the obstacle fits inside the hull
+            solid = self.solids[self._index[name]]
+            fine = solid.fine if fits and solid.triangles is not None else None
+            exact = _coal.Distance(shape, obstacle, surface if fits else None, fine, margin_m)
             dist = _Clearance(self, name, Ts, exact, bound, used, is_exact, margin_m, every)
             _, hits = _coal.advance(dist, travel, margin_m, every, 1 if every else HIT_STRIDE)
             if mesh is not None and _inside(mesh, Ts[0][:3, 3]):

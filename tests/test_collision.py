@@ -228,6 +228,38 @@ def test_two_of_the_arms_shapes_are_settled_by_the_mesh_where_its_hull_meets_the
     assert _coal.Refined(small, housing)(at(0.02, 0.0)) == _coal.CROSSING_M  # a hit
 
 
+def test_a_mesh_link_is_settled_by_its_own_triangles_where_its_hull_meets_the_part():
+    """The toy arm with a U-channel link (its mouth up) where its ram was: a plate 1 m wide
+    standing in the mouth is inside the U's hull, 20 mm above its floor and 25 mm from its
+    walls: clear; lowered to 5 mm above the floor, a hit at that distance."""
+    from dataclasses import replace
+
+    from inspectsdk.robot import Robot
+    from inspectsdk.robot.chain import Shape
+    from inspectsdk.testing import ToyArmKinematics
+
+    toy = toy_robot()
+    d = toy.description
+    u, ram = u_channel(), d.chain.shapes[0]
+    hull = trimesh.Trimesh(u.vertices).convex_hull.vertices
+    link = Shape(ram.link, "mesh", (), ram.origin, hull, "channel", (u.vertices, u.faces))
+    d = replace(d, chain=replace(d.chain, shapes=(link, *d.chain.shapes[1:])))
+    robot = Robot(d, ToyArmKinematics(d))
+    q = np.array(d.home)[None].repeat(3, axis=0)
+    T = d.chain.link_poses(q[:1])[0][d.chain.links.index(ram.link)] @ ram.origin
+
+    def plate_above_the_floor(gap: float):
+        plate = box_part((0.01, 1.0, 1.0), T[:3, 3] + (0.0, 0.0, 0.02 + gap + 0.5))
+        return check_collisions(robot, path(q), plate, table_z_m=None, every_pose=True)
+
+    report = plate_above_the_floor(0.02)
+    assert report.ok and report.clearance_m[0] == pytest.approx(0.02, abs=1e-6)
+    assert report.closest[0] == ("channel", "part")
+    report = plate_above_the_floor(0.005)
+    assert [(h.shape, h.obstacle) for h in report.hits] == [("channel", "part")]
+    assert report.hits[0].distance_m == pytest.approx(0.005, abs=1e-6)
+
+
 def test_the_winding_number_says_inside_and_outside():
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.1)
     tri = sphere.vertices[sphere.faces]

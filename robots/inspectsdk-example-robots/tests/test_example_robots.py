@@ -61,9 +61,10 @@ def test_a_cb_series_program_runs_at_125_hz(tmp_path):
 
 
 def test_a_mesh_link_is_checked_against_small_and_large_pieces():
-    """The UR10's links are convex meshes: a cube small enough to lie inside the upper arm,
-    beside a plate far away, is a hit (the check asks the link itself, not its surface); a
-    long bar through the arm is a hit at the depth the link's own query gives."""
+    """The UR10's links are bounded by their meshes' convex hulls: a cube small enough to
+    lie inside the upper arm, beside a plate far away, is a hit (the check asks the hull
+    itself, not its surface); a long bar through the arm is a hit where it crosses the
+    arm's own triangles (an overlap of a depth not known)."""
     from inspectsdk import _coal
     from inspectsdk.collision import check_collisions
     from inspectsdk.part import from_arrays
@@ -92,8 +93,10 @@ def test_a_mesh_link_is_checked_against_small_and_large_pieces():
     bar = box_part((2.0, 0.02, 0.02), centre)  # longer than the arm is wide
     report = check_collisions(robot, jp, bar, table_z_m=None, every_pose=True)
     depth = min(h.distance_m for h in report.hits if h.shape == "upper_arm_link")
-    own = _coal.Distance(_coal.convex(shape.vertices), _coal.mesh(bar.vertices, bar.faces))
-    assert depth < 0 and depth == pytest.approx(own(T), abs=1e-9)
+    assert depth == _coal.CROSSING_M
+    assert "upper_arm_link and the part: overlap" in report.report()
+    own = _coal.Distance(_coal.mesh(*shape.surface), _coal.mesh(bar.vertices, bar.faces))
+    assert own(T) == 0  # coal's distance between crossing triangles
 
 
 def test_the_doors_passes_are_turned_to_shorten_the_moves(monkeypatch):
