@@ -99,9 +99,11 @@ class Hit:
         where = "move between passes" if self.pass_index < 0 else f"pass {self.pass_index}"
         at = f"poses {self.first}-{self.last}" if self.last > self.first else f"pose {self.first}"
         t = "" if self.time_s is None else f" (t = {self.time_s:.2f} s)"
-        gap = "overlap" if _crossing(self.distance_m) else _mm(self.distance_m, "overlap >= ")
-        if self.distance_m >= 0:
-            gap = f"{gap} apart"
+        d = self.distance_m
+        if d >= 0:
+            gap = f"{_mm(d)} apart"
+        else:
+            gap = "overlap" if _crossing(d) else f"overlap >= {_mm(-d)}"
         return f"{where}, {at}{t}: {self.shape} and the {self.obstacle}: {gap}"
 
 
@@ -111,10 +113,9 @@ def _crossing(d: float) -> bool:
     return -5e-5 < d < 0
 
 
-def _mm(d: float, overlap: str = "") -> str:
-    """A distance [m] as text in mm; an overlap (negative) after ``overlap``, its depth
-    positive, where that is given."""
-    return f"{overlap}{-1e3 * d:.1f} mm" if overlap and d < 0 else f"{1e3 * d:.1f} mm"
+def _mm(d: float) -> str:
+    """A distance [m] as text in mm."""
+    return f"{1e3 * d:.1f} mm"
 
 
 @dataclass(frozen=True)
@@ -342,13 +343,17 @@ class CollisionScene:
         whose bounding spheres are that far apart are not queried)."""
         poses = self.chain.link_poses(np.asarray(q, dtype=float)[None])[0]
         best = float(within_m)
+        placed: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # per shape: pose, centre
         for a, b in self.self_pairs:
-            (na, la, Ta, _, _), (nb, lb, Tb, _, _) = self.shapes[a], self.shapes[b]
-            A, B = poses[la] @ Ta, poses[lb] @ Tb
-            (ca, ra), (cb, rb) = self.sphere[na], self.sphere[nb]
-            gap = np.linalg.norm(A[:3, :3] @ ca + A[:3, 3] - B[:3, :3] @ cb - B[:3, 3]) - ra - rb
-            if gap < best:
-                best = min(best, self._pair_distance(a, b, poses))
+            for k in (a, b):
+                if k not in placed:
+                    name, li, T_ls = self.shapes[k][:3]
+                    T = poses[li] @ T_ls
+                    placed[k] = (T, T[:3, :3] @ self.sphere[name][0] + T[:3, 3])
+            (A, ca), (B, cb) = placed[a], placed[b]
+            ra, rb = self.sphere[self.shapes[a][0]][1], self.sphere[self.shapes[b][0]][1]
+            if np.linalg.norm(ca - cb) - ra - rb < best:
+                best = min(best, self._refined(a, b)(_in_frame_of(B, A)))
         return best
 
     def bound(self, name: str, T: np.ndarray, obstacle, margin_m: float) -> float:
