@@ -16,7 +16,10 @@ plan_passes), ``on shared``: the distance MAE of the cloud points (every 8th ray
 within the coverage radius of the default scan's cloud, the error on the surface both
 layouts scanned, ``merged`` and ``m. shared``: the same two of the merged clouds (where
 passes overlap, the points measured nearest the standoff, ``Metrics.cloud_merged``), and
-for the coverage plan what stays uncovered and why, and the merged cloud's coverage.
+for the coverage plan what stays uncovered and why, and the merged cloud's coverage. The
+``fill`` row is the coverage plan with 3 rounds of fill passes over what its scan left
+uncovered (``coverage_fill.fill_plan``, as ``inspectsdk plan --passes coverage --fill 3``);
+its planning seconds include the coverage plan's.
 
 Target (issue 18): plan_coverage >= 95 % of the region, distance MAE no worse than the
 default passes'.
@@ -27,7 +30,7 @@ of other kinds, which nothing was tuned on (:func:`primitives`: a torus, a cone,
 its side, a ring, spheres Ø 200 and 400 mm).
 
     python benchmarks/surface_coverage.py [--parts pen_holder,drone_body,car_door] [--shapes 3]
-        [--kinds box,cylinder,...] [--tune] [--primitives]
+        [--kinds box,cylinder,...] [--tune] [--primitives] [--no-fill]
 """
 
 from __future__ import annotations
@@ -40,10 +43,12 @@ from _common import machine
 
 from inspectsdk import SensorSpec, evaluate, parts, plan_coverage, plan_passes
 from inspectsdk.coverage import coverage_radius_m, surface_coverage
+from inspectsdk.coverage_fill import fill_plan
 from inspectsdk.coverage_passes import candidate_views, part_heading_deg
 from inspectsdk.passes import default_passes
 
 HELD_OUT_SEED = 20_261_217
+FILL_ROUNDS = 3  # as `inspectsdk plan --passes coverage --fill 3`
 
 
 def shared_mae_mm(m, default, merged: bool = False) -> float:
@@ -78,16 +83,23 @@ def below_table(part, plan, sensor: SensorSpec, margin_m: float = 0.01) -> int:
     )
 
 
-def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
-    """The table's line for one part and layout, and the evaluation (``default``: the
-    default layout's evaluation, for the error on the surface both scanned)."""
+def row(name: str, part, sensor: SensorSpec, layout: str, default=None, laid=None):
+    """The table's line for one part and layout ("default", "coverage", or "fill": the
+    coverage plan ``laid`` = (passes, plan, planning seconds) with fill passes), its
+    evaluation (``default``: the default layout's evaluation, for the error on the surface
+    both scanned) and (passes, plan, planning seconds)."""
     t0 = time.perf_counter()
-    passes = plan_coverage(part, sensor) if layout == "coverage" else default_passes(part, sensor)
-    each = layout == "coverage"  # as `inspectsdk plan --passes coverage` plans them
-    plan = plan_passes(
-        part, passes, sensor, roll="each" if each else None, way="each" if each else "given"
-    )
-    t_plan = time.perf_counter() - t0
+    each = layout != "default"  # as `inspectsdk plan --passes coverage` plans them
+    kw = dict(roll="each" if each else None, way="each" if each else "given")
+    if layout == "fill":
+        _, plan, t_laid = laid
+        plan = fill_plan(part, plan, sensor, rounds=FILL_ROUNDS, **kw)
+        passes = [t.scan_pass for t in plan]
+        t_plan = t_laid + time.perf_counter() - t0
+    else:
+        passes = plan_coverage(part, sensor) if each else default_passes(part, sensor)
+        plan = plan_passes(part, passes, sensor, **kw)
+        t_plan = time.perf_counter() - t0
     m = evaluate(part, plan, sensor, seed=0)
     views = candidate_views(turn_deg=part_heading_deg(part))
     trajectories = [(t.T_part_sensor, t.scan_pass) for t in plan]
@@ -101,7 +113,7 @@ def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
         f"{shared_mae_mm(m, base):>10.3f}{m.merged_distance_mae_mm:>8.3f}"
         f"{shared_mae_mm(m, base, merged=True):>10.3f}"
     )
-    if layout == "coverage":
+    if each:
         why = [f"{r} {100 * a / cov.region_m2:.1f}%" for r, a in cov.uncovered_m2.items() if a > 0]
         line += "\n" + " " * 18 + "uncovered: " + ("; ".join(why) or "none")
         line += "\n" + " " * 18 + by_view(m, passes)
@@ -112,7 +124,7 @@ def row(name: str, part, sensor: SensorSpec, layout: str, default=None):
             "\n" + " " * 18 + f"merged cloud: {100 * m.cloud_merged.mean():.0f}% of the points, "
             f"coverage {100 * merged.share:.1f}%"
         )
-    return line, m
+    return line, m, (passes, plan, t_plan)
 
 
 def by_view(m, passes) -> str:
@@ -164,6 +176,7 @@ def main() -> None:
     ap.add_argument("--kinds", default=",".join(parts.CLOSED_SHAPES), help="shape kinds")
     ap.add_argument("--tune", action="store_true", help="the tuning shapes (seeds 0-1) instead")
     ap.add_argument("--primitives", action="store_true", help="a torus, a cone... too")
+    ap.add_argument("--no-fill", action="store_true", help="no coverage plan with fill passes")
     args = ap.parse_args()
     sensor = SensorSpec()
     print(f"# coverage, {machine()}")
@@ -181,9 +194,12 @@ def main() -> None:
     if args.primitives:
         builtin += primitives()
     for name, part in shapes + builtin:
-        line, default = row(name, part, sensor, "default")
+        line, default, _ = row(name, part, sensor, "default")
         print(line, flush=True)
-        print(row(name, part, sensor, "coverage", default)[0], flush=True)
+        line, _, laid = row(name, part, sensor, "coverage", default)
+        print(line, flush=True)
+        if not args.no_fill:
+            print(row(name, part, sensor, "fill", default, laid)[0], flush=True)
 
 
 if __name__ == "__main__":

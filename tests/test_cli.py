@@ -224,6 +224,8 @@ def test_plan_direction(tmp_path, capsys):
     assert "parallel to approach" in capsys.readouterr().err
     assert main([*args[:-2], "--direction", "x"]) == 2  # the coverage layout has its own
     assert "--direction sets --passes boustrophedon or centre" in capsys.readouterr().err
+    assert main([*args, "--fill", "2"]) == 2  # fill passes fill a coverage plan
+    assert "--fill fills a --passes coverage plan, not centre" in capsys.readouterr().err
 
 
 def test_plan_coverage_passes(tmp_path, capsys):
@@ -235,8 +237,9 @@ def test_plan_coverage_passes(tmp_path, capsys):
     mesh.export(path)
     out = tmp_path / "out"
     args = ["plan", str(path), "--passes", "coverage", "--robot", "none", "--no-compare"]
-    assert main([*args, "--n-points", "256", "--out", str(out)]) == 0
+    assert main([*args, "--n-points", "256", "--out", str(out), "--fill", "1"]) == 0
     text = capsys.readouterr().out
+    assert re.search(r"cube: \d+ fill passes over what the scan left uncovered", text)
     assert re.search(r"coverage passes: \d+ passes from [3-9] views", text)
     assert "(default (roll and way per pass))" in text  # each pass with the roll or not, each way
     assert "surface coverage" in text and "of the visible region" in text

@@ -162,6 +162,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--overlap", type=float, default=0.2, help="raster overlap, 0..1")
     plan.add_argument(
+        "--fill",
+        type=count(0),
+        default=0,
+        metavar="ROUNDS",
+        help="with --passes coverage: rounds of fill passes over what the plan's scan leaves "
+        "uncovered, each along a view and turn one sensor pose sees it from (3 is a good "
+        "start; default 0: none)",
+    )
+    plan.add_argument(
         "--out",
         help="output folder (default out/PART): new, empty, or an earlier inspectsdk output; "
         "files inspectsdk did not write are never deleted or overwritten",

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from .. import _plugins
+from ..coverage_fill import fill_plan
 from ..coverage_passes import ROLL_LIMIT_DEG, plan_coverage
 from ..errors import InspectError
 from ..export import export
@@ -485,6 +486,17 @@ def cmd_plan(args: argparse.Namespace) -> int:
         way=plan_way(args),
         floor_z_m=floor,
     )
+    if args.fill:
+        if args.passes != "coverage":
+            raise InspectError(f"--fill fills a --passes coverage plan, not {args.passes}")
+        n = len(plan)
+        plan = fill_plan(
+            part, plan, job.sensor, floor_z_m=floor, rounds=args.fill, policy=args.policy,
+            backend=args.backend, pitch_smoothing=smooth, roll=plan_roll(args, args.policy),
+            way=plan_way(args),
+        )  # fmt: skip
+        passes = [t.scan_pass for t in plan]
+        print(f"{part.name}: {len(plan) - n} fill passes over what the scan left uncovered")
     print(f"{part.name}: {_passes_line(passes)}, {plan.n_profiles} profiles ({plan.planner})")
     complete = all(t.status == "complete" for t in plan)
     found = setups = None
