@@ -75,13 +75,8 @@ def fill_passes(
         laid for, and their view-and-turn column (``view · FILL_TURNS + turn``) as the last
         element.
     """
-    from .coverage_passes import candidate_views, part_heading_deg
-
     sensor = sensor or SensorSpec()
-    if views is None:
-        views = candidate_views(turn_deg=part_heading_deg(part))
-    views = np.atleast_2d(np.asarray(views, dtype=np.float64))
-    views = views / np.linalg.norm(views, axis=1, keepdims=True)
+    views = _views(part, views)
     radius = coverage_radius_m(sensor)
     _, samples, _, sight, _ = region_views(part, region, views, sensor, radius)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -128,15 +123,16 @@ def fill_plan(
     views: np.ndarray | None = None,
     region: Sequence[int] | np.ndarray | None = None,
     floor_z_m: float | None = None,
-    rounds: int = 2,
+    rounds: int = 3,
     least: float = FILL_LEAST,
     **plan_kwargs: Any,
 ) -> Plan:
     """``plan`` with fill passes (:func:`fill_passes`) over what its scan leaves uncovered:
     each round lays them over the noise-free scan so far, plans them
     (:func:`~inspectsdk.planner.plan_passes` with ``plan_kwargs``; ``floor_z_m`` passed on),
-    scans them, and keeps each that completes and adds ``least`` of the region's area. A
-    view and turn that did not reach a sample is not tried for it again.
+    scans them, and keeps each that completes and adds ``least`` of the region's area, for
+    ``rounds`` rounds (fewer where one lays nothing). A view and turn that did not reach a
+    sample is not tried for it again.
     """
     from .planner import plan_passes
 
