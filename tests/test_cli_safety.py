@@ -352,6 +352,8 @@ def test_interrupted_runs_end_in_one_line_and_leave_nothing(tmp_path, sig, code)
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # as from a terminal: a shell's background job (`cmd &`) starts with Ctrl-C ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     # wait until the planner is at work (its progress bar), then signal
     deadline = time.monotonic() + 120
