@@ -18,15 +18,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from .coverage import (
+    SurfaceSamples,
     _near,
     across_axes,
     coverage_radius_m,
     housing_clear,
+    pass_coverage,
     region_views,
 )
 from .part import Part
@@ -34,7 +36,7 @@ from .passes import Pass
 from .plan import Plan
 from .scan.config import FLOOR_MARGIN_M, HOUSING_LIFT_M, HOUSING_MARGIN_M
 from .sensor import SensorSpec
-from .simulate import get_raycaster, simulate_profiles
+from .simulate import get_raycaster
 
 #: Turns about each view's axis that :func:`fill_passes` tries (the scan direction sets the
 #: camera's side).
@@ -81,6 +83,22 @@ def fill_passes(
     _, samples, _, sight, _ = region_views(part, region, views, sensor, radius)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     covered = _near(pts[np.isfinite(pts).all(axis=1)], samples, radius)
+    return _lay(part, samples, sight, covered, views, sensor, floor_z_m, least, max_passes, tried)
+
+
+def _lay(
+    part: Part,
+    samples: SurfaceSamples,
+    sight: np.ndarray,
+    covered: np.ndarray,
+    views: np.ndarray,
+    sensor: SensorSpec,
+    floor_z_m: float | None,
+    least: float,
+    max_passes: int,
+    tried: np.ndarray | None,
+) -> tuple[list[Pass], list[np.ndarray]]:
+    """:func:`fill_passes` over the region's ``samples``, those ``covered`` left out."""
     w = samples.area_m2
     total = float(w.sum())
     unc = np.flatnonzero(~covered)
@@ -139,33 +157,30 @@ def fill_plan(
     sensor = sensor or plan.sensor
     if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 0:
         raise ValueError(f"rounds must be a number of rounds >= 0, got {rounds!r}")
-    radius = coverage_radius_m(sensor)
+    if rounds == 0:
+        return plan
+    views = _views(part, views)
+    _, samples, _, sight, _ = region_views(part, region, views, sensor, coverage_radius_m(sensor))
+    w = samples.area_m2
+
+    def reach(trajs) -> np.ndarray:  # (n, m): the samples each one's noise-free scan covers
+        T = [t.T_part_sensor for t in trajs]
+        return cast(np.ndarray, pass_coverage(part, T, samples, sensor, ray_stride=8))
+
     trajectories = list(plan.trajectories)
-    cloud = [_cloud(part, t.T_part_sensor, sensor) for t in trajectories]
-    tried: np.ndarray | None = None
+    have = np.asarray(reach(trajectories).any(axis=0))
+    tried = np.zeros((len(samples), len(views) * FILL_TURNS), dtype=bool)
     for _ in range(rounds):
-        points = np.concatenate(cloud) if cloud else np.zeros((0, 3))
-        passes, targets = fill_passes(
-            part, points, sensor, views=views, region=region, floor_z_m=floor_z_m,
-            least=least, tried=tried,
-        )  # fmt: skip
+        passes, targets = _lay(
+            part, samples, sight, have, views, sensor, floor_z_m, least, FILL_PASSES, tried
+        )
         if not passes:
             break
         fills = plan_passes(part, passes, sensor, floor_z_m=floor_z_m, **plan_kwargs)
-        _, samples, _, _, _ = region_views(
-            part, region, _views(part, views), sensor, radius
-        )  # the cached region of fill_passes
-        w = samples.area_m2
-        have = _near(points, samples, radius)
-        if tried is None:
-            tried = np.zeros((len(samples), len(_views(part, views)) * FILL_TURNS), dtype=bool)
-        for t, target in zip(fills, targets, strict=True):
+        for t, reached, target in zip(fills, reach(fills), targets, strict=True):
             ids, col = target[:-1], int(target[-1])
-            mine = _cloud(part, t.T_part_sensor, sensor)
-            reached = _near(mine, samples, radius)
             if t.status == "complete" and float(w[reached & ~have].sum()) >= least * w.sum():
                 trajectories.append(t)
-                cloud.append(mine)
                 have |= reached
             tried[ids[~reached[ids]], col] = True
     return Plan(tuple(trajectories), plan.sensor, plan.planner)
@@ -178,15 +193,6 @@ def _views(part: Part, views: np.ndarray | None) -> np.ndarray:
         views = candidate_views(turn_deg=part_heading_deg(part))
     v = np.atleast_2d(np.asarray(views, dtype=np.float64))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
-
-
-def _cloud(part: Part, T: np.ndarray, sensor: SensorSpec) -> np.ndarray:
-    """The valid points of a noise-free scan at the poses ``T`` (every 8th ray)."""
-    if len(T) == 0:
-        return np.zeros((0, 3))
-    prof = simulate_profiles(part, T, sensor)
-    p, v = prof.points[:, ::8], prof.valid[:, ::8]
-    return p[v]
 
 
 def _turn(a: np.ndarray, k: int) -> np.ndarray:

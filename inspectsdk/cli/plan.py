@@ -151,6 +151,8 @@ def _check_plan_arguments(args: argparse.Namespace) -> _PlanJob:
     if args.policy != "straight":
         load_policy(args.policy, sensor)  # a bad name or file fails here, not after planning
     direction(args.direction)
+    if args.fill and args.passes != "coverage":
+        raise InspectError(f"--fill fills a --passes coverage plan, not {args.passes}")
     name = Path(args.part).stem if Path(args.part).suffix else args.part
     out = OutputFolder(args.out or f"out/{name}", force=args.force)
     robot = T = None
@@ -474,27 +476,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
     elif job.robot is not None:
         check_reach_anywhere(job.robot, part, passes, job.sensor)
     smooth = args.pitch_smoothing
-    plan = plan_passes(
-        part,
-        passes,
-        job.sensor,
+    planning: dict[str, Any] = dict(
         policy=args.policy,
         backend=args.backend,
         pitch_smoothing=smooth,
-        progress=True,
         roll=plan_roll(args, args.policy),
         way=plan_way(args),
         floor_z_m=floor,
     )
+    plan = plan_passes(part, passes, job.sensor, progress=True, **planning)
     if args.fill:
-        if args.passes != "coverage":
-            raise InspectError(f"--fill fills a --passes coverage plan, not {args.passes}")
         n = len(plan)
-        plan = fill_plan(
-            part, plan, job.sensor, floor_z_m=floor, rounds=args.fill, policy=args.policy,
-            backend=args.backend, pitch_smoothing=smooth, roll=plan_roll(args, args.policy),
-            way=plan_way(args),
-        )  # fmt: skip
+        plan = fill_plan(part, plan, job.sensor, rounds=args.fill, **planning)
         passes = [t.scan_pass for t in plan]
         print(f"{part.name}: {len(plan) - n} fill passes over what the scan left uncovered")
     print(f"{part.name}: {_passes_line(passes)}, {plan.n_profiles} profiles ({plan.planner})")
